@@ -12,8 +12,9 @@ from __future__ import annotations
 import argparse
 import logging
 
-import eelsim
 from eelsim.studies import compare_fluids, write_comparison
+
+import eelsim
 
 
 def main(argv=None):

@@ -5,7 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from eelsim.analysis import SETTLED_TOLERANCE, format_summary, motor_table, swim_summary, workspace_margin_series
+from eelsim.analysis.metrics import (
+    SETTLED_TOLERANCE,
+    format_summary,
+    motor_table,
+    swim_summary,
+    workspace_margin_series,
+)
 
 
 def _result(t, p, n=3, wrenches=None):
@@ -162,7 +168,7 @@ def test_no_motor_series_no_motor_metrics():
 
 
 def test_workspace_margin_series_is_per_sample_margin_subsampled():
-    from eelsim.parallel_module import module_geometries, workspace_margin
+    from eelsim.mechanism import module_geometries, workspace_margin
 
     geos = module_geometries(2)
     t = np.linspace(0.0, 0.9, 10)

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 import eelsim
-from eelsim import config as C
 from eelsim import io as eio
 from eelsim.cli import main
 from eelsim.errors import SimulationDivergedError
+from eelsim.io import checkpoints
+from eelsim.io import config as C
 
 # 3 modules in water, legs on; dt a power of two so that the chunked CLI run is bit-identical to simulate()
 SMALL = """
@@ -62,7 +63,7 @@ def test_simulate_writes_results_figures_and_summary(tmp_path, small_cfg, capsys
                      "summary.json", "workspace_margin.png"]
     cfg = C.load_config(small_cfg)
     direct = eelsim.simulate(C.model_from_config(cfg), C.gait_from_config(cfg), 0.25, 0.0078125)
-    data = eio.load_results(out / "results.npz")
+    data = eio.load_arrays(out / "results.npz")
     for name in ("time", "head_position", "wrenches", "motor_torques", "motor_power"):
         np.testing.assert_array_equal(data[name], getattr(direct, name), err_msg=name)
     assert data["workspace_margin"].shape == (26, 3)  # the check: every 0.01 s over [0, 0.25] s
@@ -77,7 +78,7 @@ def test_quiet_no_figures_and_overrides(tmp_path, small_cfg, capsys):
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == ""
     assert sorted(p.name for p in out.iterdir()) == ["config.json", "head.csv", "results.npz", "summary.json"]
-    assert eio.load_results(out / "results.npz")["time"][-1] == 0.125
+    assert eio.load_arrays(out / "results.npz")["time"][-1] == 0.125
 
 
 def test_plot_redraws_figures(tmp_path, small_cfg, capsys):
@@ -90,7 +91,7 @@ def test_plot_redraws_figures(tmp_path, small_cfg, capsys):
 
 def test_interrupt_then_resume_equals_uninterrupted(tmp_path, small_cfg, monkeypatch, capsys):
     out = tmp_path / "run"
-    real = eio.simulate
+    real = checkpoints.simulate
     calls = []
 
     def interrupt_second_chunk(*args, **kwargs):
@@ -99,16 +100,16 @@ def test_interrupt_then_resume_equals_uninterrupted(tmp_path, small_cfg, monkeyp
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(eio, "simulate", interrupt_second_chunk)
+    monkeypatch.setattr(checkpoints, "simulate", interrupt_second_chunk)
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet"]) == 130
     _single_error_line(capsys.readouterr().err, "interrupted; rerun the same command with --resume")
     assert (out / "checkpoint.npz").exists() and not (out / "results.npz").exists()
-    monkeypatch.setattr(eio, "simulate", real)
+    monkeypatch.setattr(checkpoints, "simulate", real)
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures", "--resume"]) == 0
     assert not (out / "checkpoint.npz").exists()
     cfg = C.load_config(small_cfg)
     direct = eelsim.simulate(C.model_from_config(cfg), C.gait_from_config(cfg), 0.25, 0.0078125)
-    np.testing.assert_array_equal(eio.load_results(out / "results.npz")["head_position"], direct.head_position)
+    np.testing.assert_array_equal(eio.load_arrays(out / "results.npz")["head_position"], direct.head_position)
 
 
 def test_config_prints_preset_and_resolved(tmp_path, small_cfg, capsys):
@@ -145,14 +146,14 @@ def test_runtime_failures_exit_1(tmp_path, small_cfg, monkeypatch, capsys):
         raise SimulationDivergedError("simulation diverged at t = 0.1 s: head_velocity is not finite",
                                       time=0.1, quantity="head_velocity")
 
-    monkeypatch.setattr(eio, "simulate", diverge)
+    monkeypatch.setattr(checkpoints, "simulate", diverge)
     assert main(["simulate", str(small_cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 1
     _single_error_line(capsys.readouterr().err, "simulation diverged at t = 0.1 s")
 
     def bug(*args, **kwargs):
         raise RuntimeError("unexpected\nstate")
 
-    monkeypatch.setattr(eio, "simulate", bug)
+    monkeypatch.setattr(checkpoints, "simulate", bug)
     assert main(["simulate", str(small_cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 1
     _single_error_line(capsys.readouterr().err, "internal error (RuntimeError: unexpected state)")
     with pytest.raises(RuntimeError):
@@ -199,7 +200,7 @@ def test_check_gait_outside_exits_1_naming_module_leg_time_and_scale(tmp_path, c
     captured = capsys.readouterr()
     assert captured.err == ""  # a result, not an error
     out = captured.out
-    assert "LEAVES the workspace: 1 of 3 modules" in out  # report.summary() of eelsim.workspace
+    assert "LEAVES the workspace: 1 of 3 modules" in out  # report.summary() of eelsim.robot.gait_check
     assert "module 1, leg 1: leg singularity" in out and "at t = 0.09 s" in out
     assert "largest amplitude scale that stays inside: 0.8096 (gait.amplitude ≤ 2.024 rad, now 2.5)" in out
     assert main(["check-gait", str(cfg), "--duration", "0.05"]) == 0  # before the crossing
@@ -218,7 +219,7 @@ def test_simulate_refuses_a_gait_outside_the_workspace(tmp_path, capsys):
 
 
 def test_no_check_and_no_legs_skip_the_check(tmp_path, small_cfg, monkeypatch, capsys):
-    import eelsim.workspace as ws
+    import eelsim.robot.gait_check as ws
 
     calls = []
     monkeypatch.setattr(ws, "check_gait", lambda *a, **k: calls.append(1))
@@ -228,7 +229,7 @@ def test_no_check_and_no_legs_skip_the_check(tmp_path, small_cfg, monkeypatch, c
     legless.write_text(SMALL + "[modules]\nlegs = false\n")
     assert main(["simulate", str(legless), "--out", str(tmp_path / "b"), "--quiet", "--duration", "0.0625"]) == 0
     assert calls == []
-    assert "workspace_margin" not in eio.load_results(tmp_path / "a" / "results.npz")
+    assert "workspace_margin" not in eio.load_arrays(tmp_path / "a" / "results.npz")
     assert sorted(p.name for p in (tmp_path / "b").iterdir() if p.suffix == ".png") == [
         "head_trajectory.png", "head_velocity.png", "joint_angles.png", "joint_moments.png", "snapshots.png"]
     capsys.readouterr()

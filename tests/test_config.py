@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import eelsim
-from eelsim import config as C
 from eelsim.errors import ConfigError
+from eelsim.io import config as C
 
 
 def _load(tmp_path, text, name="c.toml"):
@@ -199,8 +199,8 @@ def test_preset_model_equals_paper_model():
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)  # same code path: exact
     assert a.nose_length == b.nose_length == 0.08
     assert a.fluid == b.fluid  # Morison(density=1000, C1=0.01, C2..C7=1, points=10, drag=True)
-    np.testing.assert_array_equal(a.fluid_tables.added_inertia, b.fluid_tables.added_inertia)
-    np.testing.assert_array_equal(a.fluid_tables.c_lin, b.fluid_tables.c_lin)
+    np.testing.assert_array_equal(a.fluid_terms.added_inertia, b.fluid_terms.added_inertia)
+    np.testing.assert_array_equal(a.fluid_terms.c_lin, b.fluid_terms.c_lin)
     assert a.modules == b.modules and len(a.modules) == 12
     assert abs(a.total_mass - 37.7368) < 5e-5  # MODEL_NOTES §12
     assert C.gait_from_config(C.load_config(None)) == eelsim.TravellingWave()
@@ -227,7 +227,7 @@ def test_preset_lists_every_key_and_marks_its_source():
 # --- [modules]: the leg geometry ----------------------------------------------------------------
 
 def test_modules_default_is_the_notes_geometry_scaled_by_rod_length(tmp_path):
-    from eelsim.parallel_module import ModuleGeometry
+    from eelsim.mechanism import ModuleGeometry
 
     cfg = _load(tmp_path, "[robot]\nn_modules = 3\n[modules]\nrod_length = 0.1\n")
     m = cfg["modules"]
@@ -237,7 +237,7 @@ def test_modules_default_is_the_notes_geometry_scaled_by_rod_length(tmp_path):
 
 
 def test_modules_per_module_lists_and_per_motor_values(tmp_path):
-    from eelsim.parallel_module import ModuleGeometry
+    from eelsim.mechanism import ModuleGeometry
 
     cfg = _load(tmp_path, "[robot]\nn_modules = 3\n[modules]\nrod_length = [0.05, 0.06, 0.07]\n"
                           "rotor_inertia = [1e-5, 2e-5, 3e-5]\n"
@@ -252,7 +252,7 @@ def test_modules_per_module_lists_and_per_motor_values(tmp_path):
 
 
 def test_opposed_alternate_gives_opposed_geometries(tmp_path):
-    from eelsim.parallel_module import module_geometries
+    from eelsim.mechanism import module_geometries
 
     cfg = _load(tmp_path, "[robot]\nn_modules = 5\n[modules]\nopposed = \"alternate\"\n")
     modules = C.model_from_config(cfg).modules

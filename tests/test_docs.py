@@ -2,7 +2,8 @@
 
 from pathlib import Path
 
-from eelsim import config, io
+from eelsim import io
+from eelsim.io import config
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 

@@ -15,8 +15,15 @@ import pytest
 
 import eelsim
 from eelsim import fluid as F
-from eelsim.energy import body_accelerations, cumulative_integral, energy_budget, gait_breakpoints, total_impulse
-from eelsim.studies import compare_fluids, swim_metrics, write_comparison
+from eelsim.analysis.energy import (
+    body_accelerations,
+    cumulative_integral,
+    energy_budget,
+    gait_breakpoints,
+    total_impulse,
+)
+from eelsim.analysis.studies import compare_fluids, swim_metrics
+from eelsim.io.comparison import write_comparison
 
 GAIT = eelsim.TravellingWave()
 
@@ -62,7 +69,7 @@ def test_morison_bookkeeping_shows_the_imbalance():
     # the imbalance power is exactly V·(β_am − β_K) summed over the bodies
     mk = eelsim.paper_model(fluid="kirchhoff", drag=False, leg_length=None)
     V = r.body_twists
-    direct = np.einsum("nka,nka->n", F.added_mass_bias(model.fluid_tables, V) - F.kirchhoff_bias(mk.fluid_tables, V), V)
+    direct = np.einsum("nka,nka->n", F.added_mass_bias(model.fluid_terms, V) - F.kirchhoff_bias(mk.fluid_terms, V), V)
     assert np.max(np.abs(b.imbalance_power - direct)) < 1e-12 * np.max(np.abs(b.joint_power))
 
 

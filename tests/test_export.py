@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 import eelsim
 from eelsim import export
 from eelsim.cli import main
-from eelsim.kinematics import body_poses
+from eelsim.dynamics.kinematics import body_poses
 
 N = 5  # modules: 3-D coupling through every joint, fast
 

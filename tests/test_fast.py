@@ -15,8 +15,9 @@ import pytest
 import eelsim
 import eelsim.fast as fast  # numba is a core dependency: never skip
 from eelsim import GaitSum, Morison, TravellingWave, build_model, paper_model, simulate
-from eelsim import parallel_module as pm
+from eelsim import mechanism as pm
 from eelsim.errors import SimulationDivergedError, WorkspaceError
+from eelsim.fluid import FluidModel, FluidTerms
 
 RTOL = 1e-12
 SEED = 20240611
@@ -156,11 +157,11 @@ def test_python_gait_matches_reference():
 
 def test_pipelined_recording_equals_inline(monkeypatch):
     """Samples completed by the second thread equal those recorded inside the loop, bit for bit."""
-    from eelsim.fast import api
+    from eelsim.fast import entry
 
     model = paper_model(5)
     a = simulate(model, TravellingWave(), 1.0, 2e-3)
-    monkeypatch.setattr(api, "_PIPELINE_MIN_RECORDS", 10**9)
+    monkeypatch.setattr(entry, "PIPELINE_MIN_RECORDS", 10**9)
     b = simulate(model, TravellingWave(), 1.0, 2e-3)
     assert_same_result(a, b, tol=0.0)
 
@@ -216,23 +217,52 @@ def test_backend_selection():
     model = paper_model(2)
     assert simulate(model, TravellingWave(), 0.05, 1e-2, backend="reference").info["backend"] == "reference"
     assert simulate(model, TravellingWave(), 0.05, 1e-2, method="RK45").info["backend"] == "reference"
-    with pytest.raises(ValueError, match="backend: 'fast' cannot run this simulation: method='RK45'"):
+    with pytest.raises(ValueError, match="backend: 'fast' cannot run this: method='RK45'"):
         simulate(model, TravellingWave(), 0.05, 1e-2, method="RK45", backend="fast")
     with pytest.raises(ValueError, match="backend: expected one of"):
         simulate(model, TravellingWave(), 0.05, 1e-2, backend="numba")
     for name in eelsim.FLUID_MODELS:  # every strip model runs compiled
         assert simulate(paper_model(2, fluid=name), TravellingWave(), 0.05, 1e-2).info["backend"] == "fast"
 
-    class Other:  # a fluid model the fast path does not know falls back, and "fast" refuses it
-        density = 1000.0
 
-        def tables(self, segments, semi_y, semi_z):
-            return dataclasses.replace(Morison().tables(segments, semi_y, semi_z), kind="custom")
+class LinearDrag(FluidTerms):
+    """A user's fluid: f'_e = c V on every body, no added mass (no compiled form)."""
 
-    m2 = build_model(np.full(3, 0.16), 0.065, 0.09, fluid=Other())
-    assert fast.unsupported_reason(m2) is not None
-    with pytest.raises(ValueError, match="backend: 'fast' cannot run this simulation: the fluid model Other"):
-        simulate(m2, TravellingWave(), 0.05, 1e-2, backend="fast")
+    def __init__(self, n, c):
+        super().__init__(n)
+        self.c = c
+
+    def velocity_wrench(self, V):
+        return self.c * V
+
+
+@dataclasses.dataclass(frozen=True)
+class LinearDragFluid(FluidModel):
+    c: float = 20.0
+    density: float = 1000.0
+
+    def bind(self, bodies):
+        return LinearDrag(bodies.count, self.c)
+
+
+def test_a_custom_fluid_model_swims_on_the_reference_path_with_one_warning():
+    m = paper_model(3, fluid=LinearDragFluid())
+    assert fast.unsupported_reason(m) is not None
+    with pytest.warns(eelsim.EelsimWarning, match="reference path.*LinearDragFluid") as rec:
+        r = simulate(m, TravellingWave(), 0.2, 1e-2)
+        simulate(m, TravellingWave(), 0.2, 1e-2)  # one warning per model, not per call
+        ha = eelsim.head_acceleration(m, np.zeros(6), *TravellingWave().evaluate(5.0, m))
+    assert len(rec) == 1 and r.info["backend"] == "reference"
+    # its terms really act: the drag slows the head against the same swim in vacuum
+    vac = simulate(paper_model(3, fluid=None), TravellingWave(), 0.2, 1e-2)
+    assert not np.allclose(r.head_twist, vac.head_twist)
+    ref = eelsim.inverse_dynamics(m, np.zeros(6), *TravellingWave().evaluate(5.0, m), backend="reference")
+    np.testing.assert_array_equal(ha, ref.head_acceleration)
+    np.testing.assert_allclose(ref.fluid_velocity_wrenches, 20.0 * ref.body_twists, rtol=0, atol=0)
+    for call in (lambda: simulate(m, TravellingWave(), 0.05, 1e-2, backend="fast"),
+                 lambda: eelsim.inverse_dynamics(m, np.zeros(6), *TravellingWave().evaluate(1.0, m), backend="fast")):
+        with pytest.raises(ValueError, match="backend: 'fast' cannot run this: the fluid model LinearDragFluid"):
+            call()
 
 
 def test_errors_match_reference():
@@ -257,7 +287,7 @@ def test_errors_match_reference():
 
 def test_progress_and_constants():
     from eelsim.fast import loop, motors
-    from eelsim.simulate import _MAX_SPEED
+    from eelsim.sim.state import MAX_SPEED as _MAX_SPEED
 
     assert loop.MAX_SPEED == _MAX_SPEED and motors._TOL == pm.SINGULAR_TOL
     ticks = []

@@ -9,7 +9,6 @@ import numpy as np
 
 import eelsim
 from eelsim import fluid as F
-from eelsim.bodies import body_segments
 
 A, B, RHO, ELL, CAP = 0.065, 0.09, 1000.0, 0.16, 0.08
 
@@ -71,10 +70,10 @@ def _eq39_40(model, V):
 
 
 def test_closed_forms_39_40_equal_the_tables(fluid_model, rng):
-    # cylinder bodies: model.fluid_tables.added_inertia = (39) and added_mass_bias = (40) with the 4/3,
+    # cylinder bodies: model.fluid_terms.added_inertia = (39) and added_mass_bias = (40) with the 4/3,
     # tolerance 1e-13 relative; the 4/3 matters (1 instead is 25 % off in the moment)
     m = fluid_model
-    tables = m.fluid_tables
+    tables = m.fluid_terms
     V = np.zeros((m.n_bodies, 6))
     V[:] = rng.normal(size=6)
     Ja, beta = _eq39_40(m, V[1])
@@ -97,11 +96,11 @@ def test_added_mass_equals_brute_slice_sum(fluid_model, rng):
     m = fluid_model
     brute = bf.FluidBrute(m.lengths[:2], CAP, A, B, RHO, points=20000, drag=False, rule="midpoint")
     V = np.tile(rng.normal(size=6), (m.n_bodies, 1))
-    bam = F.added_mass_bias(m.fluid_tables, V)
+    bam = F.added_mass_bias(m.fluid_terms, V)
     worst = 0.0
     for k in (0, 1):
         Ja, beta = brute.split(k, V[k])
-        worst = max(worst, np.abs(Ja - m.fluid_tables.added_inertia[k]).max() / np.abs(Ja).max(),
+        worst = max(worst, np.abs(Ja - m.fluid_terms.added_inertia[k]).max() / np.abs(Ja).max(),
                     np.abs(beta - bam[k]).max() / np.abs(beta).max())
     bf.report("check 8 added mass (J^a, beta_am) vs 20000-slice sum, rel.", worst)
     assert worst < 1e-7
@@ -113,26 +112,24 @@ def test_velocity_wrench_matches_slice_formula(fluid_model, rng):
     m = fluid_model
     brute = bf.Robot.from_model(m).fluid
     V = rng.normal(size=(m.n_bodies, 6))
-    core = F.velocity_wrench(m.fluid_tables, V)
+    core = m.fluid_terms.velocity_wrench(V)
     ref = np.array([brute.wrench(k, V[k], np.zeros(6)) for k in range(m.n_bodies)])
     assert np.abs(core - ref).max() < 1e-13 * np.abs(ref).max()
     # drag off leaves the added-mass velocity term only
     nodrag = eelsim.paper_model(drag=False, leg_length=None)
-    assert np.allclose(F.velocity_wrench(nodrag.fluid_tables, V), F.added_mass_bias(nodrag.fluid_tables, V),
+    assert np.allclose(nodrag.fluid_terms.velocity_wrench(V), F.added_mass_bias(nodrag.fluid_terms, V),
                        rtol=0, atol=0)
 
 
 def test_drag_quadrature_converges(fluid_model):
     # a bad case: V_n2 = v_y + s ω_z changes sign inside each body (a kink in |V_n| V_n), so the
-    # Gauss–Legendre error is only algebraic. Error vs N = 200 must decrease with N; MODEL_NOTES §11.3
-    # quotes 2e-3 at N = 10 and 3e-4 at N = 20 for bad cases.
+    # Gauss–Legendre error is only algebraic. Error vs N = 200 must decrease with N; docs/model.md §11.3
+    # allows 2e-3 at N = 10 and 3e-4 at N = 20 for bad cases.
     m = fluid_model
     V = np.zeros((m.n_bodies, 6))
     V[:] = [0.05, 0.3, 0.1, 0.4, 0.5, -3.75]  # zero crossing at s = 0.08 m
-    segs = body_segments(m.lengths, m.nose_length)
-
     def drag(N):
-        return F.drag_wrench(eelsim.Morison(points=N).tables(segs, m.semi_y, m.semi_z), V)
+        return F.drag_wrench(eelsim.Morison(points=N).bind(m.bodies), V)
 
     ref = drag(200)
     errs = {N: float(np.abs(drag(N) - ref).max() / np.abs(ref).max()) for N in (5, 10, 20, 40)}

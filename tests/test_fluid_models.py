@@ -33,14 +33,15 @@ def dual_cross(V, h):
 # --- the public surface --------------------------------------------------------------------------
 
 def test_registry_names_and_switches():
-    assert set(NAMES) <= set(eelsim.FLUID_MODELS)
+    assert set(NAMES) == set(eelsim.FLUID_MODELS)
     for name in NAMES:
         for drag in (True, False):
             m = eelsim.paper_model(fluid=name, drag=drag, leg_length=None)
-            assert m.fluid.name == name and m.fluid_tables.kind == name and m.fluid_tables.drag is drag
+            assert m.fluid.name == name and m.fluid_terms.drag is drag
+            assert isinstance(m.fluid, eelsim.FLUID_MODELS[name]) and isinstance(m.fluid_terms, F.FluidTerms)
             # J^a_k is the paper's (39) whatever the model: only the velocity term differs
-            np.testing.assert_array_equal(m.fluid_tables.added_inertia,
-                                          eelsim.paper_model(leg_length=None).fluid_tables.added_inertia)
+            np.testing.assert_array_equal(m.fluid_terms.added_inertia,
+                                          eelsim.paper_model(leg_length=None).fluid_terms.added_inertia)
     assert not isinstance(F.Kirchhoff(), F.Morison) and not isinstance(F.Lighthill(), F.Kirchhoff)
     assert F.Kirchhoff(C5=2.0) != F.Morison(C5=2.0)
 
@@ -61,18 +62,58 @@ def test_drag_flag_must_be_boolean_and_base_is_abstract():
         F.StripFluid()
 
 
-def test_morison_velocity_term_is_unchanged(rng):
-    # the default model keeps the paper's β_am (eq. 40) + drag, bit for bit
-    m = eelsim.paper_model(leg_length=None)
-    t = m.fluid_tables
-    V = rng.standard_normal((m.n_bodies, 6))
-    np.testing.assert_array_equal(F.velocity_wrench(t, V), F.added_mass_bias(t, V) + F.drag_wrench(t, V))
-    # and the batched form (time axis first) equals the per-sample calls
+def test_morison_velocity_term_is_the_slice_integral_of_the_paper(rng):
+    # the paper's Morison velocity term, rebuilt here slice by slice with no use of eelsim's fluid
+    # code: the added-mass force m_a (ω × (ω × s e1)) of eq. (33) (the velocity part of A(s)) and its
+    # moment s e1 × f, integrated by 40-point Gauss–Legendre per segment (exact: polynomial in s),
+    # plus the drag of eq. (31)–(32) on the model's own nodes; drag on and off
+    for drag in (True, False):
+        m = eelsim.paper_model(drag=drag, leg_length=None)
+        t = m.fluid_terms
+        V = rng.standard_normal((m.n_bodies, 6))
+        S, W, R = m.bodies.quadrature(40)
+        ref = np.zeros((m.n_bodies, 6))
+        for k in range(m.n_bodies):
+            c = m.fluid.line_coefficients(m.semi_y[k], m.semi_z[k])
+            v, w = V[k, :3], V[k, 3:]
+            for s, wt, r in zip(S[k], W[k], R[k], strict=True):
+                ma = np.array([0.0, c["C_lm2"] * r**2, c["C_lm3"] * r**2])
+                f = ma * np.cross(w, np.cross(w, [s, 0.0, 0.0]))
+                if drag:
+                    vs = v + np.cross(w, [s, 0.0, 0.0])
+                    vn = np.hypot(vs[1], vs[2])
+                    f = f + np.array([c["C_ld1"] * r * abs(vs[0]) * vs[0], c["C_ld2"] * r * vn * vs[1],
+                                      c["C_ld3"] * r * vn * vs[2]])
+                mom = np.cross([s, 0.0, 0.0], f) + ([c["C_ad1"] * r**4 * abs(w[0]) * w[0], 0, 0] if drag else 0.0)
+                ref[k] += wt * np.r_[f, mom]
+        got = t.velocity_wrench(V)
+        if drag:  # the drag is quadrature on N = 10 nodes, not 40: compare its part on the same nodes
+            got_am = got - t.drag_wrench(V)
+            ref_am = ref - np.array([_drag_on(m, k, V[k], 40) for k in range(m.n_bodies)])
+            assert rel(got_am, ref_am) < 1e-12
+            assert rel(t.drag_wrench(V), np.array([_drag_on(m, k, V[k], 10) for k in range(m.n_bodies)])) < 1e-12
+        else:
+            assert rel(got, ref) < 1e-12
+    # the batched form (time axis first) equals the per-sample calls
     Vb = rng.standard_normal((5, m.n_bodies, 6))
     for name in NAMES:
-        tb = eelsim.paper_model(fluid=name, leg_length=None).fluid_tables
-        np.testing.assert_allclose(F.velocity_wrench(tb, Vb), np.array([F.velocity_wrench(tb, v) for v in Vb]),
+        tb = eelsim.paper_model(fluid=name, leg_length=None).fluid_terms
+        np.testing.assert_allclose(tb.velocity_wrench(Vb), np.array([tb.velocity_wrench(v) for v in Vb]),
                                    rtol=0, atol=1e-13)
+
+
+def _drag_on(m, k, Vk, points):
+    """The drag wrench of body k by direct slice sums of eq. (31)–(32) on ``points`` Gauss–Legendre nodes."""
+    S, W, R = m.bodies.quadrature(points)
+    c = m.fluid.line_coefficients(m.semi_y[k], m.semi_z[k])
+    v, w = Vk[:3], Vk[3:]
+    out = np.zeros(6)
+    for s, wt, r in zip(S[k], W[k], R[k], strict=True):
+        vs = v + np.cross(w, [s, 0.0, 0.0])
+        vn = np.hypot(vs[1], vs[2])
+        f = np.array([c["C_ld1"] * r * abs(vs[0]) * vs[0], c["C_ld2"] * r * vn * vs[1], c["C_ld3"] * r * vn * vs[2]])
+        out += wt * np.r_[f, np.cross([s, 0.0, 0.0], f) + [c["C_ad1"] * r**4 * abs(w[0]) * w[0], 0, 0]]
+    return out
 
 
 # --- Kirchhoff: slices, whole body, impulse ------------------------------------------------------
@@ -130,9 +171,9 @@ def test_kirchhoff_slices_integrate_to_the_whole_body_wrench(rng):
     # Gauss–Legendre slices (exact: polynomial integrands) it must equal J^a V̇ + β_K, and β_K must be
     # the standard V ×* (J^a V) − J^a [ω × v; 0]. Tolerance 1e-12 relative.
     model = eelsim.paper_model(fluid="kirchhoff", drag=False, leg_length=None)
-    t = model.fluid_tables
+    t = model.fluid_terms
     V, Vd = rng.standard_normal((model.n_bodies, 6)), rng.standard_normal((model.n_bodies, 6))
-    ours = np.einsum("kij,kj->ki", t.added_inertia, Vd) + F.velocity_wrench(t, V)
+    ours = np.einsum("kij,kj->ki", t.added_inertia, Vd) + t.velocity_wrench(V)
     slices = np.array([_slice_kirchhoff(model, k, V[k], Vd[k]) for k in range(model.n_bodies)])
     assert rel(ours, slices) < 1e-12
     for k in (0, 5):
@@ -147,10 +188,10 @@ def test_kirchhoff_power_is_the_rate_of_fluid_energy_and_morison_excess(rng):
     mk = eelsim.paper_model(fluid="kirchhoff", drag=False, leg_length=None)
     mm = eelsim.paper_model(fluid="morison", drag=False, leg_length=None)
     V = rng.standard_normal((mk.n_bodies, 6))
-    Ja = mk.fluid_tables.added_inertia
-    assert np.max(np.abs(np.einsum("ka,ka->k", V, F.kirchhoff_bias(mk.fluid_tables, V)
+    Ja = mk.fluid_terms.added_inertia
+    assert np.max(np.abs(np.einsum("ka,ka->k", V, F.kirchhoff_bias(mk.fluid_terms, V)
                                    + np.einsum("kij,kj->ki", Ja[:, :, :3], np.cross(V[:, 3:], V[:, :3]))))) < 1e-12
-    excess = np.einsum("ka,ka->k", V, F.velocity_wrench(mm.fluid_tables, V) - F.velocity_wrench(mk.fluid_tables, V))
+    excess = np.einsum("ka,ka->k", V, mm.fluid_terms.velocity_wrench(V) - mk.fluid_terms.velocity_wrench(V))
     brute = np.array([_slice_morison_excess_power(mm, k, V[k]) for k in range(mm.n_bodies)])
     assert rel(excess, brute) < 1e-12 and np.max(np.abs(brute)) > 1.0
 
@@ -185,7 +226,7 @@ def test_kirchhoff_wrench_is_the_rate_of_the_world_fluid_impulse(rng, k):
     # with [p; L] = J^a V (this is Kirchhoff's theorem). Finite differences, 5-point, h = 1e-3:
     # tolerance 1e-8 relative.
     model = eelsim.paper_model(fluid="kirchhoff", drag=False, leg_length=None)
-    t = model.fluid_tables
+    t = model.fluid_terms
     Ja = t.added_inertia[k]
     coef = rng.standard_normal((6, 3))
 
@@ -328,7 +369,7 @@ def test_trajectory_does_not_depend_on_density(rng, name):
 def test_tail_term_power_is_the_wake_energy_flux(rng):
     # V_n·f_tail = −½ u V_Tᵀ m_a V_T: with the tail moving head-first (u < 0) the fluid gains energy
     model = eelsim.paper_model(fluid="lighthill", drag=False, leg_length=None)
-    t = model.fluid_tables
+    t = model.fluid_terms
     for _ in range(5):
         V = rng.standard_normal((model.n_bodies, 6))
         ft = F.tail_wrench(t, V)
@@ -347,7 +388,7 @@ def _mean_tail_thrust(amplitude, U, samples=64):
     ½ m [⟨h_t²⟩ − U²⟨h_x²⟩] at the tail tip, for the head held straight and towed at −U."""
     model = eelsim.paper_model(fluid="lighthill", drag=False, leg_length=None)
     gait = eelsim.TravellingWave(amplitude=amplitude, ramp_time=0.0)
-    t = model.fluid_tables
+    t = model.fluid_terms
     m = t.tail_added_mass[1]  # lateral (y) added mass of the tail section
     nu = np.array([-U, 0, 0, 0, 0, 0.0])
     thrust, formula = [], []

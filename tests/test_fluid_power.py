@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 import eelsim
-from eelsim.energy import energy_budget
+from eelsim.analysis.energy import energy_budget
 
 GAIT = eelsim.TravellingWave()
 T = GAIT.period

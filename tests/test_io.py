@@ -8,8 +8,9 @@ import pytest
 
 import eelsim
 from eelsim import io as eio
-from eelsim.config import load_config
-from eelsim.plots import save_figures
+from eelsim.io import checkpoints
+from eelsim.io.config import load_config
+from eelsim.io.plots import save_figures
 
 DT = 1 / 128  # a power of two: every sample time t0 + i dt is exact, so chunked runs are bit-identical
 
@@ -33,7 +34,7 @@ def _files(d):
 
 def _same_result(a, b):
     for f in fields(eelsim.SimulationResult):
-        if f.name == "info":
+        if f.name in ("info", "extras"):
             continue
         x, y = getattr(a, f.name), getattr(b, f.name)
         assert (x is None) == (y is None), f.name
@@ -50,7 +51,7 @@ def test_save_load_round_trip(tmp_path, small):
     files = eio.save_results(result, model, cfg, tmp_path / "run", summary={"mean_speed": 0.1, "settled": None})
     assert sorted(files) == ["config.json", "head.csv", "results.npz", "summary.json"]
     assert _files(tmp_path / "run") == sorted(files)  # no temporaries left
-    data = eio.load_results(files["results.npz"])
+    data = eio.load_arrays(files["results.npz"])
     for key in eio.RESULT_KEYS:
         assert (key.name in data) == (not key.name.startswith("workspace_")), key.name  # no check given here
     for name in ("time", "head_position", "theta", "wrenches", "body_rotations", "motor_torques", "motor_rates"):
@@ -64,19 +65,19 @@ def test_save_load_round_trip(tmp_path, small):
 
 
 def test_workspace_margins_round_trip(tmp_path, small):
-    from eelsim.workspace import check_gait
+    from eelsim.robot.gait_check import check_gait
 
     model, result = small
     report = check_gait(model, eelsim.TravellingWave(ramp_time=0.05), 0.1, dt=0.02)
     eio.save_results(result, model, None, tmp_path, workspace=report)
-    data = eio.load_results(tmp_path / "results.npz")
+    data = eio.load_arrays(tmp_path / "results.npz")
     np.testing.assert_array_equal(data["workspace_time"], report.time)
     np.testing.assert_array_equal(data["workspace_margin"], report.margin)
     assert data["workspace_margin"].shape == (6, 3)
     arrays = eio.result_arrays(result, model, workspace=report)
     np.savez(tmp_path / "bad.npz", **{**arrays, "workspace_margin": report.margin[:, :2]})
     with pytest.raises(ValueError, match=r"workspace_margin: expected shape \(6, 3\)"):
-        eio.load_results(tmp_path / "bad.npz")
+        eio.load_arrays(tmp_path / "bad.npz")
 
 
 def test_head_csv_columns_and_world_velocity(tmp_path, small):
@@ -102,18 +103,18 @@ def test_load_results_rejects_bad_files(tmp_path, small):
     missing = {k: v for k, v in arrays.items() if k != "theta_dot"}
     np.savez(tmp_path / "missing.npz", **missing)
     with pytest.raises(ValueError, match=r"missing\.npz: theta_dot: required array missing"):
-        eio.load_results(tmp_path / "missing.npz")
+        eio.load_arrays(tmp_path / "missing.npz")
     np.savez(tmp_path / "shape.npz", **{**arrays, "wrenches": arrays["wrenches"][:, :2]})
     with pytest.raises(ValueError, match=r"wrenches: expected shape \(11, 3, 6\)"):
-        eio.load_results(tmp_path / "shape.npz")
+        eio.load_arrays(tmp_path / "shape.npz")
     np.savez(tmp_path / "version.npz", **{**arrays, "format_version": np.array(99)})
     with pytest.raises(ValueError, match=r"format_version: expected 1, got 99"):
-        eio.load_results(tmp_path / "version.npz")
+        eio.load_arrays(tmp_path / "version.npz")
     (tmp_path / "text.npz").write_text("time,x\n")
     with pytest.raises(ValueError, match=r"text\.npz: not an \.npz results file"):
-        eio.load_results(tmp_path / "text.npz")
+        eio.load_arrays(tmp_path / "text.npz")
     with pytest.raises(FileNotFoundError, match="results file not found"):
-        eio.load_results(tmp_path / "nothing.npz")
+        eio.load_arrays(tmp_path / "nothing.npz")
 
 
 # --- atomic writing ----------------------------------------------------------------------------
@@ -162,7 +163,7 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path, vacuum, monkey
     model, gait = vacuum
     full = eelsim.simulate(model, gait, 0.5, DT, record_every=3)
     calls = []
-    real = eio.simulate
+    real = checkpoints.simulate
 
     def interrupt_second_chunk(*args, **kwargs):
         calls.append(kwargs["start_step"])
@@ -170,11 +171,11 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path, vacuum, monkey
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(eio, "simulate", interrupt_second_chunk)
+    monkeypatch.setattr(checkpoints, "simulate", interrupt_second_chunk)
     ck = tmp_path / "ck.npz"
     with pytest.raises(KeyboardInterrupt):
         eio.simulate_in_chunks(model, gait, 0.5, DT, ck, chunk=0.2, record_every=3, fingerprint="a")
-    monkeypatch.setattr(eio, "simulate", real)
+    monkeypatch.setattr(checkpoints, "simulate", real)
     _, meta = eio.load_checkpoint(ck)
     assert meta["steps"] == 24  # 0.2 s rounded down to a multiple of record_every = 3 steps
     resumed = eio.simulate_in_chunks(model, gait, 0.5, DT, ck, chunk=0.2, record_every=3, fingerprint="a",
@@ -216,7 +217,7 @@ def test_save_figures_from_result_and_from_file(tmp_path, small):
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in paths)
     # from a results file: no geometry, so no margin figure unless the file has the margins
     eio.save_results(result, model, None, tmp_path / "b")
-    data = eio.load_results(tmp_path / "b" / "results.npz")
+    data = eio.load_arrays(tmp_path / "b" / "results.npz")
     assert "workspace_margin.png" not in {p.name for p in save_figures(data, tmp_path / "c", dpi=40)}
     data.pop("motor_torques")
     again = save_figures(data, tmp_path / "b", snapshots=0, dpi=40)
@@ -225,8 +226,8 @@ def test_save_figures_from_result_and_from_file(tmp_path, small):
 
 
 def test_motor_and_margin_figures_content(small):
-    from eelsim import plots
-    from eelsim.analysis import workspace_margin_series
+    from eelsim.analysis.metrics import workspace_margin_series
+    from eelsim.io import plots
 
     model, result = small
     d = eio.result_arrays(result, model)

@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from eelsim import kinematics as K
+from eelsim.core import rotations as K
+from eelsim.dynamics import kinematics as KIN
 
 # bounded angles: pitch away from the singularity φ = ±π/2 of Ω (det Ω = cos φ)
 angles = arrays(np.float64, 3, elements=st.floats(-1.2, 1.2, allow_nan=False))
@@ -95,7 +96,7 @@ def test_geometric_jacobian_matches_complex_step_of_poses(rng):
     th = rng.uniform(-0.8, 0.8, (5, 3))
     assert np.max(np.abs(bf.jacobians(d, th) - bf.jacobians_complex_step(d, th))) < 1e-13
     Rw, pw = bf.world_poses(d, th)
-    Rk, pk = K.body_poses(d, th)
+    Rk, pk = KIN.body_poses(d, th)
     assert np.max(np.abs(Rw - Rk)) < 1e-14 and np.max(np.abs(pw - pk)) < 1e-14
 
 
@@ -143,7 +144,7 @@ def test_twists_and_classical_accelerations_match_world_kinematics(rng):
         Rd, pd, Rdd, pdd = central(rot, h), central(pos, h), central2(rot, h), central2(pos, h)
         V = np.array([np.concatenate([R[k].T @ pd[k], bf.vee(R[k].T @ Rd[k])]) for k in range(n + 1)])
         A = np.array([np.concatenate([R[k].T @ pdd[k], R[k].T @ bf.vee(Rdd[k] @ R[k].T)]) for k in range(n + 1)])
-        kin = K.forward_kinematics(d, V[0], mot.theta(t), mot.theta(t, 1), mot.theta(t, 2))
+        kin = KIN.forward_kinematics(d, V[0], mot.theta(t), mot.theta(t, 1), mot.theta(t, 2))
         acc = [A[0]]  # an arbitrary (here: the prescribed) classical head acceleration
         for k in range(1, n + 1):
             acc.append(kin.T[k - 1] @ acc[-1] + kin.gamma[k - 1])
@@ -163,7 +164,7 @@ def test_screw_transform_maps_wrenches(rng):
     # the power V_kᵀ f_k equals V_{k−1}ᵀ (Tᵀ f_k) for the rigid motion; tolerance 1e-14
     d = rng.uniform(0.1, 0.3, 3)
     th = rng.uniform(-0.5, 0.5, (3, 3))
-    kin = K.forward_kinematics(d, rng.normal(size=6), th, np.zeros((3, 3)), np.zeros((3, 3)))
+    kin = KIN.forward_kinematics(d, rng.normal(size=6), th, np.zeros((3, 3)), np.zeros((3, 3)))
     Rw, pw = bf.world_poses(d, th)
     for k in range(1, 4):
         f = rng.normal(size=6)

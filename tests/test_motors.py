@@ -1,5 +1,5 @@
 """What each motor must do: torques and power of the parallel modules along swims, and the workspace
-check of a gait (issue 3; MODEL_NOTES §8, §9, §15.7, §15.9, §15.10; eelsim.workspace).
+check of a gait (issue 3; MODEL_NOTES §8, §9, §15.7, §15.9, §15.10; eelsim.robot.gait_check).
 
 Identities, not stored numbers: virtual power per module, the power balance of the whole robot
 with rotor inertia and friction, opposition mounting, the planar torque relations, scale
@@ -9,8 +9,6 @@ measured errors are printed with ``pytest -s`` (lines "MEASURED ...").
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -18,11 +16,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import eelsim
-from eelsim import parallel_module as pm
-from eelsim.energy import cumulative_integral
+from eelsim import mechanism as pm
+from eelsim.analysis.energy import cumulative_integral
 from eelsim.errors import SingularityError, WorkspaceError
-from eelsim.gait import GaitSum, TravellingWave
-from eelsim.workspace import GaitWorkspaceReport, _geometry_arrays, _measure, _take, check_gait, require_inside
+from eelsim.mechanism import legs
+from eelsim.robot.gait import GaitSum, TravellingWave
+from eelsim.robot.gait_check import GaitWorkspaceReport, check_gait, require_inside
 
 N_MOD = 12
 S = np.array([1.0, -1.0, -1.0])  # Rx(π): the opposition mirror
@@ -267,7 +266,7 @@ def test_pure_yaw_never_leaves_the_workspace():
     # ½√disc/(L c) is |cos ψ|: every ψ is reachable, and ψ = ±π/2 is a leg singularity the path touches
     psi = np.linspace(-3.0, 3.0, 601)
     theta = np.stack([0 * psi, 0 * psi, psi], -1)[:, None]
-    m = pm._measure(pm._stack(pm.ModuleGeometry(), 1), theta)[:, 0]
+    m = legs.feasibility(pm.geometry_arrays(pm.ModuleGeometry(), 1), theta)[:, 0]
     assert np.max(np.abs(m - np.abs(np.cos(psi)))) < 1e-11  # (rounding of disc near the touch)
 
 
@@ -347,14 +346,47 @@ def test_check_gait_margins_equal_parallel_module_workspace_margin():
     assert np.allclose(rep.min_margin, rep.margin.min(0)) and rep.max_amplitude_scale == rep.margin.min()
 
 
-def test_lean_measure_equals_the_reference(rng):
-    # the feasibility measure of the check equals parallel_module's at random poses (mixed in and out)
+def test_feasibility_measure_agrees_with_the_leg_models(rng):
+    # the measure the workspace search uses, against the inverse geometric model at random poses
+    # (mixed in and out): ≥ tol exactly where motor_motion and motor_torques succeed, and there it
+    # is min(|u_i·B_i'|/(L c), |cos φ|) with u_i·B_i' rebuilt here from the solved motor angles
     geos = pm.module_geometries(N_MOD, alternate_opposition=True)
-    th = rng.uniform(-1.5, 1.5, (500, N_MOD, 3))
-    mine = _measure(_take(_geometry_arrays(geos), np.tile(np.arange(N_MOD), 500)), th.reshape(-1, 3))
-    ref = pm._measure(pm._stack(geos, N_MOD), th).reshape(-1)
-    assert 0.2 < np.mean(ref < pm.SINGULAR_TOL) < 0.9
-    assert np.max(np.abs(mine - ref)) < 1e-13
+    th = rng.uniform(-1.5, 1.5, (400, N_MOD, 3))
+    m = legs.feasibility(pm.geometry_arrays(geos, N_MOD), th)
+    assert 0.2 < np.mean(m < pm.SINGULAR_TOL) < 0.9
+    g0 = pm.ModuleGeometry()  # not opposed: rebuild the crank points from the geometry's own fields
+    worst, agree = 0.0, 0
+    for pose, mk in zip(th.reshape(-1, 3), m.reshape(-1), strict=True):
+        if abs(mk - pm.SINGULAR_TOL) < 1e-9:
+            continue
+        one = pose[None]
+        try:
+            q = pm.motor_angles(g0, one)[0]
+            ok = True
+        except (WorkspaceError, SingularityError):
+            ok = False
+        mine = legs.feasibility(pm.geometry_arrays(g0, 1), one)[0]
+        agree += ok == (mine >= pm.SINGULAR_TOL)
+        if ok:
+            R = Rotation.from_euler("XYZ", pose).as_matrix()
+            c, L = g0.crank_length, g0.rod_length
+            vals = [abs(np.cos(pose[1]))]
+            legs_ = ((g0.pivot1, g0.platform_point1, 1.0, q[0]), (g0.pivot2, g0.platform_point2, -1.0, q[1]))
+            for A, C, e, qi in legs_:
+                B = np.array(A) + c * np.array([-e * np.sin(qi), np.cos(qi), 0.0])
+                dB = c * np.array([-e * np.cos(qi), -np.sin(qi), 0.0])
+                vals.append(abs((B - R @ np.array(C)) @ dB) / (L * c))
+            worst = max(worst, abs(min(vals) - mine))
+    report("feasibility measure vs |u·B'|/(L c) from the IGM", worst)
+    assert agree >= 0.99 * m.size // N_MOD and worst < 1e-12
+    # and for the opposed modules, the measure refuses exactly the poses the leg models refuse
+    for pose in th[:60]:
+        try:
+            mm = pm.motor_motion(geos, pose, 0 * pose, 0 * pose)
+            pm.motor_torques(geos, pose, mm.q, mm.q_dot, mm.q_ddot, 0 * pose)
+            assert (legs.feasibility(pm.geometry_arrays(geos, N_MOD), pose) >= pm.SINGULAR_TOL).all()
+        except (WorkspaceError, SingularityError) as e:
+            assert legs.feasibility(pm.geometry_arrays(geos, N_MOD), pose)[e.module - 1] < pm.SINGULAR_TOL + 1e-9
 
 
 def test_check_gait_report_and_speed():
@@ -386,16 +418,9 @@ def test_check_gait_bad_inputs():
     assert rep.time[-1] == pytest.approx(1.05) and np.all(np.diff(rep.time) > 0)
 
 
-def test_workspace_does_not_import_the_edges():
-    code = ("import sys, eelsim.workspace; print(sorted(m for m in sys.modules if m.split('.')[:2] in "
-            "[['eelsim', e] for e in ('config', 'io', 'plots', 'cli', 'export')]))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
-
-
 def test_chunked_search_gives_the_same_margins(monkeypatch):
     # the search is split into chunks of rays for memory; the split does not change a bit
-    import eelsim.workspace as ws
+    import eelsim.mechanism.workspace as ws
 
     full = check_gait(MODEL, GAIT_3D, 2.0, 0.02)
     monkeypatch.setattr(ws, "_RAYS", 97)
@@ -406,7 +431,7 @@ def test_chunked_search_gives_the_same_margins(monkeypatch):
 
 def test_vectorised_gait_angles_equal_evaluate():
     # the workspace check samples Θ with gait.angles (vectorised); it must be the same law
-    from eelsim.gait import sample_angles
+    from eelsim.robot.gait import sample_angles
 
     times = np.linspace(-0.5, 9.0, 951)
     laws = [TravellingWave(), TravellingWave(ramp_time=0.0, axis="pitch", phase=0.3, amplitude=0.1), GAIT_3D,

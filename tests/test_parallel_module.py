@@ -14,14 +14,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+from eelsim.core.rotations import omega_rpy_parent as _omega_parent
+from eelsim.core.rotations import omega_rpy_parent_dot as _omega_parent_dot
 from eelsim.errors import SingularityError, WorkspaceError
-from eelsim.parallel_module import (
+from eelsim.mechanism import (
     ModuleGeometry,
     MotorMotion,
-    _igm_closed_form,
-    _omega_parent,
-    _omega_parent_dot,
-    _stack,
+    geometry_arrays,
     inverse_jacobian,
     module_geometries,
     module_jacobian,
@@ -32,6 +31,7 @@ from eelsim.parallel_module import (
     motor_torques,
     workspace_margin,
 )
+from eelsim.mechanism.legs import _igm_closed_form
 
 L0 = 0.06
 R0 = L0 / np.sqrt(2.0)
@@ -146,7 +146,7 @@ def test_atan2_equals_corrected_closed_form_and_printed_root():
     g = ModuleGeometry()
     theta = inside(g, rng.uniform(-0.4, 0.4, (4000, 3)))
     q = motor_angles(g, theta)
-    qc = _igm_closed_form(_stack(g, len(theta)), theta)
+    qc = _igm_closed_form(geometry_arrays(g, len(theta)), theta)
     assert np.abs(q - qc).max() <= 1e-12  # measured 3.2e-15
     # (45) exactly as printed (with the corrected α), where α_i1 is not tiny
     a1, a2, a3 = alphas(theta)
@@ -408,7 +408,7 @@ def test_general_geometry_basics():
     err = np.abs(np.linalg.norm(crank_points(g, q[:, :2]) - platform_points(g, theta), axis=-1) / g.rod_length - 1)
     assert err.max() <= 1e-14
     # the default-proportion closed form does not apply to it
-    assert np.nanmax(np.abs(_igm_closed_form(_stack(g, len(theta)), theta) - q)) > 1e-3
+    assert np.nanmax(np.abs(_igm_closed_form(geometry_arrays(g, len(theta)), theta) - q)) > 1e-3
 
 
 @pytest.mark.parametrize(

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import eelsim
-from eelsim import parallel_module as pm
-from eelsim.energy import body_accelerations, energy_budget, total_impulse
-from eelsim.gait import FunctionGait, GaitSum, SampledGait, TravellingWave, quintic_ramp
+from eelsim import mechanism as pm
+from eelsim.analysis.energy import body_accelerations, energy_budget, total_impulse
+from eelsim.robot.gait import FunctionGait, GaitSum, SampledGait, TravellingWave, quintic_ramp
 
 N = 12
 Z = np.zeros((N, 3))
@@ -187,11 +187,13 @@ def test_energy_budget_still_works_on_the_matching_model(swim6):
 # --- shared read-only arrays --------------------------------------------------------------------
 
 def test_cached_module_geometry_arrays_are_read_only():
-    g = pm._stack(pm.ModuleGeometry(), 3)
-    assert g is pm._stack(pm.ModuleGeometry(), 3)  # the lru_cache shares it between calls
-    for name, arr in vars(g).items():
-        assert not arr.flags.writeable, name
+    from eelsim.mechanism import geometry, legs
+
+    g = pm.geometry_arrays(pm.ModuleGeometry(), 3)
+    assert g is pm.geometry_arrays(pm.ModuleGeometry(), 3)  # the lru_cache shares it between calls
+    for name in g.__dataclass_fields__:
+        assert not getattr(g, name).flags.writeable, name
     with pytest.raises(ValueError, match="read-only"):
         g.L[0] = 1.0
-    for const in (pm._E, pm._S, pm._SWAP):
+    for const in (geometry.LEG_SIGNS, legs._S, legs._SWAP):
         assert not const.flags.writeable

@@ -12,7 +12,7 @@ import pytest
 
 import eelsim
 from eelsim import GaitSum, TravellingWave, simulate
-from eelsim.simulate import quat_to_matrix
+from eelsim.core.rotations import quat_to_matrix
 
 pytestmark = pytest.mark.regression
 

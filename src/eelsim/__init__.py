@@ -2,38 +2,52 @@
 
 Implements Gallot, Ibrahim & Khalil, "Dynamic Modeling and simulation of a 3-D Hybrid structure
 Eel-Like Robot": a free-floating head followed by parallel modules in series, solved by an O(n)
-recursive Newton–Euler algorithm with a free base and a Morison strip model of the fluid.
+recursive Newton–Euler algorithm with a free base and a Morison strip model of the fluid
+(docs/model.md).
+
+Layers, lowest first; a module imports only from its own layer and those below
+(tests/test_architecture.py checks it):
+
+0. ``errors``, ``core``        spatial algebra, rotations, input checks
+1. ``mechanism``, ``fluid``    the parallel modules' legs; the fluid models
+2. ``robot``                   bodies, the model, the paper's preset, gaits, the gait's workspace check
+3. ``dynamics``                the reference kinematics and three passes
+4. ``sim``                     the head state, run options, results, the reference integrators
+5. ``fast``                    the compiled copy of 3 and 4
+6. ``api``                     one name per algorithm, with the backend switch
+7. ``analysis``                energy books, swim metrics, studies
+8. ``io``                      files: results, checkpoints, configs, figures
+9. ``export``, ``cli``         Pinocchio and MuJoCo models, the command line
 """
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
-from .dynamics import InverseDynamicsResult, inverse_dynamics
-from .energy import energy_budget
-from .errors import ConfigError, EelsimError, SimulationDivergedError, SingularityError, WorkspaceError
-from .fluid import FLUID_MODELS, Kirchhoff, Lighthill, Morison
-from .gait import FunctionGait, GaitSum, JointMotion, SampledGait, TravellingWave
-from .model import EelModel, build_model, paper_model
-from .simulate import SimulationResult, simulate
-from .workspace import check_gait
-
-
-def simulate_batch(models, gaits, duration=20.0, dt=5e-3, **options):
-    """Many swims at once on the compiled fast path, on all cores: see :func:`eelsim.fast.simulate_batch`."""
-    from .fast import simulate_batch as _batch  # imported lazily: compiling is only paid when used
-
-    return _batch(models, gaits, duration, dt, **options)
-
-
-try:
-    __version__ = version("eelsim")
-except PackageNotFoundError:  # running from a source tree
-    __version__ = "0.0.0+unknown"
+from .analysis.energy import energy_budget
+from .analysis.metrics import swim_summary
+from .api import head_acceleration, inverse_dynamics, simulate, simulate_batch
+from .dynamics.results import InverseDynamicsResult
+from .errors import (
+    ConfigError,
+    EelsimError,
+    EelsimWarning,
+    SimulationDivergedError,
+    SingularityError,
+    WorkspaceError,
+)
+from .fluid import FLUID_MODELS, FluidModel, FluidTerms, Kirchhoff, Lighthill, Morison
+from .mechanism import ModuleGeometry, module_geometries
+from .robot.gait import FunctionGait, GaitSum, JointMotion, SampledGait, TravellingWave
+from .robot.gait_check import check_gait
+from .robot.model import EelModel, build_model
+from .robot.paper import paper_model
+from .sim.results import SimulationResult
+from .version import __version__
 
 __all__ = [
-    "__version__", "build_model", "check_gait", "ConfigError", "EelModel", "EelsimError", "energy_budget",
-    "FLUID_MODELS", "FunctionGait", "GaitSum", "inverse_dynamics", "InverseDynamicsResult", "JointMotion",
-    "Kirchhoff", "Lighthill", "Morison", "paper_model", "SampledGait", "simulate", "simulate_batch",
-    "SimulationDivergedError", "SimulationResult", "SingularityError", "TravellingWave", "WorkspaceError",
+    "__version__", "build_model", "check_gait", "ConfigError", "EelModel", "EelsimError", "EelsimWarning",
+    "energy_budget", "FLUID_MODELS", "FluidModel", "FluidTerms", "FunctionGait", "GaitSum", "head_acceleration",
+    "inverse_dynamics", "InverseDynamicsResult", "JointMotion", "Kirchhoff", "Lighthill", "ModuleGeometry",
+    "module_geometries", "Morison", "paper_model", "SampledGait", "simulate", "simulate_batch",
+    "SimulationDivergedError", "SimulationResult", "SingularityError", "swim_summary", "TravellingWave",
+    "WorkspaceError",
 ]

@@ -4,7 +4,7 @@ Every failure reaches the user as one line on stderr, ``eelsim: error: …``, an
 2 for a usage or config error, 1 for a runtime failure (simulation, files, a gait that leaves the
 workspace), 130 when interrupted. ``--debug`` shows the traceback instead.
 
-``check-gait`` prints the workspace check of a gait (:func:`eelsim.workspace.check_gait`) and exits
+``check-gait`` prints the workspace check of a gait (:func:`eelsim.check_gait`) and exits
 0 when every module stays inside, 1 when one leaves. ``simulate`` runs the same check first and
 refuses such a gait before simulating or writing anything (``--no-check`` skips it).
 """
@@ -19,8 +19,8 @@ import sys
 import time
 from pathlib import Path
 
-from . import __version__
 from .errors import ConfigError, EelsimError
+from .version import __version__
 
 __all__ = ["main", "build_parser"]
 
@@ -118,7 +118,7 @@ def _workspace_check(model, gait, duration: float, step: float = CHECK_STEP):
     """The gait's workspace report over [0, duration], or None when the model has no legs."""
     if not model.modules:
         return None
-    from .workspace import check_gait
+    from .robot.gait_check import check_gait
 
     start = time.perf_counter()
     report = check_gait(model, gait, duration, dt=min(step, duration))
@@ -146,7 +146,7 @@ def _refuse(report, cfg):
 
 
 def _check(args) -> int:
-    from . import config as C
+    from .io import config as C
 
     for name, v in (("--duration", args.duration), ("--step", args.step)):
         if v is not None and not 0 < v < float("inf"):
@@ -164,7 +164,7 @@ def _check(args) -> int:
 
 
 def _simulate(args) -> int:
-    from . import config as C
+    from .io import config as C
 
     overrides: dict = {"simulation": {}, "output": {}}
     if args.duration is not None:
@@ -181,9 +181,10 @@ def _simulate(args) -> int:
     if report is not None and not report.ok:
         raise _refuse(report, cfg)  # before anything is simulated or written
     out = Path(cfg["output"]["dir"])
-    from .analysis import format_summary, swim_summary
-    from .io import progress_bar, save_results, simulate_in_chunks
-    from .simulate import simulate
+    from .analysis.metrics import format_summary, swim_summary
+    from .api import simulate
+    from .io import save_results, simulate_in_chunks
+    from .sim.progress import progress_bar
 
     start = time.perf_counter()
     every = cfg["output"]["checkpoint_every"]
@@ -212,7 +213,7 @@ def _simulate(args) -> int:
         summary.update(workspace_max_amplitude_scale=report.max_amplitude_scale, workspace_min_margin=report.min_margin)
     files = save_results(result, model, cfg, out, summary=summary, workspace=report)
     if cfg["output"]["figures"]:
-        from .plots import save_figures
+        from .io.plots import save_figures
 
         files.update({p.name: p for p in save_figures(result, out, model=model, workspace=report,
                                                       snapshots=cfg["output"]["snapshots"], dpi=cfg["output"]["dpi"])})
@@ -227,7 +228,7 @@ def _simulate(args) -> int:
 
 def _plot(args) -> int:
     from .io import load_results
-    from .plots import save_figures
+    from .io.plots import save_figures
 
     if args.snapshots < 0:
         raise _UsageError(f"--snapshots: expected an integer ≥ 0, got {args.snapshots}")
@@ -241,7 +242,7 @@ def _plot(args) -> int:
 
 
 def _config(args) -> int:
-    from . import config as C
+    from .io import config as C
 
     if args.config is None:
         text = C.preset_text("paper")
@@ -253,8 +254,9 @@ def _config(args) -> int:
 
 
 def _compare_fluids(args) -> int:
-    from . import FLUID_MODELS
-    from .studies import compare_fluids, write_comparison
+    from .analysis.studies import compare_fluids
+    from .fluid import FLUID_MODELS
+    from .io.comparison import write_comparison
 
     bad = [m for m in args.models if m not in FLUID_MODELS]
     if bad:
@@ -269,8 +271,8 @@ def _compare_fluids(args) -> int:
 
 
 def _export(args) -> int:
-    from . import config as C
     from .export import write_mjcf
+    from .io import config as C
 
     cfg = C.load_config(args.config)
     path = write_mjcf(C.model_from_config(cfg), args.mjcf, fluid=args.mujoco_fluid,

@@ -12,6 +12,7 @@ __all__ = [
     "WorkspaceError",
     "SingularityError",
     "SimulationDivergedError",
+    "EelsimWarning",
 ]
 
 
@@ -59,3 +60,7 @@ class SimulationDivergedError(EelsimError, RuntimeError):
         self.time = time
         self.quantity = quantity
         self.value = value
+
+
+class EelsimWarning(UserWarning):
+    """A warning issued by eelsim (e.g. a computation falling back to the slower reference path)."""

@@ -15,7 +15,7 @@ Convention boundaries, crossed only here:
 - MuJoCo's free-joint position is [p; quaternion (w, x, y, z)], scalar-FIRST, and its velocity is
   [v in the world frame; ω in the body frame]. MJCF writes quaternions scalar-first too.
 
-References: paper eq. (1), (2), (18); MODEL_NOTES §3, §10, §15 check 5a.
+References: paper eq. (1), (2), (18); docs/model.md §3, §10, §15 check 5.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ WATER_VISCOSITY = 0.0009  # [Pa·s] water near 25 °C, for MuJoCo's fluid model 
 
 
 def _check_model(model):
-    from .model import EelModel  # a core import is fine from an edge
+    from .robot.model import EelModel  # a core import is fine from an edge
 
     if not isinstance(model, EelModel):
         raise TypeError(f"model: expected an eelsim.EelModel (e.g. eelsim.paper_model()), got {type(model).__name__}")
@@ -255,10 +255,6 @@ def write_mjcf(model, path, **options):
     The text goes to a temporary file in the same directory, then ``os.replace`` renames it, so a
     reader never sees a half-written file (the directory is created if missing).
     """
-    from pathlib import Path
+    from .io.atomic import write_bytes
 
-    from .io import write_atomic
-
-    text = to_mjcf(model, **options).encode()
-    path = Path(path)
-    return write_atomic(path.parent, {path.name: lambda fh: fh.write(text)})[path.name]
+    return write_bytes(path, to_mjcf(model, **options).encode())

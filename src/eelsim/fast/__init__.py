@@ -1,47 +1,44 @@
-"""Fast path: numba-compiled three passes, strip fluid models, motor terms and RK4 loop over plain arrays.
+"""Layer 5, the fast path: numba-compiled three passes, strip-fluid terms, motor terms and RK4 loop.
 
-The readable reference (:mod:`eelsim.dynamics`, :mod:`eelsim.simulate`) stays the definition;
-this subpackage computes the same numbers (agreement ≈1e-14 relative, tested to 1e-12): the
-head acceleration about 300 times faster, a swim about 200 times (benchmarks/run.py).
-:func:`eelsim.simulate` uses it by default (``backend="auto"``) when numba is
-importable and the model's fluid is None or a strip model (Morison, Kirchhoff, Lighthill);
-call the functions below directly for single evaluations:
+The reference (:mod:`eelsim.dynamics`, :mod:`eelsim.sim`) stays the definition; this subpackage
+computes the same numbers (agreement ≈1e-14 relative, tested to 1e-12) with the same signatures:
 
 * :func:`head_acceleration` (model, head_twist, theta, theta_dot, theta_ddot) → (6,)
 * :func:`inverse_dynamics` → the same :class:`~eelsim.InverseDynamicsResult` as the reference
+* :func:`simulate` → the same :class:`~eelsim.SimulationResult` (RK4)
 * :func:`simulate_batch` (models, gaits, duration, dt) → many swims at once on all cores
 
+:func:`eelsim.inverse_dynamics`, :func:`eelsim.head_acceleration` and :func:`eelsim.simulate` use
+it by default (``backend="auto"``) whenever the model's fluid has a compiled form.
+
 Compilation. Kernels compile on first use (a few seconds per entry point) and are cached on disk
-by numba (``cache=True``): in ``__pycache__`` next to these files, or, where that is not writable,
-in numba's per-user cache directory; set ``NUMBA_CACHE_DIR`` to choose the place. A later process
-loads the cache in milliseconds. :func:`warmup` compiles every entry point ahead of time.
-Developers: numba checks only the source file of the function it loads, so after editing
-``kernels.py`` or ``motors.py`` delete ``src/eelsim/fast/__pycache__`` (the loop in ``loop.py``
-has the kernels compiled into it).
+(:mod:`eelsim.fast.cache`): in ``__pycache__`` next to these files, or, where that is not
+writable, in numba's per-user cache directory; ``NUMBA_CACHE_DIR`` chooses the place. The cache
+is keyed on a hash of every source compiled into the kernels, so an edit recompiles. A later
+process loads it in milliseconds. :func:`warmup` compiles every entry point ahead of time.
 """
 
 from __future__ import annotations
 
-from .api import head_acceleration, inverse_dynamics, simulate_rk4
 from .batch import BatchResult, simulate_batch
-from .pack import fluid_supported, gait_supported, unsupported_reason
+from .entry import head_acceleration, inverse_dynamics, simulate
+from .layout import gait_supported, unsupported_reason
 
-__all__ = ["head_acceleration", "inverse_dynamics", "simulate_batch", "BatchResult", "unsupported_reason", "warmup",
-           "simulate_rk4", "gait_supported", "fluid_supported"]
+__all__ = ["head_acceleration", "inverse_dynamics", "simulate", "simulate_batch", "BatchResult",
+           "unsupported_reason", "gait_supported", "warmup"]
 
 
 def warmup() -> None:
     """Compile (or load from the disk cache) every entry point, on a small model."""
     import numpy as np
 
-    from ..gait import FunctionGait, TravellingWave
-    from ..model import paper_model
-    from ..simulate import simulate
+    from ..robot.gait import FunctionGait, TravellingWave
+    from ..robot.paper import paper_model
 
     m = paper_model(2)
     z = np.zeros((2, 3))
     head_acceleration(m, np.zeros(6), z, z, z)
     inverse_dynamics(m, np.zeros(6), z, z, z)
-    simulate(m, TravellingWave(), 0.3, 1e-3, backend="fast")  # enough samples to use the second thread
-    simulate(m, FunctionGait(lambda t: (z, z, z)), 0.02, 0.01, backend="fast")
+    simulate(m, TravellingWave(), 0.3, 1e-3)  # enough samples to use the second thread
+    simulate(m, FunctionGait(lambda t: (z, z, z)), 0.02, 0.01)
     simulate_batch(m, [TravellingWave()] * 2, 0.02, 0.01)

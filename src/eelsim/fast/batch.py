@@ -14,24 +14,28 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import get_num_threads, njit, prange, set_num_threads
 
+from ..core.rotations import quat_to_matrix
 from ..errors import SimulationDivergedError
-from ..simulate import _check_state, _validate, quat_to_matrix
+from ..sim.options import initial_state, plan_run
+from ..sim.state import check_state
 from . import loop as _loop
-from .api import _raise_motor_failure, _result, _waves
-from .pack import gait_supported, packed, unsupported_reason
+from .cache import JIT
+from .entry import explain_motor_failures, to_result
+from .layout import gait_supported, pack_gait, packed, unsupported_reason
 
 __all__ = ["BatchResult", "simulate_batch"]
 
 
-@njit(cache=True, parallel=True, fastmath=False, error_model="numpy")
+@njit(**dict(JIT, parallel=True, nogil=False))
 def _run_batch(bufs, hdrs, waves, nwaves, amps, Y, t0, dt, nsteps, rec_step, level, out, status, fail):
     """_loop.run for every member b of the batch, in parallel over b; status/fail (B,) as run's."""
-    (o_t, o_y, o_acc, o_th, o_thd, o_thdd, o_f, o_fe, o_V, o_pos, o_rot, o_q, o_qd, o_qdd, o_G, o_code) = out
     for b in prange(Y.shape[0]):
         ptr = np.zeros(1, dtype=np.int64)
         fl = np.zeros(1, dtype=np.int64)
-        ob = (o_t[b], o_y[b], o_acc[b], o_th[b], o_thd[b], o_thdd[b], o_f[b], o_fe[b], o_V[b], o_pos[b], o_rot[b],
-              o_q[b], o_qd[b], o_qdd[b], o_G[b], o_code[b])
+        ob = _loop.Records(out.time[b], out.state[b], out.head_acceleration[b], out.theta[b], out.theta_dot[b],
+                           out.theta_ddot[b], out.wrenches[b], out.fluid_wrenches[b], out.body_twists[b],
+                           out.body_positions[b], out.body_rotations[b], out.motor_angles[b], out.motor_rates[b],
+                           out.motor_accelerations[b], out.motor_torques[b], out.motor_status[b])
         w = nwaves[b]
         status[b] = _loop.run(bufs[b], hdrs[b], waves[b, :w], amps[b, :w], Y[b], t0, dt, 0, nsteps + 1, nsteps,
                               rec_step, ptr, level, ob, fl)
@@ -122,10 +126,8 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         raise ValueError(f"errors: expected 'raise' or 'nan', got {errors!r}")
     if full and errors == "nan":
         raise ValueError("errors: 'nan' is for compact results; use full=False or errors='raise'")
-    y0 = _validate(duration, dt, "rk4", record_every, None, t0)
-    nsteps = int(round(duration / dt))
-    if abs(nsteps * dt - duration) > 1e-9 * max(1.0, duration):
-        raise ValueError(f"dt: duration {duration} s is not a whole number of steps of {dt} s")
+    plan = plan_run(duration, dt, record_every=record_every, t0=t0)
+    nsteps, y0 = plan.nsteps, plan.y0
     n = mlist[0].n_modules
     for b, (m, g) in enumerate(zip(mlist, glist, strict=True)):
         if m.n_modules != n:
@@ -136,20 +138,20 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         if not gait_supported(g):
             raise ValueError(f"gaits[{b}]: simulate_batch compiles TravellingWave and GaitSum of them, got "
                              f"{type(g).__name__}; run eelsim.simulate for each member instead")
-    Y = _initial_states(states, B, duration, dt, record_every, t0, y0)
+    Y = _initial_states(states, B, y0)
     pks = [packed(m) for m in mlist]
     L = max(p.buf.size for p in pks)
     bufs = np.zeros((B, L))
     for b, p in enumerate(pks):
         bufs[b, :p.buf.size] = p.buf
     hdrs = np.ascontiguousarray([p.hdr for p in pks])
-    wa = [_waves(m, g) for m, g in zip(mlist, glist, strict=True)]
+    wa = [pack_gait(g, m) for m, g in zip(mlist, glist, strict=True)]
     W = max(w[0].shape[0] for w in wa)
     waves, amps = np.zeros((B, W, wa[0][0].shape[1])), np.zeros((B, W, n + 1))
     nwaves = np.array([w[0].shape[0] for w in wa], dtype=np.int64)
     for b, (w, a) in enumerate(wa):
         waves[b, :len(w)], amps[b, :len(w)] = w, a
-    rec = np.array(sorted(set(range(0, nsteps + 1, record_every)) | {nsteps}), dtype=np.int64)
+    rec = plan.records
     legs = any(p.has_legs for p in pks)
     out = _loop.allocate(n, len(rec), bool(full), legs and bool(full), batch=(B,))
     status, fail = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
@@ -166,7 +168,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         b = int(np.flatnonzero(failed)[0])
         t = t0 + int(fail[b]) * dt
         try:
-            _check_state(t, Y[b])
+            check_state(t, Y[b])
         except SimulationDivergedError as exc:
             raise SimulationDivergedError(f"member {b}: {exc}", time=exc.time, quantity=exc.quantity,
                                           value=exc.value) from None
@@ -175,14 +177,15 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     if full:
         results = []
         for b in range(B):
-            ob = tuple(a[b] for a in out)
+            ob = _loop.Records(*(a[b] for a in out))
             if pks[b].has_legs:
-                _raise_motor_failure(mlist[b], ob, len(rec))
-            res = _result(mlist[b], pks[b], ob, dt, "compiled")
-            res.info.update(info)
+                explain_motor_failures(mlist[b], ob, len(rec))
+            res = to_result(ob, pks[b].has_legs)
+            res.info.update(info, gait="compiled", record_every=plan.record_every,
+                            model_fingerprint=mlist[b].fingerprint)
             results.append(res)
         return results
-    t_rec, Yr, acc = out[0][0], out[1], out[2]
+    t_rec, Yr, acc = out.time[0], out.state, out.head_acceleration
     for b in np.flatnonzero(failed):  # samples at and after the failing step are undefined
         k = int(np.searchsorted(rec, fail[b]))
         Yr[b, k:] = math.nan
@@ -191,7 +194,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
                        head_acceleration=acc, failed=failed, info=info)
 
 
-def _initial_states(initial_states, B, duration, dt, record_every, t0, y0):
+def _initial_states(initial_states, B, y0):
     if initial_states is None:
         return np.tile(y0, (B, 1))
     arr = initial_states
@@ -199,4 +202,4 @@ def _initial_states(initial_states, B, duration, dt, record_every, t0, y0):
         arr = np.tile(arr, (B, 1))
     if arr.shape != (B, 13):
         raise ValueError(f"initial_states: expected shape (13,) or ({B}, 13), got {arr.shape}")
-    return np.ascontiguousarray([_validate(duration, dt, "rk4", record_every, row, t0) for row in arr])
+    return np.ascontiguousarray([initial_state(row) for row in arr])

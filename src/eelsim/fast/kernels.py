@@ -1,10 +1,11 @@
-"""Compiled three-pass inverse dynamics and Morison fluid wrenches over plain arrays.
+"""Compiled three-pass inverse dynamics and strip-fluid wrenches over plain arrays.
 
-The same algorithm as :mod:`eelsim.dynamics` (paper section IV.B, MODEL_NOTES §5–§7, §11), written
-as loops over one body at a time so numba compiles it to straight-line code: no 6×6 screw matrices
-are formed (^kT_{k−1} is applied through ^kR_{k−1} and d_k), the composite inertia transform (23)
-uses its block structure, and J^c_0 is solved by Cholesky. The model comes as ``(buf, hdr)`` from
-:func:`eelsim.fast.pack.pack_model`; the scratch arrays from :func:`work_arrays`.
+The same algorithm as :mod:`eelsim.dynamics.passes` (paper section IV.B, docs/model.md §5–§7, §11),
+written as loops over one body at a time so numba compiles it to straight-line code: no 6×6 screw
+matrices are formed (^kT_{k−1} is applied through ^kR_{k−1} and d_k), the composite inertia
+transform (23) uses its block structure, and J^c_0 is solved by Cholesky. The model comes as
+``(buf, hdr)`` from :func:`eelsim.fast.layout.pack_model`; the work arrays are named views
+(:data:`Work`) of one flat buffer whose layout the header gives.
 
 ``fastmath`` stays off: the reference and this path agree to rounding (about 1e-15 relative).
 """
@@ -12,138 +13,60 @@ uses its block structure, and J^c_0 is solved by Cholesky. The model comes as ``
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
-from .pack import (
+from .cache import INLINE, JIT
+from .fluid import fluid_full, fluid_velocity
+from .layout import (
     H_D,
-    H_FLUID,
     H_I,
-    H_JA,
     H_JT,
-    H_LEG,
     H_LEGS,
-    H_M1,
-    H_M2,
     H_MS,
     H_N,
-    H_NODE_START,
-    H_NODES,
-    LEG_WIDTH,
-    NODE_WIDTH,
+    H_REACTIVE,
+    H_WORK,
+    H_WORK_SIZE,
+    WORK_FIELDS,
 )
+from .motors import motor_terms
+from .rotations import rpy_matrix
 
-__all__ = ["work_arrays", "passes", "joint_stage", "velocity_stage", "fluid_velocity", "fluid_full", "check_inputs",
-           "head_acceleration_kernel", "inverse_dynamics_kernel"]
+__all__ = ["Work", "work_views", "passes", "joint_stage", "joint_terms", "velocity_stage", "check_inputs",
+           "head_acceleration_entry", "inverse_dynamics_entry"]
 
-_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
-_INLINE = dict(_JIT, inline="always")  # numba-level inlining: calls between compiled functions are not free
-
-
-@njit(**_JIT)
-def work_arrays(n):
-    """Scratch of one evaluation: R (n,3,3), V, γ, w, ẇ, β^c, f'_e, J^c, V̇, f, L (Cholesky 6×6)."""
-    nb = n + 1
-    return (np.zeros((n, 3, 3)), np.zeros((nb, 6)), np.zeros((n, 6)), np.zeros((n, 3)), np.zeros((n, 3)),
-            np.zeros((nb, 6)), np.zeros((nb, 6)), np.zeros((nb, 6, 6)), np.zeros((nb, 6)), np.zeros((n, 6)),
-            np.zeros((6, 6)))
+Work = namedtuple("Work", WORK_FIELDS)
+"""The work arrays of one evaluation, by name: the fields of InverseDynamicsResult, then β^c, J^c, L."""
 
 
-@njit(**_JIT)
-def fluid_velocity(buf, hdr, V, fe):
-    """f'_ek = f_dragk + β_amk (37) of every body into fe (n+1, 6) (MODEL_NOTES §11.2–§11.3).
-
-    Reads ``buf`` by flat offsets: array views cost a reference count each in compiled code.
-    """
-    on, om1, om2 = hdr[H_NODES], hdr[H_M1], hdr[H_M2]
-    for k in range(hdr[H_N] + 1):
-        vx, vy, vz, wx, wy, wz = V[k, 0], V[k, 1], V[k, 2], V[k, 3], V[k, 4], V[k, 5]
-        # drag (31)–(32) integrated by Gauss–Legendre, eq. (35); nodes [s, weight, C_ld1..3 r, C_ad1 r⁴]
-        d0 = d1 = d2 = d3 = d4 = d5 = 0.0
-        avt = abs(vx) * vx
-        awt = abs(wx) * wx
-        for i in range(hdr[H_NODE_START + k], hdr[H_NODE_START + k + 1]):
-            p = on + NODE_WIDTH * i
-            s, q = buf[p], buf[p + 1]
-            vn2 = vy + s * wz
-            vn3 = vz - s * wy
-            vn = math.sqrt(vn2 * vn2 + vn3 * vn3)
-            f2 = buf[p + 3] * vn * vn2
-            f3 = buf[p + 4] * vn * vn3
-            d0 += q * (buf[p + 2] * avt)
-            d1 += q * f2
-            d2 += q * f3
-            d3 += q * (buf[p + 5] * awt)
-            qs = q * s
-            d4 += qs * f3
-            d5 += qs * f2
-        # β_am = [m_1 (ω×(ω×e1)); e1 × (m_2 (ω×(ω×e1)))]
-        c0, c1, c2 = -(wy * wy + wz * wz), wx * wy, wx * wz
-        o1, o2 = om1 + 3 * k, om2 + 3 * k
-        fe[k, 0] = buf[o1] * c0 + d0
-        fe[k, 1] = buf[o1 + 1] * c1 + d1
-        fe[k, 2] = buf[o1 + 2] * c2 + d2
-        fe[k, 3] = 0.0 + d3
-        fe[k, 4] = -(buf[o2 + 2] * c2) + -d4
-        fe[k, 5] = buf[o2 + 1] * c1 + d5
-        if hdr[H_FLUID] >= 2:  # Kirchhoff (and Lighthill): replace β_am by the Kirchhoff velocity term
-            _kirchhoff_into(buf, hdr, k, V, fe)
-    if hdr[H_FLUID] == 3:
-        _tail_into(buf, hdr, V, fe)
+@njit(**INLINE)
+def _m2(w, o, a, b):
+    return w[o:o + a * b].reshape((a, b))
 
 
-@njit(**_INLINE)
-def _kirchhoff_into(buf, hdr, k, V, fe):
-    """fe[k] += β_K − β_am with β_K = V ×* (J^a V) − J^a [ω × v; 0] (fluid.kirchhoff_bias)."""
-    oa = hdr[H_JA] + 36 * k
-    vx, vy, vz, wx, wy, wz = V[k, 0], V[k, 1], V[k, 2], V[k, 3], V[k, 4], V[k, 5]
-    h = np.empty(6)
-    for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            acc += buf[oa + 6 * i + j] * V[k, j]
-        h[i] = acc
-    cx, cy, cz = wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx  # ω × v
-    bK = np.empty(6)
-    bK[0] = wy * h[2] - wz * h[1]
-    bK[1] = wz * h[0] - wx * h[2]
-    bK[2] = wx * h[1] - wy * h[0]
-    bK[3] = (vy * h[2] - vz * h[1]) + (wy * h[5] - wz * h[4])
-    bK[4] = (vz * h[0] - vx * h[2]) + (wz * h[3] - wx * h[5])
-    bK[5] = (vx * h[1] - vy * h[0]) + (wx * h[4] - wy * h[3])
-    for i in range(6):
-        bK[i] -= buf[oa + 6 * i] * cx + buf[oa + 6 * i + 1] * cy + buf[oa + 6 * i + 2] * cz
-    # the Morison term β_am written above by fluid_velocity is taken out again
-    om1, om2 = hdr[H_M1] + 3 * k, hdr[H_M2] + 3 * k
-    c0, c1, c2 = -(wy * wy + wz * wz), wx * wy, wx * wz
-    fe[k, 0] += bK[0] - buf[om1] * c0
-    fe[k, 1] += bK[1] - buf[om1 + 1] * c1
-    fe[k, 2] += bK[2] - buf[om1 + 2] * c2
-    fe[k, 3] += bK[3]
-    fe[k, 4] += bK[4] + buf[om2 + 2] * c2
-    fe[k, 5] += bK[5] - buf[om2 + 1] * c1
+@njit(**INLINE)
+def _m3(w, o, a, b, c):
+    return w[o:o + a * b * c].reshape((a, b, c))
 
 
-@njit(**_INLINE)
-def _tail_into(buf, hdr, V, fe):
-    """fe[n] += Lighthill's tail wrench at O_n (fluid.tail_wrench)."""
+@njit(**JIT)
+def work_views(w, hdr):
+    """The :data:`Work` views of the flat work buffer ``w`` (hdr[H_WORK_SIZE] float64), in the order
+    of WORK_FIELDS (tests check each shape against the result layout)."""
     n = hdr[H_N]
-    ot = hdr[H_LEG] + (n * LEG_WIDTH if hdr[H_LEGS] != 0 else 0)
-    ell = buf[ot + 3]
-    vx, vy, vz, wy, wz = V[n, 0], V[n, 1], V[n, 2], V[n, 4], V[n, 5]
-    tx, ty, tz = vx, vy + ell * wz, vz - ell * wy  # V_T = v + ω × ℓ e1
-    px, py, pz = buf[ot] * tx, buf[ot + 1] * ty, buf[ot + 2] * tz
-    fx, fy, fz = -tx * px, -tx * py, -tx * pz
-    fx += 0.5 * (tx * px + ty * py + tz * pz)
-    fe[n, 0] += fx
-    fe[n, 1] += fy
-    fe[n, 2] += fz
-    fe[n, 4] += -ell * fz
-    fe[n, 5] += ell * fy
+    b = n + 1
+    o = hdr[H_WORK:H_WORK_SIZE]
+    return Work(_m2(w, o[0], b, 6), _m2(w, o[1], n, 6), _m2(w, o[2], b, 6), _m2(w, o[3], b, 6), _m2(w, o[4], b, 6),
+                _m2(w, o[5], n, 3), _m3(w, o[6], n, 3, 3), _m3(w, o[7], n, 6, 6), _m2(w, o[8], n, 3),
+                _m2(w, o[9], n, 6), _m2(w, o[10], n, 3), _m2(w, o[11], n, 3), _m2(w, o[12], n, 3),
+                _m2(w, o[13], n, 3), _m2(w, o[14], n, 3), _m2(w, o[15], n, 3), _m2(w, o[16], b, 6),
+                _m3(w, o[17], b, 6, 6), _m2(w, o[18], 6, 6))
 
 
-@njit(**_INLINE)
+@njit(**INLINE)
 def _sandwich(r, x):
     """R^T X R for 3×3 R and X given as row-major 9-tuples; returns a row-major 9-tuple."""
     t0 = x[0] * r[0] + x[1] * r[3] + x[2] * r[6]
@@ -160,14 +83,14 @@ def _sandwich(r, x):
             r[2] * t0 + r[5] * t3 + r[8] * t6, r[2] * t1 + r[5] * t4 + r[8] * t7, r[2] * t2 + r[5] * t5 + r[8] * t8)
 
 
-@njit(**_INLINE)
+@njit(**INLINE)
 def _block(J, k, i0, j0):
     """J[k, i0:i0+3, j0:j0+3] as a row-major 9-tuple."""
     return (J[k, i0, j0], J[k, i0, j0 + 1], J[k, i0, j0 + 2], J[k, i0 + 1, j0], J[k, i0 + 1, j0 + 1],
             J[k, i0 + 1, j0 + 2], J[k, i0 + 2, j0], J[k, i0 + 2, j0 + 1], J[k, i0 + 2, j0 + 2])
 
 
-@njit(**_INLINE)
+@njit(**INLINE)
 def _add_block(J, k, i0, j0, x):
     """J[k, i0:i0+3, j0:j0+3] += X for X a row-major 9-tuple (static indices: no loop over a tuple)."""
     J[k, i0, j0] += x[0]
@@ -181,7 +104,7 @@ def _add_block(J, k, i0, j0, x):
     J[k, i0 + 2, j0 + 2] += x[8]
 
 
-@njit(**_INLINE)
+@njit(**INLINE)
 def _add_transformed_inertia(R, d, Jc, k):
     """J^c_{k−1} += ^kT_{k−1}^T J^c_k ^kT_{k−1} (23), T = [[R, −R p̂], [0, R]], R = R[k−1], p = [d, 0, 0].
 
@@ -207,16 +130,17 @@ def _add_transformed_inertia(R, d, Jc, k):
     _add_block(Jc, j, 3, 3, lr)
 
 
-@njit(**_INLINE)
-def _joint_terms(th, thd, thdd, R, wr, wdr):
+@njit(**INLINE)
+def joint_terms(th, thd, thdd, R, wr, wdr):
     """^kR_{k−1} = (Rx Ry Rz)^T (1), ^kw_k = ^kΩ Θ̇ (12) and d/dt ^kw_k (7) of every module."""
     for j in range(th.shape[0]):
         ct, st = math.cos(th[j, 0]), math.sin(th[j, 0])
         cp, sp = math.cos(th[j, 1]), math.sin(th[j, 1])
         cs, ss = math.cos(th[j, 2]), math.sin(th[j, 2])
-        R[j, 0, 0], R[j, 1, 0], R[j, 2, 0] = cp * cs, -cp * ss, sp
-        R[j, 0, 1], R[j, 1, 1], R[j, 2, 1] = st * sp * cs + ct * ss, -st * sp * ss + ct * cs, -st * cp
-        R[j, 0, 2], R[j, 1, 2], R[j, 2, 2] = -ct * sp * cs + st * ss, ct * sp * ss + st * cs, ct * cp
+        r = rpy_matrix(ct, st, cp, sp, cs, ss)
+        for i in range(3):
+            for m in range(3):
+                R[j, m, i] = r[3 * i + m]  # the transpose
         dth, dph, dps = thd[j, 0], thd[j, 1], thd[j, 2]
         o00, o01, o10, o11, o20 = cp * cs, ss, -cp * ss, cs, sp
         e00, e01 = -sp * cs * dph - cp * ss * dps, cs * dps
@@ -229,9 +153,10 @@ def _joint_terms(th, thd, thdd, R, wr, wdr):
         wdr[j, 2] = (e20 * dth) + (o20 * a0 + a2)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def passes(buf, hdr, nu, th, thd, thdd, wk, full, same_joints=False):
-    """Steps i–ii (and iii when ``full``) of section IV.B; the head acceleration lands in wk[8][0].
+    """Steps i–ii (and iii when ``full``) of section IV.B; the head acceleration lands in
+    wk.body_accelerations[0].
 
     ``same_joints``: Θ, Θ̇, Θ̈ are those of the previous call with this ``wk`` (e.g. RK4 stages 2
     and 3), so everything that depends on them alone is kept: ^kR_{k−1}, w_k, ẇ_k, the composite
@@ -243,26 +168,27 @@ def passes(buf, hdr, nu, th, thd, thdd, wk, full, same_joints=False):
     return velocity_stage(buf, hdr, nu, wk, full)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def joint_stage(buf, hdr, th, thd, thdd, wk):
     """The part of steps i–ii that depends on the joint motion only: R, w, ẇ, J^c_k (23), chol(J^c_0)."""
-    R, _V, _gam, wr, wdr, _betac, _fe, Jc, _acc, _f, Lc = wk
+    R, Jc = wk.R_child_parent, wk.Jc
     n = hdr[H_N]
     od, ojt = hdr[H_D], hdr[H_JT]
-    _joint_terms(th, thd, thdd, R, wr, wdr)
+    joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot)
     for k in range(n + 1):
         for i in range(6):
             for m in range(6):
                 Jc[k, i, m] = buf[ojt + 36 * k + 6 * i + m]
     for k in range(n, 0, -1):
         _add_transformed_inertia(R, buf[od + k - 1], Jc, k)
-    _cholesky(Jc, Lc)
+    _cholesky(Jc, wk.L)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def velocity_stage(buf, hdr, nu, wk, full):
     """The rest of steps i–ii (twists, γ, β, β^c (24), V̇_0 (26)) and step iii when ``full``."""
-    R, V, gam, wr, wdr, betac, fe, Jc, acc, f, Lc = wk
+    R, V, gam, wr, wdr = wk.R_child_parent, wk.body_twists, wk.gamma, wk.rel_omega, wk.rel_omega_dot
+    betac, fe, Jc, acc, f, Lc = wk.betac, wk.fluid_velocity_wrenches, wk.Jc, wk.body_accelerations, wk.wrenches, wk.L
     n = hdr[H_N]
     nb = n + 1
     od, oms, oin = hdr[H_D], hdr[H_MS], hdr[H_I]
@@ -291,7 +217,7 @@ def velocity_stage(buf, hdr, nu, wk, full):
         gam[j, 4] = (rw2 * w0 - rw0 * w2) + wdr[j, 1]
         gam[j, 5] = (rw0 * w1 - rw1 * w0) + wdr[j, 2]
     # β_k = f'_ek + [ω × (ω × MS); ω × (I ω)]  (20), (37)
-    if hdr[H_FLUID] != 0:
+    if hdr[H_REACTIVE] != 0:
         fluid_velocity(buf, hdr, V, fe)
     else:
         for k in range(nb):
@@ -339,14 +265,14 @@ def velocity_stage(buf, hdr, nu, wk, full):
     return 0 if Lc[0, 0] == Lc[0, 0] else 1
 
 
-@njit(**_INLINE)
+@njit(**INLINE)
 def _row_dot(J, k, i, g, j):
     """Σ_m J[k, i, m] g[j, m] over the 6 columns."""
     return (J[k, i, 0] * g[j, 0] + J[k, i, 1] * g[j, 1] + J[k, i, 2] * g[j, 2] + J[k, i, 3] * g[j, 3]
             + J[k, i, 4] * g[j, 4] + J[k, i, 5] * g[j, 5])
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _cholesky(Jc, L):
     """L L^T = J^c_0 (6×6, symmetric positive definite); L is NaN when J^c_0 is not."""
     for i in range(6):
@@ -363,7 +289,7 @@ def _cholesky(Jc, L):
                 L[i, j] = s / L[j, j]
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _cholesky_solve(L, betac, acc):
     """acc[0] = −(L L^T)^{-1} β^c_0 (26)."""
     for i in range(6):
@@ -380,7 +306,7 @@ def _cholesky_solve(L, betac, acc):
         acc[0, i] = -acc[0, i]
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _forward_wrenches(buf, hdr, R, gam, Jc, betac, acc, f):
     """Step iii: V̇_k = ^kT_{k−1} V̇_{k−1} + γ_k (8) and f_k = J^c_k V̇_k + β^c_k (22)."""
     od = hdr[H_D]
@@ -397,29 +323,15 @@ def _forward_wrenches(buf, hdr, R, gam, Jc, betac, acc, f):
                        + Jc[k, i, 3] * acc[k, 3] + Jc[k, i, 4] * acc[k, 4] + Jc[k, i, 5] * acc[k, 5]) + betac[k, i]
 
 
-@njit(**_JIT)
-def fluid_full(buf, hdr, fe, acc, out):
-    """Full f_ek = J^a_k V̇_k + f'_ek (36)–(37) of every body into out (n+1, 6)."""
-    nb = hdr[H_N] + 1
-    oja = hdr[H_JA]
-    for k in range(nb):
-        for i in range(6):
-            if hdr[H_FLUID] == 0:
-                out[k, i] = 0.0
-                continue
-            s = 0.0
-            for m in range(6):
-                s += buf[oja + 36 * k + 6 * i + m] * acc[k, m]
-            out[k, i] = fe[k, i] + s
-
-
-@njit(**_JIT)
-def check_inputs(n, nu, th, thd, thdd):
-    """0 when the shapes are (6,), (n, 3) ×3 and all values are finite, else 1."""
+@njit(**JIT)
+def check_inputs(n, nu, th, thd, thdd, finite):
+    """0 when the shapes are (6,), (n, 3) ×3 (and, with ``finite``, every value is finite), else 1."""
     if nu.shape[0] != 6 or th.shape[0] != n or thd.shape[0] != n or thdd.shape[0] != n:
         return 1
     if th.shape[1] != 3 or thd.shape[1] != 3 or thdd.shape[1] != 3:
         return 1
+    if not finite:
+        return 0
     for i in range(6):
         if not math.isfinite(nu[i]):
             return 1
@@ -430,36 +342,39 @@ def check_inputs(n, nu, th, thd, thdd):
     return 0
 
 
-@njit(**_JIT)
-def head_acceleration_kernel(buf, hdr, nu, th, thd, thdd, out):
+@njit(**JIT)
+def head_acceleration_entry(buf, hdr, nu, th, thd, thdd, out, check):
     """out (6,) = V̇_0 of eq. (26); returns 2 for bad inputs, 1 if J^c_0 is not SPD, else 0."""
     n = hdr[H_N]
-    if check_inputs(n, nu, th, thd, thdd) != 0 or out.shape[0] != 6:
+    if check_inputs(n, nu, th, thd, thdd, check) != 0 or out.shape[0] != 6:
         return 2
-    wk = work_arrays(n)
+    wk = work_views(np.empty(hdr[H_WORK_SIZE]), hdr)
     st = passes(buf, hdr, nu, th, thd, thdd, wk, False)
-    acc = wk[8]
     for i in range(6):
-        out[i] = acc[0, i]
+        out[i] = wk.body_accelerations[0, i]
     return st
 
 
-@njit(**_JIT)
-def inverse_dynamics_kernel(buf, hdr, nu, th, thd, thdd):
-    """All three passes, ^kT_{k−1} (2), τ_Θ = ^kΩ^T ^kn_k and the full fluid wrenches.
+@njit(**JIT)
+def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, w, check, motors):
+    """All three passes into the work buffer ``w``: every field of InverseDynamicsResult.
 
-    Returns (status, work arrays, T (n, 6, 6), τ (n, 3), f_e (n+1, 6)); status 2 for bad inputs.
+    Returns 2 for bad inputs, 1 if J^c_0 is not SPD, 10 + the motor failure code (motors.py) when a
+    module leaves its workspace or is singular, else 0.
     """
     n = hdr[H_N]
-    wk = work_arrays(n)
-    T, tau, fef = np.zeros((n, 6, 6)), np.zeros((n, 3)), np.zeros((n + 1, 6))
-    if check_inputs(n, nu, th, thd, thdd) != 0:
-        return 2, wk, T, tau, fef
+    if check_inputs(n, nu, th, thd, thdd, check) != 0 or w.shape[0] != hdr[H_WORK_SIZE]:
+        return 2
+    wk = work_views(w, hdr)
     st = passes(buf, hdr, nu, th, thd, thdd, wk, True)
-    fluid_full(buf, hdr, wk[6], wk[8], fef)
-    R, f = wk[0], wk[9]
+    fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, wk.fluid_wrenches)
+    R, f, T, P, tau = wk.R_child_parent, wk.wrenches, wk.T, wk.offsets, wk.generalized_forces
     for j in range(n):
         d = buf[hdr[H_D] + j]
+        P[j, 0], P[j, 1], P[j, 2] = d, 0.0, 0.0
+        for i in range(6):
+            for m in range(6):
+                T[j, i, m] = 0.0
         for i in range(3):
             for m in range(3):
                 T[j, i, m] = R[j, i, m]
@@ -467,10 +382,16 @@ def inverse_dynamics_kernel(buf, hdr, nu, th, thd, thdd):
             # −R p̂ = [0, −d R[:, 2], d R[:, 1]]
             T[j, i, 4] = -(R[j, i, 2] * d)
             T[j, i, 5] = R[j, i, 1] * d
+        # τ_Θ = ^kΩ^T ^kn_k, ^kΩ of eq. (12)
         cp, sp = math.cos(th[j, 1]), math.sin(th[j, 1])
         cs, ss = math.cos(th[j, 2]), math.sin(th[j, 2])
         n0, n1, n2 = f[j, 3], f[j, 4], f[j, 5]
         tau[j, 0] = (cp * cs * n0 + -cp * ss * n1) + sp * n2
         tau[j, 1] = (ss * n0 + cs * n1) + 0.0 * n2
         tau[j, 2] = (0.0 * n0 + 0.0 * n1) + 1.0 * n2
-    return st, wk, T, tau, fef
+    if st == 0 and motors and hdr[H_LEGS] != 0:
+        code = motor_terms(buf, hdr, th, thd, thdd, f[:, 3:], wk.motor_angles, wk.motor_rates,
+                           wk.motor_accelerations, wk.motor_torques)
+        if code != 0:
+            return 10 + code
+    return st

@@ -1,34 +1,44 @@
 """Compiled RK4 swim: travelling-wave gait, three passes, head-state rates and recording in one loop.
 
-The loop is :func:`eelsim.simulate`'s ``method="rk4"`` (MODEL_NOTES §14) step for step: the same
-state y = [p_0, q_0 (xyzw), v, ω], the same stages, the same quaternion renormalisation, samples
-at t0 + i·dt taken at the first RK4 stage, and the same divergence test. The gait is evaluated
-inside the loop for :class:`~eelsim.TravellingWave` and :class:`~eelsim.GaitSum` of them (rows of
-:func:`eelsim.fast.pack.pack_gait`); any other motion law runs through :func:`run_python_gait`,
-a Python RK4 loop around the compiled stage (about 50× faster than the reference, not 500×).
+The loop is :func:`eelsim.simulate`'s ``method="rk4"`` (docs/model.md §14) step for step: the same
+state y (:mod:`eelsim.sim.state`), the same stages at the same times, the same quaternion
+renormalisation, samples at t0 + i·dt taken at the first RK4 stage, and the same divergence test.
+The gait is evaluated inside the loop for :class:`~eelsim.TravellingWave` and
+:class:`~eelsim.GaitSum` of them (rows of :func:`eelsim.fast.layout.pack_gait`); any other motion law
+runs through :func:`eelsim.fast.entry` 's Python RK4 loop around the compiled :func:`stage`.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
-from .kernels import _joint_terms, fluid_full, joint_stage, passes, velocity_stage, work_arrays
+from ..sim.state import I_ANGULAR_VELOCITY, I_ORIENTATION, I_VELOCITY, MAX_SPEED, STATE_SIZE
+from .cache import JIT
+from .fluid import fluid_full
+from .kernels import joint_stage, joint_terms, passes, velocity_stage, work_views
+from .layout import H_D, H_LEGS, H_N, H_WORK_SIZE, H_X
 from .motors import motor_terms
-from .pack import H_D, H_LEGS, H_N, H_X
+from .rotations import quat_matrix
 
-__all__ = ["gait_eval", "run", "complete_records", "stage", "record", "allocate", "MAX_SPEED"]
+__all__ = ["Records", "allocate", "gait_eval", "run", "complete_records", "stage", "record", "check_state"]
 
-_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
-MAX_SPEED = 1e3  # = simulate._MAX_SPEED (tests check they agree)
+Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", "theta_dot", "theta_ddot", "wrenches",
+                                 "fluid_wrenches", "body_twists", "body_positions", "body_rotations", "motor_angles",
+                                 "motor_rates", "motor_accelerations", "motor_torques", "motor_status"])
+"""The sampled series of a run, by name (leading member axis in a batch); ``motor_status`` holds the
+motor kernel's code of each sample (0 = fine)."""
+
 _TWO_PI = 2 * np.pi
+_V, _W = I_VELOCITY, I_ANGULAR_VELOCITY
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _ramp(t, tf):
-    """f, ḟ, f̈ of the quintic ramp (gait.quintic_ramp), with CPython's pow for the powers."""
+    """f, ḟ, f̈ of the quintic ramp (robot.gait.quintic_ramp), with CPython's pow for the powers."""
     if tf <= 0 or t >= tf:
         return 1.0, 0.0, 0.0
     if t <= 0:
@@ -40,7 +50,7 @@ def _ramp(t, tf):
     return f, fd, fdd
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def gait_eval(waves, amps, X, t, th, thd, thdd):
     """Θ, Θ̇, Θ̈ (n, 3) of a sum of travelling waves (41)–(42) at time t (TravellingWave.evaluate).
 
@@ -74,142 +84,137 @@ def gait_eval(waves, amps, X, t, th, thd, thdd):
             q0, qd0, qdd0 = q, qd, qdd
 
 
-@njit(**_JIT)
-def _quat_matrix(y, R):
-    """R = R_w0 of the unit quaternion y[3:7] = (x, y, z, w) (simulate.quat_to_matrix)."""
-    x, yy, z, w = y[3], y[4], y[5], y[6]
-    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (yy * yy + z * z), 2 * (x * yy - z * w), 2 * (x * z + yy * w)
-    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * yy + z * w), 1 - 2 * (x * x + z * z), 2 * (yy * z - x * w)
-    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - yy * w), 2 * (yy * z + x * w), 1 - 2 * (x * x + yy * yy)
-
-
-@njit(**_JIT)
+@njit(**JIT)
 def _rates(y, acc, R0, dy):
-    """ẏ = [R_0 v, ½ q ⊗ [ω; 0], v̇ − ω × v, ω̇] from the classical head acceleration acc[0] (MODEL_NOTES §14)."""
-    v0, v1, v2, w0, w1, w2 = y[7], y[8], y[9], y[10], y[11], y[12]
-    _quat_matrix(y, R0)
+    """ẏ = [R_0 v, ½ q ⊗ [ω; 0], v̇ − ω × v, ω̇] from the classical head acceleration acc[0] (sim.state.state_rate)."""
+    v0, v1, v2, w0, w1, w2 = y[_V], y[_V + 1], y[_V + 2], y[_W], y[_W + 1], y[_W + 2]
+    x, yy, z, s = y[I_ORIENTATION], y[I_ORIENTATION + 1], y[I_ORIENTATION + 2], y[I_ORIENTATION + 3]
+    quat_matrix(x, yy, z, s, R0)
     for i in range(3):
         dy[i] = R0[i, 0] * v0 + R0[i, 1] * v1 + R0[i, 2] * v2
-    x, yy, z, s = y[3], y[4], y[5], y[6]
-    dy[3] = 0.5 * (s * w0 + yy * w2 - z * w1)
-    dy[4] = 0.5 * (s * w1 + z * w0 - x * w2)
-    dy[5] = 0.5 * (s * w2 + x * w1 - yy * w0)
-    dy[6] = 0.5 * (-x * w0 - yy * w1 - z * w2)
-    dy[7] = acc[0, 0] - (w1 * v2 - w2 * v1)
-    dy[8] = acc[0, 1] - (w2 * v0 - w0 * v2)
-    dy[9] = acc[0, 2] - (w0 * v1 - w1 * v0)
-    dy[10], dy[11], dy[12] = acc[0, 3], acc[0, 4], acc[0, 5]
+    o = I_ORIENTATION
+    dy[o] = 0.5 * (s * w0 + yy * w2 - z * w1)
+    dy[o + 1] = 0.5 * (s * w1 + z * w0 - x * w2)
+    dy[o + 2] = 0.5 * (s * w2 + x * w1 - yy * w0)
+    dy[o + 3] = 0.5 * (-x * w0 - yy * w1 - z * w2)
+    dy[_V] = acc[0, 0] - (w1 * v2 - w2 * v1)
+    dy[_V + 1] = acc[0, 1] - (w2 * v0 - w0 * v2)
+    dy[_V + 2] = acc[0, 2] - (w0 * v1 - w1 * v0)
+    dy[_W], dy[_W + 1], dy[_W + 2] = acc[0, 3], acc[0, 4], acc[0, 5]
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def stage(buf, hdr, y, th, thd, thdd, wk, R0, dy, full, same_joints=False):
     """One RK4 stage: the three passes at (y, Θ, Θ̇, Θ̈) and the state rate dy (13,)."""
-    passes(buf, hdr, y[7:13], th, thd, thdd, wk, full, same_joints)
-    _rates(y, wk[8], R0, dy)
+    passes(buf, hdr, y[_V:_W + 3], th, thd, thdd, wk, full, same_joints)
+    _rates(y, wk.body_accelerations, R0, dy)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _stage_at(buf, hdr, waves, amps, X, ts, tj, y, th, thd, thdd, wk, R0, dy, full):
     """RK4 stage at time ts; the gait and the joint-only terms are kept when ts equals tj, the time
-    they were last computed at (RK4 stages 2–3, and stage 4 → the next stage 1 when the two times
-    round to the same double). Returns the new tj."""
+    they were last computed at (RK4 stages 2–3, and stage 4 → the next stage 1). Returns the new tj."""
     if ts != tj:
         gait_eval(waves, amps, X, ts, th, thd, thdd)
         joint_stage(buf, hdr, th, thd, thdd, wk)
-    velocity_stage(buf, hdr, y[7:13], wk, full)
-    _rates(y, wk[8], R0, dy)
+    velocity_stage(buf, hdr, y[_V:_W + 3], wk, full)
+    _rates(y, wk.body_accelerations, R0, dy)
     return ts
 
 
-@njit(**_JIT)
-def _check_state(y):
-    """0 if y is finite and the head speed and spin are ≤ MAX_SPEED (simulate._check_state), else 1 or 2."""
-    for i in range(13):
+@njit(**JIT)
+def check_state(y):
+    """0 if y is finite and the head speed and spin are ≤ MAX_SPEED (sim.state.check_state), else 1 or 2."""
+    for i in range(STATE_SIZE):
         if not math.isfinite(y[i]):
             return 1
-    sp = math.sqrt(y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
-    spin = math.sqrt(y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
+    sp = math.sqrt(y[_V] * y[_V] + y[_V + 1] * y[_V + 1] + y[_V + 2] * y[_V + 2])
+    spin = math.sqrt(y[_W] * y[_W] + y[_W + 1] * y[_W + 1] + y[_W + 2] * y[_W + 2])
     if sp > MAX_SPEED or spin > MAX_SPEED:
         return 2
     return 0
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def record(buf, hdr, r, t, y, th, thd, thdd, wk, R0, level, out):
-    """Store sample r from the first-stage quantities in wk (passes run with ``full``).
+    """Store sample r of ``out`` (:data:`Records`) from the first-stage quantities in wk (passes
+    run with ``full``).
 
     ``level`` 0: t, y, V̇_0; 1: also Θ, Θ̇, Θ̈, wrenches, twists and fluid wrenches; 2: also the
     world poses and the motor terms (what :func:`complete_records` adds to a level-1 sample).
     """
-    (o_t, o_y, o_acc, o_th, o_thd, o_thdd, o_f, o_fe, o_V, o_pos, o_rot, o_q, o_qd, o_qdd, o_G, o_code) = out
     n = hdr[H_N]
-    o_t[r] = t
-    for m in range(13):
-        o_y[r, m] = y[m]
-    V, acc, f = wk[1], wk[8], wk[9]
+    out.time[r] = t
+    for m in range(STATE_SIZE):
+        out.state[r, m] = y[m]
+    V, acc, f = wk.body_twists, wk.body_accelerations, wk.wrenches
     for i in range(6):
-        o_acc[r, i] = acc[0, i]
+        out.head_acceleration[r, i] = acc[0, i]
     if level < 1:
         return
     # explicit loops: slice assignment costs more than these few copies in compiled code
     for j in range(n):
         for i in range(3):
-            o_th[r, j, i] = th[j, i]
-            o_thd[r, j, i] = thd[j, i]
-            o_thdd[r, j, i] = thdd[j, i]
+            out.theta[r, j, i] = th[j, i]
+            out.theta_dot[r, j, i] = thd[j, i]
+            out.theta_ddot[r, j, i] = thdd[j, i]
         for i in range(6):
-            o_f[r, j, i] = f[j, i]
+            out.wrenches[r, j, i] = f[j, i]
     for k in range(n + 1):
         for i in range(6):
-            o_V[r, k, i] = V[k, i]
-    fluid_full(buf, hdr, wk[6], acc, o_fe[r])
+            out.body_twists[r, k, i] = V[k, i]
+    fluid_full(buf, hdr, wk.fluid_velocity_wrenches, acc, out.fluid_wrenches[r])
     if level >= 2:
-        _poses_motors(buf, hdr, r, y, th, thd, thdd, wk[0], f, R0, out)
+        _poses_motors(buf, hdr, r, y, th, thd, thdd, wk.R_child_parent, f, R0, out)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _poses_motors(buf, hdr, r, y, th, thd, thdd, Rk, f, R0, out):
     """World poses and motor terms of sample r (Rk = ^kR_{k−1} (n, 3, 3), f the joint wrenches)."""
-    (o_t, o_y, o_acc, o_th, o_thd, o_thdd, o_f, o_fe, o_V, o_pos, o_rot, o_q, o_qd, o_qdd, o_G, o_code) = out
     n = hdr[H_N]
-    # world poses (kinematics.body_poses): R_wk = R_w,k−1 ^{k−1}R_k, p_k = p_{k−1} + d_k x_{k−1}
+    pos, rot = out.body_positions, out.body_rotations
+    # world poses (dynamics.kinematics.body_poses): R_wk = R_w,k−1 ^{k−1}R_k, p_k = p_{k−1} + d_k x_{k−1}
     od = hdr[H_D]
-    _quat_matrix(y, R0)
+    o = I_ORIENTATION
+    quat_matrix(y[o], y[o + 1], y[o + 2], y[o + 3], R0)
     for i in range(3):
-        o_pos[r, 0, i] = y[i]
+        pos[r, 0, i] = y[i]
         for j in range(3):
-            o_rot[r, 0, i, j] = R0[i, j]
+            rot[r, 0, i, j] = R0[i, j]
     for k in range(1, n + 1):
         dk = buf[od + k - 1]
         for i in range(3):
-            o_pos[r, k, i] = o_pos[r, k - 1, i] + o_rot[r, k - 1, i, 0] * dk
+            pos[r, k, i] = pos[r, k - 1, i] + rot[r, k - 1, i, 0] * dk
             for j in range(3):
                 # Rk[k−1] holds ^kR_{k−1}, so ^{k−1}R_k[m, j] = Rk[k−1, j, m]
-                o_rot[r, k, i, j] = (o_rot[r, k - 1, i, 0] * Rk[k - 1, j, 0] + o_rot[r, k - 1, i, 1] * Rk[k - 1, j, 1]
-                                     + o_rot[r, k - 1, i, 2] * Rk[k - 1, j, 2])
+                rot[r, k, i, j] = (rot[r, k - 1, i, 0] * Rk[k - 1, j, 0] + rot[r, k - 1, i, 1] * Rk[k - 1, j, 1]
+                                   + rot[r, k - 1, i, 2] * Rk[k - 1, j, 2])
     if hdr[H_LEGS] != 0:
-        o_code[r] = motor_terms(buf, hdr, th, thd, thdd, f[:, 3:], o_q[r], o_qd[r], o_qdd[r], o_G[r])
+        out.motor_status[r] = motor_terms(buf, hdr, th, thd, thdd, f[:, 3:], out.motor_angles[r],
+                                          out.motor_rates[r], out.motor_accelerations[r], out.motor_torques[r])
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def run(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out, fail):
     """RK4 steps i_start ≤ i < i_end (i ≤ nsteps) of simulate(method="rk4"); y (13,) is updated in place.
 
-    Samples are taken at the steps listed in ``rec_step`` (sorted), at ``level`` (see :func:`record`);
-    ``rec_ptr`` (1,) is the next sample. Returns 0, or 1 (non-finite state) / 2 (speed above
-    MAX_SPEED) with fail[0] = the step.
+    Step i is at t0 + i·dt and its fourth stage at t0 + (i+1)·dt, the next step's own time, so the
+    gait and the joint terms of that stage serve the next step's first. Samples are taken at the
+    steps listed in ``rec_step`` (sorted), at ``level`` (see :func:`record`); ``rec_ptr`` (1,) is the
+    next sample. Returns 0, or 1 (non-finite state) / 2 (speed above MAX_SPEED) with fail[0] = the step.
     """
     n = hdr[H_N]
     X = buf[hdr[H_X]:hdr[H_X] + n + 1]
-    wk = work_arrays(n)
+    wk = work_views(np.empty(hdr[H_WORK_SIZE]), hdr)
     th, thd, thdd = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     R0 = np.empty((3, 3))
-    k1, k2, k3, k4, yt = np.empty(13), np.empty(13), np.empty(13), np.empty(13), np.empty(13)
+    k1, k2, k3, k4, yt = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE),
+                          np.empty(STATE_SIZE))
     h2, h6 = dt / 2, dt / 6
     tj = math.nan  # the time th, thd, thdd and the joint terms in wk belong to
     for i in range(i_start, i_end):
         t = t0 + i * dt
-        st = _check_state(y)
+        st = check_state(y)
         if st != 0:
             fail[0] = i
             return st
@@ -221,24 +226,25 @@ def run(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_
             rec_ptr[0] = r + 1
         if i == nsteps:
             break
-        for m in range(13):
+        for m in range(STATE_SIZE):
             yt[m] = y[m] + h2 * k1[m]
         tj = _stage_at(buf, hdr, waves, amps, X, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k2, False)
-        for m in range(13):
+        for m in range(STATE_SIZE):
             yt[m] = y[m] + h2 * k2[m]
         tj = _stage_at(buf, hdr, waves, amps, X, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k3, False)
-        for m in range(13):
+        for m in range(STATE_SIZE):
             yt[m] = y[m] + dt * k3[m]
-        tj = _stage_at(buf, hdr, waves, amps, X, t + dt, tj, yt, th, thd, thdd, wk, R0, k4, False)
-        for m in range(13):
+        tj = _stage_at(buf, hdr, waves, amps, X, t0 + (i + 1) * dt, tj, yt, th, thd, thdd, wk, R0, k4, False)
+        for m in range(STATE_SIZE):
             y[m] = y[m] + h6 * (((k1[m] + 2 * k2[m]) + 2 * k3[m]) + k4[m])
-        nq = math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
-        for m in range(3, 7):
+        o = I_ORIENTATION
+        nq = math.sqrt(y[o] * y[o] + y[o + 1] * y[o + 1] + y[o + 2] * y[o + 2] + y[o + 3] * y[o + 3])
+        for m in range(o, o + 4):
             y[m] = y[m] / nq
     return 0
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def complete_records(buf, hdr, r0, r1, out):
     """Add the world poses and motor terms to samples r0 ≤ r < r1 stored at level 1 by :func:`run`.
 
@@ -248,21 +254,21 @@ def complete_records(buf, hdr, r0, r1, out):
     n = hdr[H_N]
     Rk, w, wd = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
     R0 = np.empty((3, 3))
-    o_y, o_th, o_thd, o_thdd, o_f = out[1], out[3], out[4], out[5], out[6]
     for r in range(r0, r1):
-        _joint_terms(o_th[r], o_thd[r], o_thdd[r], Rk, w, wd)
-        _poses_motors(buf, hdr, r, o_y[r], o_th[r], o_thd[r], o_thdd[r], Rk, o_f[r], R0, out)
+        joint_terms(out.theta[r], out.theta_dot[r], out.theta_ddot[r], Rk, w, wd)
+        _poses_motors(buf, hdr, r, out.state[r], out.theta[r], out.theta_dot[r], out.theta_ddot[r], Rk,
+                      out.wrenches[r], R0, out)
 
 
-def allocate(n: int, n_records: int, full: bool, legs: bool, batch: tuple = ()):
+def allocate(n: int, n_records: int, full: bool, legs: bool, batch: tuple = ()) -> Records:
     """Output arrays of :func:`run`; with ``batch`` = (B,) each gets a leading member axis."""
     N, nb = n_records, n + 1
 
     def arr(*shape, on=True):
         return np.empty(batch + ((N,) + shape if on else (0,) * (1 + len(shape))))
 
-    return (arr(), arr(13), arr(6), arr(n, 3, on=full), arr(n, 3, on=full), arr(n, 3, on=full),
-            arr(n, 6, on=full), arr(nb, 6, on=full), arr(nb, 6, on=full), arr(nb, 3, on=full),
-            arr(nb, 3, 3, on=full), arr(n, 3, on=full and legs), arr(n, 3, on=full and legs),
-            arr(n, 3, on=full and legs), arr(n, 3, on=full and legs),
-            np.zeros(batch + ((N,) if full and legs else (0,)), dtype=np.int64))
+    m = full and legs
+    return Records(arr(), arr(STATE_SIZE), arr(6), arr(n, 3, on=full), arr(n, 3, on=full), arr(n, 3, on=full),
+                   arr(n, 6, on=full), arr(nb, 6, on=full), arr(nb, 6, on=full), arr(nb, 3, on=full),
+                   arr(nb, 3, 3, on=full), arr(n, 3, on=m), arr(n, 3, on=m), arr(n, 3, on=m), arr(n, 3, on=m),
+                   np.zeros(batch + ((N,) if m else (0,)), dtype=np.int64))

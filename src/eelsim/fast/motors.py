@@ -1,8 +1,8 @@
 """Compiled motor angles, rates, accelerations and torques of the parallel modules.
 
-The same formulas as :mod:`eelsim.parallel_module` (paper appendix, MODEL_NOTES §8, §9), one
-module at a time, for any :class:`~eelsim.parallel_module.ModuleGeometry` (opposed mounting
-included). The leg rows come from :func:`eelsim.fast.pack.pack_model`. Failures are not raised
+The same formulas as :mod:`eelsim.mechanism.legs` (paper appendix, docs/model.md §8, §9), one
+module at a time, for any :class:`~eelsim.mechanism.ModuleGeometry` (opposed mounting
+included). The leg rows come from :func:`eelsim.fast.layout.pack_model`. Failures are not raised
 here: a status code flags the first failing module, and the caller re-runs the reference at that
 instant to raise the reference's exact :class:`~eelsim.WorkspaceError` or
 :class:`~eelsim.SingularityError`.
@@ -14,31 +14,25 @@ import math
 
 from numba import njit
 
-from .pack import H_LEG, H_N, LEG_WIDTH
+from ..mechanism.geometry import SINGULAR_TOL
+from .cache import INLINE, JIT
+from .layout import H_LEG, H_N, LEG_WIDTH
+from .rotations import omega_parent_dot_times, omega_parent_times, rpy_matrix
 
 __all__ = ["motor_terms", "OK", "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
 
-_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
-_INLINE = dict(_JIT, inline="always")
 OK, PITCH_SINGULAR, OUT_OF_WORKSPACE, LEG_SINGULAR = 0, 1, 2, 3
-_TOL = 1e-3  # = parallel_module.SINGULAR_TOL (tests check they agree)
+_TOL = SINGULAR_TOL
 
 
-@njit(**_INLINE)
-def _rotation(ct, st, cp, sp, cs, ss):
-    """^{k−1}R_k = Rx(θ)Ry(φ)Rz(ψ) (1) as a row-major 9-tuple, from the cosines and sines."""
-    return (cp * cs, -cp * ss, sp, st * sp * cs + ct * ss, -st * sp * ss + ct * cs, -st * cp,
-            -ct * sp * cs + st * ss, ct * sp * ss + st * cs, ct * cp)
-
-
-@njit(**_INLINE)
+@njit(**INLINE)
 def _platform_point(R, row, off):
     """^{k−1}P_Ci = ^{k−1}R_k ^kP_Ci (43) for the rotation R (9-tuple) of the mechanism's pose."""
     x, y, z = row[off], row[off + 1], row[off + 2]
     return ((R[0] * x + R[1] * y) + R[2] * z, (R[3] * x + R[4] * y) + R[5] * z, (R[6] * x + R[7] * y) + R[8] * z)
 
 
-@njit(**_INLINE)
+@njit(**INLINE)
 def _leg(row, i, Rm, s, co, qd, w, wd):
     """Leg i (0, 1) of the mechanism at motor angle q (s, co = sin q, cos q) and rate qd.
 
@@ -66,9 +60,9 @@ def _leg(row, i, Rm, s, co, qd, w, wd):
     return ub, jr, -(uu + up) / ub
 
 
-@njit(**_INLINE)
+@njit(**INLINE)
 def _solve_legs(row, i, Rm):
-    """Motor angle of leg i by atan2 on branch σ_i; returns (q, disc) (parallel_module._solve_legs)."""
+    """Motor angle of leg i by atan2 on branch σ_i; returns (q, disc) (mechanism.legs._solve_legs)."""
     L, c, e, sigma = row[0], row[1], 1.0 if i == 0 else -1.0, row[2 + i]
     P = _platform_point(Rm, row, 11 + 3 * i)
     d0, d1, d2 = row[5 + 3 * i] - P[0], row[6 + 3 * i] - P[1], row[7 + 3 * i] - P[2]
@@ -80,7 +74,7 @@ def _solve_legs(row, i, Rm):
     return 2 * math.atan2((h - a) * math.copysign(1.0, den), abs(den)), disc
 
 
-@njit(**_INLINE)
+@njit(**INLINE)
 def _solve3t(J, b):
     """x with J^T x = b for a 3×3 J (9-tuple, row-major): x = adj(J^T) b / det J (well conditioned here)."""
     a00, a01, a02, a10, a11, a12, a20, a21, a22 = J[0], J[3], J[6], J[1], J[4], J[7], J[2], J[5], J[8]
@@ -92,7 +86,7 @@ def _solve3t(J, b):
     return x0, x1, x2
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def motor_terms(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque):
     """q, q̇, q̈ and Γ (each (n, 3), written in place) of every module; returns the first failure code.
 
@@ -108,7 +102,7 @@ def motor_terms(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque):
     return first
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
     """Motor terms of module j + 1 (leg row at buf[o:o + LEG_WIDTH]); arrays indexed, not sliced."""
     row = buf[o:o + LEG_WIDTH]
@@ -128,7 +122,7 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
     if abs(cp) < _TOL:
         code = PITCH_SINGULAR
     # the mirrored pose (θ, −φ, −ψ) has the cosines of the pose and the sines of θ, sg·φ, sg·ψ
-    Rm = _rotation(ct, st, cp, sg * sp, cs, sg * ss)
+    Rm = rpy_matrix(ct, st, cp, sg * sp, cs, sg * ss)
     qa, da = _solve_legs(row, 0, Rm)
     qb, db = _solve_legs(row, 1, Rm)
     Lc = row[0] * row[1]
@@ -138,14 +132,10 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
         code = LEG_SINGULAR
     # mechanism-frame rates: ^{k−1}w = Ω(Θ_m) Θ̇_m (13), ẇ = Ω̇ Θ̇_m + Ω Θ̈_m
     spm = sg * sp
-    w = (1.0 * thdm[0] + 0.0 * thdm[1] + spm * thdm[2], 0.0 * thdm[0] + ct * thdm[1] + -st * cp * thdm[2],
-         0.0 * thdm[0] + st * thdm[1] + ct * cp * thdm[2])
-    dt, dp = thdm[0], thdm[1]
-    e02, e11, e12 = cp * dp, -st * dt, -ct * cp * dt + st * spm * dp
-    e21, e22 = ct * dt, -st * cp * dt - ct * spm * dp
-    wd = ((0.0 * thdm[0] + 0.0 * thdm[1] + e02 * thdm[2]) + (1.0 * thddm[0] + 0.0 * thddm[1] + spm * thddm[2]),
-          (0.0 * thdm[0] + e11 * thdm[1] + e12 * thdm[2]) + (0.0 * thddm[0] + ct * thddm[1] + -st * cp * thddm[2]),
-          (0.0 * thdm[0] + e21 * thdm[1] + e22 * thdm[2]) + (0.0 * thddm[0] + st * thddm[1] + ct * cp * thddm[2]))
+    w = omega_parent_times(ct, st, cp, spm, thdm[0], thdm[1], thdm[2])
+    wd1 = omega_parent_dot_times(ct, st, cp, spm, thdm[0], thdm[1], thdm[0], thdm[1], thdm[2])
+    wd2 = omega_parent_times(ct, st, cp, spm, thddm[0], thddm[1], thddm[2])
+    wd = (wd1[0] + wd2[0], wd1[1] + wd2[1], wd1[2] + wd2[2])
     # J⁻¹ rows 1, 2 and q̇ (rates first, since q̈ needs them)
     sa, ca, sb, cb = math.sin(qa), math.cos(qa), math.sin(qb), math.cos(qb)
     ub_a, ja, _ = _leg(row, 0, Rm, sa, ca, 0.0, w, wd)
@@ -158,8 +148,7 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
     r1, r2 = (jb, ja) if opp else (ja, jb)
     Jr = (r1[0], sg * r1[1], sg * r1[2], r2[0], sg * r2[1], sg * r2[2], j3[0], sg * j3[1], sg * j3[2])
     # robot-frame ^{k−1}w_k from the unmirrored pose
-    wr = (1.0 * thd[0] + 0.0 * thd[1] + sp * thd[2], 0.0 * thd[0] + ct * thd[1] + -st * cp * thd[2],
-          0.0 * thd[0] + st * thd[1] + ct * cp * thd[2])
+    wr = omega_parent_times(ct, st, cp, sp, thd[0], thd[1], thd[2])
     qd0 = Jr[0] * wr[0] + Jr[1] * wr[1] + Jr[2] * wr[2]
     qd1 = Jr[3] * wr[0] + Jr[4] * wr[1] + Jr[5] * wr[2]
     qd2 = thd[0]
@@ -173,7 +162,7 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
     QD[j, 0], QD[j, 1], QD[j, 2] = qd0, qd1, qd2
     QDD[j, 0], QDD[j, 1], QDD[j, 2] = qdd0, qdd1, thdd[0]
     # Γ = J⁻ᵀ ^{k−1}n_k + I_a q̈ + F_v q̇ + F_s sign(q̇), ^{k−1}n_k = ^{k−1}R_k ^kn_k
-    R = Rm if not opp else _rotation(ct, st, cp, sp, cs, ss)
+    R = Rm if not opp else rpy_matrix(ct, st, cp, sp, cs, ss)
     npar = (R[0] * nk[0] + R[1] * nk[1] + R[2] * nk[2], R[3] * nk[0] + R[4] * nk[1] + R[5] * nk[2],
             R[6] * nk[0] + R[7] * nk[1] + R[8] * nk[2])
     g = _solve3t(Jr, npar)
@@ -186,7 +175,7 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
     return code
 
 
-@njit(**_INLINE)
+@njit(**INLINE)
 def _motor_torque(row, i, g, x, xdd):
     """((J⁻ᵀn)_i + I_a q̈) + F_v q̇ + F_s sign(q̇), with np.sign's sign(0) = 0 and NaN kept."""
     sgn = x if x != x else (0.0 if x == 0.0 else math.copysign(1.0, x))

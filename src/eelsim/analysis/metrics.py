@@ -1,0 +1,293 @@
+"""Swim metrics computed from a simulation result.
+
+:func:`swim_summary` returns a flat dict of metrics; each metric group is a function registered in
+:data:`METRICS` that adds its keys, and :data:`METRIC_INFO` gives each key a label and a unit for
+printing (:func:`format_summary`). Further groups are added by appending to both.
+
+Motor metrics (when the result has the motor series): per module and motor the peak |Γ|, the RMS
+of Γ and the peak |q̇| over the whole run, and two works over the whole run, integrated by the
+trapezoid rule on the recorded samples: the energy drawn by all motors ∫ Σ max(Γ·q̇, 0) dt (no
+regeneration: a motor braking a load gives nothing back) and the net motor work ∫ Σ Γ·q̇ dt. The
+printed summary shows the overall peaks, the two works and a table of the few modules with the
+largest torques; summary.json holds every per-module array.
+
+"Mean speed" is the mean velocity magnitude: the head displacement over one gait period divided
+by the period, not the mean of |v(t)|, so the lateral sway does not count as progress.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from ..core.rotations import quat_to_matrix
+
+__all__ = ["swim_summary", "format_summary", "motor_table", "workspace_margin_series", "METRICS", "METRIC_INFO",
+           "SETTLED_TOLERANCE", "MOTOR_TABLE_ROWS"]
+
+SETTLED_TOLERANCE = 1e-3  # relative change of the per-period mean speed below which the swim is settled
+MOTOR_TABLE_ROWS = 4  # modules shown in the printed motor table (those with the largest peak torque)
+
+_Z = np.array([0.0, 0.0, 1.0])
+
+
+class _Series:
+    """Uniform read access to a SimulationResult or a dict of result arrays (eelsim.io)."""
+
+    def __init__(self, result):
+        get = result.get if isinstance(result, dict) else lambda k: getattr(result, k, None)
+        self.get = get
+        self.t = np.asarray(get("time"), dtype=float)
+        self.p = np.asarray(get("head_position"), dtype=float)
+
+    def position_at(self, t: float) -> np.ndarray:
+        """Head position at time t, linear between samples (exact on a sample)."""
+        return np.array([np.interp(t, self.t, self.p[:, i]) for i in range(3)])
+
+
+def _window(s: _Series, period: float, k: int):
+    """Displacement over the k-th last full period (k = 1: the last) and its start time, or None."""
+    t_end = s.t[-1]
+    t1, t0 = t_end - (k - 1) * period, t_end - k * period
+    if t0 < s.t[0] - 1e-9 * period:
+        return None
+    return s.position_at(t1) - s.position_at(t0), t0
+
+
+def _kinematic_metrics(s: _Series, period: float) -> dict:
+    p0, p1 = s.p[0], s.p[-1]
+    out = {"duration": float(s.t[-1] - s.t[0]), "distance": float(np.linalg.norm(p1 - p0)),
+           "final_position": p1}
+    last = _window(s, period, 1)
+    if last is None:  # shorter than one period: use the whole run
+        disp, t0, span = p1 - p0, s.t[0], float(s.t[-1] - s.t[0])
+    else:
+        (disp, t0), span = last, period
+    speed = float(np.linalg.norm(disp)) / span if span > 0 else math.nan
+    heading = disp / np.linalg.norm(disp) if np.linalg.norm(disp) > 0 else np.full(3, math.nan)
+    out.update(mean_speed=speed, speed_window=span, heading=heading,
+               heading_angle=float(math.atan2(heading[1], heading[0])),
+               distance_along_heading=float((p1 - p0) @ heading))
+    # lateral and vertical sway of the head over that window, across the heading (in the x_w–y_w plane)
+    sel = s.t >= t0 - 1e-9 * max(span, 1.0)
+    lateral = np.cross(_Z, heading)
+    lateral = lateral / np.linalg.norm(lateral) if np.linalg.norm(lateral) > 0 else np.full(3, math.nan)
+    q = s.p[sel]
+    for name, axis in (("lateral_amplitude", lateral), ("vertical_amplitude", _Z)):
+        e = q @ axis
+        out[name] = float((e.max() - e.min()) / 2)
+    prev = _window(s, period, 2)
+    if last is None or prev is None:
+        out.update(previous_speed=math.nan, speed_change=math.nan, settled=None)
+    else:
+        prev_speed = float(np.linalg.norm(prev[0])) / period
+        change = abs(speed - prev_speed) / speed if speed > 0 else math.inf
+        out.update(previous_speed=prev_speed, speed_change=change, settled=bool(change < SETTLED_TOLERANCE))
+    return out
+
+
+def _moment_metrics(s: _Series, period: float) -> dict:
+    w = s.get("wrenches")
+    if w is None:
+        return {}
+    norms = np.linalg.norm(np.asarray(w)[..., 3:], axis=-1)  # |n_k|, (N, n)
+    i, k = np.unravel_index(int(np.argmax(norms)), norms.shape)
+    return {"peak_joint_moment": float(norms[i, k]), "peak_joint_moment_module": int(k) + 1,
+            "peak_joint_moment_time": float(s.t[i])}
+
+
+def _orientation_metrics(s: _Series, period: float) -> dict:
+    q = s.get("head_orientation")
+    if q is None:
+        return {}
+    x0 = quat_to_matrix(np.asarray(q)[-1])[:, 0]  # the nose points along −x_0
+    return {"final_nose_direction": -x0}
+
+
+def _integral(t, y):
+    """∫ y dt over the run by the trapezoid rule on the samples, along axis 0 (any trailing shape)."""
+    return np.tensordot(np.diff(t), 0.5 * (y[1:] + y[:-1]), axes=(0, 0))
+
+
+def _motor_metrics(s: _Series, period: float) -> dict:
+    gamma, rate = s.get("motor_torques"), s.get("motor_rates")
+    if gamma is None or rate is None:
+        return {}
+    gamma, rate = np.asarray(gamma, dtype=float), np.asarray(rate, dtype=float)  # (N, n, 3)
+    span = float(s.t[-1] - s.t[0])
+    abs_g, abs_r = np.abs(gamma), np.abs(rate)
+    peak = abs_g.max(axis=0)  # (n, 3)
+    rms = np.sqrt(_integral(s.t, gamma**2) / span) if span > 0 else np.full(peak.shape, math.nan)
+    power = gamma * rate  # (N, n, 3)
+    work = _integral(s.t, power.sum(axis=-1))  # (n,) per module
+    i, k, j = np.unravel_index(int(np.argmax(abs_g)), abs_g.shape)
+    ir, kr, _ = np.unravel_index(int(np.argmax(abs_r)), abs_r.shape)
+    return {
+        "motor_peak_torque": peak, "motor_rms_torque": rms, "motor_peak_speed": abs_r.max(axis=0),
+        "motor_peak_torque_module": peak.max(axis=1), "motor_rms_torque_module": rms.max(axis=1),
+        "motor_peak_speed_module": abs_r.max(axis=(0, 2)), "motor_work_module": work,
+        "peak_motor_torque": float(abs_g[i, k, j]), "peak_motor_torque_module": int(k) + 1,
+        "peak_motor_torque_motor": int(j) + 1, "peak_motor_torque_time": float(s.t[i]),
+        "peak_motor_speed": float(abs_r[ir, kr].max()), "peak_motor_speed_module": int(kr) + 1,
+        # no regeneration: each motor's negative power is lost, not returned to the others
+        "motor_energy_drawn": float(_integral(s.t, np.maximum(power, 0.0).sum(axis=(1, 2)))),
+        # if the motors shared one supply that takes back braking power: only the net total is drawn
+        "motor_energy_drawn_shared": float(_integral(s.t, np.maximum(power.sum(axis=(1, 2)), 0.0))),
+        "motor_net_work": float(work.sum()),
+    }
+
+
+METRICS: list[Callable[[_Series, float], dict]] = [_kinematic_metrics, _moment_metrics, _orientation_metrics,
+                                                   _motor_metrics]
+
+# key → (label, unit, format, display scale); keys missing here are not printed by format_summary
+METRIC_INFO: dict[str, tuple[str, str, str, float]] = {
+    "duration": ("simulated time", "s", ".3f", 1.0),
+    "distance": ("distance swum |p(end) − p(0)|", "m", ".4f", 1.0),
+    "distance_along_heading": ("distance along the heading", "m", ".4f", 1.0),
+    "mean_speed": ("mean speed over the last period (displacement / T)", "m/s", ".4f", 1.0),
+    "heading_angle": ("heading in the x_w–y_w plane (from +x_w)", "deg", ".2f", 180 / math.pi),
+    "heading": ("heading unit vector (world)", "", ".4f", 1.0),
+    "lateral_amplitude": ("lateral head amplitude (half peak-to-peak)", "m", ".4f", 1.0),
+    "vertical_amplitude": ("vertical head amplitude (half peak-to-peak)", "m", ".4f", 1.0),
+    "speed_change": ("speed change between the last two periods", "%", ".3f", 100.0),
+    "settled": ("settled (speed change < 0.1 %)", "", "", 1),
+    "peak_joint_moment": ("peak joint moment max |n_k|", "N m", ".4g", 1.0),
+    "peak_joint_moment_module": ("  at module", "", "d", 1),
+    "peak_joint_moment_time": ("  at time", "s", ".3f", 1.0),
+    "peak_motor_torque": ("peak motor torque max |Γ|", "N m", ".4g", 1.0),
+    "peak_motor_torque_module": ("  at module", "", "d", 1),
+    "peak_motor_torque_motor": ("  motor", "", "d", 1),
+    "peak_motor_torque_time": ("  at time", "s", ".3f", 1.0),
+    "peak_motor_speed": ("peak motor speed max |q̇|", "rad/s", ".4g", 1.0),
+    "peak_motor_speed_module": ("  at module", "", "d", 1),
+    "motor_energy_drawn": ("energy drawn by the motors ∫ Σ max(Γ q̇, 0) dt (trapezoid, no regeneration)", "J",
+                           ".4g", 1.0),
+    "motor_net_work": ("net motor work ∫ Σ Γ q̇ dt (trapezoid)", "J", ".4g", 1.0),
+    "workspace_max_amplitude_scale": ("largest amplitude scale inside the workspace (gait check; capped at 10)", "",
+                                      ".4g", 1.0),
+}
+
+
+def swim_summary(result, period: float) -> dict:
+    """Metrics of a swim, as a flat dict.
+
+    Parameters
+    ----------
+    result : SimulationResult or dict of result arrays (:func:`eelsim.io.load_results`).
+    period : float  gait period T [s]; the speed and heading are taken over the last period.
+
+    Returns
+    -------
+    dict with (SI units, angles in radians):
+        duration [s]; distance = |p(t_end) − p(0)| [m]; final_position (3,) [m];
+        mean_speed = |p(t_end) − p(t_end − T)| / T [m/s] (the whole run if shorter than T; the span
+        used is ``speed_window``); heading (3,) unit vector of the mean head velocity over that span;
+        heading_angle = atan2(h_y, h_x) [rad]; distance_along_heading = (p(t_end) − p(0))·h [m];
+        lateral_amplitude, vertical_amplitude: half the peak-to-peak head excursion along
+        z_w × h and along z_w over the span [m]; peak_joint_moment = max over time and modules of
+        |n_k| [N m] with ``_module`` (k, 1-based) and ``_time`` [s]; previous_speed over the
+        period before; speed_change = |v_last − v_prev| / v_last; settled = speed_change < 0.1 %
+        (None when the run is shorter than two periods); final_nose_direction (3,).
+
+        With motor series (motor_torques, motor_rates (N, n, 3)), over the whole run:
+        motor_peak_torque (n, 3) max_t |Γ| [N m]; motor_rms_torque (n, 3) √(∫ Γ² dt / duration)
+        [N m]; motor_peak_speed (n, 3) max_t |q̇| [rad/s]; their max over the three motors
+        ``*_module`` (n,); motor_work_module (n,) ∫ Σ_i Γ_i q̇_i dt [J]; peak_motor_torque with
+        ``_module``, ``_motor`` (1-based) and ``_time``; peak_motor_speed with ``_module``;
+        motor_energy_drawn = ∫ Σ max(Γ q̇, 0) dt (no regeneration), motor_energy_drawn_shared =
+        ∫ max(Σ Γ q̇, 0) dt (one supply shared by all motors, braking power reused) and
+        motor_net_work = ∫ Σ Γ q̇ dt [J]. Integrals are trapezoid sums over the recorded samples
+        (the clipped power max(P, 0) is integrated as sampled, so a sign change between samples is
+        smoothed over one interval).
+    """
+    if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+        raise ValueError(f"period: expected a finite number of seconds > 0, got {period!r}")
+    s = _Series(result)
+    if s.t.ndim != 1 or s.t.size < 2 or s.p.shape != (s.t.size, 3):
+        raise ValueError(f"result: expected at least 2 samples with head_position (N, 3), got time {s.t.shape} "
+                         f"and head_position {s.p.shape}")
+    out: dict = {"period": float(period)}
+    for metric in METRICS:
+        out.update(metric(s, float(period)))
+    return out
+
+
+def _fmt(value, spec):
+    if value is None:
+        return "n/a"
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, np.ndarray):
+        return "[" + ", ".join(format(float(v), spec) for v in value) + "]"
+    if isinstance(value, float) and not math.isfinite(value):
+        return "n/a"
+    return format(value, spec)
+
+
+def motor_table(summary: dict, rows: int = MOTOR_TABLE_ROWS) -> list[str]:
+    """One line per module for the ``rows`` modules with the largest peak |Γ| (in module order).
+
+    Each line: the peak |Γ| and the RMS Γ of motors 1, 2, 3, the peak |q̇| and the net work of the
+    module. Empty when the summary has no motor metrics.
+    """
+    if "motor_peak_torque" not in summary:
+        return []
+    peak, rms = np.asarray(summary["motor_peak_torque"]), np.asarray(summary["motor_rms_torque"])
+    speed, work = np.asarray(summary["motor_peak_speed_module"]), np.asarray(summary["motor_work_module"])
+    n = len(peak)
+    top = np.sort(np.argsort(-peak.max(axis=1), kind="stable")[:rows])
+    which = f"all {n} modules" if len(top) == n else f"the {len(top)} of {n} modules with the largest peak |Γ| " \
+                                                         "(all in summary.json)"
+    trio = lambda v: " / ".join(format(float(x), ".3g") for x in v)  # noqa: E731
+    return [f"motors, {which}; motors 1 / 2 / 3:"] + [
+        f"  module {k + 1}: peak |Γ| {trio(peak[k])} N m, RMS Γ {trio(rms[k])} N m, peak |q̇| {speed[k]:.3g} rad/s, "
+        f"work {work[k]:.3g} J" for k in top]
+
+
+def format_summary(summary: dict) -> list[str]:
+    """One line per metric, ``label: value unit``, in the order of :data:`METRIC_INFO`, then :func:`motor_table`."""
+    lines = []
+    for key, (label, unit, spec, scale) in METRIC_INFO.items():
+        if key not in summary:
+            continue
+        value = summary[key]
+        if scale != 1 and value is not None:
+            value = value * scale
+        text = _fmt(value, spec)
+        lines.append(f"{label}: {text}{' ' + unit if unit and text != 'n/a' else ''}")
+    return lines + motor_table(summary)
+
+
+def workspace_margin_series(geometry, time, theta, *, max_points: int = 400):
+    """Workspace margin m_k(t) of every module along recorded joint angles.
+
+    m_k(t) is the largest s such that s'Θ_k(t) is reachable and non-singular for all s' ≤ s
+    (:func:`eelsim.mechanism.workspace_margin`, one ray per module and sample, all in one
+    call). Long runs are subsampled to at most ``max_points``
+    evenly spaced samples (the first and last included).
+
+    Parameters
+    ----------
+    geometry : sequence of n ModuleGeometry (``model.modules``).
+    time : (N,) [s];  theta : (N, n, 3) Θ_k [rad].
+    max_points : int ≥ 2.
+
+    Returns
+    -------
+    t : (M,) [s], margin : (M, n), with M = min(N, max_points); margins are capped at 10.
+    """
+    from ..mechanism.workspace import workspace_margin
+
+    time, theta = np.asarray(time, dtype=float), np.asarray(theta, dtype=float)
+    geos = tuple(geometry)
+    N, n = theta.shape[:2]
+    if theta.shape != (time.size, len(geos), 3) or int(max_points) < 2:
+        raise ValueError(f"theta: expected shape ({time.size}, {len(geos)}, 3) to match time and the {len(geos)} "
+                         f"module geometries (and max_points ≥ 2), got {theta.shape} and max_points = {max_points!r}")
+    idx = np.unique(np.linspace(0, N - 1, min(N, int(max_points))).round().astype(int))
+    margin = workspace_margin(geos * len(idx), theta[idx].reshape(-1, 3))
+    return time[idx], margin.reshape(len(idx), n)
+

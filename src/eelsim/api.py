@@ -1,0 +1,192 @@
+"""One name per algorithm, fast by default: the backend switch (layer 6, above both backends).
+
+:func:`inverse_dynamics`, :func:`head_acceleration` and :func:`simulate` take one ``backend``
+argument — ``"auto"`` (the compiled fast path when the model allows, else the reference with one
+:class:`~eelsim.errors.EelsimWarning` per model), ``"fast"`` (required) or ``"reference"`` (the
+readable code of :mod:`eelsim.dynamics` and :mod:`eelsim.sim`) — and otherwise the signature,
+validation, results and errors of both variants (a test compares the signatures).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .dynamics import passes as _ref_dynamics
+from .dynamics.results import InverseDynamicsResult
+from .errors import EelsimWarning
+from .sim import reference as _ref_sim
+from .sim.results import SimulationResult
+
+__all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "simulate", "simulate_batch", "backend_for"]
+
+BACKENDS = ("auto", "fast", "reference")
+_fast = None  # eelsim.fast.entry, imported on first use (importing numba costs ≈0.4 s)
+
+
+def _fast_entry():
+    global _fast
+    if _fast is None:
+        from .fast import entry
+
+        _fast = entry
+    return _fast
+
+
+def backend_for(model, backend: str = "auto", *, method: str = "rk4") -> str:
+    """"fast" or "reference": what ``backend`` runs for ``model`` (and the integrator ``method``).
+
+    Raises ValueError for an unknown backend, or for ``"fast"`` on a case the fast path cannot run.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
+    if not hasattr(model, "cache") or not hasattr(model, "inertia_total"):
+        raise TypeError(f"model: expected an EelModel (eelsim.paper_model / build_model), got {type(model).__name__}")
+    if backend == "reference":
+        return "reference"
+    if method != "rk4":
+        why = f"method={method!r} (the fast path integrates with rk4 only)"
+    else:
+        why = _fast_reason(model)
+    if why is None:
+        return "fast"
+    if backend == "fast":
+        raise ValueError(f"backend: 'fast' cannot run this: {why}; use backend='auto' or 'reference'")
+    if method == "rk4" and not model.cache.get("reference_warned"):
+        model.cache["reference_warned"] = True
+        warnings.warn(f"eelsim runs this model on the reference path (≈100× slower): {why}", EelsimWarning,
+                      stacklevel=3)
+    return "reference"
+
+
+def _fast_reason(model):
+    """None when the fast path can run ``model`` (and packs it), else why not."""
+    if "fast" in model.cache:
+        return None
+    try:
+        _fast_entry()
+    except ImportError as exc:  # numba missing or incompatible
+        return f"the fast path is not importable ({exc})"
+    from .fast.layout import packed, unsupported_reason
+
+    why = unsupported_reason(model)
+    if why is None:
+        packed(model)
+    return why
+
+
+def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=None, check=True, motors=True,
+                     backend: str = "auto") -> InverseDynamicsResult:
+    """Head acceleration, joint wrenches and motor torques of a free-floating hybrid eel.
+
+    Parameters
+    ----------
+    model : EelModel
+    head_twist : (6,)    ^0V_0 = [v_0; ω_0] of the head in Σ_0 [m/s, rad/s].
+    theta, theta_dot, theta_ddot : (n, 3)  Θ_k, Θ̇_k, Θ̈_k of every module (columns θ, φ, ψ; row k−1 = module k).
+    time : float, optional  only used to name the instant in a workspace/singularity error.
+    check : bool         validate finiteness (shapes are always checked).
+    motors : bool        compute the leg quantities (q, q̇, q̈, Γ) when the model has leg geometry.
+    backend : "auto" | "fast" | "reference"  see :mod:`eelsim.api`.
+
+    Returns
+    -------
+    InverseDynamicsResult  (``.head_acceleration`` (6,), ``.wrenches`` (n, 6), ``.motor_torques`` (n, 3), …)
+
+    Raises
+    ------
+    ValueError   wrong shapes or non-finite values; an unknown backend.
+    WorkspaceError, SingularityError   a leg cannot reach the pose, or a module is singular.
+
+    References
+    ----------
+    Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8.
+    """
+    if backend == "auto" and _fast is not None and "fast" in getattr(model, "cache", ()):
+        return _fast.inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=check,
+                                      motors=motors)
+    impl = _fast_entry() if backend_for(model, backend) == "fast" else _ref_dynamics
+    return impl.inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=check,
+                                 motors=motors)
+
+
+def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=True, out=None,
+                      backend: str = "auto") -> np.ndarray:
+    """Head acceleration V̇_0 of eq. (26) alone (steps i–ii; no joint wrenches, no motor terms).
+
+    Parameters: as :func:`inverse_dynamics`; ``out`` (6,) float64, written in place and returned.
+
+    Returns
+    -------
+    (6,)  [v̇_0; ω̇_0], classical (absolute acceleration of O_0), in Σ_0; equal to
+    ``inverse_dynamics(...).head_acceleration``.
+    """
+    if backend == "auto" and _fast is not None and "fast" in getattr(model, "cache", ()):
+        return _fast.head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, check=check, out=out)
+    impl = _fast_entry() if backend_for(model, backend) == "fast" else _ref_dynamics
+    return impl.head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, check=check, out=out)
+
+
+def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: str = "rk4",
+             record_every: int = 1, initial_state=None, t0: float = 0.0, rtol: float = 1e-9,
+             atol: float = 1e-12, progress=False, check_workspace: bool = True, start_step: int = 0,
+             backend: str = "auto") -> SimulationResult:
+    """Swim: integrate the head state from rest under a prescribed gait (docs/model.md §14).
+
+    Parameters
+    ----------
+    model : EelModel
+    gait : motion law with ``evaluate(t, model) -> JointMotion`` (e.g. :class:`TravellingWave`).
+    duration : float    simulated time [s].
+    dt : float          RK4 step [s]; for the adaptive scipy methods, the output interval.
+    method : "rk4" (fixed step, default) or a scipy ``solve_ivp`` method ("RK45", "DOP853", …).
+    record_every : int  keep every k-th step (RK4) in the result.
+    initial_state : (13,)  [p_0, q_0 (xyzw), v, ω]; default: at rest at the origin.
+    t0 : float          time origin [s]; the run starts at t0 + start_step·dt.
+    rtol, atol : tolerances of the adaptive methods.
+    progress : bool or callable  show a tqdm bar (True), or call ``progress(dt_advanced)`` with the
+                        simulated time advanced since the previous call (the increments sum to
+                        ``duration``).
+    check_workspace : bool  when the model has legs, first run the workspace pre-check of the gait
+                        (:func:`eelsim.robot.gait_check.pre_check`) on [t0, t0 + duration] and refuse a
+                        gait that leaves a module's workspace or crosses a leg singularity, which a
+                        time step could otherwise jump over (after which the legs would silently
+                        continue on the other assembly mode). False skips it.
+    start_step : int    step i is at t0 + (start_step + i)·dt: a run continued this way (``t0``
+                        unchanged, ``start_step`` = steps done, ``initial_state=result.final_state``)
+                        is bit-identical to one long run.
+    backend : "auto" | "fast" | "reference"  see :mod:`eelsim.api`; ``result.info["backend"]`` says
+                        which ran. Both give the same result (≈1e-14 relative).
+
+    Raises
+    ------
+    SimulationDivergedError  when the state becomes non-finite or explodes (time and quantity named).
+    WorkspaceError, SingularityError  when the gait drives a module out of its workspace.
+    """
+    impl = _fast_entry() if backend_for(model, backend, method=method) == "fast" else _ref_sim
+    return impl.simulate(model, gait, duration, dt, method=method, record_every=record_every,
+                         initial_state=initial_state, t0=t0, rtol=rtol, atol=atol, progress=progress,
+                         check_workspace=check_workspace, start_step=start_step)
+
+
+def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, record_every: int = 1,
+                   initial_states=None, t0: float = 0.0, full: bool = False, errors: str = "raise",
+                   threads: int | None = None):
+    """Many swims at once on the compiled fast path, on all cores: see :func:`eelsim.fast.simulate_batch`.
+
+    Parameters
+    ----------
+    models : EelModel or sequence of B   (same number of modules; fluid with a compiled form).
+    gaits : TravellingWave / GaitSum of them, or a sequence of B.
+    duration, dt, record_every, t0 : as :func:`simulate` (RK4).
+    initial_states : (13,) or (B, 13), optional.
+    full : bool   False: a compact :class:`~eelsim.fast.BatchResult` (head trajectories); True: a list
+                  of B :class:`SimulationResult`.
+    errors : "raise" | "nan"   what a diverging member does.
+    threads : int, optional    numba threads (default all).
+    """
+    from .fast import simulate_batch as batch
+
+    return batch(models, gaits, duration, dt, record_every=record_every, initial_states=initial_states, t0=t0,
+                 full=full, errors=errors, threads=threads)

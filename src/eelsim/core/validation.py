@@ -1,0 +1,91 @@
+"""Input checks shared by the public boundary of every layer.
+
+Each raises ``ValueError`` (or ``TypeError`` for a value of the wrong kind) with a message that
+starts with the argument's name, shows the value and says what is allowed (STYLE: "expected …,
+got …"). Inner kernels never check.
+"""
+
+from __future__ import annotations
+
+import math
+import reprlib
+
+import numpy as np
+
+__all__ = ["real_array", "real_number", "integer", "boolean", "finite_array", "check_joint_arrays"]
+
+
+def real_array(name: str, value, expected: str) -> np.ndarray:
+    """``value`` as a float array; ``expected`` completes "{name}: expected …" in the errors.
+
+    Raises ValueError for non-numeric input and TypeError for complex input (which numpy would
+    otherwise truncate to its real part with only a ComplexWarning).
+    """
+    try:
+        is_complex = np.iscomplexobj(value)
+        arr = None if is_complex else np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected {expected}, got {reprlib.repr(value)} ({exc})") from None
+    if is_complex:
+        raise TypeError(f"{name}: expected real numbers, got complex values {reprlib.repr(value)}")
+    return arr
+
+
+def _bounds(low, strict, high, unit) -> str:
+    parts = []
+    if low is not None:
+        parts.append(f"{'>' if strict else '≥'} {low:g}")
+    if high is not None:
+        parts.append(f"≤ {high:g}")
+    return (" " + " and ".join(parts) if parts else "") + (f" [{unit}]" if unit else "")
+
+
+def real_number(name: str, value, *, low: float | None = None, strict: bool = False, high: float | None = None,
+                unit: str = "") -> float:
+    """A finite real number within the bounds (``strict`` makes ``low`` exclusive), as a float."""
+    want = f"a finite number{_bounds(low, strict, high, unit)}"
+    if isinstance(value, (bool, np.bool_, str, bytes)) or isinstance(value, (complex, np.complexfloating)):
+        kind = TypeError if isinstance(value, (complex, np.complexfloating)) else ValueError
+        raise kind(f"{name}: expected {want}, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected {want}, got {reprlib.repr(value)}") from None
+    bad = not math.isfinite(v) or (low is not None and (v < low or (strict and v == low))) or \
+        (high is not None and v > high)
+    if bad:
+        raise ValueError(f"{name}: expected {want}, got {value!r}")
+    return v
+
+
+def integer(name: str, value, *, low: int | None = None, high: int | None = None) -> int:
+    """An integer (not a bool, not a float) within the bounds."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or \
+            (low is not None and value < low) or (high is not None and value > high):
+        raise ValueError(f"{name}: expected an integer{_bounds(low, False, high, '')}, got {value!r}")
+    return int(value)
+
+
+def boolean(name: str, value) -> bool:
+    """True or False (numpy booleans accepted), else TypeError."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name}: expected true or false, got {value!r}")
+    return bool(value)
+
+
+def finite_array(name: str, value, shape: tuple, hint: str = "") -> np.ndarray:
+    """A real, finite float array of exactly ``shape`` (``hint`` ends the shape error)."""
+    a = real_array(name, value, f"an array of real numbers of shape {shape}")
+    if a.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got {a.shape}{hint}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: expected finite values, got {reprlib.repr(a.tolist())}")
+    return a
+
+
+def check_joint_arrays(n: int, head_twist, theta, theta_dot, theta_ddot):
+    """The arguments of the dynamics as float arrays: ``head_twist`` (6,) and Θ, Θ̇, Θ̈ (n, 3)."""
+    rows = " (columns θ, φ, ψ; row k−1 = module k)"
+    return (finite_array("head_twist", head_twist, (6,), " ([v; ω] in Σ_0)"),
+            finite_array("theta", theta, (n, 3), rows), finite_array("theta_dot", theta_dot, (n, 3), rows),
+            finite_array("theta_ddot", theta_ddot, (n, 3), rows))

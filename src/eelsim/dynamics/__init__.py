@@ -1,0 +1,12 @@
+"""Layer 3, the reference dynamics: the recursive kinematics (2)–(8) and the three passes of
+section IV.B, readable beside the paper (docs/model.md §5–§8).
+
+Imports core, mechanism, fluid and robot only.
+"""
+
+from .kinematics import BodyKinematics, body_poses, forward_kinematics
+from .passes import head_acceleration, inverse_dynamics
+from .results import InverseDynamicsResult
+
+__all__ = ["BodyKinematics", "body_poses", "forward_kinematics", "head_acceleration", "inverse_dynamics",
+           "InverseDynamicsResult"]

@@ -1,0 +1,295 @@
+"""Python entry points of the fast path, with the signatures, results and errors of the reference.
+
+:func:`head_acceleration`, :func:`inverse_dynamics` and :func:`simulate` take the same arguments as
+:mod:`eelsim.dynamics.passes` and :mod:`eelsim.sim.reference` and return the same types. Validation
+costs less than the kernel: the compiled entry checks shapes and finiteness and returns a status
+code; only when it fails does the readable check run, to raise the reference's error.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ..core.validation import check_joint_arrays, real_array
+from ..dynamics.passes import motor_terms as reference_motor_terms
+from ..dynamics.results import InverseDynamicsResult
+from ..errors import SimulationDivergedError
+from ..sim.progress import progress_callback
+from ..sim.reference import prepare
+from ..sim.results import SimulationResult
+from ..sim.state import ORIENTATION, POSITION, TWIST, check_state
+from . import kernels as _k
+from . import loop as _loop
+from .layout import gait_supported, pack_gait, packed
+
+__all__ = ["head_acceleration", "inverse_dynamics", "simulate", "run_rk4", "to_result", "explain_motor_failures"]
+
+_F8 = np.dtype(np.float64)
+_KERNELS = {}  # entry kernels, compile-disabled after their first (canonical) compilation
+
+
+def _c(x):
+    """x as a C-contiguous, writable float64 array (the one type the entry kernels are compiled for)."""
+    if type(x) is np.ndarray and x.dtype is _F8 and x.flags.c_contiguous and x.flags.writeable:
+        return x
+    return np.array(x, dtype=np.float64, order="C")
+
+
+def _kernel(name):
+    """The compiled entry ``name``, compiled once for float64 C arrays; later calls with other types
+    raise TypeError at once instead of compiling a new specialisation."""
+    k = _KERNELS.get(name)
+    if k is None:
+        k = getattr(_k, name)
+        if not k.signatures:  # first use in this process: compile (or load from the cache) on canonical types
+            return None
+        k.disable_compile()
+        _KERNELS[name] = k
+    return k
+
+
+def _inputs(n, args, check):
+    """The four dynamics arguments as float64 C arrays, or the reference's error for bad ones (shapes
+    are always checked, since the kernels index by them; finiteness only with ``check``)."""
+    if check:
+        arrs = check_joint_arrays(n, *args)
+    else:
+        arrs = []
+        for name, a, shape in zip(("head_twist", "theta", "theta_dot", "theta_ddot"), args, ((6,),) + ((n, 3),) * 3,
+                                  strict=True):
+            a = real_array(name, a, f"an array of real numbers of shape {shape}")
+            if a.shape != shape:
+                raise ValueError(f"{name}: expected shape {shape}, got {a.shape}")
+            arrs.append(a)
+    return tuple(_c(a) for a in arrs)
+
+
+def _call(name, pk, args, extra, check):
+    """The entry kernel on (buf, hdr, *args, *extra); arguments that are not float64 C arrays are
+    converted (or refused with the reference's error) first."""
+    k = _kernel(name)
+    if k is not None:
+        try:
+            return k(pk.buf, pk.hdr, *args, *extra)
+        except TypeError:
+            pass
+    return getattr(_k, name)(pk.buf, pk.hdr, *_inputs(pk.n, args, check), *extra)
+
+
+def _check_out(out):
+    if not (type(out) is np.ndarray and out.dtype is _F8 and out.shape == (6,) and out.flags.c_contiguous
+            and out.flags.writeable):
+        raise ValueError(f"out: expected a writable C-contiguous float64 array of shape (6,), got {out!r:.80}")
+
+
+def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=True, out=None) -> np.ndarray:
+    """:func:`eelsim.dynamics.passes.head_acceleration` by the compiled passes (same arguments, same result)."""
+    pk = model.cache.get("fast") or packed(model)
+    if out is None:
+        out = np.empty(6)
+    else:
+        _check_out(out)
+    args = (head_twist, theta, theta_dot, theta_ddot)
+    if _call("head_acceleration_entry", pk, args, (out, check is True), check) == 2:
+        _inputs(pk.n, args, check)  # raises the reference's error
+    return out
+
+
+def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=None, check=True,
+                     motors=True) -> InverseDynamicsResult:
+    """:func:`eelsim.dynamics.passes.inverse_dynamics` by the compiled passes (same arguments, same result)."""
+    pk = model.cache.get("fast") or packed(model)
+    w = np.empty(pk.work_size)
+    args = (head_twist, theta, theta_dot, theta_ddot)
+    st = _call("inverse_dynamics_entry", pk, args, (w, check is True, motors is True), check)
+    if st == 2:
+        _inputs(pk.n, args, check)  # raises the reference's error
+    res = InverseDynamicsResult(w, pk.n, bool(motors and pk.has_legs))
+    if st >= 10:  # a module out of its workspace or singular: the reference raises its exact error
+        th, thd, thdd = (np.asarray(a, dtype=float) for a in (theta, theta_dot, theta_ddot))
+        mot = reference_motor_terms(model, th, thd, thdd, res.joint_moments, time)
+        for view, value in zip((res.motor_angles, res.motor_rates, res.motor_accelerations, res.motor_torques), mot,
+                               strict=True):
+            view[:] = value  # not raised (rounding at a threshold): keep the reference's values
+    return res
+
+
+def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: str = "rk4",
+             record_every: int = 1, initial_state=None, t0: float = 0.0, rtol: float = 1e-9,
+             atol: float = 1e-12, progress=False, check_workspace: bool = True,
+             start_step: int = 0) -> SimulationResult:
+    """:func:`eelsim.simulate` on the compiled fast path (RK4 only; parameters, results and errors as
+    the reference's)."""
+    if method != "rk4":
+        raise ValueError(f"method: the fast path integrates with 'rk4' only, got {method!r}; use "
+                         "backend='reference' (or 'auto') for the adaptive methods")
+    packed(model)  # refuses a model it cannot run, before any work
+    plan = prepare(model, gait, duration, dt, method, record_every, initial_state, t0, rtol, atol, start_step,
+                   check_workspace)
+    bar, tick = progress_callback(progress, plan.nsteps * plan.dt)
+    try:
+        return run_rk4(model, gait, plan, tick)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def run_rk4(model, gait, plan, tick=None) -> SimulationResult:
+    """The RK4 run of a validated plan (:class:`eelsim.sim.options.RunPlan`) on the fast path.
+
+    ``tick(seconds)`` is called after each chunk of steps with the simulated time it advanced.
+    Step i runs at t0 + (start_step + i)·dt.
+    """
+    pk = packed(model)
+    s0 = plan.start_step
+    rec = plan.records + s0  # the loop counts steps globally: times round exactly as in one long run
+    out = _loop.allocate(pk.n, len(rec), True, pk.has_legs)
+    y = np.array(plan.y0, dtype=np.float64)
+    fail, ptr = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    end = s0 + plan.nsteps
+    if gait_supported(gait):
+        waves, amps = pack_gait(gait, model)
+        st = _run_compiled(pk, waves, amps, y, plan.t0, plan.dt, s0, end, rec, ptr, out, fail, tick)
+        gait_kind = "compiled"
+    else:
+        st = _run_python_gait(model, gait, pk, y, plan.t0, plan.dt, s0, end, rec, ptr, out, fail, tick)
+        gait_kind = "python"
+    explain_motor_failures(model, out, int(ptr[0]))
+    if st != 0:
+        t = plan.t0 + int(fail[0]) * plan.dt
+        check_state(t, y)  # raises the reference's SimulationDivergedError
+        raise SimulationDivergedError(f"simulation diverged at t = {t:.6g} s", time=t, quantity="state")
+    result = to_result(out, pk.has_legs)
+    result.info.update(method="rk4", dt=plan.dt, backend="fast", gait=gait_kind, record_every=plan.record_every,
+                       model_fingerprint=model.fingerprint)
+    return result
+
+
+# record in a second thread when there are this many samples and numba may use two threads
+PIPELINE_MIN_RECORDS = 256
+_CHUNK_STEPS = 500  # small: the second thread finishes the last chunk after the loop
+
+
+def _run_compiled(pk, waves, amps, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tick):
+    """The compiled loop in chunks; with two threads, a second thread adds the world poses and the
+    motor terms to the samples one chunk behind the integration (``complete_records``)."""
+    from numba import get_num_threads
+
+    pipeline = len(rec) >= PIPELINE_MIN_RECORDS and get_num_threads() > 1
+    chunk = _CHUNK_STEPS if (pipeline or tick is not None) else nsteps - s0 + 1
+    if tick is not None:
+        chunk = min(chunk, max(1, (nsteps - s0 + 1) // 100))
+    pool = ThreadPoolExecutor(max_workers=1) if pipeline else None
+    # the arrays the loop writes (level 1) are faulted in ahead of it by the second thread
+    jobs = [pool.submit(_populate, out[:9])] if pipeline else []
+    st, i0, r_done = 0, s0, 0
+    try:
+        while st == 0 and i0 <= nsteps:
+            i1 = min(i0 + chunk, nsteps + 1)
+            st = _loop.run(pk.buf, pk.hdr, waves, amps, y, t0, dt, i0, i1, nsteps, rec, ptr, 1 if pipeline else 2,
+                           out, fail)
+            if pipeline and int(ptr[0]) > r_done:
+                jobs.append(pool.submit(_loop.complete_records, pk.buf, pk.hdr, r_done, int(ptr[0]), out))
+                r_done = int(ptr[0])
+            if tick is not None and st == 0:
+                tick(dt * (min(i1, nsteps) - i0))
+            i0 = i1
+    finally:
+        for job in jobs:
+            job.result()
+        if pool is not None:
+            pool.shutdown()
+    return st
+
+
+_MADV_POPULATE_WRITE = 23
+
+
+def _populate(arrays):
+    """Fault in the pages of the output arrays ahead of the loop, without writing to them.
+
+    A fresh 100 MB result costs a page fault per page on first write (about 0.2 s in a VM); done
+    here by the second thread, the loop does not wait for them. Linux ≥ 5.14 (madvise
+    MADV_POPULATE_WRITE); elsewhere a no-op.
+    """
+    import ctypes
+    import mmap
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        madvise = ctypes.CDLL(None, use_errno=True).madvise
+    except (OSError, AttributeError):
+        return
+    page = mmap.PAGESIZE
+    for a in arrays:
+        if a.nbytes < 1 << 20:
+            continue
+        start = a.ctypes.data - a.ctypes.data % page
+        madvise(ctypes.c_void_p(start), ctypes.c_size_t(a.nbytes + a.ctypes.data - start), _MADV_POPULATE_WRITE)
+
+
+def _run_python_gait(model, gait, pk, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tick):
+    """RK4 in Python around the compiled stage, for motion laws the loop cannot compile."""
+    n = pk.n
+    wk = _k.work_views(np.empty(pk.work_size), pk.hdr)
+    R0 = np.empty((3, 3))
+    ks = [np.empty(13) for _ in range(4)]
+
+    def motion(t):
+        m = gait.evaluate(t, model)
+        arrs = tuple(_c(a) for a in m)
+        # shapes guard the compiled code; NaN propagates as in the reference
+        if any(a.shape != (n, 3) for a in arrs):
+            check_joint_arrays(n, np.zeros(6), *m)
+        return arrs
+
+    for i in range(s0, nsteps + 1):
+        t = t0 + i * dt
+        if _loop.check_state(y) != 0:
+            fail[0] = i
+            return 1
+        r = int(ptr[0])
+        rec_now = r < len(rec) and rec[r] == i
+        th = motion(t)
+        _loop.stage(pk.buf, pk.hdr, y, *th, wk, R0, ks[0], rec_now)
+        if rec_now:
+            _loop.record(pk.buf, pk.hdr, r, t, y, *th, wk, R0, 2, out)
+            ptr[0] = r + 1
+        if i == nsteps:
+            break
+        for j, (h, tt) in enumerate(((dt / 2, t + dt / 2), (dt / 2, t + dt / 2), (dt, t0 + (i + 1) * dt))):
+            _loop.stage(pk.buf, pk.hdr, y + h * ks[j], *motion(tt), wk, R0, ks[j + 1], False)
+        k1, k2, k3, k4 = ks
+        y[:] = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        y[ORIENTATION] /= np.linalg.norm(y[ORIENTATION])
+        if tick is not None:
+            tick(dt)
+    return 0
+
+
+def explain_motor_failures(model, out, n_rec):
+    """Re-run the reference motor terms at the first flagged sample: raises its exact error."""
+    codes = out.motor_status
+    if codes.size == 0:
+        return
+    for r in np.flatnonzero(codes[:n_rec]):
+        q, qd, qdd, G = reference_motor_terms(model, out.theta[r], out.theta_dot[r], out.theta_ddot[r],
+                                              out.wrenches[r][:, 3:], float(out.time[r]))
+        # not raised (a rounding-level difference at a threshold): keep the reference values
+        out.motor_angles[r], out.motor_rates[r], out.motor_accelerations[r], out.motor_torques[r] = q, qd, qdd, G
+
+
+def to_result(out, legs: bool) -> SimulationResult:
+    """A :class:`SimulationResult` viewing the arrays of ``out`` (:data:`eelsim.fast.loop.Records`)."""
+    Y = out.state
+    motor = {name: getattr(out, name) if legs else None
+             for name in ("motor_angles", "motor_rates", "motor_accelerations", "motor_torques")}
+    return SimulationResult(
+        time=out.time, head_position=Y[:, POSITION], head_orientation=Y[:, ORIENTATION], head_twist=Y[:, TWIST],
+        head_acceleration=out.head_acceleration, theta=out.theta, theta_dot=out.theta_dot, theta_ddot=out.theta_ddot,
+        wrenches=out.wrenches, fluid_wrenches=out.fluid_wrenches, body_twists=out.body_twists,
+        body_positions=out.body_positions, body_rotations=out.body_rotations, **motor)

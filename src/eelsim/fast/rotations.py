@@ -1,0 +1,40 @@
+"""Compiled copies of the rotations of :mod:`eelsim.core.rotations` (tests tie each to its reference).
+
+Small inlined helpers returning tuples, so that the kernels keep everything in registers.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .cache import INLINE
+
+__all__ = ["rpy_matrix", "omega_parent_times", "omega_parent_dot_times", "quat_matrix"]
+
+
+@njit(**INLINE)
+def rpy_matrix(ct, st, cp, sp, cs, ss):
+    """^{k−1}R_k = Rx(θ) Ry(φ) Rz(ψ) (eq. 1) as a row-major 9-tuple, from the cosines and sines."""
+    return (cp * cs, -cp * ss, sp, st * sp * cs + ct * ss, -st * sp * ss + ct * cs, -st * cp,
+            -ct * sp * cs + st * ss, ct * sp * ss + st * cs, ct * cp)
+
+
+@njit(**INLINE)
+def omega_parent_times(ct, st, cp, sp, x0, x1, x2):
+    """^{k−1}Ω x (eq. 13) for x = (x0, x1, x2), Ω = [[1, 0, Sφ], [0, Cθ, −SθCφ], [0, Sθ, CθCφ]]."""
+    return x0 + sp * x2, ct * x1 - st * cp * x2, st * x1 + ct * cp * x2
+
+
+@njit(**INLINE)
+def omega_parent_dot_times(ct, st, cp, sp, dth, dph, x0, x1, x2):
+    """(d/dt ^{k−1}Ω) x along Θ̇ = (dth, dph, ·)."""
+    return (cp * dph * x2, -st * dth * x1 + (-ct * cp * dth + st * sp * dph) * x2,
+            ct * dth * x1 + (-st * cp * dth - ct * sp * dph) * x2)
+
+
+@njit(**INLINE)
+def quat_matrix(x, y, z, w, R):
+    """R (3, 3) = the rotation of the unit quaternion (x, y, z, w) (core.rotations.quat_to_matrix)."""
+    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)

@@ -1,0 +1,86 @@
+"""Atomic file writing and the one JSON encoder of eelsim.
+
+Every file eelsim writes goes through :func:`write_atomic`: it is written under a temporary name in
+its own directory, flushed to disk, then renamed with ``os.replace``, so a reader never sees a
+half-written file; if anything fails the temporaries are removed and no new file appears.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["write_atomic", "write_text", "write_bytes", "jsonable", "json_text"]
+
+
+def write_atomic(directory, writers: dict[str, Callable]) -> dict[str, Path]:
+    """Write several files of ``directory`` all-or-nothing.
+
+    ``writers`` maps a file name to ``write(fh)`` filling a binary file object. Every file is written
+    to a temporary name in the same directory (so the rename is atomic), flushed and fsynced, then
+    all are renamed with ``os.replace``. On any error (or KeyboardInterrupt) the temporaries are
+    deleted and the error is re-raised; files renamed before the failure of a later rename keep
+    their complete new content. Returns file name → path.
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    temps: dict[str, Path] = {}
+    try:
+        for name, write in writers.items():
+            tmp = directory / f".{name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
+            temps[name] = tmp
+            with open(tmp, "xb") as fh:  # plain open honours the umask, unlike mkstemp's 0600
+                write(fh)
+                fh.flush()
+                os.fsync(fh.fileno())
+        done = {}
+        for name in list(temps):
+            os.replace(temps[name], directory / name)
+            done[name] = directory / name
+            del temps[name]
+        return done
+    finally:
+        for tmp in temps.values():
+            try:
+                tmp.unlink()
+            except FileNotFoundError:
+                pass
+
+
+def write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (the directory is created if missing)."""
+    path = Path(path)
+    return write_atomic(path.parent, {path.name: lambda fh: fh.write(data)})[path.name]
+
+
+def write_text(path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    return write_bytes(path, text.encode("utf-8"))
+
+
+def jsonable(obj):
+    """Plain JSON values: numpy scalars and arrays converted, NaN and ±inf → None (JSON has no NaN)."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer, int)):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+def json_text(obj) -> str:
+    """``obj`` as indented, valid JSON text (non-finite numbers written as null)."""
+    return json.dumps(jsonable(obj), indent=2, ensure_ascii=False, allow_nan=False) + "\n"

@@ -1,0 +1,192 @@
+"""Loading configs, building the model, gait and run options from them, and writing them back.
+
+Everything here goes through :func:`~eelsim.io.config.schema.resolve_config`, so a value reaches the
+physics only after the schema has checked it.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import ConfigError
+from ...fluid import FLUID_MODELS
+from ...robot.gait import GaitSum, TravellingWave
+from ...robot.model import build_model
+from .schema import SCHEMA, SECTION_NOTES, WAVE, module_geometries, resolve_config
+from .values import hint
+
+__all__ = ["PRESETS", "load_config", "load_preset", "preset_text", "model_from_config", "gait_from_config",
+           "gait_period", "sim_options", "dump_toml", "schema_markdown"]
+
+# preset name → its header lines; the body is generated from SCHEMA
+PRESETS = {"paper": (
+    '# eelsim preset "paper": the simulation example of Gallot, Ibrahim & Khalil, section VI.',
+    '# Values the paper gives are marked "# paper: section VI" (or the section they come from); every value',
+    '# it does not give is marked "# assumed: <reason>" (the choices of docs/model.md §8-§14).',
+    "# SI units (m, kg, s), angles in radians. Start a config of your own from `eelsim config`.")}
+
+
+def _read(path: Path, label: str) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{label}: config file not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{label}: is a directory, expected a TOML config file") from None
+    except tomllib.TOMLDecodeError as exc:  # its message ends with "(at line L, column C)"
+        raise ConfigError(f"{label}: malformed TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{label}: malformed TOML: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"{label}: cannot read the config file: {exc.strerror or exc}") from None
+
+
+def preset_text(name: str = "paper") -> str:
+    """The text of a bundled preset, comments included (what ``eelsim config`` prints).
+
+    Generated from :data:`~eelsim.io.config.schema.SCHEMA`: every key that has a source, with its
+    default value and that source as a comment (the keys computed from others are described in the
+    section notes instead).
+    """
+    if name not in PRESETS:
+        raise ConfigError(f"preset: expected one of {list(PRESETS)}, got {name!r}{hint(name, PRESETS)}", key="preset")
+    values = resolve_config({})
+    out = list(PRESETS[name])
+    for sec, schema in SCHEMA.items():
+        out += ["", f"[{sec}]", *(f"# {line}" for line in SECTION_NOTES.get(sec, ()))]
+        for key_name, key in schema.items():
+            if key.source:
+                out.append(f"{key_name + ' = ' + _toml_value(values[sec][key_name]):<23} # {key.source}")
+    return "\n".join(out) + "\n"
+
+
+def load_preset(name: str = "paper", overrides: dict | None = None) -> dict:
+    """The resolved config of a bundled preset (``"paper"``: the paper's section VI example)."""
+    return resolve_config(tomllib.loads(preset_text(name)), overrides)
+
+
+def load_config(path: str | Path | None = None, overrides: dict | None = None) -> dict:
+    """Read, validate and resolve a TOML config file; ``None`` gives the paper preset.
+
+    Parameters
+    ----------
+    path : str, Path or None   the TOML file. Keys it omits take the defaults of :data:`SCHEMA`,
+        which are the paper preset's values.
+    overrides : dict, optional  nested values applied on top of the file (the CLI's ``--dt`` etc.).
+
+    Returns
+    -------
+    dict   the resolved config: every section and key present, defaults filled.
+
+    Raises
+    ------
+    ConfigError   missing or unreadable file, malformed TOML (with line and column), unknown key,
+        wrong type, non-finite or out-of-range value, inconsistent keys.
+    """
+    if path is None:
+        return load_preset("paper", overrides)
+    path = Path(path)
+    return resolve_config(_read(path, str(path)), overrides)
+
+
+# --- builders -------------------------------------------------------------------------------
+
+def _fluid(cfg):
+    f = cfg["fluid"]
+    if f["model"] == "none":
+        return None
+    # every model of FLUID_MODELS named in the schema takes the section VI parameters of a strip model
+    return FLUID_MODELS[f["model"]](density=f["density"], **{f"C{i}": f[f"C{i}"] for i in range(1, 8)},
+                                    points=f["points"], drag=f["drag"])
+
+
+def model_from_config(cfg: dict):
+    """The :class:`eelsim.EelModel` of a (raw or resolved) config."""
+    cfg = resolve_config(cfg)
+    r = cfg["robot"]
+    nb = r["n_modules"] + 1
+    lengths = np.broadcast_to(np.asarray(r["length"], dtype=float), (nb,)).copy()
+    modules = module_geometries(cfg)  # ConfigError naming the [modules] key
+    try:
+        return build_model(lengths, r["semi_y"], r["semi_z"], nose_length=r["nose_length"], density=r["density"],
+                           fluid=_fluid(cfg), modules=modules)
+    except ValueError as exc:  # the model's own checks (the leg geometry is checked in module_geometries)
+        raise ConfigError(f"robot: {exc}", key="robot") from exc
+
+
+GAIT_TYPES: dict[str, Callable[[dict], object]] = {
+    "travelling_wave": lambda w: TravellingWave(**{k: w[k] for k in WAVE if k != "type"}),
+}
+
+
+def gait_from_config(cfg: dict):
+    """The motion law: one :class:`TravellingWave`, or a :class:`GaitSum` of ``[[gait.waves]]``."""
+    g = resolve_config(cfg)["gait"]
+    if not g["waves"]:
+        return GAIT_TYPES[g["type"]](g)
+    return GaitSum(tuple(GAIT_TYPES[w["type"]](w) for w in g["waves"]))
+
+
+def gait_period(cfg: dict) -> float:
+    """The period used by the swim summary: the longest period of the waves [s]."""
+    g = resolve_config(cfg)["gait"]
+    return max([g["period"]] if not g["waves"] else [w["period"] for w in g["waves"]])
+
+
+def sim_options(cfg: dict) -> dict:
+    """Keyword arguments of :func:`eelsim.simulate`: duration, dt, method, record_every, rtol, atol."""
+    return dict(resolve_config(cfg)["simulation"])
+
+
+# --- writing --------------------------------------------------------------------------------
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)  # JSON string escapes are valid TOML basic-string escapes
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _toml_lines(values: dict, schema: dict) -> list[str]:
+    lines = []
+    for name, key in schema.items():
+        if key.kind == "tables":
+            continue
+        doc = key.doc + (f" [{key.unit}]" if key.unit else "")
+        lines.append(f"{name + ' = ' + _toml_value(values[name]):<28} # {doc}")
+    return lines
+
+
+def dump_toml(cfg: dict) -> str:
+    """A resolved config as TOML text, each key commented with its meaning and unit."""
+    cfg = resolve_config(cfg)
+    out = ["# eelsim configuration (resolved: every key shown)"]
+    for section, schema in SCHEMA.items():
+        out += ["", f"[{section}]", *_toml_lines(cfg[section], schema)]
+        for name, key in schema.items():
+            if key.kind == "tables":
+                for entry in cfg[section][name]:
+                    out += ["", f"[[{section}.{name}]]", *_toml_lines(entry, key.schema)]
+    return "\n".join(out) + "\n"
+
+
+def schema_markdown() -> str:
+    """The schema as a Markdown table (key, default, unit, meaning, source) for the docs."""
+    rows = ["| key | default | unit | meaning | source |", "|---|---|---|---|---|"]
+    for section, schema in SCHEMA.items():
+        for name, key in schema.items():
+            default = "computed" if callable(key.default) else f"`{_toml_value(key.default)}`"
+            allowed = f" One of {', '.join(map(str, key.choices))}." if key.choices else ""
+            rows.append(f"| `{section}.{name}` | {default} | {key.unit} | {key.doc}.{allowed} | {key.source} |")
+    return "\n".join(rows)

@@ -1,0 +1,254 @@
+"""Result files, written atomically, and read back as :class:`~eelsim.SimulationResult`.
+
+A run directory holds
+
+* ``results.npz``  every array of :data:`RESULT_KEYS` (numpy ``.npz``, no pickles); the motor
+  series when the legs are modelled (``motor_power`` = ``motor_torques * motor_rates``), and the
+  workspace margins of the gait check when one was run,
+* ``head.csv``     time, head position, orientation and world velocity, one row per sample,
+* ``config.json``  the resolved config and the versions of eelsim, numpy, scipy and Python,
+* ``summary.json`` the swim metrics, when given.
+
+Files are written atomically (:func:`eelsim.io.atomic.write_atomic`). :func:`load_results` returns
+a :class:`~eelsim.SimulationResult` that :func:`eelsim.energy_budget`, :func:`eelsim.swim_summary` and
+the plots accept like the in-memory one; :func:`load_arrays` gives the validated arrays as a dict.
+"""
+
+from __future__ import annotations
+
+import io as _io
+import platform
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..core.rotations import quat_to_matrix
+from ..sim.results import SERIES, SimulationResult
+from .atomic import json_text, write_atomic
+
+__all__ = ["ResultKey", "RESULT_KEYS", "FORMAT_VERSION", "result_arrays", "save_results", "load_results",
+           "load_arrays", "results_table"]
+
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ResultKey:
+    """One array of ``results.npz``: shape in symbols (N samples, n modules), unit and meaning."""
+
+    name: str
+    shape: tuple
+    unit: str
+    doc: str
+    required: bool = True
+
+
+RESULT_KEYS: tuple[ResultKey, ...] = (
+    ResultKey("format_version", (), "", f"results file format ({FORMAT_VERSION})"),
+    ResultKey("time", ("N",), "s", "sample times"),
+    ResultKey("head_position", ("N", 3), "m", "world position of the nose tip O_0"),
+    ResultKey("head_orientation", ("N", 4), "", "unit quaternion of Σ_w ← Σ_0, scalar-last (x, y, z, w)"),
+    ResultKey("head_twist", ("N", 6), "m/s, rad/s", "head twist [v_0; ω_0] in Σ_0"),
+    ResultKey("head_acceleration", ("N", 6), "m/s², rad/s²", "classical [v̇_0; ω̇_0] in Σ_0, eq. (26)"),
+    ResultKey("theta", ("N", "n", 3), "rad", "joint angles Θ_k = (θ roll, φ pitch, ψ yaw); row k−1 = module k"),
+    ResultKey("theta_dot", ("N", "n", 3), "rad/s", "Θ̇_k"),
+    ResultKey("theta_ddot", ("N", "n", 3), "rad/s²", "Θ̈_k"),
+    ResultKey("wrenches", ("N", "n", 6), "N, N m",
+              "f_k on body k by body k−1, at O_k in Σ_k; [..., 3:] = joint moment n_k"),
+    ResultKey("fluid_wrenches", ("N", "n+1", 6), "N, N m", "f_ek by body k on the fluid, at O_k in Σ_k (row 0 = head)"),
+    ResultKey("body_twists", ("N", "n+1", 6), "m/s, rad/s", "^kV_k of every body in Σ_k"),
+    ResultKey("body_positions", ("N", "n+1", 3), "m", "world positions of O_0 … O_n"),
+    ResultKey("body_rotations", ("N", "n+1", 3, 3), "", "world orientations R_wk of the bodies"),
+    ResultKey("motor_angles", ("N", "n", 3), "rad", "q_k (when the legs are modelled)", required=False),
+    ResultKey("motor_rates", ("N", "n", 3), "rad/s", "q̇_k (when the legs are modelled)", required=False),
+    ResultKey("motor_accelerations", ("N", "n", 3), "rad/s²", "q̈_k (when the legs are modelled)", required=False),
+    ResultKey("motor_torques", ("N", "n", 3), "N m", "Γ_k (when the legs are modelled)", required=False),
+    ResultKey("motor_power", ("N", "n", 3), "W", "Γ_k q̇_k of each motor = motor_torques * motor_rates",
+              required=False),
+    ResultKey("workspace_time", ("M",), "s", "sample times of the gait's workspace check", required=False),
+    ResultKey("workspace_margin", ("M", "n"), "",
+              "largest s with s Θ_k(t) reachable (inside iff ≥ 1; capped at 10), from the workspace check",
+              required=False),
+    ResultKey("lengths", ("n+1",), "m", "body lengths ℓ_k (O_{n+1} = O_n + ℓ_n x_n is the tail tip)"),
+    ResultKey("semi_y", ("n+1",), "m", "section semi-axes a along y_k"),
+    ResultKey("semi_z", ("n+1",), "m", "section semi-axes b along z_k"),
+    ResultKey("nose_length", (), "m", "head nose-cap length c"),
+    ResultKey("dt", (), "s", "the time step of the run", required=False),
+    ResultKey("record_every", (), "", "samples kept every k-th step", required=False),
+    ResultKey("model_fingerprint", (), "", "hash of the model's description (EelModel.fingerprint), text",
+              required=False),
+)
+
+_MODEL_KEYS = ("lengths", "semi_y", "semi_z", "nose_length")
+_EXTRA_KEYS = _MODEL_KEYS + ("workspace_time", "workspace_margin")
+_INFO_KEYS = ("dt", "record_every", "model_fingerprint")
+
+
+def results_table() -> str:
+    """:data:`RESULT_KEYS` as a Markdown table (key, shape, unit, meaning) for the docs."""
+    rows = ["| key | shape | unit | meaning |", "|---|---|---|---|"]
+    for k in RESULT_KEYS:
+        shape = "(" + ", ".join(map(str, k.shape)) + ("," if len(k.shape) == 1 else "") + ")"
+        rows.append(f"| `{k.name}` | {shape} | {k.unit} | {k.doc}{'' if k.required else ' — optional'} |")
+    return "\n".join(rows)
+
+
+def _workspace_arrays(workspace) -> dict:
+    if workspace is None:
+        return {}
+    return {"workspace_time": np.asarray(workspace.time, dtype=float),
+            "workspace_margin": np.asarray(workspace.margin, dtype=float)}
+
+
+def result_arrays(result, model=None, *, workspace=None) -> dict[str, np.ndarray]:
+    """The arrays of :data:`RESULT_KEYS` from a :class:`SimulationResult` (and its model).
+
+    The model arrays come from ``model`` or, for a loaded result, from ``result.extras``;
+    ``workspace`` (a :class:`eelsim.robot.gait_check.GaitWorkspaceReport`, or anything with ``time``
+    (M,) and ``margin`` (M, n)) adds ``workspace_time`` and ``workspace_margin``. A dict of such
+    arrays (from :func:`load_arrays`) is returned with the workspace arrays added.
+    """
+    if isinstance(result, dict):
+        return {**result, **_workspace_arrays(workspace)}
+    out = {"format_version": np.array(FORMAT_VERSION)}
+    for name, value in result.series().items():
+        out[name] = np.asarray(value, dtype=float)
+    if result.motor_torques is not None:
+        out["motor_power"] = np.asarray(result.motor_power, dtype=float)
+    out.update({k: v for k, v in result.extras.items() if k in _EXTRA_KEYS})
+    if model is not None:
+        for name in _MODEL_KEYS:
+            out[name] = np.asarray(getattr(model, name), dtype=float)
+    for name in _INFO_KEYS:
+        value = result.info.get(name)
+        if value is not None:
+            out[name] = np.array(value if name != "model_fingerprint" else str(value))
+    out.update(_workspace_arrays(workspace))
+    return out
+
+
+def _head_csv(arrays) -> Callable:
+    t, p, q = arrays["time"], arrays["head_position"], arrays["head_orientation"]
+    v = np.einsum("nij,nj->ni", quat_to_matrix(q), arrays["head_twist"][:, :3])
+    table = np.column_stack([t, p, q, v, np.linalg.norm(v, axis=1)])
+
+    def write(fh):
+        buf = _io.StringIO()
+        np.savetxt(buf, table, delimiter=",", fmt="%.12g", comments="",
+                   header="time,x,y,z,qx,qy,qz,qw,vx,vy,vz,speed")
+        fh.write(buf.getvalue().encode("ascii"))
+
+    return write
+
+
+def _versions() -> dict:
+    import scipy
+
+    from ..version import __version__
+
+    return {"eelsim_version": __version__, "numpy_version": np.__version__, "scipy_version": scipy.__version__,
+            "python_version": platform.python_version()}
+
+
+def _text(obj):
+    text = json_text(obj).encode("utf-8")
+    return lambda fh: fh.write(text)
+
+
+def save_results(result, model, config: dict | None, directory, *, summary: dict | None = None,
+                 workspace=None) -> dict[str, Path]:
+    """Write ``results.npz``, ``head.csv``, ``config.json`` (and ``summary.json``) into ``directory``.
+
+    Parameters
+    ----------
+    result : SimulationResult (or a dict of :func:`load_arrays`)
+    model : EelModel   the swum model (its lengths and sections are stored to redraw the body).
+    config : dict or None  the resolved config, stored in config.json with the package versions.
+    directory : path   created if missing.
+    summary : dict, optional  swim metrics (:func:`eelsim.swim_summary`), to summary.json.
+    workspace : GaitWorkspaceReport, optional  its margins go to results.npz (``workspace_*``).
+
+    Returns
+    -------
+    dict  file name → path of every file written. All files appear together or none does.
+    """
+    arrays = result_arrays(result, model, workspace=workspace)
+    writers = {
+        "results.npz": lambda fh: np.savez_compressed(fh, **arrays),
+        "head.csv": _head_csv(arrays),
+        "config.json": _text({**_versions(), "config": config}),
+    }
+    if summary is not None:
+        writers["summary.json"] = _text(summary)
+    return write_atomic(directory, writers)
+
+
+def _dims(arrays, path):
+    try:
+        N = arrays["time"].shape[0]
+        n = arrays["theta"].shape[1]
+    except (KeyError, IndexError):
+        raise ValueError(f"{path}: not an eelsim results file (time and theta missing or malformed)") from None
+    wt = arrays.get("workspace_time")
+    M = wt.shape[0] if wt is not None and wt.ndim >= 1 else -1
+    return {"N": N, "n": n, "n+1": n + 1, "M": M}
+
+
+def load_arrays(path) -> dict[str, np.ndarray]:
+    """Read and validate a ``results.npz`` written by :func:`save_results`: its known arrays by name.
+
+    Raises
+    ------
+    FileNotFoundError  no such file.
+    ValueError  not an npz file, a required key missing, or an array of the wrong shape (named).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: results file not found")
+    with open(path, "rb") as fh:
+        if fh.read(4) != b"PK\x03\x04":  # every .npz is a zip archive
+            raise ValueError(f"{path}: not an .npz results file (expected a zip archive written by eelsim)")
+    known = {k.name for k in RESULT_KEYS}
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files if k in known}  # unknown keys are never decompressed
+    except Exception as exc:  # zipfile and format errors all mean "not our file"
+        raise ValueError(f"{path}: not a readable .npz results file ({exc})") from None
+    version = arrays.get("format_version")
+    if version is None or version.shape != () or int(version) != FORMAT_VERSION:
+        raise ValueError(f"{path}: format_version: expected {FORMAT_VERSION}, got "
+                         f"{None if version is None else version.tolist()!r}")
+    dims = _dims(arrays, path)
+    out = {}
+    for key in RESULT_KEYS:
+        if key.name not in arrays:
+            if key.required:
+                raise ValueError(f"{path}: {key.name}: required array missing ({key.doc})")
+            continue
+        want = tuple(dims.get(s, s) for s in key.shape)
+        a = arrays[key.name]
+        if a.shape != want:
+            raise ValueError(f"{path}: {key.name}: expected shape {want} (= {key.shape}), got {a.shape}")
+        out[key.name] = a
+    return out
+
+
+def load_results(path) -> SimulationResult:
+    """A :class:`SimulationResult` read from a ``results.npz`` of :func:`save_results`.
+
+    The model's lengths and sections and the gait check's margins are in ``result.extras``; the
+    run's dt, record_every and model fingerprint in ``result.info`` (when the file has them).
+    Analyses of the loaded result equal those of the in-memory one bit for bit (the arrays are
+    stored as float64). Raises as :func:`load_arrays`.
+    """
+    arrays = load_arrays(path)
+    result = SimulationResult(**{name: arrays.get(name) for name in SERIES})
+    result.extras.update({k: arrays[k] for k in _EXTRA_KEYS if k in arrays})
+    result.info["file"] = str(path)
+    for name in _INFO_KEYS:
+        if name in arrays:
+            value = arrays[name][()]
+            result.info[name] = str(value) if name == "model_fingerprint" else value.item()
+    return result

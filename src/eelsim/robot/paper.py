@@ -1,0 +1,82 @@
+"""The paper's robot (section VI) with the defaults of docs/model.md §12: the one place they are set.
+
+:data:`PAPER` holds the numbers; :func:`paper_model` builds the model, and the config schema
+(:mod:`eelsim.io.config`) reads its defaults from here, from the fluid model's and the gait's
+dataclass fields, and from :class:`~eelsim.mechanism.ModuleGeometry`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.validation import integer, real_array
+from ..fluid import FLUID_MODELS
+from ..mechanism.geometry import DEFAULT_ROD_LENGTH, ModuleGeometry
+from .model import EelModel, build_model
+
+__all__ = ["PaperRobot", "PAPER", "paper_model"]
+
+
+@dataclass(frozen=True)
+class PaperRobot:
+    """The robot of the paper's section VI (values it does not give: docs/model.md §12)."""
+
+    n_modules: int = 12  # paper: 12 identical modules, 13 bodies
+    length: float = 0.16  # d_k = 2.08 m / 13 bodies (the paper gives only the total length)
+    semi_y: float = 0.065  # paper: small axis 2a = 13 cm, along y_k
+    semi_z: float = 0.09  # paper: great axis 2b = 18 cm, along z_k
+    density: float = 1000.0  # water, robot and fluid (the paper's "ρ = 1" only divides torques by 1000)
+    fluid: str = "morison"  # paper section V
+    leg_length: float = DEFAULT_ROD_LENGTH  # L_k (not given; q(Θ) and the torques do not depend on it)
+
+    def nose_length(self, head_length: float) -> float:
+        """c: half the head length (the paper says only "half of a spheroid")."""
+        return head_length / 2
+
+
+PAPER = PaperRobot()
+
+
+def _fluid_from_name(fluid, density, drag, options):
+    if fluid is None:
+        return None
+    if not isinstance(fluid, str):
+        return fluid
+    try:
+        cls = FLUID_MODELS[fluid]
+    except KeyError:
+        raise ValueError(f"fluid: expected one of {sorted(FLUID_MODELS)} or None, got {fluid!r}") from None
+    return cls(density=density, drag=drag, **options)
+
+
+def paper_model(n_modules: int = PAPER.n_modules, *, fluid: object = PAPER.fluid, drag: bool = True,
+                length: float = PAPER.length, semi_y: float = PAPER.semi_y, semi_z: float = PAPER.semi_z,
+                nose_length: float | None = None, density: float = PAPER.density,
+                leg_length: float | None = PAPER.leg_length, **fluid_options) -> EelModel:
+    """The paper's robot (section VI) with the defaults of docs/model.md §12.
+
+    Parameters
+    ----------
+    n_modules : int     n (default 12: 13 bodies of ``length`` = 0.16 m, 2.08 m in all).
+    fluid : str | FluidModel | None  a name from :data:`eelsim.FLUID_MODELS` (default ``"morison"``,
+                        the paper's), a fluid-model object, or None for vacuum.
+    drag : bool         keep the resistive drag of the named fluid model.
+    length : float | (n+1,)  body lengths [m].
+    semi_y, semi_z : float  section semi-axes a = 0.065 m (y) and b = 0.09 m (z).
+    nose_length : float  head nose cap c, default half the head length (0.08 m).
+    density : float     ρ of robot and water [kg/m³].
+    leg_length : float | None  L_k of every module's legs (docs/model.md §9.1); None: no legs.
+    **fluid_options     further parameters of the named fluid model (C1…C7, points).
+    """
+    integer("n_modules", n_modules, low=1)
+    length = real_array("length", length, "a real number or an array of real numbers")
+    if length.ndim > 1 or length.size not in (1, n_modules + 1):
+        raise ValueError(f"length: expected a number or an array of shape ({n_modules + 1},) (one per body), "
+                         f"got shape {length.shape}")
+    lengths = np.broadcast_to(length, (n_modules + 1,)).copy()
+    c = PAPER.nose_length(lengths[0]) if nose_length is None else nose_length
+    modules = () if leg_length is None else (ModuleGeometry(rod_length=leg_length),) * n_modules
+    return build_model(lengths, semi_y, semi_z, nose_length=c, density=density,
+                       fluid=_fluid_from_name(fluid, density, drag, fluid_options), modules=modules)

@@ -1,0 +1,73 @@
+"""Validation of a run's options, shared by both backends and the batch API: one set of rules."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.validation import integer, real_number
+from .state import ORIENTATION, STATE_SIZE, rest_state
+
+__all__ = ["INTEGRATORS", "RunPlan", "plan_run", "initial_state", "check_model_and_gait"]
+
+INTEGRATORS = ("rk4", "RK45", "DOP853", "Radau", "LSODA")
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """A validated run: ``nsteps`` steps of ``dt`` from t0 + start_step·dt; samples at the steps
+    ``records`` (0-based from the start, the last step always included); initial state ``y0``."""
+
+    y0: np.ndarray
+    t0: float
+    dt: float
+    nsteps: int
+    start_step: int
+    record_every: int
+    records: np.ndarray
+
+
+def initial_state(value) -> np.ndarray:
+    """A validated initial state (13,), default at rest; a normalised quaternion is left untouched."""
+    if value is None:
+        return rest_state()
+    y0 = np.array(value, dtype=float)
+    if y0.shape != (STATE_SIZE,) or not np.all(np.isfinite(y0)):
+        raise ValueError("initial_state: expected 13 finite values [p(3), q(4) xyzw, v(3), ω(3)], "
+                         f"got shape {y0.shape}")
+    nq = np.linalg.norm(y0[ORIENTATION])
+    if abs(nq - 1) > 1e-6:
+        raise ValueError(f"initial_state: the quaternion y[3:7] must have unit norm, got {nq}")
+    if abs(nq - 1) > 1e-12:  # leave a normalised state untouched: continued runs stay bit-identical
+        y0[ORIENTATION] /= nq
+    return y0
+
+
+def check_model_and_gait(model, gait):
+    if not hasattr(model, "joint_offsets") or not hasattr(model, "inertia_total"):
+        raise TypeError(f"model: expected an EelModel (eelsim.paper_model / build_model), got {type(model).__name__}")
+    if not callable(getattr(gait, "evaluate", None)):
+        raise TypeError(f"gait: expected a motion law with evaluate(t, model) (e.g. TravellingWave), "
+                        f"got {type(gait).__name__}")
+
+
+def plan_run(duration, dt, *, method="rk4", record_every=1, initial_state_=None, t0=0.0, rtol=1e-9, atol=1e-12,
+             start_step=0) -> RunPlan:
+    """Check every option of :func:`eelsim.simulate` (names and allowed values in the errors)."""
+    duration = real_number("duration", duration, low=0.0, strict=True, unit="s")
+    dt = real_number("dt", dt, low=0.0, strict=True, unit="s")
+    t0 = real_number("t0", t0, unit="s")
+    real_number("rtol", rtol, low=0.0, strict=True)
+    real_number("atol", atol, low=0.0, strict=True)
+    if dt > duration:
+        raise ValueError(f"dt: the time step {dt} s is longer than the duration {duration} s")
+    if method not in INTEGRATORS:
+        raise ValueError(f"method: expected one of {list(INTEGRATORS)}, got {method!r}")
+    record_every = integer("record_every", record_every, low=1)
+    start_step = integer("start_step", start_step, low=0)
+    nsteps = int(round(duration / dt))
+    if abs(nsteps * dt - duration) > 1e-9 * max(1.0, duration):
+        raise ValueError(f"dt: duration {duration} s is not a whole number of steps of {dt} s")
+    records = np.unique(np.r_[np.arange(0, nsteps + 1, record_every), [nsteps]]).astype(np.int64)
+    return RunPlan(initial_state(initial_state_), t0, dt, nsteps, start_step, record_every, records)
