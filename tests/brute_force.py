@@ -1,4 +1,4 @@
-"""Independent reference implementations for the validation tests (MODEL_NOTES §15).
+"""Independent reference implementations for the validation tests (docs/model.md §15).
 
 Nothing here imports eelsim's kinematics, fluid or dynamics recursions: poses are composed from
 4×4 homogeneous matrices, body twists come from a geometric Jacobian (checked against complex-step
@@ -158,7 +158,7 @@ def rigid_bias(V, MS, I):
     return np.concatenate([np.cross(w, np.cross(w, MS)), np.cross(w, I @ w)])
 
 
-# --- fluid: eq. (31)–(35) slice by slice (MODEL_NOTES §11) --------------------------------------
+# --- fluid: eq. (31)–(35) slice by slice (docs/model.md §11) --------------------------------------
 
 def line_coefficients(rho, a, b, C=(0.01, 1, 1, 1, 1, 1, 1)):
     C1, C2, C3, C4, C5, C6, C7 = C

@@ -1,4 +1,4 @@
-"""Shared fixtures of the validation suite (MODEL_NOTES §15)."""
+"""Shared fixtures of the validation suite (docs/model.md §15)."""
 
 from __future__ import annotations
 

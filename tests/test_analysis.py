@@ -173,7 +173,7 @@ def test_workspace_margin_series_is_per_sample_margin_subsampled():
     geos = module_geometries(2)
     t = np.linspace(0.0, 0.9, 10)
     theta = np.zeros((10, 2, 3))
-    theta[:, 0, 2] = 0.2 + t  # pure yaw: singular at ψ = π/2 (the parallelogram folds), MODEL_NOTES §9.1
+    theta[:, 0, 2] = 0.2 + t  # pure yaw: singular at ψ = π/2 (the parallelogram folds), docs/model.md §9.1
     theta[:, 1, 0] = -t  # roll (θ = 0 at t = 0: no failure found on the ray, margin = s_max = 10)
     ts, m = workspace_margin_series(geos, t, theta, max_points=4)
     np.testing.assert_array_equal(ts, t[[0, 3, 6, 9]])

@@ -202,7 +202,7 @@ def test_preset_model_equals_paper_model():
     np.testing.assert_array_equal(a.fluid_terms.added_inertia, b.fluid_terms.added_inertia)
     np.testing.assert_array_equal(a.fluid_terms.c_lin, b.fluid_terms.c_lin)
     assert a.modules == b.modules and len(a.modules) == 12
-    assert abs(a.total_mass - 37.7368) < 5e-5  # MODEL_NOTES §12
+    assert abs(a.total_mass - 37.7368) < 5e-5  # docs/model.md §12
     assert C.gait_from_config(C.load_config(None)) == eelsim.TravellingWave()
 
 
@@ -233,7 +233,7 @@ def test_modules_default_is_the_notes_geometry_scaled_by_rod_length(tmp_path):
     m = cfg["modules"]
     r = 0.1 / np.sqrt(2.0)
     assert m["crank_length"] == r and m["pivot1"] == [-0.1, 0.0, -r] and m["platform_point2"] == [0.0, r, r]
-    assert C.model_from_config(cfg).modules == (ModuleGeometry(rod_length=0.1),) * 3  # MODEL_NOTES §9.1, exact
+    assert C.model_from_config(cfg).modules == (ModuleGeometry(rod_length=0.1),) * 3  # docs/model.md §9.1, exact
 
 
 def test_modules_per_module_lists_and_per_motor_values(tmp_path):

@@ -1,4 +1,4 @@
-"""Inverse dynamics of section IV.B against independent solutions (MODEL_NOTES §15 checks 5b, 6, 7),
+"""Inverse dynamics of section IV.B against independent solutions (docs/model.md §15 checks 5b, 6, 7),
 rigid-body special cases, and input validation of the public core API."""
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ def rel(a, b):
 
 @pytest.mark.parametrize("fluid", [None, "morison"])
 def test_head_acceleration_matches_brute_force(rng, fluid):
-    # MODEL_NOTES §15.5: random 3-D states, fluid off and on. The brute force solves
+    # docs/model.md §15.5: random 3-D states, fluid off and on. The brute force solves
     # Σ Jac_kᵀ ((J_k + J^a_k) V̇_k + b_k + f'_ek) = [0; τ] on the free-floating mass matrix, with its
     # own slice-by-slice fluid (same Gauss–Legendre rule, N = 10). §15 asks 1e-6 relative; we assert
     # 1e-9 on the head acceleration, τ_Θ, the joint wrenches f_k and the fluid wrenches.
@@ -75,9 +75,14 @@ def test_frozen_joints_move_as_one_rigid_body(vacuum_model, rng):
         r = inverse_dynamics(vacuum_model, nu, th, np.zeros((n, 3)), np.zeros((n, 3)))
         err = rel(r.head_acceleration, expected)
         assert err < 1e-12, err
-        # and every body has the rigid-motion acceleration of that single body
-        assert rel(r.body_twists[1:], np.array([r.kinematics.T[k - 1] @ r.body_twists[k - 1]
-                                                for k in range(1, n + 1)])) < 1e-14
+        # and every body moves as a point of that single rigid body, from the brute-force poses: at
+        # O_k (p_k, R_k in Σ_0), v_k = R_kᵀ(v + ω × p_k), ω_k = R_kᵀ ω and the classical acceleration
+        # a_k = R_kᵀ(a + α × p_k + ω × (ω × p_k)), α_k = R_kᵀ α, with (a, α) = the head's
+        a0, al0, v0, w0 = r.head_acceleration[:3], r.head_acceleration[3:], nu[:3], nu[3:]
+        tw = np.array([np.r_[Rw[k].T @ (v0 + np.cross(w0, pw[k])), Rw[k].T @ w0] for k in range(n + 1)])
+        acc = np.array([np.r_[Rw[k].T @ (a0 + np.cross(al0, pw[k]) + np.cross(w0, np.cross(w0, pw[k]))),
+                              Rw[k].T @ al0] for k in range(n + 1)])
+        assert rel(r.body_twists, tw) < 1e-13 and rel(r.body_accelerations, acc) < 1e-12
     bf.report("frozen joints: head acceleration rel. error vs composite rigid body", err)
 
 
@@ -103,7 +108,7 @@ def test_one_long_module_equals_two_welded_modules(rng, fluid):
 # --- check 6: generalized forces from Lagrange's equations ------------------------------------
 
 def test_generalized_forces_match_lagrange(fluid_model, rng):
-    # τ_Θ = d/dt ∂T/∂Θ̇ − ∂T/∂Θ − Q_fluid,Θ, Q_fluid,Θ = −Σ (∂V_k/∂Θ̇)ᵀ f_ek (MODEL_NOTES §15.6), with T the
+    # τ_Θ = d/dt ∂T/∂Θ̇ − ∂T/∂Θ − Q_fluid,Θ, Q_fluid,Θ = −Σ (∂V_k/∂Θ̇)ᵀ f_ek (docs/model.md §15.6), with T the
     # rigid kinetic energy only. ∂T/∂Θ by complex step; ∂T/∂Θ̇ = Σ Jac_{k,Θ}ᵀ J_k V_k (T is quadratic),
     # differentiated in time by complex step along (Θ̇, ν̇, Θ̈), ν̇ the component derivative of the head
     # twist from the core's head acceleration. Tolerance 1e-9 relative.
@@ -146,7 +151,7 @@ def _power_terms(model, r):
 
 def test_power_balance_generalized_forces(fluid_model, rng):
     # Σ τ_Θ·Θ̇ = dKE/dt + Σ (f'_ek + J^a_k V̇_k)·V_k, dKE/dt = Σ V_kᵀ J_k (V̇_k − [ω_k × v_k; 0])
-    # (MODEL_NOTES §15.7, without legs). Tolerance 1e-10 relative to the largest term.
+    # (docs/model.md §15.7, without legs). Tolerance 1e-10 relative to the largest term.
     for _ in range(5):
         nu, th, thd, thdd = bf.random_state(rng, fluid_model.n_modules)
         r = inverse_dynamics(fluid_model, nu, th, thd, thdd)
@@ -159,13 +164,12 @@ def test_power_balance_generalized_forces(fluid_model, rng):
 
 def test_power_balance_motor_torques(legged_model, rng):
     # Σ_k Γ_k·q̇_k = dKE/dt + Σ f_ek·V_k with frictionless massless motors, and per module
-    # Γ_k·q̇_k = n_k·w_k (MODEL_NOTES §8, §15.7). Tolerance 1e-10 relative.
+    # Γ_k·q̇_k = n_k·w_k (docs/model.md §8, §15.7). Tolerance 1e-10 relative.
     worst = [0.0, 0.0]
     for _ in range(5):
         nu, th, thd, thdd = bf.random_state(rng, legged_model.n_modules, amp=0.25)
         r = inverse_dynamics(legged_model, nu, th, thd, thdd)
-        if r.motor_torques is None:
-            pytest.skip("the model has no leg geometry: motor torques not available")
+        assert r.motor_torques is not None  # the fixture has legs: missing torques are a failure
         dKE, fl = _power_terms(legged_model, r)
         per_motor = np.sum(r.motor_torques * r.motor_rates, axis=1)
         per_joint = np.sum(r.joint_moments * r.kinematics.rel_omega, axis=1)

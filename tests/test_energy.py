@@ -37,7 +37,7 @@ def swim(name, drag, duration, dt, legs=False, gait=GAIT):
 def test_kirchhoff_without_drag_conserves_energy_and_impulse():
     # 10 s at dt = 2.5 ms from rest, drag off: ∫ τ_Θ·Θ̇ dt = Δ(KE_body + KE_fluid) to 1e-9 relative
     # (measured 3e-15 with the quintic-spline quadrature split at t_f = 4 s; 8e-8 unsplit, 5e-7 by
-    # trapezoid); the world impulse of bodies + fluid stays 0 (MODEL_NOTES §15.4 scales: measured
+    # trapezoid); the world impulse of bodies + fluid stays 0 (docs/model.md §15.4 scales: measured
     # 5e-10 kg m/s against 2.6e-8, while the bodies alone carry up to 2.8 kg m/s).
     model, r = swim("kirchhoff", False, 10.0, 2.5e-3)
     b = energy_budget(model, r, gait=GAIT)
@@ -85,7 +85,7 @@ def test_lighthill_without_drag_sheds_wake_energy():
 
 @pytest.mark.parametrize("name", ["morison", "kirchhoff", "lighthill"])
 def test_power_balance_holds_at_every_sample(name):
-    # MODEL_NOTES §15.7 on recorded samples, drag on: τ_Θ·Θ̇ = d KE_body/dt + power into the fluid,
+    # docs/model.md §15.7 on recorded samples, drag on: τ_Θ·Θ̇ = d KE_body/dt + power into the fluid,
     # and with legs Σ Γ·q̇ = τ_Θ·Θ̇ (massless frictionless legs). Tolerance 1e-10 relative.
     model, r = swim(name, True, 1.0, 5e-3, legs=True)
     b = energy_budget(model, r, gait=GAIT)

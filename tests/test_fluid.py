@@ -1,4 +1,4 @@
-"""Mass properties and the Morison fluid (MODEL_NOTES §10–§12, §15 check 8)."""
+"""Mass properties and the Morison fluid (docs/model.md §10–§12, §15 check 8)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def printed(value, text, units=0.5):
 
 
 def test_mass_properties_match_the_table(fluid_model):
-    # MODEL_NOTES §12, to the printed digits (correctly rounded). One exception: the table's head
+    # docs/model.md §12, to the printed digits (correctly rounded). One exception: the table's head
     # I_yy = 0.0293441 is the true 0.02934405 (independent quadrature) rounded up, so it gets one unit.
     m = fluid_model
     for k, (M, MS, I) in {1: ("2.940531", "0.2352425", ("0.00906051", "0.0310471", "0.0281985")),
@@ -92,7 +92,7 @@ def test_closed_forms_39_40_equal_the_tables(fluid_model, rng):
 
 def test_added_mass_equals_brute_slice_sum(fluid_model, rng):
     # (33)–(34) summed over 20000 midpoint slices per body, head (nose cap) included: J^a_k and
-    # β_amk agree to 1e-7 relative (MODEL_NOTES §15.8)
+    # β_amk agree to 1e-7 relative (docs/model.md §15.8)
     m = fluid_model
     brute = bf.FluidBrute(m.lengths[:2], CAP, A, B, RHO, points=20000, drag=False, rule="midpoint")
     V = np.tile(rng.normal(size=6), (m.n_bodies, 1))

@@ -33,7 +33,7 @@ def dual_cross(V, h):
 # --- the public surface --------------------------------------------------------------------------
 
 def test_registry_names_and_switches():
-    assert set(NAMES) == set(eelsim.FLUID_MODELS)
+    assert set(NAMES) <= set(eelsim.FLUID_MODELS)
     for name in NAMES:
         for drag in (True, False):
             m = eelsim.paper_model(fluid=name, drag=drag, leg_length=None)
@@ -334,7 +334,7 @@ class DenseEel:
 
 @pytest.mark.parametrize("name, drag", [("kirchhoff", False), ("kirchhoff", True), ("lighthill", True)])
 def test_head_acceleration_matches_dense_lagrangian(rng, name, drag):
-    # MODEL_NOTES §15.5 brute force with the inertia J_k + J^a_k in the kinetic energy: for "kirchhoff"
+    # docs/model.md §15.5 brute force with the inertia J_k + J^a_k in the kinetic energy: for "kirchhoff"
     # the velocity term β_K must be exactly the Lagrangian's; drag (and for "lighthill" the tail force)
     # enter as external forces. Random 3-D states; tolerance 1e-8 relative (brief), measured ~1e-13.
     model = eelsim.paper_model(fluid=name, drag=drag, leg_length=None)

@@ -1,4 +1,4 @@
-"""Invariants of whole swims (MODEL_NOTES §15 checks 4, 9, 10): momentum conservation in vacuum,
+"""Invariants of whole swims (docs/model.md §15 checks 4, 9, 10): momentum conservation in vacuum,
 fourth-order convergence of RK4, independence of ρ and mirror symmetry."""
 
 from __future__ import annotations
@@ -19,14 +19,14 @@ SPATIAL = GaitSum((TravellingWave(), TravellingWave(axis="pitch", amplitude=0.1,
 
 @pytest.fixture(scope="module", params=["planar", "spatial"])
 def vacuum_swim(request, vacuum_model):
-    # 5 s at dt = 2.5 ms with RK4 (MODEL_NOTES §15.4), from rest
+    # 5 s at dt = 2.5 ms with RK4 (docs/model.md §15.4), from rest
     gait = PLANAR if request.param == "planar" else SPATIAL
     return request.param, simulate(vacuum_model, gait, duration=5.0, dt=2.5e-3, record_every=10)
 
 
 def test_vacuum_momentum_and_centre_of_mass_are_conserved(vacuum_model, vacuum_swim):
     # |p| ≤ 1e-9 M ℓ/T, |h_O| ≤ 1e-9 M ℓ²/T (about the fixed world origin), CoM drift ≤ 1e-9 ℓ,
-    # computed in Σ_w from the recorded body twists, poses and rigid inertias (MODEL_NOTES §15.4)
+    # computed in Σ_w from the recorded body twists, poses and rigid inertias (docs/model.md §15.4)
     name, res = vacuum_swim
     M, ell, T = vacuum_model.total_mass, vacuum_model.total_length, PLANAR.period
     J = bf.rigid_inertia(vacuum_model.mass, vacuum_model.first_moment, vacuum_model.inertia)
@@ -95,13 +95,12 @@ def test_trajectory_does_not_depend_on_density(swims_rho):
 
 
 def test_motor_torques_scale_with_density_and_not_with_leg_length(rng):
-    # Γ ∝ ρ exactly, and the torques do not depend on L_k (MODEL_NOTES §8, §15.9); rtol 1e-12
+    # Γ ∝ ρ exactly, and the torques do not depend on L_k (docs/model.md §8, §15.9); rtol 1e-12
     nu, th, thd, thdd = bf.random_state(rng, 12, amp=0.25)
     res = {(rho, L): eelsim.inverse_dynamics(eelsim.paper_model(density=rho, leg_length=L), nu, th, thd, thdd)
            for rho, L in ((1.0, 0.06), (1000.0, 0.06), (1000.0, 0.03))}
     g = {key: r.motor_torques for key, r in res.items()}
-    if g[(1000.0, 0.06)] is None:
-        pytest.skip("no motor torques: the model has no leg geometry")
+    assert all(v is not None for v in g.values())  # paper_model has legs: missing torques are a failure
     ref = g[(1000.0, 0.06)]
     assert np.max(np.abs(1000 * g[(1.0, 0.06)] - ref)) < 1e-12 * np.max(np.abs(ref))
     assert np.max(np.abs(g[(1000.0, 0.03)] - ref)) < 1e-12 * np.max(np.abs(ref))
@@ -145,12 +144,11 @@ def test_planar_gait_stays_planar(swims_mirror):
 
 
 def test_planar_motor_torques(swims_mirror, legged_model):
-    # planar gait: Γ_k,3 = 0 and Γ_k,1 = −Γ_k,2 = (^k n_k)_z / 2 (MODEL_NOTES §15.10), at recorded states
+    # planar gait: Γ_k,3 = 0 and Γ_k,1 = −Γ_k,2 = (^k n_k)_z / 2 (docs/model.md §15.10), at recorded states
     r = swims_mirror[0]
     for i in range(0, len(r.time), 50):
         res = eelsim.inverse_dynamics(legged_model, r.head_twist[i], r.theta[i], r.theta_dot[i], r.theta_ddot[i])
-        if res.motor_torques is None:
-            pytest.skip("no motor torques: the model has no leg geometry")
+        assert res.motor_torques is not None  # the fixture has legs: missing torques are a failure
         G, nz = res.motor_torques, res.joint_moments[:, 2]
         scale = max(np.max(np.abs(nz)), 1e-300)
         assert np.max(np.abs(G[:, 2])) <= 1e-12 * scale

@@ -242,3 +242,33 @@ def test_motor_and_margin_figures_content(small):
     t, m = workspace_margin_series(model.modules, result.time, result.theta, max_points=4)
     ax, = plots.workspace_margin_figure({**d, "workspace_time": t, "workspace_margin": m}).get_axes()
     assert len(ax.get_lines()) == 4 and "min" in ax.get_title()  # 3 modules and the boundary m = 1
+
+
+def test_a_saved_swim_loads_back_as_a_result_with_the_same_analyses(tmp_path):
+    # save → load_results → energy_budget, swim_summary and the figures, against the in-memory swim:
+    # the energy books bit for bit (every array is stored as float64)
+    from eelsim.analysis.energy import energy_budget
+
+    model = eelsim.paper_model(3, fluid="lighthill")
+    gait = eelsim.TravellingWave(ramp_time=0.5)
+    swim = eelsim.simulate(model, gait, 1.0, 0.01)
+    eio.save_results(swim, model, None, tmp_path)
+    back = eio.load_results(tmp_path / "results.npz")
+    assert isinstance(back, eelsim.SimulationResult)
+    assert back.info["model_fingerprint"] == model.fingerprint == swim.info["model_fingerprint"]
+    assert back.info["dt"] == 0.01 and back.info["record_every"] == 1
+    np.testing.assert_array_equal(back.extras["lengths"], model.lengths)
+    a, b = energy_budget(model, swim, gait=gait), energy_budget(model, back, gait=gait)
+    for f in fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y, err_msg=f.name)
+        else:
+            assert x == y, f.name
+    sa, sb = eelsim.swim_summary(swim, 0.5), eelsim.swim_summary(back, 0.5)
+    assert sa.keys() == sb.keys()
+    for k in sa:
+        np.testing.assert_array_equal(np.asarray(sa[k], dtype=object), np.asarray(sb[k], dtype=object), err_msg=k)
+    drawn = {p.name for p in save_figures(back, tmp_path / "figs", dpi=30)}
+    assert {"head_trajectory.png", "motor_torques.png", "snapshots.png"} <= drawn
+    assert eio.load_arrays(tmp_path / "results.npz").keys() >= {"time", "lengths", "dt"}

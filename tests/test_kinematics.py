@@ -1,6 +1,6 @@
 """Kinematics of section III: eq. (1), (12), (13), the rate of Ω, and the recursion (2)–(8).
 
-MODEL_NOTES §15 checks 1 and 2.
+docs/model.md §15 checks 1 and 2.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def test_omega_rpy_matches_rotation_rates(theta, theta_dot):
     assert np.allclose(K.omega_rpy_parent(theta) @ theta_dot, bf.vee(Rdot @ R.T), rtol=0, atol=1e-8)
     # both skew: Rᵀ Ṙ is antisymmetric to FD accuracy (a check on the check)
     assert np.max(np.abs(R.T @ Rdot + Rdot.T @ R)) < 1e-8
-    # ^kΩ = ^kR_{k−1} ^{k−1}Ω (MODEL_NOTES §4)
+    # ^kΩ = ^kR_{k−1} ^{k−1}Ω (docs/model.md §4)
     assert np.allclose(K.omega_rpy_child(theta), R.T @ K.omega_rpy_parent(theta), atol=1e-15)
 
 
@@ -127,7 +127,7 @@ class _Motion:
 def test_twists_and_classical_accelerations_match_world_kinematics(rng):
     # V_k (3) and V̇_k = ^kT_{k−1} V̇_{k−1} + γ_k (8) against 4th-order differences of the world
     # poses (own homogeneous composition), arbitrary 3-D head and joint motion. V̇ is classical:
-    # [R_kᵀ p̈_k; R_kᵀ ω̇_k]. Tolerance: relative 1e-8, tighter than the 1e-5 of MODEL_NOTES §15.2.
+    # [R_kᵀ p̈_k; R_kᵀ ω̇_k]. Tolerance: relative 1e-8, tighter than the 1e-5 of docs/model.md §15.2.
     n = 6
     d = rng.uniform(0.1, 0.25, n)
     mot = _Motion(rng, n)
@@ -160,7 +160,7 @@ def test_twists_and_classical_accelerations_match_world_kinematics(rng):
 
 
 def test_screw_transform_maps_wrenches(rng):
-    # ^kT_{k−1}ᵀ maps a wrench at O_k (Σ_k) to the same wrench at O_{k−1} (Σ_{k−1}) (MODEL_NOTES §5):
+    # ^kT_{k−1}ᵀ maps a wrench at O_k (Σ_k) to the same wrench at O_{k−1} (Σ_{k−1}) (docs/model.md §5):
     # the power V_kᵀ f_k equals V_{k−1}ᵀ (Tᵀ f_k) for the rigid motion; tolerance 1e-14
     d = rng.uniform(0.1, 0.3, 3)
     th = rng.uniform(-0.5, 0.5, (3, 3))
@@ -177,7 +177,7 @@ def test_screw_transform_maps_wrenches(rng):
 
 @pytest.mark.parametrize("phi", [np.pi / 2, -np.pi / 2])
 def test_omega_singular_at_pitch_quarter_turn(phi):
-    # det Ω = cos φ: both Ω matrices are singular at φ = ±π/2 (MODEL_NOTES §4)
+    # det Ω = cos φ: both Ω matrices are singular at φ = ±π/2 (docs/model.md §4)
     th = np.array([0.3, phi, -0.2])
     assert abs(np.linalg.det(K.omega_rpy_child(th))) < 1e-15
     assert abs(np.linalg.det(K.omega_rpy_parent(th))) < 1e-15

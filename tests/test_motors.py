@@ -1,5 +1,5 @@
 """What each motor must do: torques and power of the parallel modules along swims, and the workspace
-check of a gait (issue 3; MODEL_NOTES §8, §9, §15.7, §15.9, §15.10; eelsim.robot.gait_check).
+check of a gait (issue 3; docs/model.md §8, §9, §15.7, §15.9, §15.10; eelsim.robot.gait_check).
 
 Identities, not stored numbers: virtual power per module, the power balance of the whole robot
 with rotor inertia and friction, opposition mounting, the planar torque relations, scale
@@ -71,7 +71,7 @@ def test_virtual_power_per_module_at_random_states(rng, opposed):
     assert worst < 1e-10
 
 
-# --- power balance of the whole robot over a swim (MODEL_NOTES §15.7) -----------------------------
+# --- power balance of the whole robot over a swim (docs/model.md §15.7) -----------------------------
 
 IA, FV, FS = (2e-3, 2e-3, 1e-3), (0.01, 0.02, 0.005), (0.02, 0.01, 0.03)
 
@@ -183,7 +183,7 @@ def test_opposition_motor_angles_and_virtual_power(swims_opposition):
     assert err < 1e-10
 
 
-# --- planar gait (MODEL_NOTES §15.10) -------------------------------------------------------------
+# --- planar gait (docs/model.md §15.10) -------------------------------------------------------------
 
 def test_planar_gait_torque_relations():
     # TravellingWave: Γ_k,3 = 0 and Γ_k,1 = −Γ_k,2 = (^kn_k)_z / 2, to 1e-12 of max|Γ|, on a recorded
@@ -214,7 +214,7 @@ def test_pure_yaw_torque_formula_for_any_moment(rng):
     assert np.max(np.abs(G - expect)) < 1e-13 * np.max(np.abs(nk)) / np.min(c)
 
 
-# --- invariances (MODEL_NOTES §8, §15.9) --------------------------------------------------------
+# --- invariances (docs/model.md §8, §15.9) --------------------------------------------------------
 
 def test_torques_do_not_depend_on_leg_length_and_scale_with_density():
     # over a 1 s 3-D swim: L = 0.03 vs 0.09 m → the same torques (1e-12 of max|Γ|);

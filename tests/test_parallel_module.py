@@ -1,4 +1,4 @@
-"""Tests of the parallel module: IGM (43)-(45), inverse Jacobian (50)-(52), torques (MODEL_NOTES §8, §9).
+"""Tests of the parallel module: IGM (43)-(45), inverse Jacobian (50)-(52), torques (docs/model.md §8, §9).
 
 The checks are identities (finite differences of the IGM, virtual power, scale invariance,
 mirror symmetry of the opposition mounting), not stored numbers. Seeded RNG throughout.
@@ -46,7 +46,7 @@ def rot(theta):
 
 
 def crank_points(geo, q12):
-    """B_i of MODEL_NOTES §9.1 for one geometry, q12 (m, 2) -> (m, 2, 3)."""
+    """B_i of docs/model.md §9.1 for one geometry, q12 (m, 2) -> (m, 2, 3)."""
     A = np.array([geo.pivot1, geo.pivot2])
     s, c = np.sin(q12), np.cos(q12)
     return A + geo.crank_length * np.stack([-E * s, c, np.zeros_like(s)], -1)
@@ -67,7 +67,7 @@ def omega_child(theta):
 
 
 def alphas(theta, L=L0):
-    """Corrected α_i1, α_i2, α_i3 of (44) (MODEL_NOTES §9.2), each (m, 2)."""
+    """Corrected α_i1, α_i2, α_i3 of (44) (docs/model.md §9.2), each (m, 2)."""
     P = platform_points(ModuleGeometry(rod_length=L), theta) / L
     Px, Py, Pz, r2 = P[..., 0], P[..., 1], P[..., 2], np.sqrt(2.0)
     return (r2 * (r2 + Py + E * Pz + r2 * Px), 2 * r2 * E * (1 + Px), r2 * (r2 - Py + E * Pz + r2 * Px))
@@ -239,7 +239,7 @@ def test_general_jacobian_equals_printed_50_and_corrected_52():
     row3 = np.stack([np.ones_like(th), np.sin(th) * np.tan(ph), -np.cos(th) * np.tan(ph)], -1)
     J_printed = np.concatenate([rows, row3[:, None]], 1)
     assert np.abs(J - J_printed).max() <= 1e-12 * np.abs(J).max()  # measured 5.3e-16 relative
-    # u_i·B_i' = e_i r D_i (MODEL_NOTES §9.3)
+    # u_i·B_i' = e_i r D_i (docs/model.md §9.3)
     B = crank_points(g, q[:, :2])
     B1 = R0 * np.stack([-E * Cq, -Sq, np.zeros_like(Sq)], -1)
     np.testing.assert_allclose(np.sum((B - P) * B1, -1), E * R0 * D, rtol=1e-12)

@@ -1,4 +1,4 @@
-"""The rigid part of the inverse dynamics against Pinocchio (MODEL_NOTES §15 check 5a).
+"""The rigid part of the inverse dynamics against Pinocchio (docs/model.md §15 check 5a).
 
 The eel in vacuum is a free-flyer root (the head) followed, per module, by three revolute joints
 about X, Y, Z (^{k−1}R_k = Rx Ry Rz, eq. 1), the first placed at [d_k, 0, 0] in the parent body's
@@ -30,7 +30,7 @@ def rel(a, b):
 def pin_model(model):
     """Pinocchio model of the rigid robot; returns (pin.Model, ids of the joints carrying body k)."""
     pm = pin.Model()
-    pm.gravity = pin.Motion.Zero()  # no gravity (MODEL_NOTES §14)
+    pm.gravity = pin.Motion.Zero()  # no gravity (docs/model.md §14)
 
     def inertia(k):
         M = float(model.mass[k])

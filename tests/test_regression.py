@@ -1,4 +1,4 @@
-"""Regression values (MODEL_NOTES §15 check 11).
+"""Regression values (docs/model.md §15 check 11).
 
 These numbers were computed by this implementation after it passed checks 1–10. They are
 regression values, not truth: they detect unintended changes, and must be regenerated (with a
@@ -66,7 +66,7 @@ def test_short_spatial_swim():
 
 @pytest.fixture(scope="module")
 def default_swim():
-    # the paper's 20 s swim (MODEL_NOTES §12–§14): RK4, dt = 5 ms; legs off (they do not change the motion)
+    # the paper's 20 s swim (docs/model.md §12–§14): RK4, dt = 5 ms; legs off (they do not change the motion)
     return simulate(eelsim.paper_model(leg_length=None), TravellingWave(), 20.0, 5e-3, record_every=20)
 
 

@@ -1,8 +1,10 @@
 """The result of the inverse dynamics: named views of one flat buffer, as Pinocchio's ``Data``.
 
-Both backends fill the same layout (:func:`result_layout`): the reference copies its arrays in,
-the compiled path writes the buffer directly, so a result costs one allocation and its arrays are
-made only when read. Fields, n modules, b = n+1 bodies, all at O_k in Σ_k:
+Both backends fill the same layout (:func:`result_layout`): the buffer holds four groups of rows,
+by the shape of a row — (·, 6), (·, 3), (·, 3, 3), (·, 6, 6) — and every field is a block of rows
+of one group, so a view is a slice along the first axis. The reference copies its arrays in, the
+compiled path writes the buffer directly; a result costs one allocation and its arrays are made
+only when read. Fields, n modules, b = n+1 bodies, all at O_k in Σ_k:
 
 ==========================  ==========  ==================================================================
 field                       shape       meaning
@@ -26,7 +28,7 @@ import numpy as np
 
 from .kinematics import BodyKinematics
 
-__all__ = ["InverseDynamicsResult", "RESULT_FIELDS", "MOTOR_FIELDS", "result_layout"]
+__all__ = ["InverseDynamicsResult", "RESULT_FIELDS", "MOTOR_FIELDS", "GROUPS", "result_layout", "buffer_size", "groups"]
 
 # name → shape in symbols ("n" modules, "b" = n+1 bodies), in buffer order
 RESULT_FIELDS: tuple[tuple[str, tuple], ...] = (
@@ -40,15 +42,35 @@ RESULT_FIELDS: tuple[tuple[str, tuple], ...] = (
 MOTOR_FIELDS = ("motor_angles", "motor_rates", "motor_accelerations", "motor_torques")
 
 
+GROUPS = ((6,), (3,), (3, 3), (6, 6))  # the row shapes of the four buffers
+
+
 @lru_cache(maxsize=64)
 def result_layout(n: int):
-    """(fields, size): ``fields`` maps each name to (offset, shape) in a buffer of ``size`` float64."""
-    out, o = {}, 0
+    """(fields, rows): ``fields`` maps each name to (group, first row, rows), group an index into
+    :data:`GROUPS`; ``rows`` (4,) is the length of each buffer."""
+    out, rows = {}, [0, 0, 0, 0]
     for name, sym in RESULT_FIELDS:
-        shape = tuple({"n": n, "b": n + 1}.get(d, d) for d in sym)
-        out[name] = (o, shape)
-        o += int(np.prod(shape))
-    return out, o
+        g = GROUPS.index(tuple(sym[1:]))
+        count = {"n": n, "b": n + 1}[sym[0]]
+        out[name] = (g, rows[g], count)
+        rows[g] += count
+    return out, tuple(rows)
+
+
+def buffer_size(rows) -> int:
+    """Float64 entries of a flat buffer holding groups of ``rows`` (4,) rows."""
+    return sum(r * int(np.prod(shape)) for r, shape in zip(rows, GROUPS, strict=True))
+
+
+def groups(buffer, rows) -> tuple:
+    """The four group arrays, (rows[g],) + GROUPS[g], viewing the flat ``buffer`` one after the other."""
+    out, o = [], 0
+    for r, shape in zip(rows, GROUPS, strict=True):
+        size = r * int(np.prod(shape))
+        out.append(buffer[o:o + size].reshape((r,) + shape))
+        o += size
+    return tuple(out)
 
 
 class InverseDynamicsResult:
@@ -56,32 +78,41 @@ class InverseDynamicsResult:
 
     Also: ``head_acceleration`` (6,) = ``body_accelerations[0]``, the classical [v̇_0; ω̇_0] of eq.
     (26) in Σ_0; ``joint_moments`` (n, 3) = ``wrenches[:, 3:]``, ^kn_k; ``kinematics``, a
-    :class:`BodyKinematics`; ``buffer``, the flat array every field is a view of.
+    :class:`BodyKinematics`; ``buffers``, the four arrays every field is a view of; ``backend``,
+    which computed it.
     """
 
-    __slots__ = ("buffer", "n_modules", "has_motors", "_views")
+    __slots__ = ("buffer", "rows", "n_modules", "has_motors", "backend", "_views")
 
-    def __init__(self, buffer: np.ndarray, n_modules: int, has_motors: bool):
-        self.buffer, self.n_modules, self.has_motors = buffer, n_modules, has_motors
+    def __init__(self, buffer: np.ndarray, n_modules: int, has_motors: bool, backend: str, rows=None):
+        """``buffer``: the flat float64 array; ``rows`` (4,): its rows per group (default: the result's
+        own; the compiled path's work buffer has scratch rows after each group's result rows)."""
+        self.buffer, self.n_modules, self.has_motors, self.backend = buffer, n_modules, has_motors, backend
+        self.rows = result_layout(n_modules)[1] if rows is None else rows
         self._views = {}
 
     @classmethod
-    def from_arrays(cls, n_modules: int, **arrays) -> InverseDynamicsResult:
+    def from_arrays(cls, n_modules: int, backend: str = "reference", **arrays) -> InverseDynamicsResult:
         """A result holding copies of ``arrays`` (every field of the layout; motor fields may be None)."""
-        fields, size = result_layout(n_modules)
-        buf = np.full(size, np.nan)
-        has_motors = arrays.get("motor_torques") is not None
-        for name, (o, shape) in fields.items():
+        fields, rows = result_layout(n_modules)
+        res = cls(np.empty(buffer_size(rows)), n_modules, arrays.get("motor_torques") is not None, backend)
+        for name, (g, start, count) in fields.items():
             value = arrays[name]
-            if value is not None:
-                buf[o:o + int(np.prod(shape))] = np.asarray(value, dtype=float).reshape(-1)
-        return cls(buf, n_modules, has_motors)
+            res._group(g)[start:start + count] = np.nan if value is None else value
+        return res
+
+    def _group(self, g):
+        key = ("group", g)
+        v = self._views.get(key)
+        if v is None:
+            v = self._views[key] = groups(self.buffer, self.rows)[g]
+        return v
 
     def _view(self, name):
         v = self._views.get(name)
         if v is None:
-            o, shape = result_layout(self.n_modules)[0][name]
-            v = self._views[name] = self.buffer[o:o + int(np.prod(shape))].reshape(shape)
+            g, start, count = result_layout(self.n_modules)[0][name]
+            v = self._views[name] = self._group(g)[start:start + count]
         return v
 
     @property
@@ -103,7 +134,7 @@ class InverseDynamicsResult:
 
     def __repr__(self) -> str:
         legs = "with" if self.has_motors else "without"
-        return f"InverseDynamicsResult(n_modules={self.n_modules}, {legs} motor terms)"
+        return f"InverseDynamicsResult(n_modules={self.n_modules}, {legs} motor terms, backend={self.backend!r})"
 
 
 def _field(name):

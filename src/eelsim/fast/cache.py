@@ -67,5 +67,5 @@ def _install():
 
 _install()
 
-JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+JIT = dict(cache=True, nogil=True, fastmath={"contract", "reassoc"}, error_model="numpy")
 INLINE = dict(JIT, inline="always")  # numba-level inlining: calls between compiled functions are not free

@@ -106,7 +106,7 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     st = _call("inverse_dynamics_entry", pk, args, (w, check is True, motors is True), check)
     if st == 2:
         _inputs(pk.n, args, check)  # raises the reference's error
-    res = InverseDynamicsResult(w, pk.n, bool(motors and pk.has_legs))
+    res = InverseDynamicsResult(w, pk.n, bool(motors and pk.has_legs), "fast", pk.work_rows)
     if st >= 10:  # a module out of its workspace or singular: the reference raises its exact error
         th, thd, thdd = (np.asarray(a, dtype=float) for a in (theta, theta_dot, theta_ddot))
         mot = reference_motor_terms(model, th, thd, thdd, res.joint_moments, time)
@@ -235,7 +235,7 @@ def _populate(arrays):
 def _run_python_gait(model, gait, pk, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tick):
     """RK4 in Python around the compiled stage, for motion laws the loop cannot compile."""
     n = pk.n
-    wk = _k.work_views(np.empty(pk.work_size), pk.hdr)
+    wk = _k.work_views(_k.new_work(pk.hdr), pk.hdr)
     R0 = np.empty((3, 3))
     ks = [np.empty(13) for _ in range(4)]
 

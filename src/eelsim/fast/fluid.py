@@ -10,11 +10,10 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from .cache import INLINE, JIT
-from .layout import H_JA, H_M1, H_M2, H_N, H_NODE_START, H_NODES, H_REACTIVE, H_TAIL, H_TAILDATA, NODE_WIDTH
+from .layout import H_DRAG, H_JA, H_M1, H_M2, H_N, H_NODE_START, H_NODES, H_REACTIVE, H_TAIL, H_TAILDATA
 
 __all__ = ["fluid_velocity", "fluid_full"]
 
@@ -28,73 +27,71 @@ def fluid_velocity(buf, hdr, V, fe):
 
     Reads ``buf`` by flat offsets: array views cost a reference count each in compiled code.
     """
-    on, om1, om2 = hdr[H_NODES], hdr[H_M1], hdr[H_M2]
+    on, od, om1, om2 = hdr[H_NODES], hdr[H_DRAG], hdr[H_M1], hdr[H_M2]
+    M = hdr[H_NODE_START + hdr[H_N] + 1]  # nodes in all: s, weight, C_ld2 r, C_ld3 r in blocks of M
     for k in range(hdr[H_N] + 1):
         vx, vy, vz, wx, wy, wz = V[k, 0], V[k, 1], V[k, 2], V[k, 3], V[k, 4], V[k, 5]
-        # drag (31)–(32) integrated by Gauss–Legendre, eq. (35); nodes [s, weight, C_ld1..3 r, C_ad1 r⁴]
-        d0 = d1 = d2 = d3 = d4 = d5 = 0.0
-        avt = abs(vx) * vx
-        awt = abs(wx) * wx
+        # drag (31)–(32) integrated by Gauss–Legendre, eq. (35); the axial force and the roll moment
+        # are |v_x| v_x and |ω_x| ω_x times the precomputed sums Σ w C_ld1 r and Σ w C_ad1 r⁴
+        d1 = d2 = d4 = d5 = 0.0
         for i in range(hdr[H_NODE_START + k], hdr[H_NODE_START + k + 1]):
-            p = on + NODE_WIDTH * i
-            s, q = buf[p], buf[p + 1]
+            s, q = buf[on + i], buf[on + M + i]
             vn2 = vy + s * wz
             vn3 = vz - s * wy
             vn = math.sqrt(vn2 * vn2 + vn3 * vn3)
-            f2 = buf[p + 3] * vn * vn2
-            f3 = buf[p + 4] * vn * vn3
-            d0 += q * (buf[p + 2] * avt)
-            d1 += q * f2
-            d2 += q * f3
-            d3 += q * (buf[p + 5] * awt)
-            qs = q * s
-            d4 += qs * f3
-            d5 += qs * f2
-        # β_am = [m_1 (ω×(ω×e1)); e1 × (m_2 (ω×(ω×e1)))]
-        c0, c1, c2 = -(wy * wy + wz * wz), wx * wy, wx * wz
-        o1, o2 = om1 + 3 * k, om2 + 3 * k
-        fe[k, 0] = buf[o1] * c0 + d0
-        fe[k, 1] = buf[o1 + 1] * c1 + d1
-        fe[k, 2] = buf[o1 + 2] * c2 + d2
-        fe[k, 3] = 0.0 + d3
-        fe[k, 4] = -(buf[o2 + 2] * c2) + -d4
-        fe[k, 5] = buf[o2 + 1] * c1 + d5
-        if hdr[H_REACTIVE] == 2:  # replace β_am by the Kirchhoff velocity term
-            _kirchhoff_into(buf, hdr, k, V, fe)
+            g2 = q * (buf[on + 2 * M + i] * vn * vn2)
+            g3 = q * (buf[on + 3 * M + i] * vn * vn3)
+            d1 += g2
+            d2 += g3
+            d4 += s * g3
+            d5 += s * g2
+        d0 = abs(vx) * vx * buf[od + 2 * k]
+        d3 = abs(wx) * wx * buf[od + 2 * k + 1]
+        if hdr[H_REACTIVE] == 2:
+            b0, b1, b2, b3, b4, b5 = _kirchhoff(buf, hdr[H_JA] + 36 * k, vx, vy, vz, wx, wy, wz)
+        else:  # β_am = [m_1 (ω×(ω×e1)); e1 × (m_2 (ω×(ω×e1)))], eq. (40)
+            c0, c1, c2 = -(wy * wy + wz * wz), wx * wy, wx * wz
+            o1, o2 = om1 + 3 * k, om2 + 3 * k
+            b0, b1, b2 = buf[o1] * c0, buf[o1 + 1] * c1, buf[o1 + 2] * c2
+            b3, b4, b5 = 0.0, -(buf[o2 + 2] * c2), buf[o2 + 1] * c1
+        fe[k, 0], fe[k, 1], fe[k, 2] = b0 + d0, b1 + d1, b2 + d2
+        fe[k, 3], fe[k, 4], fe[k, 5] = b3 + d3, b4 - d4, b5 + d5
     if hdr[H_TAIL] != 0:
         _tail_into(buf, hdr, V, fe)
 
 
 @njit(**INLINE)
-def _kirchhoff_into(buf, hdr, k, V, fe):
-    """fe[k] += β_K − β_am with β_K = V ×* (J^a V) − J^a [ω × v; 0] (eelsim.fluid.kirchhoff_bias)."""
-    oa = hdr[H_JA] + 36 * k
-    vx, vy, vz, wx, wy, wz = V[k, 0], V[k, 1], V[k, 2], V[k, 3], V[k, 4], V[k, 5]
-    h = np.empty(6)
-    for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            acc += buf[oa + 6 * i + j] * V[k, j]
-        h[i] = acc
+def _kirchhoff(buf, oa, vx, vy, vz, wx, wy, wz):
+    """β_K = V ×* (J^a V) − J^a [ω × v; 0] of one body, J^a at buf[oa:oa + 36] (eelsim.fluid.kirchhoff_bias)."""
+    h0 = _row6(buf, oa, 0, vx, vy, vz, wx, wy, wz)
+    h1 = _row6(buf, oa, 1, vx, vy, vz, wx, wy, wz)
+    h2 = _row6(buf, oa, 2, vx, vy, vz, wx, wy, wz)
+    h3 = _row6(buf, oa, 3, vx, vy, vz, wx, wy, wz)
+    h4 = _row6(buf, oa, 4, vx, vy, vz, wx, wy, wz)
+    h5 = _row6(buf, oa, 5, vx, vy, vz, wx, wy, wz)
     cx, cy, cz = wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx  # ω × v
-    bK = np.empty(6)
-    bK[0] = wy * h[2] - wz * h[1]
-    bK[1] = wz * h[0] - wx * h[2]
-    bK[2] = wx * h[1] - wy * h[0]
-    bK[3] = (vy * h[2] - vz * h[1]) + (wy * h[5] - wz * h[4])
-    bK[4] = (vz * h[0] - vx * h[2]) + (wz * h[3] - wx * h[5])
-    bK[5] = (vx * h[1] - vy * h[0]) + (wx * h[4] - wy * h[3])
-    for i in range(6):
-        bK[i] -= buf[oa + 6 * i] * cx + buf[oa + 6 * i + 1] * cy + buf[oa + 6 * i + 2] * cz
-    # the Morison term β_am written above by fluid_velocity is taken out again
-    om1, om2 = hdr[H_M1] + 3 * k, hdr[H_M2] + 3 * k
-    c0, c1, c2 = -(wy * wy + wz * wz), wx * wy, wx * wz
-    fe[k, 0] += bK[0] - buf[om1] * c0
-    fe[k, 1] += bK[1] - buf[om1 + 1] * c1
-    fe[k, 2] += bK[2] - buf[om1 + 2] * c2
-    fe[k, 3] += bK[3]
-    fe[k, 4] += bK[4] + buf[om2 + 2] * c2
-    fe[k, 5] += bK[5] - buf[om2 + 1] * c1
+    # V ×* h = [ω × p; v × p + ω × L] for h = J^a V = [p; L]
+    return ((wy * h2 - wz * h1) - _row3(buf, oa, 0, cx, cy, cz),
+            (wz * h0 - wx * h2) - _row3(buf, oa, 1, cx, cy, cz),
+            (wx * h1 - wy * h0) - _row3(buf, oa, 2, cx, cy, cz),
+            ((vy * h2 - vz * h1) + (wy * h5 - wz * h4)) - _row3(buf, oa, 3, cx, cy, cz),
+            ((vz * h0 - vx * h2) + (wz * h3 - wx * h5)) - _row3(buf, oa, 4, cx, cy, cz),
+            ((vx * h1 - vy * h0) + (wx * h4 - wy * h3)) - _row3(buf, oa, 5, cx, cy, cz))
+
+
+@njit(**INLINE)
+def _row6(buf, o, i, x0, x1, x2, x3, x4, x5):
+    """Row i of the 6×6 block at buf[o:o + 36] times x."""
+    p = o + 6 * i
+    return (((((buf[p] * x0 + buf[p + 1] * x1) + buf[p + 2] * x2) + buf[p + 3] * x3) + buf[p + 4] * x4)
+            + buf[p + 5] * x5)
+
+
+@njit(**INLINE)
+def _row3(buf, o, i, x0, x1, x2):
+    """The first three columns of row i of the 6×6 block at buf[o:o + 36] times x."""
+    p = o + 6 * i
+    return buf[p] * x0 + buf[p + 1] * x1 + buf[p + 2] * x2
 
 
 @njit(**INLINE)

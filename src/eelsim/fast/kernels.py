@@ -21,49 +21,72 @@ from numba import njit
 from .cache import INLINE, JIT
 from .fluid import fluid_full, fluid_velocity
 from .layout import (
+    EXTRA_FIELDS,
     H_D,
+    H_EXTRA,
     H_I,
     H_JT,
     H_LEGS,
     H_MS,
     H_N,
     H_REACTIVE,
+    H_ROWS,
     H_WORK,
-    H_WORK_SIZE,
-    WORK_FIELDS,
+    PASS_FIELDS,
 )
 from .motors import motor_terms
 from .rotations import rpy_matrix
 
-__all__ = ["Work", "work_views", "passes", "joint_stage", "joint_terms", "velocity_stage", "check_inputs",
-           "head_acceleration_entry", "inverse_dynamics_entry"]
+__all__ = ["Work", "Extra", "new_work", "work_groups", "work_views", "extra_views", "passes", "joint_stage",
+           "joint_terms", "velocity_stage", "check_inputs", "head_acceleration_entry", "inverse_dynamics_entry"]
 
-Work = namedtuple("Work", WORK_FIELDS)
-"""The work arrays of one evaluation, by name: the fields of InverseDynamicsResult, then β^c, J^c, L."""
-
-
-@njit(**INLINE)
-def _m2(w, o, a, b):
-    return w[o:o + a * b].reshape((a, b))
+Work = namedtuple("Work", PASS_FIELDS)
+"""The work arrays of the three passes, by name (views of one flat buffer)."""
+Extra = namedtuple("Extra", EXTRA_FIELDS)
+"""The other fields of InverseDynamicsResult, filled by :func:`inverse_dynamics_entry` only."""
 
 
 @njit(**INLINE)
-def _m3(w, o, a, b, c):
-    return w[o:o + a * b * c].reshape((a, b, c))
+def new_work(hdr):
+    """The four empty work buffers of one evaluation: rows of 6, 3, 3×3 and 6×6 values."""
+    r = H_ROWS
+    return (np.empty((hdr[r], 6)), np.empty((hdr[r + 1], 3)), np.empty((hdr[r + 2], 3, 3)),
+            np.empty((hdr[r + 3], 6, 6)))
 
 
-@njit(**JIT)
+@njit(**INLINE)
+def work_groups(flat, hdr):
+    """The four work buffers as views of one flat array laid out as :func:`eelsim.dynamics.results.groups`."""
+    r = H_ROWS
+    a, b, c = hdr[r] * 6, hdr[r + 1] * 3, hdr[r + 2] * 9
+    return (flat[:a].reshape((hdr[r], 6)), flat[a:a + b].reshape((hdr[r + 1], 3)),
+            flat[a + b:a + b + c].reshape((hdr[r + 2], 3, 3)),
+            flat[a + b + c:a + b + c + hdr[r + 3] * 36].reshape((hdr[r + 3], 6, 6)))
+
+
+@njit(**INLINE)
 def work_views(w, hdr):
-    """The :data:`Work` views of the flat work buffer ``w`` (hdr[H_WORK_SIZE] float64), in the order
-    of WORK_FIELDS (tests check each shape against the result layout)."""
+    """The :data:`Work` views of the work buffers ``w`` (:func:`new_work`), in the order of PASS_FIELDS:
+    slices along the first axis, which cost nothing (tests check each shape against the result layout)."""
+    w6, w3, w33, w66 = w
     n = hdr[H_N]
     b = n + 1
-    o = hdr[H_WORK:H_WORK_SIZE]
-    return Work(_m2(w, o[0], b, 6), _m2(w, o[1], n, 6), _m2(w, o[2], b, 6), _m2(w, o[3], b, 6), _m2(w, o[4], b, 6),
-                _m2(w, o[5], n, 3), _m3(w, o[6], n, 3, 3), _m3(w, o[7], n, 6, 6), _m2(w, o[8], n, 3),
-                _m2(w, o[9], n, 6), _m2(w, o[10], n, 3), _m2(w, o[11], n, 3), _m2(w, o[12], n, 3),
-                _m2(w, o[13], n, 3), _m2(w, o[14], n, 3), _m2(w, o[15], n, 3), _m2(w, o[16], b, 6),
-                _m3(w, o[17], b, 6, 6), _m2(w, o[18], 6, 6))
+    o = H_WORK
+    return Work(w33[hdr[o]:hdr[o] + n], w6[hdr[o + 1]:hdr[o + 1] + b], w6[hdr[o + 2]:hdr[o + 2] + n],
+                w3[hdr[o + 3]:hdr[o + 3] + n], w3[hdr[o + 4]:hdr[o + 4] + n], w6[hdr[o + 5]:hdr[o + 5] + b],
+                w6[hdr[o + 6]:hdr[o + 6] + b], w6[hdr[o + 7]:hdr[o + 7] + n], w6[hdr[o + 8]:hdr[o + 8] + b],
+                w66[hdr[o + 9]:hdr[o + 9] + b], w66[hdr[o + 10]])
+
+
+@njit(**INLINE)
+def extra_views(w, hdr):
+    """The :data:`Extra` views of the work buffers, in the order of EXTRA_FIELDS."""
+    w6, w3, _, w66 = w
+    n = hdr[H_N]
+    o = H_EXTRA
+    return Extra(w6[hdr[o]:hdr[o] + n + 1], w3[hdr[o + 1]:hdr[o + 1] + n], w66[hdr[o + 2]:hdr[o + 2] + n],
+                 w3[hdr[o + 3]:hdr[o + 3] + n], w3[hdr[o + 4]:hdr[o + 4] + n], w3[hdr[o + 5]:hdr[o + 5] + n],
+                 w3[hdr[o + 6]:hdr[o + 6] + n], w3[hdr[o + 7]:hdr[o + 7] + n])
 
 
 @njit(**INLINE)
@@ -91,43 +114,58 @@ def _block(J, k, i0, j0):
 
 
 @njit(**INLINE)
-def _add_block(J, k, i0, j0, x):
-    """J[k, i0:i0+3, j0:j0+3] += X for X a row-major 9-tuple (static indices: no loop over a tuple)."""
-    J[k, i0, j0] += x[0]
-    J[k, i0, j0 + 1] += x[1]
-    J[k, i0, j0 + 2] += x[2]
-    J[k, i0 + 1, j0] += x[3]
-    J[k, i0 + 1, j0 + 1] += x[4]
-    J[k, i0 + 1, j0 + 2] += x[5]
-    J[k, i0 + 2, j0] += x[6]
-    J[k, i0 + 2, j0 + 1] += x[7]
-    J[k, i0 + 2, j0 + 2] += x[8]
+def _sandwich_sym(r, x):
+    """R^T X R for a symmetric X (row-major 9-tuple; its lower triangle is not read): exactly symmetric."""
+    x0, x1, x2, x4, x5, x8 = x[0], x[1], x[2], x[4], x[5], x[8]
+    t0, t1, t2 = x0 * r[0] + x1 * r[3] + x2 * r[6], x0 * r[1] + x1 * r[4] + x2 * r[7], x0 * r[2] + x1 * r[5] + x2 * r[8]
+    t3, t4, t5 = x1 * r[0] + x4 * r[3] + x5 * r[6], x1 * r[1] + x4 * r[4] + x5 * r[7], x1 * r[2] + x4 * r[5] + x5 * r[8]
+    t6, t7, t8 = x2 * r[0] + x5 * r[3] + x8 * r[6], x2 * r[1] + x5 * r[4] + x8 * r[7], x2 * r[2] + x5 * r[5] + x8 * r[8]
+    s00 = r[0] * t0 + r[3] * t3 + r[6] * t6
+    s01 = r[0] * t1 + r[3] * t4 + r[6] * t7
+    s02 = r[0] * t2 + r[3] * t5 + r[6] * t8
+    s11 = r[1] * t1 + r[4] * t4 + r[7] * t7
+    s12 = r[1] * t2 + r[4] * t5 + r[7] * t8
+    s22 = r[2] * t2 + r[5] * t5 + r[8] * t8
+    return (s00, s01, s02, s01, s11, s12, s02, s12, s22)
 
 
 @njit(**INLINE)
-def _add_transformed_inertia(R, d, Jc, k):
-    """J^c_{k−1} += ^kT_{k−1}^T J^c_k ^kT_{k−1} (23), T = [[R, −R p̂], [0, R]], R = R[k−1], p = [d, 0, 0].
+def _set_block(J, k, i0, j0, x, buf, o):
+    """J[k, i0:i0+3, j0:j0+3] = B + X, B the 6×6 block stored row-major at buf[o:o + 36], X a 9-tuple."""
+    for i in range(3):
+        p = o + 6 * (i0 + i) + j0
+        J[k, i0 + i, j0] = buf[p] + x[3 * i]
+        J[k, i0 + i, j0 + 1] = buf[p + 1] + x[3 * i + 1]
+        J[k, i0 + i, j0 + 2] = buf[p + 2] + x[3 * i + 2]
+
+
+@njit(**INLINE)
+def _set_transformed_inertia(R, d, Jc, k, buf, o):
+    """J^c_{k−1} = J^tot_{k−1} + ^kT_{k−1}^T J^c_k ^kT_{k−1} (23), T = [[R, −R p̂], [0, R]], R = R[k−1],
+    p = [d, 0, 0], J^tot_{k−1} at buf[o:o + 36].
 
     With A' = R^T A R, B' = R^T B R, D' = R^T D R for J^c_k = [[A, B], [B^T, D]] and U = B' − A' p̂:
     T^T J T = [[A', U], [U^T, p̂ U − B'^T p̂ + D']], and since B'^T = U^T − p̂ A' (A' symmetric)
     the lower-right block is p̂ U − U^T p̂ + p̂ A' p̂ + D' (p̂ X = d [0; −X₂; X₁] row-wise,
-    X p̂ = d [0, X[:,2], −X[:,1]] column-wise).
+    X p̂ = d [0, X[:,2], −X[:,1]] column-wise). A' and D' are formed exactly symmetric.
     """
     j = k - 1
     r = (R[j, 0, 0], R[j, 0, 1], R[j, 0, 2], R[j, 1, 0], R[j, 1, 1], R[j, 1, 2], R[j, 2, 0], R[j, 2, 1], R[j, 2, 2])
-    a = _sandwich(r, _block(Jc, k, 0, 0))
+    a = _sandwich_sym(r, _block(Jc, k, 0, 0))
     b = _sandwich(r, _block(Jc, k, 0, 3))
-    e = _sandwich(r, _block(Jc, k, 3, 3))
+    e = _sandwich_sym(r, _block(Jc, k, 3, 3))
     u = (b[0], b[1] - d * a[2], b[2] + d * a[1], b[3], b[4] - d * a[5], b[5] + d * a[4],
          b[6], b[7] - d * a[8], b[8] + d * a[7])
-    _add_block(Jc, j, 0, 0, a)
-    _add_block(Jc, j, 0, 3, u)
-    _add_block(Jc, j, 3, 0, (u[0], u[3], u[6], u[1], u[4], u[7], u[2], u[5], u[8]))
+    _set_block(Jc, j, 0, 0, a, buf, o)
+    _set_block(Jc, j, 0, 3, u, buf, o)
+    _set_block(Jc, j, 3, 0, (u[0], u[3], u[6], u[1], u[4], u[7], u[2], u[5], u[8]), buf, o)
     dd = d * d
-    lr = (e[0], -d * u[6] + e[1], d * u[3] + e[2],
-          -d * u[6] + e[3], ((-d * u[7] - d * u[7]) - dd * a[8]) + e[4], ((-d * u[8] + d * u[4]) + dd * a[7]) + e[5],
-          d * u[3] + e[6], ((d * u[4] - d * u[8]) + dd * a[5]) + e[7], ((d * u[5] + d * u[5]) - dd * a[4]) + e[8])
-    _add_block(Jc, j, 3, 3, lr)
+    l01 = -d * u[6] + e[1]
+    l02 = d * u[3] + e[2]
+    l12 = ((-d * u[8] + d * u[4]) + dd * a[7]) + e[5]
+    lr = (e[0], l01, l02, l01, ((-d * u[7] - d * u[7]) - dd * a[8]) + e[4], l12,
+          l02, l12, ((d * u[5] + d * u[5]) - dd * a[4]) + e[8])
+    _set_block(Jc, j, 3, 3, lr, buf, o)
 
 
 @njit(**INLINE)
@@ -175,12 +213,11 @@ def joint_stage(buf, hdr, th, thd, thdd, wk):
     n = hdr[H_N]
     od, ojt = hdr[H_D], hdr[H_JT]
     joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot)
-    for k in range(n + 1):
-        for i in range(6):
-            for m in range(6):
-                Jc[k, i, m] = buf[ojt + 36 * k + 6 * i + m]
+    for i in range(6):
+        for m in range(6):
+            Jc[n, i, m] = buf[ojt + 36 * n + 6 * i + m]
     for k in range(n, 0, -1):
-        _add_transformed_inertia(R, buf[od + k - 1], Jc, k)
+        _set_transformed_inertia(R, buf[od + k - 1], Jc, k, buf, ojt + 36 * (k - 1))
     _cholesky(Jc, wk.L)
 
 
@@ -348,7 +385,7 @@ def head_acceleration_entry(buf, hdr, nu, th, thd, thdd, out, check):
     n = hdr[H_N]
     if check_inputs(n, nu, th, thd, thdd, check) != 0 or out.shape[0] != 6:
         return 2
-    wk = work_views(np.empty(hdr[H_WORK_SIZE]), hdr)
+    wk = work_views(new_work(hdr), hdr)
     st = passes(buf, hdr, nu, th, thd, thdd, wk, False)
     for i in range(6):
         out[i] = wk.body_accelerations[0, i]
@@ -356,19 +393,22 @@ def head_acceleration_entry(buf, hdr, nu, th, thd, thdd, out, check):
 
 
 @njit(**JIT)
-def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, w, check, motors):
-    """All three passes into the work buffer ``w``: every field of InverseDynamicsResult.
+def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, flat, check, motors):
+    """All three passes into the flat work buffer: every field of InverseDynamicsResult.
 
     Returns 2 for bad inputs, 1 if J^c_0 is not SPD, 10 + the motor failure code (motors.py) when a
     module leaves its workspace or is singular, else 0.
     """
     n = hdr[H_N]
-    if check_inputs(n, nu, th, thd, thdd, check) != 0 or w.shape[0] != hdr[H_WORK_SIZE]:
+    r = H_ROWS
+    if check_inputs(n, nu, th, thd, thdd, check) != 0 or \
+            flat.shape[0] != 6 * hdr[r] + 3 * hdr[r + 1] + 9 * hdr[r + 2] + 36 * hdr[r + 3]:
         return 2
-    wk = work_views(w, hdr)
+    w = work_groups(flat, hdr)
+    wk, ex = work_views(w, hdr), extra_views(w, hdr)
     st = passes(buf, hdr, nu, th, thd, thdd, wk, True)
-    fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, wk.fluid_wrenches)
-    R, f, T, P, tau = wk.R_child_parent, wk.wrenches, wk.T, wk.offsets, wk.generalized_forces
+    fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, ex.fluid_wrenches)
+    R, f, T, P, tau = wk.R_child_parent, wk.wrenches, ex.T, ex.offsets, ex.generalized_forces
     for j in range(n):
         d = buf[hdr[H_D] + j]
         P[j, 0], P[j, 1], P[j, 2] = d, 0.0, 0.0
@@ -390,8 +430,8 @@ def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, w, check, motors):
         tau[j, 1] = (ss * n0 + cs * n1) + 0.0 * n2
         tau[j, 2] = (0.0 * n0 + 0.0 * n1) + 1.0 * n2
     if st == 0 and motors and hdr[H_LEGS] != 0:
-        code = motor_terms(buf, hdr, th, thd, thdd, f[:, 3:], wk.motor_angles, wk.motor_rates,
-                           wk.motor_accelerations, wk.motor_torques)
+        code = motor_terms(buf, hdr, th, thd, thdd, f[:, 3:], ex.motor_angles, ex.motor_rates,
+                           ex.motor_accelerations, ex.motor_torques)
         if code != 0:
             return 10 + code
     return st

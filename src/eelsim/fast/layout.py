@@ -10,12 +10,14 @@ Header ``hdr`` (int64): the slots ``H_*`` below —
   Kirchhoff term; drag when there are drag nodes; the Lighthill tail term when ``H_TAIL`` is 1);
   whether legs are modelled;
 * offsets into ``buf`` of d (n), MS (n+1, 3), I (n+1, 3, 3), J^tot (n+1, 6, 6), J^a (n+1, 6, 6),
-  m1, m2 (n+1, 3), X (n+1) = X_1..X_{n+1}, the drag nodes (M, 6) = [s, weight, C_ld1 r, C_ld2 r,
-  C_ld3 r, C_ad1 r⁴], the legs (n, 26) = [L, c, σ_1, σ_2, opposed, A_1, A_2, ^kP_C1, ^kP_C2, I_a, F_v,
-  F_s] and the tail data (4) = [m_a(ℓ_n) diagonal, ℓ_n];
-* the offsets of every field of the work buffer (:data:`WORK_FIELDS`: the fields of
-  :class:`~eelsim.dynamics.results.InverseDynamicsResult` in its layout, then the scratch β^c, J^c
-  and the Cholesky factor of J^c_0) and its size;
+  m1, m2 (n+1, 3), X (n+1) = X_1..X_{n+1}, the drag nodes as four blocks of M (s, weight, C_ld2 r,
+  C_ld3 r: contiguous, so the node loop reads them in order), the per-body drag sums (n+1, 2) =
+  [Σ weight C_ld1 r, Σ weight C_ad1 r⁴] (the axial force and roll moment are |v_x| v_x and |ω_x| ω_x
+  times these), the legs (n, 26) = [L, c, σ_1, σ_2, opposed, A_1, A_2, ^kP_C1, ^kP_C2, I_a, F_v, F_s]
+  and the tail data (4) = [m_a(ℓ_n) diagonal, ℓ_n];
+* the first row of every field of the work buffers (:data:`WORK_FIELDS`) and the length of each of
+  the four buffers: they are those of :class:`~eelsim.dynamics.results.InverseDynamicsResult`
+  (rows of 6, 3, 3×3, 6×6 values) followed by the scratch β^c, J^c and the Cholesky factor of J^c_0;
 * node_start (n+2): the drag nodes of body k are rows node_start[k]:node_start[k+1].
 """
 
@@ -23,36 +25,43 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics.results import RESULT_FIELDS, result_layout
+from ..dynamics.results import RESULT_FIELDS, buffer_size, result_layout
 from ..robot.gait import AXES, GaitSum, TravellingWave
 
 __all__ = ["PackedModel", "packed", "pack_model", "pack_gait", "gait_supported", "unsupported_reason",
-           "WORK_FIELDS", "REACTIVE", "LEG_WIDTH", "NODE_WIDTH", "WAVE_WIDTH"]
+           "WORK_FIELDS", "PASS_FIELDS", "EXTRA_FIELDS", "work_layout", "REACTIVE", "LEG_WIDTH", "WAVE_WIDTH"]
 
 REACTIVE = {"morison": 1, "kirchhoff": 2}  # FastFluid.reactive → hdr[H_REACTIVE]; 0 = no fluid
-LEG_WIDTH, NODE_WIDTH = 26, 6
+LEG_WIDTH = 26
 WAVE_WIDTH = 8  # A, α, λ, T, t_f, axis, phase, unused
-SCRATCH_FIELDS = (("betac", ("b", 6)), ("Jc", ("b", 6, 6)), ("L", (6, 6)))
-WORK_FIELDS = tuple(name for name, _ in RESULT_FIELDS) + tuple(name for name, _ in SCRATCH_FIELDS)
+SCRATCH_FIELDS = (("betac", 0, "b"), ("Jc", 3, "b"), ("L", 3, 1))  # (name, buffer, rows)
+# the arrays of the three passes (kernels.Work), then those only the full inverse dynamics fills (kernels.Extra)
+PASS_FIELDS = ("R_child_parent", "body_twists", "gamma", "rel_omega", "rel_omega_dot", "fluid_velocity_wrenches",
+               "body_accelerations", "wrenches", "betac", "Jc", "L")
+EXTRA_FIELDS = ("fluid_wrenches", "generalized_forces", "T", "offsets", "motor_angles", "motor_rates",
+                "motor_accelerations", "motor_torques")
+WORK_FIELDS = PASS_FIELDS + EXTRA_FIELDS
 
 # header slots
 H_N, H_REACTIVE, H_TAIL, H_LEGS = 0, 1, 2, 3
-H_D, H_MS, H_I, H_JT, H_JA, H_M1, H_M2, H_X, H_NODES, H_LEG, H_TAILDATA = range(4, 15)
-H_WORK = 15  # hdr[H_WORK + i] = offset of WORK_FIELDS[i] in the work buffer
-H_WORK_SIZE = H_WORK + len(WORK_FIELDS)
-H_RESULT_SIZE = H_WORK_SIZE + 1  # the InverseDynamicsResult part comes first
-H_NODE_START = H_RESULT_SIZE + 1
+H_D, H_MS, H_I, H_JT, H_JA, H_M1, H_M2, H_X, H_NODES, H_DRAG, H_LEG, H_TAILDATA = range(4, 16)
+H_WORK = 16  # hdr[H_WORK + i] = offset of WORK_FIELDS[i] in the work buffer
+H_EXTRA = H_WORK + len(PASS_FIELDS)  # the first Extra field
+H_ROWS = H_WORK + len(WORK_FIELDS)  # hdr[H_ROWS + g] = rows of work buffer g (GROUPS order)
+H_NODE_START = H_ROWS + 4
 
 
 class PackedModel:
-    """A model as (buf float64, hdr int64); ``n`` modules, ``work_size`` floats of work buffer."""
+    """A model as (buf float64, hdr int64); ``n`` modules; ``work_rows`` (4,) and ``work_size``: the
+    rows of each group of the work buffer and its float64 entries."""
 
-    __slots__ = ("buf", "hdr", "n", "has_legs", "work_size", "result_size")
+    __slots__ = ("buf", "hdr", "n", "has_legs", "work_rows", "work_size")
 
     def __init__(self, buf, hdr):
         self.buf, self.hdr = buf, hdr
         self.n, self.has_legs = int(hdr[H_N]), bool(hdr[H_LEGS])
-        self.work_size, self.result_size = int(hdr[H_WORK_SIZE]), int(hdr[H_RESULT_SIZE])
+        self.work_rows = tuple(int(r) for r in hdr[H_ROWS:H_ROWS + 4])
+        self.work_size = buffer_size(self.work_rows)
 
 
 def unsupported_reason(model) -> str | None:
@@ -72,14 +81,17 @@ def _leg_rows(modules):
     return rows
 
 
-def _work_offsets(n):
-    fields, o = result_layout(n)
-    offsets = [fields[name][0] for name, _ in RESULT_FIELDS]
-    result_size = o
-    for _, sym in SCRATCH_FIELDS:
-        offsets.append(o)
-        o += int(np.prod([{"n": n, "b": n + 1}.get(d, d) for d in sym]))
-    return offsets, result_size, o
+def work_layout(n):
+    """(first row by WORK_FIELDS name, rows of each buffer, extra rows beyond the result's)."""
+    fields, rows = result_layout(n)
+    first = {name: fields[name][1] for name, _ in RESULT_FIELDS}
+    rows, extra = list(rows), [0, 0, 0, 0]
+    for name, g, count in SCRATCH_FIELDS:
+        first[name] = rows[g]
+        k = n + 1 if count == "b" else count
+        rows[g] += k
+        extra[g] += k
+    return first, tuple(rows), tuple(extra)
 
 
 def pack_model(model) -> PackedModel:
@@ -92,17 +104,18 @@ def pack_model(model) -> PackedModel:
     fast = None if model.fluid_terms is None else model.fluid_terms.fast
     zeros3 = np.zeros((nb, 3))
     Ja, m1, m2 = np.zeros((nb, 6, 6)), zeros3, zeros3
-    nodes, counts, tail = np.zeros((0, NODE_WIDTH)), np.zeros(nb, int), np.zeros(4)
+    nodes, sums, counts, tail = np.zeros((4, 0)), np.zeros((nb, 2)), np.zeros(nb, int), np.zeros(4)
     if fast is not None:
         Ja, m1, m2 = model.fluid_terms.added_inertia, fast.m1, fast.m2
         tail = np.r_[fast.tail_added_mass, fast.tail_length]
         if fast.s is not None:
             keep = fast.weight != 0.0  # the reference pads bodies with zero-weight nodes
             counts = keep.sum(axis=1)
-            nodes = np.column_stack([fast.s[keep], fast.weight[keep], fast.c_lin[keep], fast.c_roll[keep]])
+            nodes = np.stack([fast.s[keep], fast.weight[keep], fast.c_lin[..., 1][keep], fast.c_lin[..., 2][keep]])
+            sums = np.stack([(fast.weight * fast.c_lin[..., 0]).sum(1), (fast.weight * fast.c_roll).sum(1)], 1)
     legs = _leg_rows(model.modules) if model.modules else np.zeros((0, LEG_WIDTH))
     parts = [model.joint_offsets, model.first_moment, model.inertia, model.inertia_total, Ja, m1, m2,
-             model.joint_positions, nodes, legs, tail]
+             model.joint_positions, nodes, sums, legs, tail]
     offsets = np.cumsum([0] + [p.size for p in parts])
     buf = np.ascontiguousarray(np.concatenate([np.ravel(p) for p in parts]), dtype=np.float64)
     hdr = np.zeros(H_NODE_START + nb + 1, dtype=np.int64)
@@ -110,9 +123,9 @@ def pack_model(model) -> PackedModel:
     hdr[H_REACTIVE] = 0 if fast is None else REACTIVE[fast.reactive]
     hdr[H_TAIL] = 0 if fast is None else int(fast.tail)
     hdr[H_D:H_TAILDATA + 1] = offsets[:-1]
-    work, result_size, work_size = _work_offsets(n)
-    hdr[H_WORK:H_WORK_SIZE] = work
-    hdr[H_WORK_SIZE], hdr[H_RESULT_SIZE] = work_size, result_size
+    first, rows, _ = work_layout(n)
+    hdr[H_WORK:H_ROWS] = [first[name] for name in WORK_FIELDS]
+    hdr[H_ROWS:H_ROWS + 4] = rows
     hdr[H_NODE_START:] = np.concatenate([[0], np.cumsum(counts)])
     return PackedModel(buf, hdr)  # writable: numba types read-only arrays differently
 

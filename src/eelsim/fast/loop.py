@@ -19,8 +19,8 @@ from numba import njit
 from ..sim.state import I_ANGULAR_VELOCITY, I_ORIENTATION, I_VELOCITY, MAX_SPEED, STATE_SIZE
 from .cache import JIT
 from .fluid import fluid_full
-from .kernels import joint_stage, joint_terms, passes, velocity_stage, work_views
-from .layout import H_D, H_LEGS, H_N, H_WORK_SIZE, H_X
+from .kernels import joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
+from .layout import H_D, H_LEGS, H_N, H_X
 from .motors import motor_terms
 from .rotations import quat_matrix
 
@@ -205,7 +205,7 @@ def run(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_
     """
     n = hdr[H_N]
     X = buf[hdr[H_X]:hdr[H_X] + n + 1]
-    wk = work_views(np.empty(hdr[H_WORK_SIZE]), hdr)
+    wk = work_views(new_work(hdr), hdr)
     th, thd, thdd = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     R0 = np.empty((3, 3))
     k1, k2, k3, k4, yt = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE),

@@ -1,0 +1,36 @@
+"""Every Python block of the README runs as written (so the README cannot rot)."""
+
+from __future__ import annotations
+
+import contextlib
+import re
+from pathlib import Path
+
+import pytest
+
+import eelsim
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
+
+
+def test_the_readme_has_its_examples():
+    assert len(BLOCKS) >= 3
+    assert "eelsim.inverse_dynamics(robot" in BLOCKS[0]  # "Python in ten lines"
+    assert any("FluidModel" in b for b in BLOCKS)  # a custom fluid model
+
+
+@pytest.mark.parametrize("i", range(len(BLOCKS)))
+def test_readme_block_runs(i, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a block that writes files writes them here
+    code = compile(BLOCKS[i], f"README.md block {i + 1}", "exec")
+    namespace: dict = {}
+    # a fluid model of one's own runs on the reference path and says so, once
+    expect = pytest.warns(eelsim.EelsimWarning, match="reference path") if "FluidModel" in BLOCKS[i] else \
+        contextlib.nullcontext()
+    with expect:
+        exec(code, namespace)  # noqa: S102 - the README's own code
+    if i == 0:  # the printed claim of the first block
+        assert abs(namespace["swim"].head_position[-1][0] + 5.86) < 0.01
+    if "FluidModel" in BLOCKS[i]:
+        assert namespace["swim"].info["backend"] == "reference"
