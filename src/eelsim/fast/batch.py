@@ -12,34 +12,17 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import get_num_threads, njit, prange, set_num_threads
+from numba import get_num_threads, set_num_threads
 
 from ..core.rotations import quat_to_matrix
 from ..errors import SimulationDivergedError
 from ..sim.options import initial_state, plan_run
 from ..sim.state import check_state
 from . import loop as _loop
-from .cache import JIT
 from .entry import explain_motor_failures, to_result
 from .layout import gait_supported, pack_gait, packed, unsupported_reason
 
 __all__ = ["BatchResult", "simulate_batch"]
-
-
-@njit(**dict(JIT, parallel=True, nogil=False))
-def _run_batch(bufs, hdrs, waves, nwaves, amps, Y, t0, dt, nsteps, rec_step, level, out, status, fail):
-    """_loop.run for every member b of the batch, in parallel over b; status/fail (B,) as run's."""
-    for b in prange(Y.shape[0]):
-        ptr = np.zeros(1, dtype=np.int64)
-        fl = np.zeros(1, dtype=np.int64)
-        ob = _loop.Records(out.time[b], out.state[b], out.head_acceleration[b], out.theta[b], out.theta_dot[b],
-                           out.theta_ddot[b], out.wrenches[b], out.fluid_wrenches[b], out.body_twists[b],
-                           out.body_positions[b], out.body_rotations[b], out.motor_angles[b], out.motor_rates[b],
-                           out.motor_accelerations[b], out.motor_torques[b], out.motor_status[b])
-        w = nwaves[b]
-        status[b] = _loop.run(bufs[b], hdrs[b], waves[b, :w], amps[b, :w], Y[b], t0, dt, 0, nsteps + 1, nsteps,
-                              rec_step, ptr, level, ob, fl)
-        fail[b] = fl[0]
 
 
 @dataclass
@@ -159,7 +142,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     if threads is not None:
         set_num_threads(int(threads))
     try:
-        _run_batch(bufs, hdrs, waves, nwaves, amps, Y, float(t0), float(dt), nsteps, rec, 2 if full else 0, out,
+        _loop.run_batch(bufs, hdrs, waves, nwaves, amps, Y, float(t0), float(dt), nsteps, rec, 2 if full else 0, out,
                    status, fail)
     finally:
         set_num_threads(old)

@@ -56,7 +56,7 @@ def _locators():
     names = (("UserProvidedCacheLocator", "_UserProvidedCacheLocator"), ("InTreeCacheLocator", "_InTreeCacheLocator"),
              ("UserWideCacheLocator", "_UserWideCacheLocator"))
     bases = [next(getattr(caching, n) for n in pair if hasattr(caching, n)) for pair in names]
-    return [type(f"EelsimFast{b.__name__.lstrip('_')}", (_Stamped, b), {}) for b in bases]
+    return [type(f"EelsimFast{b.__name__.lstrip('_')}", (_Stamped, b), {"__module__": __name__}) for b in bases]
 
 
 def _install():

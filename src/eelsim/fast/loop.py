@@ -14,7 +14,7 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..sim.state import I_ANGULAR_VELOCITY, I_ORIENTATION, I_VELOCITY, MAX_SPEED, STATE_SIZE
 from .cache import JIT
@@ -24,7 +24,7 @@ from .layout import H_D, H_LEGS, H_N, H_X
 from .motors import motor_terms
 from .rotations import quat_matrix
 
-__all__ = ["Records", "allocate", "gait_eval", "run", "complete_records", "stage", "record", "check_state"]
+__all__ = ["Records", "allocate", "gait_eval", "run", "run_batch", "complete_records", "stage", "record", "check_state"]
 
 Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", "theta_dot", "theta_ddot", "wrenches",
                                  "fluid_wrenches", "body_twists", "body_positions", "body_rotations", "motor_angles",
@@ -258,6 +258,22 @@ def complete_records(buf, hdr, r0, r1, out):
         joint_terms(out.theta[r], out.theta_dot[r], out.theta_ddot[r], Rk, w, wd)
         _poses_motors(buf, hdr, r, out.state[r], out.theta[r], out.theta_dot[r], out.theta_ddot[r], Rk,
                       out.wrenches[r], R0, out)
+
+
+@njit(**dict(JIT, parallel=True, nogil=False))
+def run_batch(bufs, hdrs, waves, nwaves, amps, Y, t0, dt, nsteps, rec_step, level, out, status, fail):
+    """:func:`run` for every member b of a batch, in parallel over b; status/fail (B,) as run's."""
+    for b in prange(Y.shape[0]):
+        ptr = np.zeros(1, dtype=np.int64)
+        fl = np.zeros(1, dtype=np.int64)
+        ob = Records(out.time[b], out.state[b], out.head_acceleration[b], out.theta[b], out.theta_dot[b],
+                           out.theta_ddot[b], out.wrenches[b], out.fluid_wrenches[b], out.body_twists[b],
+                           out.body_positions[b], out.body_rotations[b], out.motor_angles[b], out.motor_rates[b],
+                           out.motor_accelerations[b], out.motor_torques[b], out.motor_status[b])
+        w = nwaves[b]
+        status[b] = run(bufs[b], hdrs[b], waves[b, :w], amps[b, :w], Y[b], t0, dt, 0, nsteps + 1, nsteps,
+                              rec_step, ptr, level, ob, fl)
+        fail[b] = fl[0]
 
 
 def allocate(n: int, n_records: int, full: bool, legs: bool, batch: tuple = ()) -> Records:
