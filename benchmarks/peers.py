@@ -26,7 +26,9 @@ def pinocchio_model(model):
 
 
 class PinocchioHead:
-    """Head acceleration by crba + rnea (zero head acceleration) + a 6×6 solve, as a user would."""
+    """Head acceleration by crba + rnea (zero head acceleration) + a 6×6 solve of the head block, as a
+    user of Pinocchio writes it (its docs: ``pin.crba`` returns the joint-space mass matrix, symmetric
+    in Pinocchio ≥ 3, and ``pin.rnea`` the bias forces), and nothing else."""
 
     def __init__(self, model):
         import pinocchio as pin
@@ -37,18 +39,31 @@ class PinocchioHead:
         self.v = np.zeros(self.model.nv)
         self.a = np.zeros(self.model.nv)
 
+    def state(self, head_pose, head_twist, theta, theta_dot, theta_ddot):
+        """Pinocchio's (q, v, a) of a state, head acceleration zero; head_pose = [p (3), q xyzw (4)]."""
+        q, v, a = self.q.copy(), self.v.copy(), self.a.copy()
+        q[:7] = head_pose
+        q[7:] = theta.ravel()
+        v[:6] = head_twist
+        v[6:] = theta_dot.ravel()
+        a[6:] = theta_ddot.ravel()
+        return q, v, a
+
+    def solve(self, q, v, a):
+        """Spatial head acceleration [d/dt v; ω̇] (components in Σ_0) from crba + rnea + the 6×6 solve."""
+        M = self.pin.crba(self.model, self.data, q)
+        b = self.pin.rnea(self.model, self.data, q, v, a)
+        return np.linalg.solve(M[:6, :6], -b[:6])
+
     def spatial(self, head_pose, head_twist, theta, theta_dot, theta_ddot):
-        """Spatial head acceleration [d/dt v; ω̇] (components in Σ_0); head_pose = [p (3), q xyzw (4)]."""
+        """:meth:`solve` of :meth:`state`, filled in place (what a simulation loop does each stage)."""
         q, v, a = self.q, self.v, self.a
         q[:7] = head_pose
         q[7:] = theta.ravel()
         v[:6] = head_twist
         v[6:] = theta_dot.ravel()
         a[6:] = theta_ddot.ravel()
-        M = self.pin.crba(self.model, self.data, q)
-        b = self.pin.rnea(self.model, self.data, q, v, a)
-        M00 = np.triu(M[:6, :6]) + np.triu(M[:6, :6], 1).T  # crba fills the upper triangle
-        return np.linalg.solve(M00, -b[:6])
+        return self.solve(q, v, a)
 
     def classical(self, head_pose, head_twist, theta, theta_dot, theta_ddot):
         """Classical head acceleration, comparable with eelsim's."""

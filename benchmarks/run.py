@@ -33,7 +33,7 @@ except ImportError:  # running from a source checkout without installing
 sys.path.insert(0, str(HERE))
 import peers  # noqa: E402
 
-from eelsim import fast  # noqa: E402
+from eelsim import export, fast  # noqa: E402
 
 L_TOTAL = 2.08
 
@@ -42,6 +42,20 @@ def median_call(fn, number, repeat):
     """Median over ``repeat`` runs of the mean time of ``number`` calls [s]."""
     fn()
     return statistics.median(t / number for t in timeit.repeat(fn, number=number, repeat=repeat))
+
+
+def interleaved(calls: dict, number: int, rounds: int) -> dict:
+    """Median per-call time [s] of each callable, measured in ``rounds`` rounds that visit every
+    callable once (so a change of machine speed during the run affects all of them alike)."""
+    for fn in calls.values():
+        fn()
+        fn()
+    times = {k: [] for k in calls}
+    for _ in range(rounds):
+        for k, fn in calls.items():
+            n = max(1, number // 50) if k.endswith("_reference") else number
+            times[k].append(timeit.timeit(fn, number=n) / n)
+    return {k: statistics.median(v) for k, v in times.items()}
 
 
 def median_run(fn, repeat):
@@ -54,10 +68,15 @@ def median_run(fn, repeat):
     return statistics.median(out)
 
 
-def state(model, seed=0):
+def state(model, seed=0, spatial=False):
+    """The benchmark state: the paper's gait at t = 5 s (planar), or a random 3-D one (|Θ| ≤ 0.3)."""
     rng = np.random.default_rng(seed)
+    nu = np.array([-0.3, 0.05, 0.0, 0.0, 0.0, 0.2]) + 0.01 * rng.normal(size=6)
+    if spatial:
+        n = model.n_modules
+        return nu, rng.uniform(-0.3, 0.3, (n, 3)), rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
     m = eelsim.TravellingWave().evaluate(5.0, model)
-    return np.array([-0.3, 0.05, 0.0, 0.0, 0.0, 0.2]) + 0.01 * rng.normal(size=6), m.theta, m.theta_dot, m.theta_ddot
+    return nu, m.theta, m.theta_dot, m.theta_ddot
 
 
 def has(module):
@@ -69,21 +88,28 @@ def has(module):
 
 
 def bench_head_acceleration(q):
-    """Per-call head acceleration, n = 12, 10 quadrature points, numpy arrays as a user passes them."""
+    """Per call, n = 12, 10 quadrature points, numpy arrays as a user passes them, through the public
+    names (``eelsim.head_acceleration``, ``eelsim.inverse_dynamics``); every case in one interleaved
+    measurement with Pinocchio's crba + rnea + 6×6 solve of the head block."""
     out = {}
     m_fl, m_vac = eelsim.paper_model(12), eelsim.paper_model(12, fluid=None)
-    args = state(m_fl)
-    num, rep = (2000, 5) if q else (20000, 15)
-    out["eelsim_fast_fluid"] = median_call(lambda: fast.head_acceleration(m_fl, *args), num, rep)
-    out["eelsim_fast_vacuum"] = median_call(lambda: fast.head_acceleration(m_vac, *args), num, rep)
-    out["eelsim_reference_fluid"] = median_call(lambda: eelsim.inverse_dynamics(m_fl, *args), 20, 3 if q else 7)
-    out["eelsim_fast_full_inverse_dynamics_fluid"] = median_call(lambda: fast.inverse_dynamics(m_fl, *args),
-                                                                 num // 10, rep)
+    args, args3 = state(m_fl), state(m_fl, spatial=True)
+    calls = {
+        "eelsim_head_acceleration_fluid": lambda: eelsim.head_acceleration(m_fl, *args),
+        "eelsim_head_acceleration_vacuum": lambda: eelsim.head_acceleration(m_vac, *args),
+        "eelsim_head_acceleration_fluid_3d": lambda: eelsim.head_acceleration(m_fl, *args3),
+        "eelsim_inverse_dynamics_fluid": lambda: eelsim.inverse_dynamics(m_fl, *args),
+        "eelsim_inverse_dynamics_fluid_3d": lambda: eelsim.inverse_dynamics(m_fl, *args3),
+        "eelsim_inverse_dynamics_fluid_reference": lambda: eelsim.inverse_dynamics(m_fl, *args, backend="reference"),
+    }
     if has("pinocchio"):
         ph = peers.PinocchioHead(m_vac)
         pose = np.array([0, 0, 0, 0, 0, 0, 1.0])
-        out["pinocchio_vacuum"] = median_call(lambda: ph.spatial(pose, *args), num // 4, rep)
-        err = np.abs(ph.classical(pose, *args) - fast.head_acceleration(m_vac, *args)).max()
+        qva, qva3 = ph.state(pose, *args), ph.state(pose, *args3)
+        calls["pinocchio_vacuum"] = lambda: ph.solve(*qva)
+        calls["pinocchio_vacuum_3d"] = lambda: ph.solve(*qva3)
+        err = np.abs(export.classical_head_acceleration(ph.solve(*qva), args[0])
+                     - eelsim.head_acceleration(m_vac, *args)).max()
         out["pinocchio_vs_eelsim_vacuum_max_abs_diff"] = float(err)
     if has("mujoco"):
         import mujoco
@@ -91,30 +117,31 @@ def bench_head_acceleration(q):
         for fluid in (False, True):
             mm = mujoco.MjModel.from_xml_string(peers.mujoco_xml(m_fl, fluid, "Euler"))
             d = mujoco.MjData(mm)
-            out[f"mujoco_mj_step_euler_{'fluid' if fluid else 'vacuum'}"] = median_call(
-                lambda mm=mm, d=d: mujoco.mj_step(mm, d), num // 4, rep)
+            calls[f"mujoco_mj_step_euler_{'fluid' if fluid else 'vacuum'}"] = lambda mm=mm, d=d: mujoco.mj_step(mm, d)
+    out.update(interleaved(calls, 2000 if q else 10000, 5 if q else 21))
     return out
 
 
 def bench_swim(q):
     """Time per step of a swim at dt = 1 ms with RK4.
 
-    The repeats of each case run back to back, as a user's sweep does: a process that keeps
-    simulating reuses the memory of the previous results, while a fresh 100 MB result after a
-    pause pays first-touch page faults (about 0.2 s in a VM, 0.01 s on bare metal)."""
-    from eelsim.fast import api
+    Every case runs once per round, in rounds (so a change of machine speed affects all alike),
+    after one warm run each (compiled code and first-touch memory: a fresh 100 MB result pays a
+    page fault per page, about 0.2 s in a VM). The eelsim swims include the workspace pre-check of
+    the gait and record every step (every field, motors included) unless stated."""
+    from eelsim.fast import entry
 
     model, vac = eelsim.paper_model(12), eelsim.paper_model(12, fluid=None)
     gait = eelsim.TravellingWave()
     dur, pdur, rep = (5.0, 2.0, 3) if q else (20.0, 10.0, 7)
 
     def one_thread():
-        keep = api._PIPELINE_MIN_RECORDS
-        api._PIPELINE_MIN_RECORDS = 10**12  # recording inline, no second thread
+        keep = entry.PIPELINE_MIN_RECORDS
+        entry.PIPELINE_MIN_RECORDS = 10**12  # recording inline, no second thread
         try:
             eelsim.simulate(model, gait, dur, 1e-3)
         finally:
-            api._PIPELINE_MIN_RECORDS = keep
+            entry.PIPELINE_MIN_RECORDS = keep
 
     runs = {"eelsim_simulate_step": lambda: eelsim.simulate(model, gait, dur, 1e-3),
             "eelsim_simulate_step_one_thread": one_thread,
@@ -126,9 +153,10 @@ def bench_swim(q):
         runs["pinocchio_python_loop_step_vacuum"] = lambda: peers.pinocchio_swim(vac, pdur, 1e-3)
         steps["pinocchio_python_loop_step_vacuum"] = pdur / 1e-3
     times = {k: [] for k in runs}
-    for k, fn in runs.items():
+    for fn in runs.values():
         fn()  # warm: compiled code and first-touch memory
-        for _ in range(rep):
+    for _ in range(rep):
+        for k, fn in runs.items():
             t = time.perf_counter()
             fn()
             times[k].append((time.perf_counter() - t) / steps[k])
@@ -163,7 +191,7 @@ def bench_scaling(q):
     for n in (6, 12, 24, 48, 96):
         m = eelsim.paper_model(n, length=L_TOTAL / (n + 1))
         args = state(m)
-        out[f"eelsim_fast_fluid_n{n}"] = median_call(lambda m=m, a=args: fast.head_acceleration(m, *a),
+        out[f"eelsim_fast_fluid_n{n}"] = median_call(lambda m=m, a=args: eelsim.head_acceleration(m, *a),
                                                      1000 if q else 5000, 5 if q else 11)
         if has("pinocchio"):
             ph = peers.PinocchioHead(m.with_fluid(None))
@@ -195,7 +223,7 @@ from eelsim import fast
 t1 = time.perf_counter()
 m = eelsim.paper_model(12)
 z = np.zeros((12, 3))
-fast.head_acceleration(m, np.zeros(6), z, z, z)
+eelsim.head_acceleration(m, np.zeros(6), z, z, z)
 t2 = time.perf_counter()
 eelsim.simulate(m, eelsim.TravellingWave(), 0.3, 1e-3)
 t3 = time.perf_counter()
@@ -224,32 +252,61 @@ def ratio(a, b):
     return None if a is None or b is None else a / b
 
 
+# the goals of the benchmark: (name, numerator, denominator, section, bound); "≥" bounds are speed-ups
+GOALS = (
+    ("head_acceleration_vs_pinocchio", "eelsim_head_acceleration_fluid", "pinocchio_vacuum", "head_acceleration",
+     "≤", 0.15),
+    ("inverse_dynamics_vs_pinocchio", "eelsim_inverse_dynamics_fluid", "pinocchio_vacuum", "head_acceleration",
+     "≤", 0.5),
+    ("readme_inverse_dynamics_speedup", "eelsim_inverse_dynamics_fluid_reference", "eelsim_inverse_dynamics_fluid",
+     "head_acceleration", "≥", 50.0),
+    ("simulate_step_vs_pinocchio_loop", "eelsim_simulate_step", "pinocchio_python_loop_step_vacuum", "swim", "≤", 0.04),
+)
+
+
+def ratios(res) -> dict:
+    """Every goal's measured ratio (from the same run) and whether it is met."""
+    out = {}
+    for name, num, den, sec, op, bound in GOALS:
+        a, b = res[sec].get(num), res[sec].get(den)
+        r = ratio(a, b)
+        out[name] = {"ratio": r, "goal": f"{op} {bound:g}",
+                     "met": None if r is None else (r <= bound if op == "≤" else r >= bound)}
+    return out
+
+
 def table(res):
     h, s, sc, b, c = res["head_acceleration"], res["swim"], res["scaling"], res["batch"], res.get("compile", {})
     pin_call = h.get("pinocchio_vacuum")
     pin_step = s.get("pinocchio_python_loop_step_vacuum")
     rows = [
-        ("head acceleration, fluid, n=12 (fast, from Python)", h["eelsim_fast_fluid"] * 1e6, "µs",
-         ratio(h["eelsim_fast_fluid"], pin_call), "≤ 0.2 × Pinocchio vacuum"),
-        ("head acceleration, vacuum, n=12 (fast)", h["eelsim_fast_vacuum"] * 1e6, "µs",
-         ratio(h["eelsim_fast_vacuum"], pin_call), ""),
-        ("full inverse dynamics + motors, fluid (fast)", h["eelsim_fast_full_inverse_dynamics_fluid"] * 1e6, "µs",
-         ratio(h["eelsim_fast_full_inverse_dynamics_fluid"], pin_call), ""),
-        ("inverse dynamics, fluid (reference)", h["eelsim_reference_fluid"] * 1e6, "µs",
-         ratio(h["eelsim_reference_fluid"], pin_call), ""),
-        ("Pinocchio crba+rnea+solve, vacuum", (pin_call or np.nan) * 1e6, "µs", 1.0 if pin_call else None, ""),
+        ("eelsim.head_acceleration, fluid, n=12", h["eelsim_head_acceleration_fluid"] * 1e6, "µs",
+         ratio(h["eelsim_head_acceleration_fluid"], pin_call), "≤ 0.15 × Pinocchio vacuum"),
+        ("  same, vacuum", h["eelsim_head_acceleration_vacuum"] * 1e6, "µs",
+         ratio(h["eelsim_head_acceleration_vacuum"], pin_call), ""),
+        ("  same, fluid, a 3-D state (|Θ| ≤ 0.3)", h["eelsim_head_acceleration_fluid_3d"] * 1e6, "µs",
+         ratio(h["eelsim_head_acceleration_fluid_3d"], h.get("pinocchio_vacuum_3d")), "vs Pinocchio, same state"),
+        ("eelsim.inverse_dynamics (wrenches, motors), fluid", h["eelsim_inverse_dynamics_fluid"] * 1e6, "µs",
+         ratio(h["eelsim_inverse_dynamics_fluid"], pin_call), "≤ 0.5 × Pinocchio vacuum"),
+        ("  same, a 3-D state", h["eelsim_inverse_dynamics_fluid_3d"] * 1e6, "µs",
+         ratio(h["eelsim_inverse_dynamics_fluid_3d"], h.get("pinocchio_vacuum_3d")), "vs Pinocchio, same state"),
+        ("  same, backend='reference' (the readable code)", h["eelsim_inverse_dynamics_fluid_reference"] * 1e6, "µs",
+         ratio(h["eelsim_inverse_dynamics_fluid_reference"], h["eelsim_inverse_dynamics_fluid"]),
+         "× the default (≥ 50)"),
+        ("Pinocchio crba + rnea + 6×6 solve, vacuum", (pin_call or np.nan) * 1e6, "µs", 1.0 if pin_call else None, ""),
+        ("  same, the 3-D state", h.get("pinocchio_vacuum_3d", np.nan) * 1e6, "µs", None, ""),
         ("MuJoCo mj_step (Euler), vacuum", h.get("mujoco_mj_step_euler_vacuum", np.nan) * 1e6, "µs",
          ratio(h.get("mujoco_mj_step_euler_vacuum"), pin_call), "other model"),
         ("MuJoCo mj_step (Euler), its fluid", h.get("mujoco_mj_step_euler_fluid", np.nan) * 1e6, "µs",
          ratio(h.get("mujoco_mj_step_euler_fluid"), pin_call), "other fluid"),
         ("simulate, 20 s swim, RK4 dt=1 ms, step", s["eelsim_simulate_step"] * 1e6, "µs",
-         ratio(s["eelsim_simulate_step"], pin_step), "≤ 0.05 × Pinocchio loop"),
+         ratio(s["eelsim_simulate_step"], pin_step), "≤ 0.04 × Pinocchio loop"),
         ("  same, one thread (recording inline)", s["eelsim_simulate_step_one_thread"] * 1e6, "µs",
          ratio(s["eelsim_simulate_step_one_thread"], pin_step), ""),
         ("  same, recording every 10th step", s["eelsim_simulate_step_record_every_10"] * 1e6, "µs",
          ratio(s["eelsim_simulate_step_record_every_10"], pin_step), ""),
         ("  same, no recording (first and last step only)", s["eelsim_simulate_step_no_recording"] * 1e6, "µs",
-         ratio(s["eelsim_simulate_step_no_recording"], pin_step), "≈ 4 × head acc."),
+         ratio(s["eelsim_simulate_step_no_recording"], pin_step), ""),
         ("  same, vacuum", s["eelsim_simulate_step_vacuum"] * 1e6, "µs",
          ratio(s["eelsim_simulate_step_vacuum"], pin_step), ""),
         ("  real-time factor", s["eelsim_real_time_factor"], "×", None, ""),
@@ -260,7 +317,7 @@ def table(res):
          ratio(s.get("mujoco_rk4_step_fluid"), pin_step), "other fluid"),
     ]
     for n in (6, 12, 24, 48, 96):
-        rows.append((f"head acceleration, fluid, n={n} (fast)", sc[f"eelsim_fast_fluid_n{n}"] * 1e6, "µs",
+        rows.append((f"head acceleration, fluid, n={n}", sc[f"eelsim_fast_fluid_n{n}"] * 1e6, "µs",
                      ratio(sc[f"eelsim_fast_fluid_n{n}"], sc["eelsim_fast_fluid_n12"]), "vs n=12"))
     for n in (12, 96):
         if f"pinocchio_vacuum_n{n}" in sc:
@@ -282,6 +339,8 @@ def table(res):
     for name, val, unit, r, note in rows:
         rs = "" if r is None else f"{r:8.3f}"
         lines.append(f"{name:58s} {val:10.3f} {unit:9s} {rs:>8s}  {note}")
+    lines.append("goals: " + "; ".join(f"{k} {v['ratio']:.3g} ({v['goal']}: {'met' if v['met'] else 'NOT met'})"
+                                       for k, v in ratios(res).items() if v["ratio"] is not None))
     return "\n".join(lines)
 
 
@@ -306,6 +365,7 @@ def main(argv=None):
     if not a.no_compile:
         res["compile"] = bench_compile()
     res["machine"]["load_average_end"] = os.getloadavg()
+    res["ratios"] = ratios(res)
     res["table"] = table(res)
     print(res["table"])
     print(f"load average at start {res['machine']['load_average_start']}, end {res['machine']['load_average_end']}")

@@ -293,3 +293,28 @@ def test_progress_and_constants():
     ticks = []
     simulate(paper_model(2), TravellingWave(), 0.5, 1e-2, progress=ticks.append)
     assert len(ticks) > 1 and abs(sum(ticks) - 0.5) < 1e-12
+
+
+def test_compiled_workspace_search_equals_the_reference():
+    # the pre-check of the fast backend (fast.workspace) against mechanism.workspace, margins to 1e-9 and
+    # the same verdicts, on gaits inside and outside, planar and 3-D, opposed modules included
+    from eelsim.fast.layout import packed
+    from eelsim.fast.workspace import search
+    from eelsim.robot.gait_check import check_gait
+
+    model = paper_model(6).replace(modules=pm.module_geometries(6, alternate_opposition=True))
+    srch = search(packed(model))
+    gaits = [TravellingWave(), TravellingWave(amplitude=1.0), TravellingWave(amplitude=0.8, axis="pitch"),
+             GaitSum((TravellingWave(), TravellingWave(axis="roll", amplitude=0.3, wavelength=0.7)))]
+    worst = 0.0
+    for gait in gaits:
+        for kw in ({}, {"s_max": 1.05, "samples": 11}):
+            a = check_gait(model, gait, 5.0, 0.02, **kw)
+            b = check_gait(model, gait, 5.0, 0.02, search=srch, **kw)
+            assert a.ok == b.ok and np.array_equal(a.inside, b.inside)
+            assert (a.first is None) == (b.first is None)
+            if a.first is not None:
+                assert (a.first.module, a.first.leg, a.first.reason, a.first.time) == \
+                       (b.first.module, b.first.leg, b.first.reason, b.first.time)
+            worst = max(worst, np.abs(a.margin - b.margin).max())
+    assert worst < 1e-9

@@ -183,3 +183,11 @@ def test_omega_singular_at_pitch_quarter_turn(phi):
     assert abs(np.linalg.det(K.omega_rpy_parent(th))) < 1e-15
     th[1] = 0.4
     assert np.isclose(np.linalg.det(K.omega_rpy_child(th)), np.cos(0.4), atol=1e-15)
+
+
+def test_rotate_module_is_the_module_rotation_applied(rng):
+    # eq. (1) applied one axis at a time equals the matrix of eq. (1) (the workspace search uses the former)
+    th = rng.uniform(-3, 3, (50, 4, 3))
+    v = rng.normal(size=(50, 4, 3))
+    np.testing.assert_allclose(K.rotate_module(th, v), np.einsum("...ij,...j->...i", K.module_rotation(th), v),
+                               rtol=0, atol=1e-15)

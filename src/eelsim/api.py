@@ -23,6 +23,7 @@ __all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "simulate", "sim
 
 BACKENDS = ("auto", "fast", "reference")
 _fast = None  # eelsim.fast.entry, imported on first use (importing numba costs ≈0.4 s)
+_NO_CACHE: dict = {}
 
 
 def _fast_entry():
@@ -122,8 +123,10 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
     (6,)  [v̇_0; ω̇_0], classical (absolute acceleration of O_0), in Σ_0; equal to
     ``inverse_dynamics(...).head_acceleration``.
     """
-    if backend == "auto" and _fast is not None and "fast" in getattr(model, "cache", ()):
-        return _fast.head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, check=check, out=out)
+    if backend == "auto" and _fast is not None:
+        pk = getattr(model, "cache", _NO_CACHE).get("fast")
+        if pk is not None:  # the per-call path: one Python frame to the compiled entry
+            return _fast.head_acceleration_packed(pk, head_twist, theta, theta_dot, theta_ddot, check, out)
     impl = _fast_entry() if backend_for(model, backend) == "fast" else _ref_dynamics
     return impl.head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, check=check, out=out)
 

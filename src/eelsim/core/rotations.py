@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["module_rotation", "omega_rpy_parent", "omega_rpy_parent_dot", "omega_rpy_child", "omega_rpy_child_dot",
-           "quat_to_matrix", "quat_rate"]
+__all__ = ["module_rotation", "rotate_module", "omega_rpy_parent", "omega_rpy_parent_dot", "omega_rpy_child",
+           "omega_rpy_child_dot", "quat_to_matrix", "quat_rate"]
 
 
 def _angles(theta):
@@ -34,6 +34,18 @@ def module_rotation(theta: np.ndarray) -> np.ndarray:
     R[..., 2, 1] = ct * sp * ss + st * cs
     R[..., 2, 2] = ct * cp
     return R
+
+
+def rotate_module(theta: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """^{k−1}R_k v = Rx(θ) (Ry(φ) (Rz(ψ) v)), eq. (1) applied one axis at a time (no matrix formed:
+    the workspace search applies it to many vectors). ``theta`` (..., 3), ``v`` (..., 3), broadcast."""
+    ct, st, cp, sp, cs, ss = _angles(theta)
+    v = np.asarray(v, dtype=float)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    x, y = cs * x - ss * y, ss * x + cs * y  # Rz(ψ)
+    x, z = cp * x + sp * z, cp * z - sp * x  # Ry(φ)
+    y, z = ct * y - st * z, st * y + ct * z  # Rx(θ)
+    return np.stack(np.broadcast_arrays(x, y, z), axis=-1)
 
 
 def omega_rpy_parent(theta: np.ndarray) -> np.ndarray:

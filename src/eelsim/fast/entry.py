@@ -22,9 +22,11 @@ from ..sim.results import SimulationResult
 from ..sim.state import ORIENTATION, POSITION, TWIST, check_state
 from . import kernels as _k
 from . import loop as _loop
+from . import workspace as _workspace
 from .layout import gait_supported, pack_gait, packed
 
-__all__ = ["head_acceleration", "inverse_dynamics", "simulate", "run_rk4", "to_result", "explain_motor_failures"]
+__all__ = ["head_acceleration", "head_acceleration_packed", "inverse_dynamics", "simulate", "run_rk4", "to_result",
+           "explain_motor_failures"]
 
 _F8 = np.dtype(np.float64)
 _KERNELS = {}  # entry kernels, compile-disabled after their first (canonical) compilation
@@ -86,15 +88,33 @@ def _check_out(out):
 
 def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=True, out=None) -> np.ndarray:
     """:func:`eelsim.dynamics.passes.head_acceleration` by the compiled passes (same arguments, same result)."""
-    pk = model.cache.get("fast") or packed(model)
+    return head_acceleration_packed(model.cache.get("fast") or packed(model), head_twist, theta, theta_dot, theta_ddot,
+                                    check, out)
+
+
+_HA = None  # the compiled head-acceleration entry, once compiled for float64 C arrays
+
+
+def head_acceleration_packed(pk, head_twist, theta, theta_dot, theta_ddot, check, out):
+    """:func:`head_acceleration` of a packed model: the per-call path of :func:`eelsim.head_acceleration`."""
     if out is None:
         out = np.empty(6)
     else:
         _check_out(out)
-    args = (head_twist, theta, theta_dot, theta_ddot)
-    if _call("head_acceleration_entry", pk, args, (out, check is True), check) == 2:
-        _inputs(pk.n, args, check)  # raises the reference's error
+    try:
+        st = _HA(pk.buf, pk.hdr, head_twist, theta, theta_dot, theta_ddot, out, check is True)
+    except TypeError:  # not yet compiled, or arguments that are not float64 C arrays
+        st = _first_or_slow(pk, (head_twist, theta, theta_dot, theta_ddot), out, check)
+    if st == 2:
+        _inputs(pk.n, (head_twist, theta, theta_dot, theta_ddot), check)  # raises the reference's error
     return out
+
+
+def _first_or_slow(pk, args, out, check):
+    global _HA
+    st = _call("head_acceleration_entry", pk, args, (out, check is True), check)
+    _HA = _kernel("head_acceleration_entry")
+    return st
 
 
 def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=None, check=True,
@@ -125,9 +145,9 @@ def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: s
     if method != "rk4":
         raise ValueError(f"method: the fast path integrates with 'rk4' only, got {method!r}; use "
                          "backend='reference' (or 'auto') for the adaptive methods")
-    packed(model)  # refuses a model it cannot run, before any work
+    pk = packed(model)  # refuses a model it cannot run, before any work
     plan = prepare(model, gait, duration, dt, method, record_every, initial_state, t0, rtol, atol, start_step,
-                   check_workspace)
+                   check_workspace, search=_workspace.search(pk) if pk.has_legs else None)
     bar, tick = progress_callback(progress, plan.nsteps * plan.dt)
     try:
         return run_rk4(model, gait, plan, tick)

@@ -19,7 +19,7 @@ from .cache import INLINE, JIT
 from .layout import H_LEG, H_N, LEG_WIDTH
 from .rotations import omega_parent_dot_times, omega_parent_times, rpy_matrix
 
-__all__ = ["motor_terms", "OK", "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
+__all__ = ["motor_terms", "loop_equation", "OK", "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
 
 OK, PITCH_SINGULAR, OUT_OF_WORKSPACE, LEG_SINGULAR = 0, 1, 2, 3
 _TOL = SINGULAR_TOL
@@ -61,16 +61,21 @@ def _leg(row, i, Rm, s, co, qd, w, wd):
 
 
 @njit(**INLINE)
-def _solve_legs(row, i, Rm):
-    """Motor angle of leg i by atan2 on branch σ_i; returns (q, disc) (mechanism.legs._solve_legs)."""
-    L, c, e, sigma = row[0], row[1], 1.0 if i == 0 else -1.0, row[2 + i]
+def loop_equation(row, i, Rm):
+    """(a, b, h) of leg i's loop equation a cos q + b sin q = h at the mechanism pose Rm (9-tuple)
+    (mechanism.legs.loop_equation)."""
+    L, c, e = row[0], row[1], 1.0 if i == 0 else -1.0
     P = _platform_point(Rm, row, 11 + 3 * i)
     d0, d1, d2 = row[5 + 3 * i] - P[0], row[6 + 3 * i] - P[1], row[7 + 3 * i] - P[2]
-    a = 2 * c * d1
-    b = -2 * c * e * d0
-    h = (L**2 - ((d0 * d0 + d1 * d1) + d2 * d2)) - c**2
+    return 2 * c * d1, -2 * c * e * d0, (L**2 - ((d0 * d0 + d1 * d1) + d2 * d2)) - c**2
+
+
+@njit(**INLINE)
+def _solve_legs(row, i, Rm):
+    """Motor angle of leg i by atan2 on branch σ_i; returns (q, disc) (mechanism.legs._solve_legs)."""
+    a, b, h = loop_equation(row, i, Rm)
     disc = a * a + b * b - h * h
-    den = b - sigma * math.sqrt(max(disc, 0.0))
+    den = b - row[2 + i] * math.sqrt(max(disc, 0.0))
     return 2 * math.atan2((h - a) * math.copysign(1.0, den), abs(den)), disc
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.rotations import module_rotation, omega_rpy_parent, omega_rpy_parent_dot
+from ..core.rotations import module_rotation, omega_rpy_parent, omega_rpy_parent_dot, rotate_module
 from ..core.spatial import cross
 from ..errors import SingularityError, WorkspaceError
 from .geometry import LEG_SIGNS, SINGULAR_TOL, GeometryArrays, GeometryLike, frozen, geometry_arrays
@@ -49,7 +49,7 @@ def _swap(q, opp):
 
 def _platform_points(g, theta_m):
     """^{k−1}P_Ci = ^{k−1}R_k ^kP_Ci, eq. (43). (..., n, 2, 3), origin O_k."""
-    return np.einsum("...ij,...lj->...li", module_rotation(theta_m), g.Pk)
+    return rotate_module(theta_m[..., None, :], g.Pk)
 
 
 def _crank(g, q12):

@@ -126,7 +126,7 @@ class GaitWorkspaceReport:
 
 
 def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.0, s_max: float = 10.0,
-               samples: int = 101, iterations: int = 50) -> GaitWorkspaceReport:
+               samples: int = 101, iterations: int = 50, search=None) -> GaitWorkspaceReport:
     """Workspace margins of every module along a gait, sampled every ``dt`` on [t0, t0 + duration].
 
     Parameters
@@ -136,6 +136,9 @@ def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.
     duration, dt : float [s]; the last sample is at t0 + duration.
     t0 : float           first sample time [s].
     s_max, samples, iterations : the margin search (as :func:`eelsim.mechanism.workspace_margin`).
+    search : callable, optional  another implementation of that search, ``search(rays (M, 3),
+        modules (M,), s_max, samples, iterations) -> (lo, hi, inside)`` (the compiled one of
+        :mod:`eelsim.fast.workspace`); default the reference.
 
     Returns
     -------
@@ -172,11 +175,14 @@ def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.
     if theta.shape != (len(time), n, 3) or not np.all(np.isfinite(theta)):
         raise ValueError(f"gait: expected finite angles of shape ({n}, 3) at every sample time")
     geos = tuple(model.modules)
-    rays = theta.reshape(-1, 3)
-    Gr = geometry_arrays(geos, n).take(np.tile(np.arange(n), len(time)))
-    lo, hi = ray_margins(Gr, rays, float(s_max), int(samples), int(iterations))
-    margin, hi = lo.reshape(len(time), n), hi.reshape(len(time), n)
-    inside = (legs.feasibility(Gr, rays) >= SINGULAR_TOL).reshape(len(time), n)
+    rays, modules = theta.reshape(-1, 3), np.tile(np.arange(n), len(time))
+    if search is None:
+        Gr = geometry_arrays(geos, n).take(modules)
+        lo, hi = ray_margins(Gr, rays, float(s_max), int(samples), int(iterations))
+        inside = legs.feasibility(Gr, rays) >= SINGULAR_TOL
+    else:
+        lo, hi, inside = search(rays, modules, float(s_max), int(samples), int(iterations))
+    margin, hi, inside = lo.reshape(len(time), n), hi.reshape(len(time), n), inside.reshape(len(time), n)
     imin = np.argmin(margin, axis=0)
     min_margin = margin[imin, np.arange(n)]
     exits = tuple(_first_exit(geos, j, time, theta[:, j], margin[:, j], hi[:, j], inside[:, j]) for j in range(n))
@@ -185,7 +191,8 @@ def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.
                                max_amplitude_scale=float(margin.min()), s_max=float(s_max))
 
 
-def pre_check(model, gait, duration: float, *, t0: float = 0.0, pose_step: float = POSE_STEP) -> GaitWorkspaceReport:
+def pre_check(model, gait, duration: float, *, t0: float = 0.0, pose_step: float = POSE_STEP,
+              search=None) -> GaitWorkspaceReport:
     """The check :func:`eelsim.simulate` runs before integrating: ``ok`` and ``first`` as
     :func:`check_gait`, at the least cost.
 
@@ -198,7 +205,7 @@ def pre_check(model, gait, duration: float, *, t0: float = 0.0, pose_step: float
     jump = float(np.max(np.abs(np.diff(th, axis=0)))) if len(th) > 1 else 0.0
     if jump > pose_step:
         step *= pose_step / jump
-    return check_gait(model, gait, duration, dt=min(step, duration), t0=t0, s_max=1.05, samples=11)
+    return check_gait(model, gait, duration, dt=min(step, duration), t0=t0, s_max=1.05, samples=11, search=search)
 
 
 def require_inside(report: GaitWorkspaceReport) -> None:

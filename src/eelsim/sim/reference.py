@@ -33,19 +33,21 @@ def head_state_derivative(model, gait, t, y, *, motors=True):
     return state_rate(y, res.head_acceleration), res, m
 
 
-def workspace_pre_check(model, gait, plan, check_workspace: bool):
-    """Refuse a gait that leaves a module's workspace on the run's time span (both backends run this)."""
+def workspace_pre_check(model, gait, plan, check_workspace: bool, search=None):
+    """Refuse a gait that leaves a module's workspace on the run's time span (both backends run this;
+    ``search``: the fast path's compiled margin search, see :func:`eelsim.robot.gait_check.check_gait`)."""
     if check_workspace and model.modules:
-        require_inside(pre_check(model, gait, plan.nsteps * plan.dt, t0=plan.t0 + plan.start_step * plan.dt))
+        require_inside(pre_check(model, gait, plan.nsteps * plan.dt, t0=plan.t0 + plan.start_step * plan.dt,
+                                 search=search))
 
 
 def prepare(model, gait, duration, dt, method, record_every, initial_state, t0, rtol, atol, start_step,
-            check_workspace):
+            check_workspace, search=None):
     """Validate a run (:func:`eelsim.sim.options.plan_run`) and run the workspace pre-check."""
     check_model_and_gait(model, gait)
     plan = plan_run(duration, dt, method=method, record_every=record_every, initial_state_=initial_state, t0=t0,
                     rtol=rtol, atol=atol, start_step=start_step)
-    workspace_pre_check(model, gait, plan, check_workspace)
+    workspace_pre_check(model, gait, plan, check_workspace, search)
     return plan
 
 
