@@ -318,3 +318,54 @@ def test_compiled_workspace_search_equals_the_reference():
                        (b.first.module, b.first.leg, b.first.reason, b.first.time)
             worst = max(worst, np.abs(a.margin - b.margin).max())
     assert worst < 1e-9
+
+
+def test_compiled_formulas_equal_their_reference(rng):
+    # each compiled copy of a formula against the one readable copy (core.rotations, dynamics.kinematics,
+    # robot.gait): eq. (1), Ω of (13) and its rate, quaternions, the joint terms, the travelling wave
+    from numba import njit
+
+    from eelsim.core import rotations as rot
+    from eelsim.dynamics.kinematics import joint_terms as ref_joint_terms
+    from eelsim.fast import kernels, loop, rotations
+    from eelsim.fast.layout import pack_gait
+
+    @njit
+    def rpy(t):
+        return rotations.rpy_matrix(np.cos(t[0]), np.sin(t[0]), np.cos(t[1]), np.sin(t[1]), np.cos(t[2]),
+                                    np.sin(t[2]))
+
+    @njit
+    def omegas(t, td, x):
+        ct, st, cp, sp = np.cos(t[0]), np.sin(t[0]), np.cos(t[1]), np.sin(t[1])
+        return (rotations.omega_parent_times(ct, st, cp, sp, x[0], x[1], x[2]),
+                rotations.omega_parent_dot_times(ct, st, cp, sp, td[0], td[1], x[0], x[1], x[2]))
+
+    @njit
+    def quat(q):
+        R = np.empty((3, 3))
+        rotations.quat_matrix(q[0], q[1], q[2], q[3], R)
+        return R
+
+    for _ in range(20):
+        t, td, x = rng.uniform(-2, 2, 3), rng.normal(size=3), rng.normal(size=3)
+        np.testing.assert_allclose(np.array(rpy(t)).reshape(3, 3), rot.module_rotation(t), rtol=0, atol=1e-15)
+        w, wd = omegas(t, td, x)
+        np.testing.assert_allclose(w, rot.omega_rpy_parent(t) @ x, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(wd, rot.omega_rpy_parent_dot(t, td) @ x, rtol=0, atol=1e-14)
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        np.testing.assert_allclose(quat(q), rot.quat_to_matrix(q), rtol=0, atol=1e-15)
+    th, thd, thdd = rng.uniform(-1, 1, (3, 7, 3))
+    R, w, wd = np.empty((7, 3, 3)), np.empty((7, 3)), np.empty((7, 3))
+    kernels.joint_terms(th, thd, thdd, R, w, wd)
+    for mine, ref in zip((R, w, wd), ref_joint_terms(th, thd, thdd), strict=True):
+        np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-14)
+    model = paper_model(7)
+    gait = GaitSum((TravellingWave(phase=0.4), TravellingWave(axis="pitch", amplitude=0.05, period=2.0)))
+    waves, amps = pack_gait(gait, model)
+    out = [np.empty((7, 3)) for _ in range(3)]
+    for t in (0.0, 1.3, 4.0, 37.7):
+        loop.gait_eval(waves, amps, model.joint_positions, t, *out)
+        for mine, ref in zip(out, gait.evaluate(t, model), strict=True):
+            np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-13)

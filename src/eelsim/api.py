@@ -125,7 +125,16 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
     """
     if backend == "auto" and _fast is not None:
         pk = getattr(model, "cache", _NO_CACHE).get("fast")
-        if pk is not None:  # the per-call path: one Python frame to the compiled entry
+        if pk is not None:
+            kernel = _fast.compiled_head_acceleration()
+            if kernel is not None and out is None:  # the per-call path: straight to the compiled entry
+                out = np.empty(6)
+                try:
+                    if kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, theta_ddot, out, check is True) == 0:
+                        return out
+                except TypeError:  # arrays of another type: converted (or refused) on the path below
+                    pass
+                out = None
             return _fast.head_acceleration_packed(pk, head_twist, theta, theta_dot, theta_ddot, check, out)
     impl = _fast_entry() if backend_for(model, backend) == "fast" else _ref_dynamics
     return impl.head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, check=check, out=out)

@@ -130,7 +130,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     hdrs = np.ascontiguousarray([p.hdr for p in pks])
     wa = [pack_gait(g, m) for m, g in zip(mlist, glist, strict=True)]
     W = max(w[0].shape[0] for w in wa)
-    waves, amps = np.zeros((B, W, wa[0][0].shape[1])), np.zeros((B, W, n + 1))
+    waves, amps = np.zeros((B, W, wa[0][0].shape[1])), np.zeros((B, W, 3, n + 1))
     nwaves = np.array([w[0].shape[0] for w in wa], dtype=np.int64)
     for b, (w, a) in enumerate(wa):
         waves[b, :len(w)], amps[b, :len(w)] = w, a

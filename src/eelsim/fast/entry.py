@@ -25,8 +25,8 @@ from . import loop as _loop
 from . import workspace as _workspace
 from .layout import gait_supported, pack_gait, packed
 
-__all__ = ["head_acceleration", "head_acceleration_packed", "inverse_dynamics", "simulate", "run_rk4", "to_result",
-           "explain_motor_failures"]
+__all__ = ["head_acceleration", "head_acceleration_packed", "compiled_head_acceleration", "inverse_dynamics",
+           "simulate", "run_rk4", "to_result", "explain_motor_failures"]
 
 _F8 = np.dtype(np.float64)
 _KERNELS = {}  # entry kernels, compile-disabled after their first (canonical) compilation
@@ -117,6 +117,13 @@ def _first_or_slow(pk, args, out, check):
     return st
 
 
+def compiled_head_acceleration():
+    """The compiled entry ``(buf, hdr, nu, theta, theta_dot, theta_ddot, out, check) -> status`` once it
+    is compiled in this process (None before): for callers that keep the per-call path to one frame;
+    any status but 0 (or a TypeError for arrays of another type) means: call :func:`head_acceleration_packed`."""
+    return _HA
+
+
 def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=None, check=True,
                      motors=True) -> InverseDynamicsResult:
     """:func:`eelsim.dynamics.passes.inverse_dynamics` by the compiled passes (same arguments, same result)."""
@@ -202,7 +209,7 @@ def _run_compiled(pk, waves, amps, y, t0, dt, s0, nsteps, rec, ptr, out, fail, t
     if tick is not None:
         chunk = min(chunk, max(1, (nsteps - s0 + 1) // 100))
     pool = ThreadPoolExecutor(max_workers=1) if pipeline else None
-    # the arrays the loop writes (level 1) are faulted in ahead of it by the second thread
+    # the arrays the loop writes are faulted in ahead of it by the second thread
     jobs = [pool.submit(_populate, out[:9])] if pipeline else []
     st, i0, r_done = 0, s0, 0
     try:

@@ -34,17 +34,25 @@ def fluid_velocity(buf, hdr, V, fe):
         # drag (31)–(32) integrated by Gauss–Legendre, eq. (35); the axial force and the roll moment
         # are |v_x| v_x and |ω_x| ω_x times the precomputed sums Σ w C_ld1 r and Σ w C_ad1 r⁴
         d1 = d2 = d4 = d5 = 0.0
-        for i in range(hdr[H_NODE_START + k], hdr[H_NODE_START + k + 1]):
-            s, q = buf[on + i], buf[on + M + i]
-            vn2 = vy + s * wz
-            vn3 = vz - s * wy
-            vn = math.sqrt(vn2 * vn2 + vn3 * vn3)
-            g2 = q * (buf[on + 2 * M + i] * vn * vn2)
-            g3 = q * (buf[on + 3 * M + i] * vn * vn3)
-            d1 += g2
-            d2 += g3
-            d4 += s * g3
-            d5 += s * g2
+        if vz == 0.0 and wy == 0.0:  # in-plane motion of this body: V_n3 = 0, ‖V_n‖ = |V_n2| exactly
+            for i in range(hdr[H_NODE_START + k], hdr[H_NODE_START + k + 1]):
+                s = buf[on + i]
+                vn2 = vy + s * wz
+                g2 = buf[on + M + i] * (buf[on + 2 * M + i] * abs(vn2) * vn2)
+                d1 += g2
+                d5 += s * g2
+        else:
+            for i in range(hdr[H_NODE_START + k], hdr[H_NODE_START + k + 1]):
+                s, q = buf[on + i], buf[on + M + i]
+                vn2 = vy + s * wz
+                vn3 = vz - s * wy
+                vn = math.sqrt(vn2 * vn2 + vn3 * vn3)
+                g2 = q * (buf[on + 2 * M + i] * vn * vn2)
+                g3 = q * (buf[on + 3 * M + i] * vn * vn3)
+                d1 += g2
+                d2 += g3
+                d4 += s * g3
+                d5 += s * g2
         d0 = abs(vx) * vx * buf[od + 2 * k]
         d3 = abs(wx) * wx * buf[od + 2 * k + 1]
         if hdr[H_REACTIVE] == 2:

@@ -36,7 +36,7 @@ from .layout import (
     PASS_FIELDS,
 )
 from .motors import motor_terms
-from .rotations import rpy_matrix
+from .rotations import cos_sin, rpy_matrix
 
 __all__ = ["Work", "Extra", "new_work", "work_groups", "work_views", "extra_views", "passes", "joint_stage",
            "joint_terms", "velocity_stage", "check_inputs", "head_acceleration_entry", "inverse_dynamics_entry"]
@@ -94,9 +94,9 @@ def extra_views(w, hdr):
 def joint_terms(th, thd, thdd, R, wr, wdr):
     """^kR_{k−1} = (Rx Ry Rz)^T (1), ^kw_k = ^kΩ Θ̇ (12) and d/dt ^kw_k (7) of every module."""
     for j in range(th.shape[0]):
-        ct, st = math.cos(th[j, 0]), math.sin(th[j, 0])
-        cp, sp = math.cos(th[j, 1]), math.sin(th[j, 1])
-        cs, ss = math.cos(th[j, 2]), math.sin(th[j, 2])
+        ct, st = cos_sin(th[j, 0])
+        cp, sp = cos_sin(th[j, 1])
+        cs, ss = cos_sin(th[j, 2])
         r = rpy_matrix(ct, st, cp, sp, cs, ss)
         for i in range(3):
             for m in range(3):
@@ -128,7 +128,7 @@ def passes(buf, hdr, nu, th, thd, thdd, wk, full, same_joints=False):
     return velocity_stage(buf, hdr, nu, wk, full)
 
 
-@njit(**JIT)
+@njit(**INLINE)
 def joint_stage(buf, hdr, th, thd, thdd, wk):
     """The part of steps i–ii that depends on the joint motion only: R, w, ẇ, J^c_k (23), chol(J^c_0)."""
     R, Jc = wk.R_child_parent, wk.Jc
@@ -143,7 +143,7 @@ def joint_stage(buf, hdr, th, thd, thdd, wk):
     _cholesky(Jc, wk.L)
 
 
-@njit(**JIT)
+@njit(**INLINE)
 def velocity_stage(buf, hdr, nu, wk, full):
     """The rest of steps i–ii (twists, γ, β, β^c (24), V̇_0 (26)) and step iii when ``full``."""
     R, V, gam, wr, wdr = wk.R_child_parent, wk.body_twists, wk.gamma, wk.rel_omega, wk.rel_omega_dot

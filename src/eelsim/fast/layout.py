@@ -154,13 +154,15 @@ def gait_supported(gait) -> bool:
 
 
 def pack_gait(gait, model):
-    """(waves (W, 8), amps (W, n+1)): rows [A, α, λ, T, t_f, axis, phase, 0] of the travelling waves of
-    ``gait`` in sum order, and A e^{α X_k} at X_1..X_{n+1}."""
+    """(waves (W, 8), amps (W, 3, n+1)): rows [A, α, λ, T, t_f, axis, phase, 0] of the travelling waves
+    of ``gait`` in sum order, and at X_1..X_{n+1} the amplitudes A e^{α X_k} and sin a_k, cos a_k of
+    the phases a_k = 2π X_k/λ + phase (see :func:`eelsim.fast.loop.gait_eval`)."""
     rows: list = []
     if not _waves(gait, rows):
         raise ValueError(f"gait: the compiled loop supports TravellingWave and GaitSum of them, "
                          f"got {type(gait).__name__}")
     waves = np.array(rows, dtype=np.float64).reshape(-1, WAVE_WIDTH)
     X = model.joint_positions
-    amps = np.ascontiguousarray([w[0] * np.exp(w[1] * X) for w in waves]).reshape(len(waves), len(X))
-    return waves, amps
+    a = [2 * np.pi * (X / w[2]) + w[6] for w in waves]
+    amps = np.array([[w[0] * np.exp(w[1] * X), np.sin(ak), np.cos(ak)] for w, ak in zip(waves, a, strict=True)])
+    return waves, np.ascontiguousarray(amps.reshape(len(waves), 3, len(X)))

@@ -54,8 +54,11 @@ def _ramp(t, tf):
 def gait_eval(waves, amps, X, t, th, thd, thdd):
     """Θ, Θ̇, Θ̈ (n, 3) of a sum of travelling waves (41)–(42) at time t (TravellingWave.evaluate).
 
-    ``waves`` (W, 8) rows [A, α, λ, T, t_f, axis, phase, ·]; ``amps`` (W, n+1) = A e^{α X_k};
-    ``X`` (n+1,) = X_1..X_{n+1}. Θ_k[axis] = Q(X_{k+1}) − Q(X_k), summed over the waves.
+    ``waves`` (W, 8) rows [A, α, λ, T, t_f, axis, phase, ·]; ``amps`` (W, 3, n+1) = [A e^{α X_k},
+    sin a_k, cos a_k] with a_k = 2π X_k/λ + phase; ``X`` (n+1,) = X_1..X_{n+1}.
+    Θ_k[axis] = Q(X_{k+1}) − Q(X_k), summed over the waves. The phase 2π(X_k/λ − t/T) + phase is
+    a_k − ωt, so sin and cos of it come from those of a_k (fixed) and of ωt (two calls per wave
+    instead of two per body).
     """
     n = th.shape[0]
     for j in range(n):
@@ -64,16 +67,18 @@ def gait_eval(waves, amps, X, t, th, thd, thdd):
             thd[j, i] = 0.0
             thdd[j, i] = 0.0
     for w in range(waves.shape[0]):
-        lam, period, tf, phase = waves[w, 2], waves[w, 3], waves[w, 4], waves[w, 6]
+        period, tf = waves[w, 3], waves[w, 4]
         ax = int(waves[w, 5])
         f, fd, fdd = _ramp(t, tf)
         om = _TWO_PI / period
         om2 = math.pow(om, 2.0)
+        b = _TWO_PI * (t / period)
+        sb, cb = math.sin(b), math.cos(b)
         q0 = qd0 = qdd0 = 0.0
         for k in range(n + 1):
-            arg = _TWO_PI * (X[k] / lam - t / period) + phase
-            S, C = math.sin(arg), math.cos(arg)
-            amp = amps[w, k]
+            sa, ca = amps[w, 1, k], amps[w, 2, k]
+            S, C = sa * cb - ca * sb, ca * cb + sa * sb  # sin, cos of a_k − ωt
+            amp = amps[w, 0, k]
             q = f * amp * S
             qd = amp * (fd * S - f * om * C)
             qdd = amp * (fdd * S - 2 * fd * om * C - f * om2 * S)

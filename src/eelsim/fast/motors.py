@@ -17,7 +17,7 @@ from numba import njit
 from ..mechanism.geometry import SINGULAR_TOL
 from .cache import INLINE, JIT
 from .layout import H_LEG, H_N, LEG_WIDTH
-from .rotations import omega_parent_dot_times, omega_parent_times, rpy_matrix
+from .rotations import cos_sin, omega_parent_dot_times, omega_parent_times, rpy_matrix
 
 __all__ = ["motor_terms", "loop_equation", "OK", "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
 
@@ -76,7 +76,10 @@ def _solve_legs(row, i, Rm):
     a, b, h = loop_equation(row, i, Rm)
     disc = a * a + b * b - h * h
     den = b - row[2 + i] * math.sqrt(max(disc, 0.0))
-    return 2 * math.atan2((h - a) * math.copysign(1.0, den), abs(den)), disc
+    y, x = (h - a) * math.copysign(1.0, den), abs(den)
+    # q = 2 atan2(y, x): sin q and cos q follow from tan(q/2) = y/x without two more calls
+    r2 = x * x + y * y
+    return 2 * math.atan2(y, x), disc, 2 * x * y / r2, (x * x - y * y) / r2
 
 
 @njit(**INLINE)
@@ -117,19 +120,18 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
     nk = (NK[j, 0], NK[j, 1], NK[j, 2])
     opp = row[4] != 0.0
     sg = -1.0 if opp else 1.0  # S = Rx(π) = diag(1, −1, −1) on the opposed modules
-    thm = (th[0], sg * th[1], sg * th[2])
     thdm = (thd[0], sg * thd[1], sg * thd[2])
     thddm = (thdd[0], sg * thdd[1], sg * thdd[2])
     code = OK
-    ct, st = math.cos(th[0]), math.sin(th[0])
-    cp, sp = math.cos(th[1]), math.sin(th[1])
-    cs, ss = math.cos(th[2]), math.sin(th[2])
+    ct, st = cos_sin(th[0])
+    cp, sp = cos_sin(th[1])
+    cs, ss = cos_sin(th[2])
     if abs(cp) < _TOL:
         code = PITCH_SINGULAR
     # the mirrored pose (θ, −φ, −ψ) has the cosines of the pose and the sines of θ, sg·φ, sg·ψ
     Rm = rpy_matrix(ct, st, cp, sg * sp, cs, sg * ss)
-    qa, da = _solve_legs(row, 0, Rm)
-    qb, db = _solve_legs(row, 1, Rm)
+    qa, da, sa, ca = _solve_legs(row, 0, Rm)
+    qb, db, sb, cb = _solve_legs(row, 1, Rm)
     Lc = row[0] * row[1]
     if code == OK and (da < 0 or db < 0):
         code = OUT_OF_WORKSPACE
@@ -142,12 +144,11 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
     wd2 = omega_parent_times(ct, st, cp, spm, thddm[0], thddm[1], thddm[2])
     wd = (wd1[0] + wd2[0], wd1[1] + wd2[1], wd1[2] + wd2[2])
     # J⁻¹ rows 1, 2 and q̇ (rates first, since q̈ needs them)
-    sa, ca, sb, cb = math.sin(qa), math.cos(qa), math.sin(qb), math.cos(qb)
     ub_a, ja, _ = _leg(row, 0, Rm, sa, ca, 0.0, w, wd)
     ub_b, jb, _ = _leg(row, 1, Rm, sb, cb, 0.0, w, wd)
     if code == OK and (abs(ub_a) < _TOL * Lc or abs(ub_b) < _TOL * Lc):
         code = LEG_SINGULAR
-    tp = math.tan(thm[1])
+    tp = (sg * sp) / cp  # tan of the mechanism's φ
     j3 = (1.0, st * tp, -ct * tp)  # (52), corrected; the mechanism's θ_m = θ
     # robot-frame J⁻¹ = P J⁻¹(SΘ) S on opposed modules (rows 1 ↔ 2, columns × S)
     r1, r2 = (jb, ja) if opp else (ja, jb)

@@ -5,11 +5,21 @@ Small inlined helpers returning tuples, so that the kernels keep everything in r
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from .cache import INLINE
 
-__all__ = ["rpy_matrix", "omega_parent_times", "omega_parent_dot_times", "quat_matrix"]
+__all__ = ["cos_sin", "rpy_matrix", "omega_parent_times", "omega_parent_dot_times", "quat_matrix"]
+
+
+@njit(**INLINE)
+def cos_sin(x):
+    """cos x, sin x; (1, x) without a call for x = 0, the angles a planar gait leaves at zero."""
+    if x == 0.0:
+        return 1.0, x  # sin(±0) = ±0
+    return math.cos(x), math.sin(x)
 
 
 @njit(**INLINE)
