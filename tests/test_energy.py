@@ -138,3 +138,11 @@ def test_swim_metrics_needs_two_periods():
     model, r = swim("kirchhoff", True, 0.05, 5e-3)
     with pytest.raises(ValueError, match="two gait periods"):
         swim_metrics(model, r, GAIT)
+
+
+def test_energy_budget_refuses_another_models_result():
+    a, b = eelsim.paper_model(3), eelsim.paper_model(3, fluid="kirchhoff")
+    r = eelsim.simulate(a, eelsim.TravellingWave(ramp_time=0.2), 0.3, 0.01)
+    energy_budget(a, r)
+    with pytest.raises(ValueError, match=f"swum by model {a.fingerprint}, not by this model {b.fingerprint}"):
+        energy_budget(b, r)

@@ -369,3 +369,17 @@ def test_compiled_formulas_equal_their_reference(rng):
         loop.gait_eval(waves, amps, model.joint_positions, t, *out)
         for mine, ref in zip(out, gait.evaluate(t, model), strict=True):
             np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-13)
+
+
+def test_batch_refuses_a_gait_that_leaves_the_workspace():
+    # the check simulate runs, once per distinct gait: never finite numbers for a refused member
+    model = paper_model(12)
+    gaits = [TravellingWave(), TravellingWave(amplitude=1.0, axis="pitch")]
+    with pytest.raises(WorkspaceError, match="member 1: module 10, leg 1"):
+        fast.simulate_batch(model, gaits, 2.0, 1e-2)
+    res = fast.simulate_batch(model, gaits, 2.0, 1e-2, errors="nan")
+    assert res.failed.tolist() == [False, True] and np.isnan(res.head_position[1]).all()
+    assert res.reasons[0] is None and res.reasons[1].startswith("WorkspaceError: module 10, leg 1")
+    assert np.isfinite(res.head_position[0]).all()
+    unchecked = fast.simulate_batch(model, gaits, 2.0, 1e-2, errors="nan", check_workspace=False)
+    assert not unchecked.failed.any()  # skipped on request, as simulate(check_workspace=False)

@@ -184,7 +184,7 @@ def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: s
 
 def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, record_every: int = 1,
                    initial_states=None, t0: float = 0.0, full: bool = False, errors: str = "raise",
-                   threads: int | None = None):
+                   threads: int | None = None, check_workspace: bool = True):
     """Many swims at once on the compiled fast path, on all cores: see :func:`eelsim.fast.simulate_batch`.
 
     Parameters
@@ -195,10 +195,11 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     initial_states : (13,) or (B, 13), optional.
     full : bool   False: a compact :class:`~eelsim.fast.BatchResult` (head trajectories); True: a list
                   of B :class:`SimulationResult`.
-    errors : "raise" | "nan"   what a diverging member does.
+    errors : "raise" | "nan"   what a failing member (divergence, or a gait that leaves the workspace) does.
     threads : int, optional    numba threads (default all).
+    check_workspace : bool     the workspace pre-check of :func:`simulate`, once per distinct (model, gait).
     """
     from .fast import simulate_batch as batch
 
     return batch(models, gaits, duration, dt, record_every=record_every, initial_states=initial_states, t0=t0,
-                 full=full, errors=errors, threads=threads)
+                 full=full, errors=errors, threads=threads, check_workspace=check_workspace)

@@ -216,13 +216,17 @@ def energy_budget(model, result, *, breakpoints=None, gait=None) -> EnergyBudget
 
     Parameters
     ----------
-    model : EelModel    the model that was swum.
+    model : EelModel    the model that was swum (a result that carries another model's fingerprint is refused).
     result : SimulationResult  with every step recorded for accurate works (``record_every=1``).
     breakpoints : sequence of float, optional  times where the powers have kinks; default: those of
         ``gait`` (:func:`gait_breakpoints`), else none.
     gait : motion law, optional  only used for the default breakpoints.
     """
     _check_result(model, result, "energy_budget", _BUDGET_FIELDS)
+    swum = getattr(result, "info", {}).get("model_fingerprint")
+    if swum is not None and swum != model.fingerprint:
+        raise ValueError(f"model: the result was swum by model {swum}, not by this model {model.fingerprint}: the "
+                         "books would mix two robots; pass the model that was swum")
     if breakpoints is None:
         breakpoints = gait_breakpoints(gait) if gait is not None else ()
     t = result.time

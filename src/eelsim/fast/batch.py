@@ -15,12 +15,14 @@ import numpy as np
 from numba import get_num_threads, set_num_threads
 
 from ..core.rotations import quat_to_matrix
-from ..errors import SimulationDivergedError
+from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
 from ..sim.options import initial_state, plan_run
+from ..sim.reference import workspace_pre_check
 from ..sim.state import check_state
 from . import loop as _loop
 from .entry import explain_motor_failures, to_result
 from .layout import gait_supported, pack_gait, packed, unsupported_reason
+from .workspace import search
 
 __all__ = ["BatchResult", "simulate_batch"]
 
@@ -36,8 +38,9 @@ class BatchResult:
     head_orientation : (B, N, 4)  quaternion Σ_w ← Σ_0, scalar-last (x, y, z, w)
     head_twist : (B, N, 6)        [v_0; ω_0] in Σ_0
     head_acceleration : (B, N, 6) classical [v̇_0; ω̇_0] in Σ_0
-    failed : (B,) bool            members that diverged (only with ``errors="nan"``; their samples
-                                  from the failure on are NaN)
+    failed : (B,) bool            members that failed (only with ``errors="nan"``): their samples
+                                  from the failure on are NaN (all of them for a refused gait)
+    reasons : tuple of B str | None  why each failed member failed (divergence or workspace), one line
     info : dict                   method, dt, backend, threads
     """
 
@@ -47,6 +50,7 @@ class BatchResult:
     head_twist: np.ndarray
     head_acceleration: np.ndarray
     failed: np.ndarray
+    reasons: tuple = ()
     info: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
@@ -69,7 +73,7 @@ def _members(value):
 
 def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, record_every: int = 1,
                    initial_states=None, t0: float = 0.0, full: bool = False, errors: str = "raise",
-                   threads: int | None = None):
+                   threads: int | None = None, check_workspace: bool = True):
     """Simulate B swims at once, in parallel over the members.
 
     Parameters
@@ -85,10 +89,14 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         4 arrays of (B, N, ·)). True: return a list of B :class:`~eelsim.SimulationResult`, each
         equal to ``eelsim.simulate(models[b], gaits[b], ...)`` (memory: about 5 kB per sample per
         member for n = 12).
-    errors : "raise" (default) or "nan"  what a diverging member does: raise
-        :class:`~eelsim.SimulationDivergedError` naming the member, or leave NaN in its samples and
-        flag it in ``BatchResult.failed`` (compact results only).
+    errors : "raise" (default) or "nan"  what a failing member does: raise its error
+        (:class:`~eelsim.SimulationDivergedError`, or :class:`~eelsim.WorkspaceError` /
+        :class:`~eelsim.SingularityError` for a gait that leaves a module's workspace) naming the
+        member, or leave NaN in its samples and flag it in ``BatchResult.failed`` with the reason in
+        ``BatchResult.reasons`` (compact results only). A refused gait never returns numbers.
     threads : int, optional  numba threads (default: all, ``numba.get_num_threads()``).
+    check_workspace : bool  run :func:`eelsim.simulate`'s workspace pre-check once per distinct
+        (model, gait) pair of legged members (default True).
 
     Returns
     -------
@@ -123,6 +131,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
                              f"{type(g).__name__}; run eelsim.simulate for each member instead")
     Y = _initial_states(states, B, y0)
     pks = [packed(m) for m in mlist]
+    refused = _workspace_refusals(mlist, glist, pks, plan, check_workspace, errors)
     L = max(p.buf.size for p in pks)
     bufs = np.zeros((B, L))
     for b, p in enumerate(pks):
@@ -142,11 +151,11 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     if threads is not None:
         set_num_threads(int(threads))
     try:
-        _loop.run_batch(bufs, hdrs, waves, nwaves, amps, Y, float(t0), float(dt), nsteps, rec, 2 if full else 0, out,
-                   status, fail)
+        _loop.run_batch(bufs, hdrs, waves, nwaves, amps, Y, float(t0), float(dt), nsteps, rec, 2 if full else 0,
+                        out, status, fail)
     finally:
         set_num_threads(old)
-    failed = status != 0
+    failed = (status != 0) | np.array([r is not None for r in refused])
     if failed.any() and errors == "raise":
         b = int(np.flatnonzero(failed)[0])
         t = t0 + int(fail[b]) * dt
@@ -169,12 +178,41 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
             results.append(res)
         return results
     t_rec, Yr, acc = out.time[0], out.state, out.head_acceleration
-    for b in np.flatnonzero(failed):  # samples at and after the failing step are undefined
-        k = int(np.searchsorted(rec, fail[b]))
-        Yr[b, k:] = math.nan
-        acc[b, k:] = math.nan
+    reasons = []
+    for b in range(B):  # samples at and after the failing step are undefined
+        if refused[b] is not None:
+            Yr[b], acc[b] = math.nan, math.nan
+            reasons.append(refused[b])
+        elif failed[b]:
+            k = int(np.searchsorted(rec, fail[b]))
+            Yr[b, k:] = math.nan
+            acc[b, k:] = math.nan
+            reasons.append(f"simulation diverged at t = {t0 + int(fail[b]) * dt:.6g} s")
+        else:
+            reasons.append(None)
     return BatchResult(time=t_rec, head_position=Yr[..., :3], head_orientation=Yr[..., 3:7], head_twist=Yr[..., 7:13],
-                       head_acceleration=acc, failed=failed, info=info)
+                       head_acceleration=acc, failed=failed, reasons=tuple(reasons), info=info)
+
+
+def _workspace_refusals(mlist, glist, pks, plan, check, errors):
+    """Per member None or the one-line reason its gait is refused (raised at once with errors="raise")."""
+    out, seen = [], {}
+    for b, (m, g, pk) in enumerate(zip(mlist, glist, pks, strict=True)):
+        if not (check and m.modules):
+            out.append(None)
+            continue
+        key = (id(m), g)
+        if key not in seen:
+            try:
+                workspace_pre_check(m, g, plan, True, search(pk))
+                seen[key] = None
+            except (WorkspaceError, SingularityError) as exc:
+                if errors == "raise":
+                    raise type(exc)(f"member {b}: {exc}", module=exc.module, leg=exc.leg, pose=exc.pose,
+                                    time=exc.time) from None
+                seen[key] = f"{type(exc).__name__}: {exc}"
+        out.append(seen[key])
+    return out
 
 
 def _initial_states(initial_states, B, y0):
