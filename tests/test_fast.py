@@ -383,3 +383,26 @@ def test_batch_refuses_a_gait_that_leaves_the_workspace():
     assert np.isfinite(res.head_position[0]).all()
     unchecked = fast.simulate_batch(model, gaits, 2.0, 1e-2, errors="nan", check_workspace=False)
     assert not unchecked.failed.any()  # skipped on request, as simulate(check_workspace=False)
+
+
+def test_output_memory_is_reused_only_when_every_array_of_a_run_is_gone():
+    import gc
+
+    from eelsim.fast import loop, memory
+
+    memory.release()
+    model = paper_model(3)
+    a = simulate(model, TravellingWave(), 0.5, 1e-2)
+    keep = a.body_rotations[::2]  # a view of one field outlives its result
+    ref = keep.copy()
+    del a
+    gc.collect()
+    b = simulate(model, TravellingWave(amplitude=0.1), 0.5, 1e-2)
+    assert not loop.allocate.reused and not np.shares_memory(keep, b.body_rotations)
+    np.testing.assert_array_equal(keep, ref)  # untouched by the second run
+    del keep, b
+    gc.collect()
+    c = simulate(model, TravellingWave(), 0.5, 1e-2)
+    assert loop.allocate.reused
+    assert_same_result(c, simulate(model, TravellingWave(), 0.5, 1e-2, backend="reference"))
+    memory.release()

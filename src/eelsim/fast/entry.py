@@ -209,8 +209,8 @@ def _run_compiled(pk, waves, amps, y, t0, dt, s0, nsteps, rec, ptr, out, fail, t
     if tick is not None:
         chunk = min(chunk, max(1, (nsteps - s0 + 1) // 100))
     pool = ThreadPoolExecutor(max_workers=1) if pipeline else None
-    # the arrays the loop writes are faulted in ahead of it by the second thread
-    jobs = [pool.submit(_populate, out[:9])] if pipeline else []
+    # fresh memory: the arrays the loop writes are faulted in ahead of it by the second thread
+    jobs = [pool.submit(_populate, out[:9])] if pipeline and not _loop.allocate.reused else []
     st, i0, r_done = 0, s0, 0
     try:
         while st == 0 and i0 <= nsteps:

@@ -21,6 +21,7 @@ from .cache import JIT
 from .fluid import fluid_full
 from .kernels import joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
 from .layout import H_D, H_LEGS, H_N, H_X
+from .memory import carve
 from .motors import motor_terms
 from .rotations import quat_matrix
 
@@ -282,14 +283,19 @@ def run_batch(bufs, hdrs, waves, nwaves, amps, Y, t0, dt, nsteps, rec_step, leve
 
 
 def allocate(n: int, n_records: int, full: bool, legs: bool, batch: tuple = ()) -> Records:
-    """Output arrays of :func:`run`; with ``batch`` = (B,) each gets a leading member axis."""
+    """Output arrays of :func:`run` (views of one reused buffer, :mod:`eelsim.fast.memory`); with
+    ``batch`` = (B,) each gets a leading member axis. ``allocate.reused`` says whether the last call
+    reused a buffer."""
     N, nb = n_records, n + 1
-
-    def arr(*shape, on=True):
-        return np.empty(batch + ((N,) + shape if on else (0,) * (1 + len(shape))))
-
     m = full and legs
-    return Records(arr(), arr(STATE_SIZE), arr(6), arr(n, 3, on=full), arr(n, 3, on=full), arr(n, 3, on=full),
-                   arr(n, 6, on=full), arr(nb, 6, on=full), arr(nb, 6, on=full), arr(nb, 3, on=full),
-                   arr(nb, 3, 3, on=full), arr(n, 3, on=m), arr(n, 3, on=m), arr(n, 3, on=m), arr(n, 3, on=m),
-                   np.zeros(batch + ((N,) if m else (0,)), dtype=np.int64))
+
+    def spec(*shape, on=True, dtype=np.float64):
+        return batch + ((N,) + shape if on else (0,) * (1 + len(shape))), dtype
+
+    specs = [spec(), spec(STATE_SIZE), spec(6), spec(n, 3, on=full), spec(n, 3, on=full), spec(n, 3, on=full),
+             spec(n, 6, on=full), spec(nb, 6, on=full), spec(nb, 6, on=full), spec(nb, 3, on=full),
+             spec(nb, 3, 3, on=full), spec(n, 3, on=m), spec(n, 3, on=m), spec(n, 3, on=m), spec(n, 3, on=m),
+             spec(on=m, dtype=np.int64)]
+    arrays, allocate.reused = carve(specs)
+    arrays[-1][...] = 0  # motor status: 0 = fine
+    return Records(*arrays)
