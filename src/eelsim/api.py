@@ -130,7 +130,7 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
             if kernel is not None and out is None:  # the per-call path: straight to the compiled entry
                 out = np.empty(6)
                 try:
-                    if kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, theta_ddot, out, check is True) == 0:
+                    if kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, theta_ddot, out) == 0:
                         return out
                 except TypeError:  # arrays of another type: converted (or refused) on the path below
                     pass

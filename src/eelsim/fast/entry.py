@@ -102,23 +102,23 @@ def head_acceleration_packed(pk, head_twist, theta, theta_dot, theta_ddot, check
     else:
         _check_out(out)
     try:
-        st = _HA(pk.buf, pk.hdr, head_twist, theta, theta_dot, theta_ddot, out, check is True)
+        st = _HA(pk.buf, pk.hdr, head_twist, theta, theta_dot, theta_ddot, out)
     except TypeError:  # not yet compiled, or arguments that are not float64 C arrays
         st = _first_or_slow(pk, (head_twist, theta, theta_dot, theta_ddot), out, check)
-    if st == 2:
+    if st == 2 or (st == 3 and check):  # wrong shapes, or a non-finite result from non-finite inputs?
         _inputs(pk.n, (head_twist, theta, theta_dot, theta_ddot), check)  # raises the reference's error
     return out
 
 
 def _first_or_slow(pk, args, out, check):
     global _HA
-    st = _call("head_acceleration_entry", pk, args, (out, check is True), check)
+    st = _call("head_acceleration_entry", pk, args, (out,), check)
     _HA = _kernel("head_acceleration_entry")
     return st
 
 
 def compiled_head_acceleration():
-    """The compiled entry ``(buf, hdr, nu, theta, theta_dot, theta_ddot, out, check) -> status`` once it
+    """The compiled entry ``(buf, hdr, nu, theta, theta_dot, theta_ddot, out) -> status`` once it
     is compiled in this process (None before): for callers that keep the per-call path to one frame;
     any status but 0 (or a TypeError for arrays of another type) means: call :func:`head_acceleration_packed`."""
     return _HA

@@ -302,16 +302,20 @@ def check_inputs(n, nu, th, thd, thdd, finite):
 
 
 @njit(**JIT)
-def head_acceleration_entry(buf, hdr, nu, th, thd, thdd, out, check):
-    """out (6,) = V̇_0 of eq. (26); returns 2 for bad inputs, 1 if J^c_0 is not SPD, else 0."""
+def head_acceleration_entry(buf, hdr, nu, th, thd, thdd, out):
+    """out (6,) = V̇_0 of eq. (26). Returns 2 for wrong shapes, 3 when the result is not finite (a
+    non-finite input always makes it so: the caller then checks the inputs), 1 if J^c_0 is not SPD,
+    else 0. Checking the six outputs costs less than checking the 9n + 6 inputs."""
     n = hdr[H_N]
-    if check_inputs(n, nu, th, thd, thdd, check) != 0 or out.shape[0] != 6:
+    if check_inputs(n, nu, th, thd, thdd, False) != 0 or out.shape[0] != 6:
         return 2
     wk = work_views(new_work(hdr), hdr)
     st = passes(buf, hdr, nu, th, thd, thdd, wk, False)
+    finite = True
     for i in range(6):
         out[i] = wk.body_accelerations[0, i]
-    return st
+        finite = finite and math.isfinite(out[i])
+    return st if finite else 3
 
 
 @njit(**JIT)
