@@ -67,5 +67,6 @@ def _install():
 
 _install()
 
+# fused multiply-adds and reordered sums only: NaN and inf keep their IEEE meaning (the checks rely on it)
 JIT = dict(cache=True, nogil=True, fastmath={"contract", "reassoc"}, error_model="numpy")
 INLINE = dict(JIT, inline="always")  # numba-level inlining: calls between compiled functions are not free

@@ -7,7 +7,9 @@ transform (23) uses its block structure, and J^c_0 is solved by Cholesky. The mo
 ``(buf, hdr)`` from :func:`eelsim.fast.layout.pack_model`; the work arrays are named views
 (:data:`Work`) of one flat buffer whose layout the header gives.
 
-``fastmath`` stays off: the reference and this path agree to rounding (about 1e-15 relative).
+Only two fast-math flags are on (:data:`eelsim.fast.cache.JIT`): ``contract`` (fused multiply-adds)
+and ``reassoc`` (sums may be reordered, so reductions vectorise); never ``nnan``/``ninf``, so NaN
+checks keep working. The reference and this path agree to rounding (about 1e-14 relative).
 """
 
 from __future__ import annotations
