@@ -301,7 +301,9 @@ def test_unknown_preset():
 
 
 def test_other_strip_models_take_the_same_keys(tmp_path):
-    for name, cls in eelsim.FLUID_MODELS.items():
+    strip = {k: c for k, c in eelsim.FLUID_MODELS.items() if issubclass(c, eelsim.fluid.StripFluid)}
+    assert set(strip) >= {"morison", "kirchhoff", "lighthill"}
+    for name, cls in strip.items():
         cfg = _load(tmp_path, f'[fluid]\nmodel = "{name}"\nC2 = 2.0\npoints = 5\n')
         fluid = C.model_from_config(cfg).fluid
         assert type(fluid) is cls and fluid.C2 == 2.0 and fluid.points == 5

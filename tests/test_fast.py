@@ -221,7 +221,7 @@ def test_backend_selection():
         simulate(model, TravellingWave(), 0.05, 1e-2, method="RK45", backend="fast")
     with pytest.raises(ValueError, match="backend: expected one of"):
         simulate(model, TravellingWave(), 0.05, 1e-2, backend="numba")
-    for name in eelsim.FLUID_MODELS:  # every strip model runs compiled
+    for name in ("morison", "kirchhoff", "lighthill"):  # every built-in strip model runs compiled
         assert simulate(paper_model(2, fluid=name), TravellingWave(), 0.05, 1e-2).info["backend"] == "fast"
 
 
@@ -237,7 +237,7 @@ class LinearDrag(FluidTerms):
 
 
 @dataclasses.dataclass(frozen=True)
-class LinearDragFluid(FluidModel):
+class LinearDragFluid(FluidModel, name="linear-drag-test"):
     c: float = 20.0
     density: float = 1000.0
 
@@ -406,3 +406,89 @@ def test_output_memory_is_reused_only_when_every_array_of_a_run_is_gone():
     assert loop.allocate.reused
     assert_same_result(c, simulate(model, TravellingWave(), 0.5, 1e-2, backend="reference"))
     memory.release()
+
+
+def test_buffer_pool_survives_a_finaliser_inside_its_own_bookkeeping():
+    # a result freed by the cyclic collector while the pool sorts its buffers must not deadlock
+    import subprocess
+    import sys
+
+    code = "\n".join([
+        "import gc, numpy as np", "from eelsim.fast import memory",
+        "class Cyc:", "    def __init__(s, a): s.a = a; s.me = s",
+        "for threshold in range(1, 13):",  # the collector then runs at some allocation inside the pool
+        "    a, _ = memory.carve([((10,), np.float64)]); b, _ = memory.carve([((10,), np.float64)])",
+        "    gc.disable(); gc.collect(); Cyc(a[0]); del a; gc.set_threshold(threshold); gc.enable()",
+        "    del b; c, reused = memory.carve([((10,), np.float64)]); del c",
+        "print('ok')"])
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.strip() == "ok", out.stderr
+
+
+def test_a_small_run_does_not_pin_a_large_buffer():
+    import gc
+
+    from eelsim.fast import memory
+
+    memory.release()
+    big, _ = memory.carve([((1 << 20,), np.float64)])
+    del big
+    gc.collect()
+    small, reused = memory.carve([((10,), np.float64)])
+    assert not reused and small[0].base.base.obj.nbytes < 1 << 20
+    memory.release()
+
+
+def test_review_fixes_of_the_fast_entries():
+    # vacuum: the head's linear velocity never reaches the result, yet a NaN in it is refused
+    vac = paper_model(4, fluid=None)
+    z = np.zeros((4, 3))
+    nu = np.array([np.nan, 0, 0, 0, 0, 0.1])
+    for backend in ("auto", "reference"):
+        with pytest.raises(ValueError, match="head_twist: expected finite values"):
+            eelsim.head_acceleration(vac, nu, z, z, z, backend=backend)
+    # out= is written only on success, and both backends validate it alike
+    out = np.full(6, 7.0)
+    with pytest.raises(ValueError, match="theta"):
+        eelsim.head_acceleration(vac, np.zeros(6), z + np.nan, z, z, out=out)
+    assert (out == 7.0).all()
+    for backend in ("auto", "reference"):
+        with pytest.raises(ValueError, match="out: expected a writable C-contiguous float64"):
+            eelsim.head_acceleration(vac, np.zeros(6), z, z, z, out=np.zeros(6, np.float32), backend=backend)
+    # numpy booleans mean what Python booleans mean
+    legged = paper_model(4)
+    r = eelsim.inverse_dynamics(legged, np.zeros(6), z, z, z, motors=np.True_, check=np.True_)
+    assert np.isfinite(r.motor_torques).all()
+    with pytest.raises(ValueError, match="theta"):
+        eelsim.inverse_dynamics(legged, np.zeros(6), z + np.nan, z, z, check=np.True_)
+    # the compact batch's times do not depend on which member failed
+    y0 = np.zeros((2, 13))
+    y0[:, 6] = 1.0
+    y0[0, 7] = 2e3  # member 0 diverges at once
+    res = fast.simulate_batch(paper_model(3), TravellingWave(), 0.1, 1e-2, initial_states=y0, errors="nan", t0=5.0)
+    np.testing.assert_allclose(res.time, 5.0 + 1e-2 * np.arange(11), rtol=0, atol=1e-12)
+
+
+def test_a_changed_strip_model_runs_on_the_reference_path():
+    from eelsim.fluid.strip import MorisonTerms
+
+    class Stiffer(MorisonTerms):  # a user's variation of the paper's reactive term
+        def reactive_wrench(self, V):
+            return 2.0 * super().reactive_wrench(V)
+
+    @dataclasses.dataclass(frozen=True)
+    class StifferFluid(Morison):
+        terms_class = Stiffer
+
+    m = paper_model(3, fluid=StifferFluid())
+    assert fast.unsupported_reason(m) is not None
+    state = random_state(np.random.default_rng(3), 3)
+    with pytest.warns(eelsim.EelsimWarning, match="reference path"):
+        auto = eelsim.head_acceleration(m, *state)
+    np.testing.assert_array_equal(auto, eelsim.head_acceleration(m, *state, backend="reference"))
+    assert rel(auto, eelsim.head_acceleration(paper_model(3), *state)) > 1e-6  # not the plain Morison
+
+
+def test_a_registered_custom_model_by_name_is_refused_in_one_line():
+    with pytest.raises(ValueError, match="not a strip model.*pass an instance"):
+        paper_model(3, fluid="linear-drag-test")

@@ -61,7 +61,7 @@ def test_paper_model_rejects_a_bad_module_count(n):
 
 
 def test_paper_model_rejects_an_unknown_fluid_name():
-    with pytest.raises(ValueError, match=r"^fluid: expected one of \['kirchhoff', 'lighthill', 'morison'\] "
+    with pytest.raises(ValueError, match=r"^fluid: expected one of \[.*'kirchhoff', 'lighthill'.*'morison'.*\] "
                                          r"or None, got 'foo'"):
         eelsim.paper_model(fluid="foo")
 

@@ -87,7 +87,7 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     head_twist : (6,)    ^0V_0 = [v_0; ω_0] of the head in Σ_0 [m/s, rad/s].
     theta, theta_dot, theta_ddot : (n, 3)  Θ_k, Θ̇_k, Θ̈_k of every module (columns θ, φ, ψ; row k−1 = module k).
     time : float, optional  only used to name the instant in a workspace/singularity error.
-    check : bool         validate finiteness (shapes are always checked).
+    check : bool         validate finiteness (False: non-finite values propagate; shapes are always checked).
     motors : bool        compute the leg quantities (q, q̇, q̈, Γ) when the model has leg geometry.
     backend : "auto" | "fast" | "reference"  see :mod:`eelsim.api`.
 
@@ -135,7 +135,7 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
                 except TypeError:  # arrays of another type: converted (or refused) on the path below
                     pass
                 out = None
-            return _fast.head_acceleration_packed(pk, head_twist, theta, theta_dot, theta_ddot, check, out)
+            return _fast.head_acceleration_packed(pk, head_twist, theta, theta_dot, theta_ddot, bool(check), out)
     impl = _fast_entry() if backend_for(model, backend) == "fast" else _ref_dynamics
     return impl.head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, check=check, out=out)
 

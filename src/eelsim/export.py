@@ -216,7 +216,9 @@ def to_mjcf(model, *, fluid: bool = False, timestep: float = 1e-3, integrator: s
     opt = f'timestep="{_f(timestep)}" integrator="{integrator}" gravity="0 0 0"'
     geom_fluid = ""
     if fluid:
-        rho = model.fluid.density if model.fluid is not None else model.total_mass / float(np.sum(mass / model.density))
+        rho = getattr(model.fluid, "density", None)
+        if rho is None:  # vacuum, or a fluid model without a density: the robot's (neutral buoyancy)
+            rho = model.total_mass / float(np.sum(mass / model.density))
         opt += f' density="{_f(rho)}" viscosity="{_f(WATER_VISCOSITY)}"'
         geom_fluid = ' fluidshape="ellipsoid"'
 

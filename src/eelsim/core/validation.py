@@ -12,7 +12,8 @@ import reprlib
 
 import numpy as np
 
-__all__ = ["real_array", "real_number", "integer", "boolean", "finite_array", "check_joint_arrays"]
+__all__ = ["real_array", "real_number", "integer", "boolean", "finite_array", "check_joint_arrays", "check_shapes",
+           "check_out"]
 
 
 def real_array(name: str, value, expected: str) -> np.ndarray:
@@ -89,3 +90,18 @@ def check_joint_arrays(n: int, head_twist, theta, theta_dot, theta_ddot):
     return (finite_array("head_twist", head_twist, (6,), " ([v; ω] in Σ_0)"),
             finite_array("theta", theta, (n, 3), rows), finite_array("theta_dot", theta_dot, (n, 3), rows),
             finite_array("theta_ddot", theta_ddot, (n, 3), rows))
+
+
+def check_shapes(n: int, head_twist, theta, theta_dot, theta_ddot) -> None:
+    """Only the shapes of :func:`check_joint_arrays` (what ``check=False`` still checks)."""
+    for name, a, shape in (("head_twist", head_twist, (6,)), ("theta", theta, (n, 3)), ("theta_dot", theta_dot, (n, 3)),
+                           ("theta_ddot", theta_ddot, (n, 3))):
+        if np.shape(a) != shape:
+            raise ValueError(f"{name}: expected shape {shape}, got {np.shape(a)}")
+
+
+def check_out(out) -> None:
+    """An ``out=`` buffer for a head acceleration: a writable C-contiguous float64 array of shape (6,)."""
+    if not (type(out) is np.ndarray and out.dtype == np.float64 and out.shape == (6,) and out.flags.c_contiguous
+            and out.flags.writeable):
+        raise ValueError(f"out: expected a writable C-contiguous float64 array of shape (6,), got {reprlib.repr(out)}")

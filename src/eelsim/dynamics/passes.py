@@ -17,7 +17,7 @@ import numpy as np
 
 from ..core.rotations import omega_rpy_child
 from ..core.spatial import inertial_bias
-from ..core.validation import check_joint_arrays
+from ..core.validation import check_joint_arrays, check_out, check_shapes
 from ..mechanism import legs
 from .kinematics import BodyKinematics, accelerations, forward_kinematics
 from .results import InverseDynamicsResult
@@ -84,7 +84,7 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     head_twist : (6,)    ^0V_0 = [v_0; ω_0] of the head in Σ_0 [m/s, rad/s].
     theta, theta_dot, theta_ddot : (n, 3)  Θ_k, Θ̇_k, Θ̈_k of every module (columns θ, φ, ψ).
     time : float, optional  only used to name the instant in a workspace/singularity error.
-    check : bool         validate shapes and finiteness (the simulator skips it).
+    check : bool         validate finiteness and types (the simulator skips it; shapes are always checked).
     motors : bool        compute the leg quantities (q, q̇, q̈, Γ) when the model has leg geometry.
 
     Returns
@@ -103,6 +103,8 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     n = model.n_modules
     if check:
         head_twist, theta, theta_dot, theta_ddot = check_joint_arrays(n, head_twist, theta, theta_dot, theta_ddot)
+    else:
+        check_shapes(n, head_twist, theta, theta_dot, theta_ddot)
     kin, beta, fe = forward_velocities(model, head_twist, theta, theta_dot, theta_ddot)
     Jc, betac, head_acc = backward_composite(model, kin, beta)
     acc, f = forward_wrenches(kin, Jc, betac, head_acc)
@@ -129,8 +131,12 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
     (6,)  [v̇_0; ω̇_0], classical (absolute acceleration of O_0), in Σ_0.
     """
     n = model.n_modules
+    if out is not None:
+        check_out(out)
     if check:
         head_twist, theta, theta_dot, theta_ddot = check_joint_arrays(n, head_twist, theta, theta_dot, theta_ddot)
+    else:
+        check_shapes(n, head_twist, theta, theta_dot, theta_ddot)
     kin, beta, _ = forward_velocities(model, head_twist, theta, theta_dot, theta_ddot)
     acc = backward_composite(model, kin, beta)[2]
     if out is None:

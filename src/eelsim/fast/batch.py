@@ -177,7 +177,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
                             model_fingerprint=mlist[b].fingerprint)
             results.append(res)
         return results
-    t_rec, Yr, acc = out.time[0], out.state, out.head_acceleration
+    t_rec, Yr, acc = t0 + rec * dt, out.state, out.head_acceleration  # as the loop forms them (any member may fail)
     reasons = []
     for b in range(B):  # samples at and after the failing step are undefined
         if refused[b] is not None:

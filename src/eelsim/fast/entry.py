@@ -12,7 +12,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ..core.validation import check_joint_arrays, real_array
+from ..core.validation import check_joint_arrays, check_out, real_array
 from ..dynamics.passes import motor_terms as reference_motor_terms
 from ..dynamics.results import InverseDynamicsResult
 from ..errors import SimulationDivergedError
@@ -80,16 +80,10 @@ def _call(name, pk, args, extra, check):
     return getattr(_k, name)(pk.buf, pk.hdr, *_inputs(pk.n, args, check), *extra)
 
 
-def _check_out(out):
-    if not (type(out) is np.ndarray and out.dtype is _F8 and out.shape == (6,) and out.flags.c_contiguous
-            and out.flags.writeable):
-        raise ValueError(f"out: expected a writable C-contiguous float64 array of shape (6,), got {out!r:.80}")
-
-
 def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=True, out=None) -> np.ndarray:
     """:func:`eelsim.dynamics.passes.head_acceleration` by the compiled passes (same arguments, same result)."""
     return head_acceleration_packed(model.cache.get("fast") or packed(model), head_twist, theta, theta_dot, theta_ddot,
-                                    check, out)
+                                    bool(check), out)
 
 
 _HA = None  # the compiled head-acceleration entry, once compiled for float64 C arrays
@@ -97,17 +91,20 @@ _HA = None  # the compiled head-acceleration entry, once compiled for float64 C 
 
 def head_acceleration_packed(pk, head_twist, theta, theta_dot, theta_ddot, check, out):
     """:func:`head_acceleration` of a packed model: the per-call path of :func:`eelsim.head_acceleration`."""
-    if out is None:
-        out = np.empty(6)
-    else:
-        _check_out(out)
+    given = out
+    if given is not None:
+        check_out(given)
+    out = np.empty(6)  # a caller's out= is written only on success, as the reference does
     try:
         st = _HA(pk.buf, pk.hdr, head_twist, theta, theta_dot, theta_ddot, out)
     except TypeError:  # not yet compiled, or arguments that are not float64 C arrays
         st = _first_or_slow(pk, (head_twist, theta, theta_dot, theta_ddot), out, check)
     if st == 2 or (st == 3 and check):  # wrong shapes, or a non-finite result from non-finite inputs?
         _inputs(pk.n, (head_twist, theta, theta_dot, theta_ddot), check)  # raises the reference's error
-    return out
+    if given is None:
+        return out
+    given[:] = out
+    return given
 
 
 def _first_or_slow(pk, args, out, check):
@@ -130,10 +127,11 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     pk = model.cache.get("fast") or packed(model)
     w = np.empty(pk.work_size)
     args = (head_twist, theta, theta_dot, theta_ddot)
-    st = _call("inverse_dynamics_entry", pk, args, (w, check is True, motors is True), check)
+    check, motors = bool(check), bool(motors)
+    st = _call("inverse_dynamics_entry", pk, args, (w, check, motors), check)
     if st == 2:
         _inputs(pk.n, args, check)  # raises the reference's error
-    res = InverseDynamicsResult(w, pk.n, bool(motors and pk.has_legs), "fast", pk.work_rows)
+    res = InverseDynamicsResult(w, pk.n, motors and pk.has_legs, "fast", pk.work_rows)
     if st >= 10:  # a module out of its workspace or singular: the reference raises its exact error
         th, thd, thdd = (np.asarray(a, dtype=float) for a in (theta, theta_dot, theta_ddot))
         mot = reference_motor_terms(model, th, thd, thdd, res.joint_moments, time)

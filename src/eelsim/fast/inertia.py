@@ -49,6 +49,12 @@ def _sandwich_z(c, s, x):
 
 
 @njit(**INLINE)
+def _symmetric(x):
+    """The symmetric 9-tuple with the upper triangle of x (for sandwiches of symmetric blocks)."""
+    return (x[0], x[1], x[2], x[1], x[4], x[5], x[2], x[5], x[8])
+
+
+@njit(**INLINE)
 def _sandwich_sym(r, x):
     """R^T X R for a symmetric X (row-major 9-tuple; its lower triangle is not read): exactly symmetric."""
     x0, x1, x2, x4, x5, x8 = x[0], x[1], x[2], x[4], x[5], x[8]
@@ -87,9 +93,9 @@ def set_transformed_inertia(R, d, Jc, k, buf, o):
     j = k - 1
     r = (R[j, 0, 0], R[j, 0, 1], R[j, 0, 2], R[j, 1, 0], R[j, 1, 1], R[j, 1, 2], R[j, 2, 0], R[j, 2, 1], R[j, 2, 2])
     if r[2] == 0.0 and r[5] == 0.0 and r[6] == 0.0 and r[7] == 0.0:  # a pure yaw (θ = φ = 0): R about z only
-        a = _sandwich_z(r[0], r[1], _block(Jc, k, 0, 0))
+        a = _symmetric(_sandwich_z(r[0], r[1], _block(Jc, k, 0, 0)))
         b = _sandwich_z(r[0], r[1], _block(Jc, k, 0, 3))
-        e = _sandwich_z(r[0], r[1], _block(Jc, k, 3, 3))
+        e = _symmetric(_sandwich_z(r[0], r[1], _block(Jc, k, 3, 3)))
     else:
         a = _sandwich_sym(r, _block(Jc, k, 0, 0))
         b = _sandwich(r, _block(Jc, k, 0, 3))

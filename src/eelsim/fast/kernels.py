@@ -305,15 +305,18 @@ def check_inputs(n, nu, th, thd, thdd, finite):
 
 @njit(**JIT)
 def head_acceleration_entry(buf, hdr, nu, th, thd, thdd, out):
-    """out (6,) = V̇_0 of eq. (26). Returns 2 for wrong shapes, 3 when the result is not finite (a
-    non-finite input always makes it so: the caller then checks the inputs), 1 if J^c_0 is not SPD,
-    else 0. Checking the six outputs costs less than checking the 9n + 6 inputs."""
+    """out (6,) = V̇_0 of eq. (26). Returns 2 for wrong shapes, 3 when the head twist or the result is
+    not finite (a non-finite Θ, Θ̇ or Θ̈ always makes the result so; the caller then checks the
+    inputs), 1 if J^c_0 is not SPD, else 0. Checking the six outputs costs less than checking the
+    9n inputs."""
     n = hdr[H_N]
     if check_inputs(n, nu, th, thd, thdd, False) != 0 or out.shape[0] != 6:
         return 2
+    finite = True
+    for i in range(6):  # the head's linear velocity does not reach the result in vacuum: check it here
+        finite = finite and math.isfinite(nu[i])
     wk = work_views(new_work(hdr), hdr)
     st = passes(buf, hdr, nu, th, thd, thdd, wk, False)
-    finite = True
     for i in range(6):
         out[i] = wk.body_accelerations[0, i]
         finite = finite and math.isfinite(out[i])

@@ -21,30 +21,36 @@ import numpy as np
 __all__ = ["carve", "KEEP_BYTES", "release"]
 
 KEEP_BYTES = 256 << 20  # unused buffers kept for reuse, in all
-_FREE: list[np.ndarray] = []  # unused buffers (uint8), largest last
+_FREE: list[np.ndarray] = []  # unused buffers (uint8), smallest first
+_RETURNED: list[np.ndarray] = []  # given back by finalisers, not yet sorted into _FREE
 _LOCK = threading.Lock()
 
 
+def _give_back(buf: np.ndarray) -> None:
+    # a finaliser may run inside any allocation, the pool's own included: take no lock, allocate
+    # nothing (list.append is atomic); _take sorts the returned buffers in under the lock
+    _RETURNED.append(buf)
+
+
 def _take(nbytes: int) -> tuple[np.ndarray, bool]:
-    """(buffer of ≥ nbytes bytes, reused?)."""
+    """(buffer of ≥ nbytes bytes and at most twice that, reused?)."""
     with _LOCK:
+        while _RETURNED:
+            _FREE.append(_RETURNED.pop())
+        _FREE.sort(key=lambda b: b.nbytes)
+        total = sum(b.nbytes for b in _FREE)
+        while _FREE and total > KEEP_BYTES:  # keep the largest that fit the budget
+            total -= _FREE.pop(0).nbytes
         for i, b in enumerate(_FREE):
-            if b.nbytes >= nbytes:
+            if nbytes <= b.nbytes <= 2 * nbytes:  # a small run must not pin a large buffer
                 return _FREE.pop(i), True
     return np.empty(max(nbytes, 8), dtype=np.uint8), False
-
-
-def _give_back(buf: np.ndarray) -> None:
-    with _LOCK:
-        _FREE.append(buf)
-        _FREE.sort(key=lambda b: b.nbytes)
-        while _FREE and sum(b.nbytes for b in _FREE) > KEEP_BYTES:
-            _FREE.pop(0 if len(_FREE) > 1 else -1)  # drop the smallest first, the last one if it is too big alone
 
 
 def release() -> None:
     """Drop every buffer kept for reuse (the memory goes back to the allocator)."""
     with _LOCK:
+        _RETURNED.clear()
         _FREE.clear()
 
 

@@ -82,15 +82,17 @@ def _one_ray(buf, o, t0, t1, t2, s_max, samples, iterations):
     lo, hi, failed = s_max, s_max, False
     m_prev2 = m_prev = math.inf
     for j in range(k + 1):  # k samples on [0, s_max] and one beyond, so that the last one is interior
+        if failed and ds * max(j - 2, 0) >= hi:
+            break  # no later bracket can fail earlier than the one found
         m = feasibility(buf, o, ds * j, t0, t1, t2)
-        if m < SINGULAR_TOL:  # the first failing sample
-            lo, hi, failed = ds * max(j - 1, 0), ds * j, True
+        if m < SINGULAR_TOL:  # the first failing sample: its bracket, unless a touch failed earlier
+            if not failed or ds * j < hi:
+                lo, hi, failed = ds * max(j - 1, 0), ds * j, True
             break
         if j >= 2 and m_prev < m_prev2 and m_prev <= m:  # an interior local minimum at j − 1
             found = _golden(buf, o, t0, t1, t2, ds * (j - 2), ds * j, iterations)
-            if found == found:  # a failure inside [s_{j−2}, s_j]: earlier than any later bracket
+            if found == found and (not failed or found < hi):  # a touch inside [s_{j−2}, s_j]
                 lo, hi, failed = ds * (j - 2), found, True
-                break
         m_prev2, m_prev = m_prev, m
     if failed:
         for _ in range(iterations):  # bisection of the first failure

@@ -106,6 +106,12 @@ class StripTerms(FluidTerms):
 
     reactive = "morison"  # the compiled velocity term (FastFluid.reactive)
     tail = False  # Lighthill's tail term
+    compiled = False  # True only on a class whose terms are exactly the compiled ones it names
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # a subclass that changes a term runs on the reference path unless it says it is compiled
+        cls.compiled = bool(cls.__dict__.get("compiled", False))
 
     def __init__(self, model: StripFluid, bodies):
         nb = bodies.count
@@ -132,8 +138,9 @@ class StripTerms(FluidTerms):
         for a in (S, W, c_lin, c_roll, m0, m1, m2, i0, self.tail_added_mass):
             a.setflags(write=False)
         on = self.drag
-        self.fast = FastFluid(self.reactive, self.tail, S if on else None, W if on else None, c_lin if on else None,
-                              c_roll if on else None, m1, m2, self.tail_added_mass, self.tail_length)
+        self.fast = None if not type(self).compiled else FastFluid(
+            self.reactive, self.tail, S if on else None, W if on else None, c_lin if on else None,
+            c_roll if on else None, m1, m2, self.tail_added_mass, self.tail_length)
 
     def reactive_wrench(self, V):
         """The velocity term of the reactive (added-mass) wrench (..., n+1, 6), drag excluded."""
@@ -152,6 +159,7 @@ class StripTerms(FluidTerms):
 
 class MorisonTerms(StripTerms):
     reactive = "morison"
+    compiled = True
 
     def reactive_wrench(self, V):
         return added_mass_bias(self, V)
@@ -159,6 +167,7 @@ class MorisonTerms(StripTerms):
 
 class KirchhoffTerms(StripTerms):
     reactive = "kirchhoff"
+    compiled = True
 
     def reactive_wrench(self, V):
         return kirchhoff_bias(self, V)
@@ -166,6 +175,7 @@ class KirchhoffTerms(StripTerms):
 
 class LighthillTerms(KirchhoffTerms):
     tail = True
+    compiled = True
 
     def reactive_wrench(self, V):
         return kirchhoff_bias(self, V) + tail_wrench(self, V)

@@ -175,6 +175,10 @@ def save_results(result, model, config: dict | None, directory, *, summary: dict
     dict  file name → path of every file written. All files appear together or none does.
     """
     arrays = result_arrays(result, model, workspace=workspace)
+    missing = [k for k in _MODEL_KEYS if k not in arrays]
+    if missing:
+        raise ValueError(f"model: needed to store {', '.join(missing)} (the body shapes the figures redraw); pass the "
+                         "model that was swum")
     writers = {
         "results.npz": lambda fh: np.savez_compressed(fh, **arrays),
         "head.csv": _head_csv(arrays),

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.validation import integer, real_array
-from ..fluid import FLUID_MODELS
+from ..fluid import FLUID_MODELS, StripFluid
 from ..mechanism.geometry import DEFAULT_ROD_LENGTH, ModuleGeometry
 from .model import EelModel, build_model
 
@@ -48,6 +48,9 @@ def _fluid_from_name(fluid, density, drag, options):
         cls = FLUID_MODELS[fluid]
     except KeyError:
         raise ValueError(f"fluid: expected one of {sorted(FLUID_MODELS)} or None, got {fluid!r}") from None
+    if not issubclass(cls, StripFluid):  # a model of one's own: its parameters are its own
+        raise ValueError(f"fluid: {fluid!r} is not a strip model, so paper_model cannot pass it the strip "
+                         f"parameters; pass an instance instead: paper_model(fluid={cls.__name__}(...))")
     return cls(density=density, drag=drag, **options)
 
 

@@ -183,8 +183,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "modules": MODULES,
     "fluid": {
-        "model": Key("string", PAPER.fluid, "fluid model: morison (the paper's, section V), another model of "
-                     "eelsim.FLUID_MODELS, or none (vacuum)", choices=(*FLUID_MODELS, "none"),
+        "model": Key("string", PAPER.fluid, "fluid model: morison (the paper's, section V), another strip model "
+                     "of eelsim.FLUID_MODELS, or none (vacuum)",
+                     choices=(*(k for k, c in FLUID_MODELS.items() if issubclass(c, StripFluid)), "none"),
                      source="paper: section V (Morison strip model)"),
         "density": Key("number", lambda cfg: cfg["robot"]["density"], "ρ, fluid density; must equal robot.density",
                        "kg/m³", low=0.0, strict=True,
