@@ -17,6 +17,7 @@ from .dynamics import passes as _ref_dynamics
 from .dynamics.results import InverseDynamicsResult
 from .errors import EelsimWarning
 from .sim import reference as _ref_sim
+from .sim.options import check_model
 from .sim.results import SimulationResult
 
 __all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "simulate", "simulate_batch", "backend_for"]
@@ -42,8 +43,7 @@ def backend_for(model, backend: str = "auto", *, method: str = "rk4") -> str:
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
-    if not hasattr(model, "cache") or not hasattr(model, "inertia_total"):
-        raise TypeError(f"model: expected an EelModel (eelsim.paper_model / build_model), got {type(model).__name__}")
+    check_model(model)
     if backend == "reference":
         return "reference"
     if method != "rk4":

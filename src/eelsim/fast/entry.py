@@ -12,7 +12,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ..core.validation import check_joint_arrays, check_out, real_array
+from ..core.validation import check_joint_arrays, check_out, check_shapes, real_array
 from ..dynamics.passes import motor_terms as reference_motor_terms
 from ..dynamics.results import InverseDynamicsResult
 from ..errors import SimulationDivergedError
@@ -58,13 +58,9 @@ def _inputs(n, args, check):
     if check:
         arrs = check_joint_arrays(n, *args)
     else:
-        arrs = []
-        for name, a, shape in zip(("head_twist", "theta", "theta_dot", "theta_ddot"), args, ((6,),) + ((n, 3),) * 3,
-                                  strict=True):
-            a = real_array(name, a, f"an array of real numbers of shape {shape}")
-            if a.shape != shape:
-                raise ValueError(f"{name}: expected shape {shape}, got {a.shape}")
-            arrs.append(a)
+        arrs = [real_array(name, a, f"an array of real numbers of shape {shape}") for name, a, shape in
+                zip(("head_twist", "theta", "theta_dot", "theta_ddot"), args, ((6,),) + ((n, 3),) * 3, strict=True)]
+        check_shapes(n, *arrs)
     return tuple(_c(a) for a in arrs)
 
 

@@ -9,7 +9,7 @@ import numpy as np
 from ..core.validation import integer, real_number
 from .state import ORIENTATION, STATE_SIZE, rest_state
 
-__all__ = ["INTEGRATORS", "RunPlan", "plan_run", "initial_state", "check_model_and_gait"]
+__all__ = ["INTEGRATORS", "RunPlan", "plan_run", "initial_state", "check_model", "check_model_and_gait"]
 
 INTEGRATORS = ("rk4", "RK45", "DOP853", "Radau", "LSODA")
 
@@ -44,9 +44,14 @@ def initial_state(value) -> np.ndarray:
     return y0
 
 
-def check_model_and_gait(model, gait):
-    if not hasattr(model, "joint_offsets") or not hasattr(model, "inertia_total"):
+def check_model(model):
+    """TypeError unless ``model`` is an EelModel (duck-typed on what both backends read)."""
+    if not all(hasattr(model, name) for name in ("joint_offsets", "inertia_total", "cache")):
         raise TypeError(f"model: expected an EelModel (eelsim.paper_model / build_model), got {type(model).__name__}")
+
+
+def check_model_and_gait(model, gait):
+    check_model(model)
     if not callable(getattr(gait, "evaluate", None)):
         raise TypeError(f"gait: expected a motion law with evaluate(t, model) (e.g. TravellingWave), "
                         f"got {type(gait).__name__}")
