@@ -193,6 +193,22 @@ def test_resume_refuses_another_runs_checkpoint(tmp_path, vacuum):
         eio.simulate_in_chunks(model, gait, 0.25, 2 * DT, ck, fingerprint="a", resume=True)
 
 
+@pytest.mark.parametrize("kw, error, match", [
+    (dict(chunk=0.0), ValueError, r"^chunk: expected a finite number > 0 \[s\], got 0\.0"),
+    (dict(chunk="5"), ValueError, r"^chunk: expected a finite number > 0 \[s\], got '5'"),
+    (dict(record_every=0), ValueError, r"^record_every: expected an integer ≥ 1, got 0"),
+    (dict(duration=0.1, dt=0.03), ValueError, r"^dt: duration 0\.1 s is not a whole number of steps of 0\.03 s"),
+    (dict(method="euler"), ValueError, r"^method: expected one of \['rk4'"),
+])
+def test_chunked_run_validates_its_options_as_simulate_does(tmp_path, vacuum, kw, error, match):
+    model, gait = vacuum
+    args = dict(duration=0.125, dt=DT, chunk=0.0625) | kw
+    ck = tmp_path / "ck.npz"
+    with pytest.raises(error, match=match):
+        eio.simulate_in_chunks(model, gait, args.pop("duration"), args.pop("dt"), ck, **args)
+    assert not ck.exists()  # refused before any work
+
+
 @pytest.mark.parametrize("backend", ["auto", "reference"])
 def test_decimal_dt_chunks_are_bit_identical(tmp_path, vacuum, backend):
     # dt = 5 ms is not a power of two: t0 + i dt of a chunk restarted at its last time would differ from

@@ -412,6 +412,10 @@ def test_check_gait_bad_inputs():
         check_gait(MODEL, TravellingWave(), 1.0, dt=2.0)
     with pytest.raises(ValueError, match="s_max"):
         check_gait(MODEL, TravellingWave(), 1.0, s_max=0.5)
+    with pytest.raises(ValueError, match=r"^samples: expected an integer ≥ 3, got 2\.5"):
+        check_gait(MODEL, TravellingWave(), 1.0, samples=2.5)
+    with pytest.raises(ValueError, match=r"^iterations: expected an integer ≥ 1, got 'many'"):
+        check_gait(MODEL, TravellingWave(), 1.0, iterations="many")
     with pytest.raises(TypeError, match="gait"):
         check_gait(MODEL, object(), 1.0)
     rep = check_gait(MODEL, TravellingWave(), 1.05, dt=0.1)  # the last sample is at the end

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 from pathlib import Path
 
 import numpy as np
 
 from ..api import simulate
+from ..core.validation import real_number
+from ..sim.options import plan_run
 from ..sim.progress import progress_bar
 from ..sim.results import SERIES, SimulationResult
 from .atomic import write_atomic
@@ -21,8 +22,6 @@ from .atomic import write_atomic
 __all__ = ["simulate_in_chunks", "load_checkpoint"]
 
 log = logging.getLogger(__name__)
-
-
 
 
 def _concat(parts: list[SimulationResult]) -> SimulationResult:
@@ -84,11 +83,9 @@ def simulate_in_chunks(model, gait, duration: float, dt: float, checkpoint_path,
     ValueError  bad arguments, or a checkpoint that does not belong to this run.
     """
     path = Path(checkpoint_path)
-    if not (isinstance(chunk, (int, float)) and math.isfinite(chunk) and chunk > 0):
-        raise ValueError(f"chunk: expected a finite number of seconds > 0, got {chunk!r}")
-    total = int(round(duration / dt))
-    if total < 1 or abs(total * dt - duration) > 1e-9 * max(1.0, duration):
-        raise ValueError(f"dt: duration {duration} s is not a whole number ≥ 1 of steps of {dt} s")
+    chunk = real_number("chunk", chunk, low=0.0, strict=True, unit="s")
+    plan = plan_run(duration, dt, method=method, record_every=record_every)  # the rules of simulate
+    total, dt, record_every = plan.nsteps, plan.dt, plan.record_every
     per = max(record_every, int(round(chunk / dt)) // record_every * record_every)
     meta = {"dt": float(dt), "method": method, "record_every": int(record_every), "fingerprint": fingerprint,
             "n_modules": model.n_modules, "steps": 0}

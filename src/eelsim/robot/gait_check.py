@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.validation import real_number
+from ..core.validation import integer, real_number
 from ..errors import SingularityError, WorkspaceError
 from ..mechanism import legs
 from ..mechanism.geometry import SINGULAR_TOL, geometry_arrays
@@ -161,9 +161,8 @@ def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.
     if dt > duration:
         raise ValueError(f"dt: the sampling step {dt} s is longer than the duration {duration} s")
     t0 = real_number("t0", t0, unit="s")
-    if not (math.isfinite(s_max) and s_max > 1) or int(samples) < 3 or int(iterations) < 1:
-        raise ValueError(f"s_max, samples, iterations: expected s_max > 1 (margins are compared with 1), samples ≥ 3, "
-                         f"iterations ≥ 1, got {s_max!r}, {samples!r}, {iterations!r}")
+    s_max = real_number("s_max", s_max, low=1.0, strict=True)  # margins are compared with 1
+    samples, iterations = integer("samples", samples, low=3), integer("iterations", iterations, low=1)
     if not callable(getattr(gait, "evaluate", None)):
         raise TypeError(f"gait: expected a motion law with evaluate(t, model), got {type(gait).__name__}")
     k = int(math.floor(duration / dt + 1e-9))
@@ -178,17 +177,17 @@ def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.
     rays, modules = theta.reshape(-1, 3), np.tile(np.arange(n), len(time))
     if search is None:
         Gr = geometry_arrays(geos, n).take(modules)
-        lo, hi = ray_margins(Gr, rays, float(s_max), int(samples), int(iterations))
+        lo, hi = ray_margins(Gr, rays, s_max, samples, iterations)
         inside = legs.feasibility(Gr, rays) >= SINGULAR_TOL
     else:
-        lo, hi, inside = search(rays, modules, float(s_max), int(samples), int(iterations))
+        lo, hi, inside = search(rays, modules, s_max, samples, iterations)
     margin, hi, inside = lo.reshape(len(time), n), hi.reshape(len(time), n), inside.reshape(len(time), n)
     imin = np.argmin(margin, axis=0)
     min_margin = margin[imin, np.arange(n)]
     exits = tuple(_first_exit(geos, j, time, theta[:, j], margin[:, j], hi[:, j], inside[:, j]) for j in range(n))
     return GaitWorkspaceReport(time=time, margin=margin, inside=inside, min_margin=min_margin,
                                min_margin_time=time[imin], first_exit=exits, ok=bool(np.all(margin >= 1.0)),
-                               max_amplitude_scale=float(margin.min()), s_max=float(s_max))
+                               max_amplitude_scale=float(margin.min()), s_max=s_max)
 
 
 def pre_check(model, gait, duration: float, *, t0: float = 0.0, pose_step: float = POSE_STEP,
