@@ -199,6 +199,10 @@ def test_batch_of_models():
         fast.simulate_batch(ms[0], [eelsim.FunctionGait(lambda t: None)], 0.1, 1e-2)
     with pytest.raises(ValueError, match="the sequences must have one length"):
         fast.simulate_batch(ms, [TravellingWave()] * 2, 0.1, 1e-2)
+    with pytest.raises(ValueError, match=r"^initial_states: expected \(13,\) or \(B, 13\) states .*got 'abc'"):
+        fast.simulate_batch(ms[0], TravellingWave(), 0.1, 1e-2, initial_states="abc")
+    with pytest.raises(ValueError, match=r"^initial_states: expected shape \(13,\) or \(1, 13\), got \(12,\)"):
+        fast.simulate_batch(ms[0], TravellingWave(), 0.1, 1e-2, initial_states=np.zeros(12))
 
 
 def test_batch_divergence():

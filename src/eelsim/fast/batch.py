@@ -15,6 +15,7 @@ import numpy as np
 from numba import get_num_threads, set_num_threads
 
 from ..core.rotations import quat_to_matrix
+from ..core.validation import real_array
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
 from ..sim.options import initial_state, plan_run
 from ..sim.reference import workspace_pre_check
@@ -103,7 +104,8 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     BatchResult or list of SimulationResult
     """
     mlist, glist = _members(models), _members(gaits)
-    states = None if initial_states is None else np.asarray(initial_states, dtype=float)
+    states = None if initial_states is None else real_array("initial_states", initial_states,
+                                                              "(13,) or (B, 13) states [p, q (xyzw), v, ω]")
     sizes = [len(x) for x in (mlist, glist) if x is not None] + ([len(states)] if states is not None
                                                                 and states.ndim == 2 else [])
     B = sizes[0] if sizes else 1
