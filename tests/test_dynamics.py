@@ -212,7 +212,7 @@ def test_build_model_rejects_bad_lengths(lengths, match):
 
 
 def test_build_model_rejects_bad_density():
-    with pytest.raises(ValueError, match=r"density\[0\].*> 0"):
+    with pytest.raises(ValueError, match=r"^density: expected a value > 0"):  # a scalar: no index
         build_model([0.16, 0.16], 0.065, 0.09, density=-1.0)
     with pytest.raises(ValueError, match="density.*differs from the fluid density"):
         build_model([0.16, 0.16], 0.065, 0.09, density=900.0, fluid=eelsim.Morison(density=1000.0))

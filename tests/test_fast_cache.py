@@ -9,8 +9,12 @@ from __future__ import annotations
 
 import ast
 import importlib
+import os
 import shutil
+import subprocess
+import sys
 
+import pytest
 from numba.core.registry import CPUDispatcher
 
 import eelsim.fast  # noqa: F401 - imports every kernel module
@@ -69,3 +73,45 @@ def test_the_sources_cover_every_module_the_kernels_import():
                     [target / f"{a.name}.py" for a in node.names]
                 for f in files:
                     assert f.resolve() in hashed, f"{name}.py imports {f.relative_to(root)}, which is not hashed"
+
+
+# one small kernel of eelsim.fast (about a second to compile): every entry point's cache goes
+# through the same locators and the same load, so a corrupted entry of any of them heals alike
+_SCRIPT = ("import logging, sys\n"
+           "logging.basicConfig(level=logging.WARNING, stream=sys.stderr, format='%(name)s: %(message)s')\n"
+           "from eelsim.fast import rotations\n"
+           "print(rotations.cos_sin(0.25))\n")
+
+
+def _run(cache_dir):
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
+    env["NUMBA_CACHE_DIR"] = str(cache_dir)
+    return subprocess.run([sys.executable, "-c", _SCRIPT], env=env, capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.parametrize("damage", ["every file overwritten", "data files truncated"])
+def test_a_corrupted_cache_entry_is_removed_and_recompiled(tmp_path, damage):
+    first = _run(tmp_path)
+    assert first.returncode == 0, first.stderr
+    files = sorted(p for p in tmp_path.rglob("*") if p.suffix in (".nbi", ".nbc"))
+    assert {p.suffix for p in files} == {".nbi", ".nbc"}
+    for p in files:
+        data = p.read_bytes()
+        if damage == "every file overwritten":
+            p.write_bytes(b"\x80garbage" * 8)
+        elif p.suffix == ".nbc":
+            p.write_bytes(data[: len(data) // 2])
+    second = _run(tmp_path)  # numba alone: UnpicklingError (or EOFError) in every later run
+    assert second.returncode == 0 and second.stdout == first.stdout, second.stderr
+    bad = [p for p in files if damage == "every file overwritten" or p.suffix == ".nbc"]
+    assert "eelsim: corrupted numba cache file" in second.stderr, second.stderr
+    assert any(str(p) in second.stderr for p in bad) and "recompiling cos_sin" in second.stderr, second.stderr
+    third = _run(tmp_path)  # the entry was rewritten: loaded again, nothing to report
+    assert third.returncode == 0 and third.stdout == first.stdout and "corrupted" not in third.stderr, third.stderr
+
+
+def test_only_the_caches_of_eelsim_fast_are_healed():
+    from numba.core import caching
+
+    assert caching.Cache.load_overload is cache._load_or_rebuild
+    assert caching.Cache._eelsim_numba_load is not cache._load_or_rebuild  # numba's own load, for every other cache

@@ -102,22 +102,26 @@ def test_inverse_dynamics_still_accepts_integer_lists(model):
 
 # --- gaits --------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("field", ["amplitude", "alpha", "phase"])
-def test_travelling_wave_rejects_nan_with_clean_wording(field):
-    with pytest.raises(ValueError, match=rf"^gait\.{field}: expected a finite number, got nan$"):
+@pytest.mark.parametrize("field, rule", [("amplitude", r"≥ -6.28319 and ≤ 6.28319 \[rad\]"),
+                                         ("alpha", r"≥ -100 and ≤ 100 \[1/m\]"),
+                                         ("phase", r"≥ -1000 and ≤ 1000 \[rad\]")])
+def test_travelling_wave_rejects_nan_with_clean_wording(field, rule):
+    with pytest.raises(ValueError, match=rf"^gait\.{field}: expected a finite number {rule}, got nan$"):
         TravellingWave(**{field: math.nan})
 
 
-@pytest.mark.parametrize("field, rule", [("wavelength", "> 0"), ("period", "> 0"), ("ramp_time", "≥ 0")])
+@pytest.mark.parametrize("field, rule", [("wavelength", r"> 0 and ≤ 1e\+06 \[m\]"),
+                                         ("period", r"≥ 0.001 and ≤ 1e\+06 \[s\]"),
+                                         ("ramp_time", r"≥ 0 and ≤ 1e\+06 \[s\]")])
 def test_travelling_wave_states_the_bound(field, rule):
-    with pytest.raises(ValueError, match=rf"^gait\.{field}: expected a finite number {rule}, got -1.0$"):
+    with pytest.raises(ValueError, match=rf"^gait\.{field}: expected a finite number {rule}( \(.*\))?, got -1.0$"):
         TravellingWave(**{field: -1.0})
 
 
 def test_travelling_wave_rejects_non_numeric_fields():
-    with pytest.raises(ValueError, match=r"^gait\.amplitude: expected a finite number, got 'big'$"):
+    with pytest.raises(ValueError, match=r"^gait\.amplitude: expected a finite number .*\[rad\], got 'big'$"):
         TravellingWave(amplitude="big")
-    with pytest.raises(TypeError, match=r"^gait\.period: expected a finite number > 0, got 1j$"):
+    with pytest.raises(TypeError, match=r"^gait\.period: expected a finite number ≥ 0.001 and ≤ 1e\+06 \[s\], got 1j$"):
         TravellingWave(period=1j)
 
 

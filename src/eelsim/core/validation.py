@@ -12,8 +12,8 @@ import reprlib
 
 import numpy as np
 
-__all__ = ["real_array", "real_number", "integer", "boolean", "finite_array", "check_joint_arrays", "check_shapes",
-           "check_out"]
+__all__ = ["real_array", "real_number", "integer", "boolean", "finite_array", "check_joint_arrays", "joint_arrays",
+           "check_shapes", "check_out"]
 
 
 def real_array(name: str, value, expected: str) -> np.ndarray:
@@ -42,8 +42,12 @@ def _bounds(low, strict, high, unit) -> str:
 
 
 def real_number(name: str, value, *, low: float | None = None, strict: bool = False, high: float | None = None,
-                unit: str = "") -> float:
-    """A finite real number within the bounds (``strict`` makes ``low`` exclusive), as a float."""
+                unit: str = "", why: str = "") -> float:
+    """A finite real number within the bounds (``strict`` makes ``low`` exclusive), as a float.
+
+    ``why`` (the reason for the bounds) is shown when a finite number falls outside them (outside
+    ``high``, or outside a ``low`` other than the sign rule 0).
+    """
     want = f"a finite number{_bounds(low, strict, high, unit)}"
     if isinstance(value, (bool, np.bool_, str, bytes)) or isinstance(value, (complex, np.complexfloating)):
         kind = TypeError if isinstance(value, (complex, np.complexfloating)) else ValueError
@@ -55,7 +59,11 @@ def real_number(name: str, value, *, low: float | None = None, strict: bool = Fa
     bad = not math.isfinite(v) or (low is not None and (v < low or (strict and v == low))) or \
         (high is not None and v > high)
     if bad:
-        raise ValueError(f"{name}: expected {want}, got {value!r}")
+        # the reason is for the plausibility bounds, not for the sign rule low = 0
+        reason = f" ({why})" if why and math.isfinite(v) and ((high is not None and v > high) or
+                                                              (low is not None and low != 0 and v < low)) else ""
+        shown = value.item() if isinstance(value, np.generic) else value
+        raise ValueError(f"{name}: expected {want}{reason}, got {shown!r}")
     return v
 
 
@@ -90,6 +98,17 @@ def check_joint_arrays(n: int, head_twist, theta, theta_dot, theta_ddot):
     return (finite_array("head_twist", head_twist, (6,), " ([v; ω] in Σ_0)"),
             finite_array("theta", theta, (n, 3), rows), finite_array("theta_dot", theta_dot, (n, 3), rows),
             finite_array("theta_ddot", theta_ddot, (n, 3), rows))
+
+
+def joint_arrays(n: int, head_twist, theta, theta_dot, theta_ddot) -> tuple:
+    """The dynamics arguments as real float arrays of the shapes of :func:`check_joint_arrays`, with
+    finiteness unchecked: what ``check=False`` still checks (named errors for ragged, non-numeric or
+    complex input, which the kernels would otherwise see)."""
+    arrs = tuple(real_array(name, a, f"an array of real numbers of shape {shape}") for name, a, shape in
+                 zip(("head_twist", "theta", "theta_dot", "theta_ddot"), (head_twist, theta, theta_dot, theta_ddot),
+                     ((6,), (n, 3), (n, 3), (n, 3)), strict=True))
+    check_shapes(n, *arrs)
+    return arrs
 
 
 def check_shapes(n: int, head_twist, theta, theta_dot, theta_ddot) -> None:

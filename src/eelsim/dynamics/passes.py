@@ -17,7 +17,7 @@ import numpy as np
 
 from ..core.rotations import omega_rpy_child
 from ..core.spatial import inertial_bias
-from ..core.validation import check_joint_arrays, check_out, check_shapes
+from ..core.validation import check_joint_arrays, check_out, joint_arrays
 from ..mechanism import legs
 from .kinematics import BodyKinematics, accelerations, forward_kinematics
 from .results import InverseDynamicsResult
@@ -104,7 +104,7 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     if check:
         head_twist, theta, theta_dot, theta_ddot = check_joint_arrays(n, head_twist, theta, theta_dot, theta_ddot)
     else:
-        check_shapes(n, head_twist, theta, theta_dot, theta_ddot)
+        head_twist, theta, theta_dot, theta_ddot = joint_arrays(n, head_twist, theta, theta_dot, theta_ddot)
     kin, beta, fe = forward_velocities(model, head_twist, theta, theta_dot, theta_ddot)
     Jc, betac, head_acc = backward_composite(model, kin, beta)
     acc, f = forward_wrenches(kin, Jc, betac, head_acc)
@@ -136,7 +136,7 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
     if check:
         head_twist, theta, theta_dot, theta_ddot = check_joint_arrays(n, head_twist, theta, theta_dot, theta_ddot)
     else:
-        check_shapes(n, head_twist, theta, theta_dot, theta_ddot)
+        head_twist, theta, theta_dot, theta_ddot = joint_arrays(n, head_twist, theta, theta_dot, theta_ddot)
     kin, beta, _ = forward_velocities(model, head_twist, theta, theta_dot, theta_ddot)
     acc = backward_composite(model, kin, beta)[2]
     if out is None:

@@ -33,6 +33,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..core import limits as lim
 from ..core.validation import real_number
 
 __all__ = ["ModuleGeometry", "GeometryLike", "module_geometries", "GeometryArrays", "geometry_arrays",
@@ -51,18 +52,31 @@ def frozen(a: np.ndarray) -> np.ndarray:
 LEG_SIGNS = frozen(np.array([1.0, -1.0]))  # e_i of the appendix, legs 1 and 2
 
 
+# motor parameter → (its plausibility bound, unit, reason): eelsim.core.limits
+_MOTOR_BOUNDS = {"rotor_inertia": (lim.MAX_ROTOR_INERTIA, "kg m²", lim.REASONS["rotor_inertia"]),
+                 "viscous_friction": (lim.MAX_FRICTION, "N m s", lim.REASONS["friction"]),
+                 "coulomb_friction": (lim.MAX_FRICTION, "N m", lim.REASONS["friction"])}
+
+
 def _vec3(name, value, *, nonneg=False):
-    a = np.asarray(value, dtype=float)
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        a = np.full(0, np.nan)
     if nonneg and a.ndim == 0:
         a = np.full(3, float(a))
-    if a.shape != (3,) or not np.all(np.isfinite(a)) or (nonneg and np.any(a < 0)):
-        allowed = "3 finite non-negative values (or a scalar)" if nonneg else "a finite 3-vector [m]"
-        raise ValueError(f"ModuleGeometry.{name}: expected {allowed}, got {value!r}")
+    high, unit, why = _MOTOR_BOUNDS[name] if nonneg else (lim.MAX_LENGTH, "m", lim.REASONS["length"])
+    if a.shape != (3,) or not np.all(np.isfinite(a)) or (nonneg and np.any(a < 0)) or np.any(np.abs(a) > high):
+        allowed = f"3 finite values in [0, {high:g}] {unit} (or a scalar)" if nonneg else \
+            f"a finite 3-vector, each coordinate within ±{high:g} m"
+        reason = f" ({why})" if a.shape == (3,) and np.all(np.isfinite(a)) and np.any(np.abs(a) > high) else ""
+        raise ValueError(f"ModuleGeometry.{name}: expected {allowed}{reason}, got {value!r}")
     return tuple(float(x) for x in a)
 
 
 def _length(name, value):
-    return real_number(f"ModuleGeometry.{name}", value, low=0.0, strict=True, unit="m")
+    return real_number(f"ModuleGeometry.{name}", value, low=0.0, strict=True, high=lim.MAX_LENGTH, unit="m",
+                       why=lim.REASONS["length"])
 
 
 @dataclass(frozen=True)

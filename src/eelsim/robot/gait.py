@@ -15,10 +15,11 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from ..core.validation import real_number
+from ..core import limits as lim
+from ..core.validation import integer, real_array, real_number
 
 __all__ = ["JointMotion", "MotionLaw", "TravellingWave", "FunctionGait", "SampledGait", "GaitSum", "quintic_ramp",
-           "sample_angles", "AXES"]
+           "sample_angles", "AXES", "WAVE_BOUNDS", "check_envelope"]
 
 AXES = {"roll": 0, "pitch": 1, "yaw": 2}  # column of Θ_k driven by a wave
 
@@ -48,9 +49,32 @@ def quintic_ramp(t: float, t_f: float) -> tuple[float, float, float]:
     return f, fd, fdd
 
 
-def _finite(name, value, *, positive=False, nonneg=False):
-    low = 0.0 if (positive or nonneg) else None
-    return real_number(f"gait.{name}", value, low=low, strict=positive)
+# TravellingWave field → (low, strict, high, unit, reason) of its plausibility bounds (eelsim.core.limits)
+WAVE_BOUNDS = {
+    "amplitude": (-lim.MAX_ANGLE, False, lim.MAX_ANGLE, "rad", lim.REASONS["angle"]),
+    "alpha": (-lim.MAX_ALPHA, False, lim.MAX_ALPHA, "1/m", lim.REASONS["alpha"]),
+    "wavelength": (0.0, True, lim.MAX_WAVELENGTH, "m", lim.REASONS["wavelength"]),
+    "period": (lim.MIN_PERIOD, False, lim.MAX_TIME, "s", lim.REASONS["period"]),
+    "ramp_time": (0.0, False, lim.MAX_TIME, "s", lim.REASONS["time"]),
+    "phase": (-lim.MAX_PHASE, False, lim.MAX_PHASE, "rad", lim.REASONS["phase"]),
+}
+
+
+def _finite(name, value):
+    """A TravellingWave field as a float within :data:`WAVE_BOUNDS` (ValueError/TypeError naming it)."""
+    low, strict, high, unit, why = WAVE_BOUNDS[name]
+    return real_number(f"gait.{name}", value, low=low, strict=strict, high=high, unit=unit, why=why)
+
+
+def check_envelope(amplitude, alpha, X, where="gait"):
+    """Refuse a wave whose envelope |A| e^{αs} exceeds :data:`eelsim.core.limits.MAX_ANGLE` on the
+    abscissae ``X`` (increasing, ≥ 0) of a model: it would overflow or swing joints by many turns."""
+    s = float(X[-1]) if len(X) else 0.0
+    env = lim.envelope_exceeded(amplitude, alpha, s)
+    if env is not None:
+        raise ValueError(f"{where}.alpha: the wave envelope |A| e^(α s) reaches {env:.4g} rad at the tail of this "
+                         f"model (s = {s:.4g} m, A = {amplitude:g} rad, α = {alpha:g} 1/m), expected ≤ 2π rad "
+                         f"({lim.REASONS['angle']}); lower alpha or amplitude")
 
 
 def _check_time(t, where):
@@ -61,6 +85,13 @@ def _check_time(t, where):
         raise TypeError(f"{where}: t must be a real number, got {t!r}") from None
     if not ok:
         raise ValueError(f"{where}: t must be a finite time [s], got {t!r}")
+
+
+def _short(a) -> str:
+    """An array for an error message: its extreme values and shape, never the whole array."""
+    bad = a[~np.isfinite(a)]
+    return (f"{float(bad.flat[0])!r} in an array of shape {a.shape}" if bad.size else
+            f"values in [{a.min():.4g}, {a.max():.4g}], shape {a.shape}")
 
 
 @dataclass(frozen=True)
@@ -93,18 +124,17 @@ class TravellingWave:
     phase: float = 0.0
 
     def __post_init__(self):
-        _finite("amplitude", self.amplitude)
-        _finite("alpha", self.alpha)
-        _finite("wavelength", self.wavelength, positive=True)
-        _finite("period", self.period, positive=True)
-        _finite("ramp_time", self.ramp_time, nonneg=True)
-        _finite("phase", self.phase)
+        for name in WAVE_BOUNDS:  # stored as plain floats (numpy scalars, ints and bools are not kept)
+            object.__setattr__(self, name, _finite(name, getattr(self, name)))
+        if not isinstance(self.axis, str):
+            raise TypeError(f"gait.axis: expected one of {list(AXES)}, got {self.axis!r}")
         if self.axis not in AXES:
             raise ValueError(f"gait.axis: expected one of {list(AXES)}, got {self.axis!r}")
 
     def wave(self, s: np.ndarray, t: float):
         """Q(s, t) and its first two time derivatives, ramp included."""
         f, fd, fdd = quintic_ramp(t, self.ramp_time)
+        check_envelope(self.amplitude, self.alpha, s)
         amp = self.amplitude * np.exp(self.alpha * s)
         arg = 2 * np.pi * (s / self.wavelength - t / self.period) + self.phase
         om = 2 * np.pi / self.period
@@ -139,6 +169,7 @@ class TravellingWave:
         else:
             f = np.ones_like(t)
         X = model.joint_positions[None, :]
+        check_envelope(self.amplitude, self.alpha, X[0])
         q = f * self.amplitude * np.exp(self.alpha * X) * np.sin(
             2 * np.pi * (X / self.wavelength - t / self.period) + self.phase)
         out = np.zeros((t.shape[0], model.n_modules, 3))
@@ -153,7 +184,9 @@ class GaitSum:
     laws: tuple
 
     def __post_init__(self):
-        laws = tuple(self.laws) if isinstance(self.laws, (tuple, list)) else None
+        if not isinstance(self.laws, (tuple, list)):
+            raise TypeError(f"GaitSum.laws: expected a non-empty sequence of motion laws, got {self.laws!r}")
+        laws = tuple(self.laws)
         if not laws:
             raise ValueError(f"GaitSum.laws: expected a non-empty sequence of motion laws, got {self.laws!r}")
         for i, law in enumerate(laws):
@@ -198,6 +231,11 @@ class FunctionGait:
 
     fn: Callable
 
+    def __post_init__(self):
+        if not callable(self.fn):
+            raise TypeError(f"FunctionGait.fn: expected a function t -> (theta, theta_dot, theta_ddot), "
+                            f"got {self.fn!r}")
+
     def evaluate(self, t: float, model) -> JointMotion:
         _check_time(t, "FunctionGait.evaluate")
         return _as_motion(model.n_modules, self.fn(t), "FunctionGait")
@@ -206,21 +244,40 @@ class FunctionGait:
 class SampledGait:
     """Joint angles sampled at times ``t`` (N,), ``theta`` (N, n, 3), interpolated by a quintic
     B-spline (C⁴), so Θ̇ and Θ̈ are smooth and analytic. Outside [t_0, t_{N−1}] the end angles are
-    held with zero rates; samples that should start at rest must be given so (e.g. repeated values)."""
+    held with zero rates; samples that should start at rest must be given so (e.g. repeated values).
+
+    ``degree`` ≥ 2 (Θ̈ is the spline's second derivative; continuous from 3), at most len(t) − 1;
+    every angle within ±2π rad (:data:`eelsim.core.limits.MAX_ANGLE`)."""
 
     def __init__(self, t, theta, *, degree: int = 5):
         from scipy.interpolate import make_interp_spline
 
-        t = np.asarray(t, dtype=float)
-        th = np.asarray(theta, dtype=float)
-        if t.ndim != 1 or t.size < degree + 1 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
-            raise ValueError(f"SampledGait: t must be strictly increasing, finite, with ≥ {degree + 1} samples")
-        if th.shape[:1] != t.shape or th.ndim != 3 or th.shape[2] != 3 or not np.all(np.isfinite(th)):
-            raise ValueError(f"SampledGait: theta must be finite with shape ({t.size}, n, 3), got {th.shape}")
+        degree = integer("SampledGait.degree", degree, low=2)  # Θ̈ is the 2nd derivative
+        t = real_array("SampledGait.t", t, "a 1-D array of sample times [s]")
+        th = real_array("SampledGait.theta", theta, "an array of joint angles of shape (N, n, 3) [rad]")
+        if t.ndim != 1 or t.size < degree + 1:
+            raise ValueError(f"SampledGait.t: expected a 1-D array of ≥ degree + 1 = {degree + 1} sample times, "
+                             f"got shape {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise ValueError(f"SampledGait.t: expected strictly increasing finite times [s], got {_short(t)}")
+        if np.any(np.diff(t) <= 0):
+            i = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1
+            raise ValueError(f"SampledGait.t: expected strictly increasing finite times [s], got t[{i}] = "
+                             f"{float(t[i])!r} after t[{i - 1}] = {float(t[i - 1])!r}")
+        if th.ndim != 3 or th.shape[0] != t.size or th.shape[1] < 1 or th.shape[2] != 3:
+            raise ValueError(f"SampledGait.theta: expected shape ({t.size}, n, 3) with n ≥ 1 (one row per sample "
+                             f"time), got {th.shape}")
+        if not np.all(np.isfinite(th)) or np.abs(th).max() > lim.MAX_ANGLE:
+            raise ValueError(f"SampledGait.theta: expected finite angles within ±2π rad "
+                             f"({lim.REASONS['joint_angle']}), got {_short(th)}")
         self.t0, self.t1 = float(t[0]), float(t[-1])
         self.n = th.shape[1]
-        self._spl = make_interp_spline(t, th, k=degree)
-        self._d1, self._d2 = self._spl.derivative(1), self._spl.derivative(2)
+        with np.errstate(all="ignore"):  # samples too close for their angles overflow Θ̈: refused below
+            self._spl = make_interp_spline(t, th, k=degree)
+            self._d1, self._d2 = self._spl.derivative(1), self._spl.derivative(2)
+        if not all(np.all(np.isfinite(s.c)) for s in (self._spl, self._d1, self._d2)):
+            raise ValueError("SampledGait.t: the samples are too close in time for their angles (the spline's "
+                             f"Θ̇ or Θ̈ overflows); got time steps down to {np.diff(t).min():.3g} s")
 
     def evaluate(self, t: float, model) -> JointMotion:
         _check_time(t, "SampledGait.evaluate")

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core import limits as lim
 from ..core.spatial import spatial_inertia
 from ..core.validation import real_array
 from .bodies import BodyGeometry, body_segments, mass_properties
@@ -31,18 +32,23 @@ def _float_array(name, value):
     return real_array(name, value, "a real number or an array of real numbers")
 
 
-def _per_body(name, value, nb, *, positive=True):
+def _per_body(name, value, nb, *, high, unit, why):
+    """One positive value per body, at most ``high`` (a plausibility bound of eelsim.core.limits)."""
     arr = _float_array(name, value)
-    if arr.ndim == 0:
+    scalar = arr.ndim == 0
+    if scalar:
         arr = np.full(nb, float(arr))
     if arr.shape != (nb,):
         raise ValueError(f"{name}: expected a number or an array of shape ({nb},) (one per body), "
                          f"got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: expected finite values, got {arr.tolist()}")
-    if positive and np.any(arr <= 0):
-        bad = int(np.flatnonzero(arr <= 0)[0])
-        raise ValueError(f"{name}[{bad}]: expected a value > 0, got {arr[bad]!r}")
+    out = (arr <= 0) | (arr > high)
+    if np.any(out):
+        bad = int(np.flatnonzero(out)[0])
+        reason = f" ({why})" if arr[bad] > high else ""
+        raise ValueError(f"{name}{'' if scalar else f'[{bad}]'}: expected a value > 0 and ≤ {high:g} [{unit}]{reason}, "
+                         f"got {float(arr[bad])!r}")
     return arr
 
 
@@ -171,10 +177,11 @@ def build_model(lengths, semi_y, semi_z, *, nose_length=0.0, density=1000.0, flu
     if lengths.ndim != 1 or lengths.size < 2:
         raise ValueError(f"lengths: expected a 1-D array of n+1 ≥ 2 body lengths, got shape {lengths.shape}")
     nb = lengths.size
-    lengths = _per_body("lengths", lengths, nb)
-    semi_y = _per_body("semi_y", semi_y, nb)
-    semi_z = _per_body("semi_z", semi_z, nb)
-    density = _per_body("density", density, nb)
+    size = dict(high=lim.MAX_LENGTH, unit="m", why=lim.REASONS["length"])
+    lengths = _per_body("lengths", lengths, nb, **size)
+    semi_y = _per_body("semi_y", semi_y, nb, **size)
+    semi_z = _per_body("semi_z", semi_z, nb, **size)
+    density = _per_body("density", density, nb, high=lim.MAX_DENSITY, unit="kg/m³", why=lim.REASONS["density"])
     c = _float_array("nose_length", nose_length)
     if c.ndim != 0:
         raise ValueError(f"nose_length: expected a single number, got shape {c.shape}")

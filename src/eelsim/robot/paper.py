@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.validation import integer, real_array
+from ..core import limits as lim
+from ..core.validation import integer, real_array, real_number
 from ..fluid import FLUID_MODELS, StripFluid
 from ..mechanism.geometry import DEFAULT_ROD_LENGTH, ModuleGeometry
 from .model import EelModel, build_model
@@ -51,6 +52,9 @@ def _fluid_from_name(fluid, density, drag, options):
     if not issubclass(cls, StripFluid):  # a model of one's own: its parameters are its own
         raise ValueError(f"fluid: {fluid!r} is not a strip model, so paper_model cannot pass it the strip "
                          f"parameters; pass an instance instead: paper_model(fluid={cls.__name__}(...))")
+    for name, value in options.items():  # the strip coefficients' plausibility bound (points: the model's own)
+        if name[:1] == "C":
+            real_number(f"fluid.{name}", value, low=0.0, high=lim.MAX_COEFFICIENT, why=lim.REASONS["coefficient"])
     return cls(density=density, drag=drag, **options)
 
 
@@ -78,8 +82,14 @@ def paper_model(n_modules: int = PAPER.n_modules, *, fluid: object = PAPER.fluid
     if length.ndim > 1 or length.size not in (1, n_modules + 1):
         raise ValueError(f"length: expected a number or an array of shape ({n_modules + 1},) (one per body), "
                          f"got shape {length.shape}")
+    for i, x in enumerate(length.ravel()):
+        real_number("length" if length.ndim == 0 else f"length[{i}]", float(x), low=0.0, strict=True,
+                    high=lim.MAX_LENGTH, unit="m", why=lim.REASONS["length"])
     lengths = np.broadcast_to(length, (n_modules + 1,)).copy()
     c = PAPER.nose_length(lengths[0]) if nose_length is None else nose_length
+    if leg_length is not None:
+        real_number("leg_length", leg_length, low=0.0, strict=True, high=lim.MAX_LENGTH, unit="m",
+                    why=lim.REASONS["length"])
     modules = () if leg_length is None else (ModuleGeometry(rod_length=leg_length),) * n_modules
     return build_model(lengths, semi_y, semi_z, nose_length=c, density=density,
                        fluid=_fluid_from_name(fluid, density, drag, fluid_options), modules=modules)

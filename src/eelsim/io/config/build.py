@@ -17,8 +17,9 @@ from ...errors import ConfigError
 from ...fluid import FLUID_MODELS
 from ...robot.gait import GaitSum, TravellingWave
 from ...robot.model import build_model
+from ...sim.options import default_record_every
 from .schema import SCHEMA, SECTION_NOTES, WAVE, module_geometries, resolve_config
-from .values import hint
+from .values import bounds, hint
 
 __all__ = ["PRESETS", "load_config", "load_preset", "preset_text", "model_from_config", "gait_from_config",
            "gait_period", "sim_options", "dump_toml", "schema_markdown"]
@@ -140,8 +141,12 @@ def gait_period(cfg: dict) -> float:
 
 
 def sim_options(cfg: dict) -> dict:
-    """Keyword arguments of :func:`eelsim.simulate`: duration, dt, method, record_every, rtol, atol."""
-    return dict(resolve_config(cfg)["simulation"])
+    """Keyword arguments of :func:`eelsim.simulate`: duration, dt, method, record_every, rtol, atol
+    (``record_every = 0`` resolved to :func:`eelsim.sim.options.default_record_every` of dt)."""
+    opts = dict(resolve_config(cfg)["simulation"])
+    if opts["record_every"] == 0:
+        opts["record_every"] = default_record_every(opts["dt"])
+    return opts
 
 
 # --- writing --------------------------------------------------------------------------------
@@ -188,5 +193,7 @@ def schema_markdown() -> str:
         for name, key in schema.items():
             default = "computed" if callable(key.default) else f"`{_toml_value(key.default)}`"
             allowed = f" One of {', '.join(map(str, key.choices))}." if key.choices else ""
+            if key.low is not None or key.high is not None:  # the range, and why it stops where it does
+                allowed += f" Allowed: {bounds(key).strip()}{f' ({key.why})' if key.why else ''}."
             rows.append(f"| `{section}.{name}` | {default} | {key.unit} | {key.doc}.{allowed} | {key.source} |")
     return "\n".join(rows)

@@ -23,15 +23,21 @@ from collections.abc import Callable
 from dataclasses import fields, replace
 
 from ...api import simulate
+from ...core import limits as lim
 from ...errors import ConfigError
 from ...fluid import FLUID_MODELS, StripFluid
 from ...mechanism.geometry import ModuleGeometry
-from ...robot.gait import TravellingWave
+from ...robot.gait import WAVE_BOUNDS, TravellingWave
 from ...robot.paper import PAPER
 from ...sim.options import INTEGRATORS
+from ...sim.resources import MAX_STEPS
 from .values import Key, per_module, section, show, unknown
 
 __all__ = ["SCHEMA", "CHECKS", "MOVED", "SECTION_NOTES", "resolve_config", "module_geometries", "is_list_per_module"]
+
+
+MAX_MODULES = 1000  # the fast path and the workspace check are measured up to n = 1000 (seconds)
+MIN_CHECKPOINT = 0.1  # [s] of simulated time: every checkpoint costs two fsyncs
 
 
 def _field(cls, name):
@@ -44,16 +50,20 @@ def _arg(fn, name):
     return inspect.signature(fn).parameters[name].default
 
 
-def _pos(doc, default, unit="", source=""):
-    return Key("number", default, doc, unit, low=0.0, strict=True, source=source)
+def _pos(doc, default, unit="", source="", high=None, why=""):
+    return Key("number", default, doc, unit, low=0.0, strict=True, source=source, high=high, why=why)
 
 
-def _nonneg(doc, default, unit="", source=""):
-    return Key("number", default, doc, unit, low=0.0, source=source)
+def _nonneg(doc, default, unit="", source="", high=None, why=""):
+    return Key("number", default, doc, unit, low=0.0, source=source, high=high, why=why)
+
+
+_SIZE = dict(high=lim.MAX_LENGTH, why=lim.REASONS["length"])  # every length of the robot and its legs [m]
 
 
 def _per_body(doc, default, source):
-    return Key("numbers", default, doc + ": one number or a list of n + 1", "m", low=0.0, strict=True, source=source)
+    return Key("numbers", default, doc + ": one number or a list of n + 1", "m", low=0.0, strict=True, source=source,
+               **_SIZE)
 
 
 def _head_length(cfg):
@@ -65,22 +75,26 @@ def _wave(name):
     return _field(TravellingWave, name)
 
 
+def _wave_key(name, doc, source):
+    """A number key of the wave, with TravellingWave's own bounds (eelsim.robot.gait.WAVE_BOUNDS)."""
+    low, strict, high, unit, why = WAVE_BOUNDS[name]
+    return Key("number", _wave(name), doc, unit, low=low, strict=strict, high=high, why=why, source=source)
+
+
 _PAPER_VI = "paper: section VI"
 WAVE = {
     "type": Key("string", "travelling_wave", "motion law (eq. 41-42)", choices=("travelling_wave",),
                 source="paper: section VI, eq. (41)-(42)"),
-    "amplitude": Key("number", _wave("amplitude"), "A of Q(s, t) = f(t) A e^{αs} sin(2π(s/λ − t/T) + phase)", "rad",
-                     source=f"{_PAPER_VI} (A)"),
-    "alpha": Key("number", _wave("alpha"), "α, amplitude growth towards the tail", "1/m",
-                 source=f"{_PAPER_VI} (alpha, 1/m)"),
-    "wavelength": _pos("λ, wavelength", _wave("wavelength"), "m", f"{_PAPER_VI} (lambda, m)"),
-    "period": _pos("T, period", _wave("period"), "s", f"{_PAPER_VI} (T, s)"),
-    "ramp_time": _nonneg("t_f of the quintic ramp f(t) (0: no ramp)", _wave("ramp_time"), "s", f"{_PAPER_VI} (t_f, s)"),
+    "amplitude": _wave_key("amplitude", "A of Q(s, t) = f(t) A e^{αs} sin(2π(s/λ − t/T) + phase); the envelope "
+                           "|A| e^{αs} must stay ≤ 2π rad along the robot", f"{_PAPER_VI} (A)"),
+    "alpha": _wave_key("alpha", "α, amplitude growth towards the tail", f"{_PAPER_VI} (alpha, 1/m)"),
+    "wavelength": _wave_key("wavelength", "λ, wavelength", f"{_PAPER_VI} (lambda, m)"),
+    "period": _wave_key("period", "T, period", f"{_PAPER_VI} (T, s)"),
+    "ramp_time": _wave_key("ramp_time", "t_f of the quintic ramp f(t) (0: no ramp)", f"{_PAPER_VI} (t_f, s)"),
     "axis": Key("string", _wave("axis"), "joint angle driven: yaw ψ (planar swim), pitch φ or roll θ",
                 choices=("yaw", "pitch", "roll"),
                 source=f"{_PAPER_VI} (planar motion: theta_k = phi_k = 0, psi_k from eq. 42)"),
-    "phase": Key("number", _wave("phase"), "phase added inside the sine", "rad",
-                 source=f"{_PAPER_VI} (eq. 41 has no phase)"),
+    "phase": _wave_key("phase", "phase added inside the sine", f"{_PAPER_VI} (eq. 41 has no phase)"),
 }
 
 _SQRT2 = math.sqrt(2.0)
@@ -134,25 +148,29 @@ MODULES: dict[str, Key] = {
                    source='assumed: the opposition of paper section II left out; "alternate" mounts it'),
     "rod_length": Key("numbers", PAPER.leg_length, "L_k = ‖B_iC_i‖, rod length of the legs: one number or a list of n",
                       "m", low=0.0, strict=True, source="assumed: L_k is not given (docs/model.md §9.1); q(Theta) "
-                      "and the torques do not depend on it"),
+                      "and the torques do not depend on it", **_SIZE),
     "crank_length": Key("numbers", _crank,
-                        "‖A_iB_i‖, crank length; default rod_length / √2", "m", low=0.0, strict=True),
+                        "‖A_iB_i‖, crank length; default rod_length / √2", "m", low=0.0, strict=True, **_SIZE),
     "pivot1": Key("vectors", _pivot(-1.0), "A_1, axis point of motor 1 in Σ_{k−1} from O_k; default "
-                  "(−L, 0, −L/√2)", "m"),
+                  "(−L, 0, −L/√2)", "m", low=-lim.MAX_LENGTH, **_SIZE),
     "pivot2": Key("vectors", _pivot(1.0), "A_2, axis point of motor 2 in Σ_{k−1} from O_k; default "
-                  "(−L, 0, +L/√2)", "m"),
+                  "(−L, 0, +L/√2)", "m", low=-lim.MAX_LENGTH, **_SIZE),
     "platform_point1": Key("vectors", _platform(1), "^kP_C1, rod end of leg 1 on body k, in Σ_k from O_k; "
-                           "default A_1 + (L, crank, 0), which closes the leg at home", "m"),
+                           "default A_1 + (L, crank, 0), which closes the leg at home", "m", low=-lim.MAX_LENGTH,
+                           **_SIZE),
     "platform_point2": Key("vectors", _platform(2), "^kP_C2, rod end of leg 2 on body k, in Σ_k from O_k; "
-                           "default A_2 + (L, crank, 0)", "m"),
+                           "default A_2 + (L, crank, 0)", "m", low=-lim.MAX_LENGTH, **_SIZE),
     "rotor_inertia": Key("motors", _motor("rotor_inertia"), "I_a, rotor inertia of each motor: a number (every motor), "
                          "[motor 1, motor 2, motor 3], or a list of n such 3-vectors", "kg m²", low=0.0,
+                         high=lim.MAX_ROTOR_INERTIA, why=lim.REASONS["rotor_inertia"],
                          source="assumed: I_a not given (docs/model.md §8); a number, [motor 1, 2, 3] or one "
                          "3-vector per module"),
     "viscous_friction": Key("motors", _motor("viscous_friction"), "F_v, viscous friction of each motor (as "
-                            "rotor_inertia)", "N m s", low=0.0, source="assumed: F_v not given (docs/model.md §8)"),
+                            "rotor_inertia)", "N m s", low=0.0, high=lim.MAX_FRICTION, why=lim.REASONS["friction"],
+                            source="assumed: F_v not given (docs/model.md §8)"),
     "coulomb_friction": Key("motors", _motor("coulomb_friction"), "F_s, Coulomb friction of each motor (as "
-                            "rotor_inertia)", "N m", low=0.0, source="assumed: F_s not given (docs/model.md §8)"),
+                            "rotor_inertia)", "N m", low=0.0, high=lim.MAX_FRICTION, why=lim.REASONS["friction"],
+                            source="assumed: F_s not given (docs/model.md §8)"),
 }
 
 # old key → its new place (an old config gets "moved to …", not a bare "unknown key")
@@ -161,6 +179,9 @@ MOVED = {"robot.legs": "modules.legs", "robot.leg_length": "modules.rod_length"}
 # a wave of [[gait.waves]] inherits every key it omits from the top-level [gait] keys
 _WAVE_ENTRY = {name: replace(key, default=lambda cfg, name=name: cfg["gait"][name]) for name, key in WAVE.items()}
 
+_DENSITY = dict(high=lim.MAX_DENSITY, why=lim.REASONS["density"])
+_TOLERANCE = dict(high=lim.MAX_TOLERANCE, why=lim.REASONS["tolerance"])
+
 _C_DOCS = ("axial drag coefficient", "normal drag coefficient along y", "normal drag coefficient along z",
            "roll drag coefficient", "added-mass coefficient along y", "added-mass coefficient along z",
            "roll added-inertia coefficient")
@@ -168,6 +189,7 @@ _C_DOCS = ("axial drag coefficient", "normal drag coefficient along y", "normal 
 SCHEMA: dict[str, dict[str, Key]] = {
     "robot": {
         "n_modules": Key("integer", PAPER.n_modules, "n, number of parallel modules (n + 1 bodies)", low=1,
+                         high=MAX_MODULES,
                          source=f"{_PAPER_VI} (12 identical modules, 13 bodies)"),
         "length": _per_body("body lengths ℓ_0..ℓ_n", PAPER.length, "assumed: d_k = 2.08 m / 13 bodies; the paper "
                             "gives only the total length 2.08 m (section VI)"),
@@ -176,10 +198,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "semi_z": _per_body("section semi-axis b along z_k", PAPER.semi_z, f"{_PAPER_VI} (great axis 2b = 18 cm, "
                             "along z_k)"),
         "nose_length": Key("number", lambda cfg: PAPER.nose_length(_head_length(cfg)),
-                           "c, head nose cap (half ellipsoid), 0 ≤ c ≤ ℓ_0; default ℓ_0 / 2", "m", low=0.0,
+                           "c, head nose cap (half ellipsoid), 0 ≤ c ≤ ℓ_0; default ℓ_0 / 2", "m", low=0.0, **_SIZE,
                            source='assumed: half the head length; the paper says only "half of a spheroid"'),
         "density": _pos("ρ_b, body density", PAPER.density, "kg/m³", 'assumed: water; the paper\'s "rho equal to '
-                        'one" only divides the torques by 1000'),
+                        'one" only divides the torques by 1000', **_DENSITY),
     },
     "modules": MODULES,
     "fluid": {
@@ -188,9 +210,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
                      choices=(*(k for k, c in FLUID_MODELS.items() if issubclass(c, StripFluid)), "none"),
                      source="paper: section V (Morison strip model)"),
         "density": Key("number", lambda cfg: cfg["robot"]["density"], "ρ, fluid density; must equal robot.density",
-                       "kg/m³", low=0.0, strict=True,
+                       "kg/m³", low=0.0, strict=True, **_DENSITY,
                        source="assumed: equal to the robot density (neutral buoyancy, no gravity in the model)"),
-        **{f"C{i}": _nonneg(doc, _field(StripFluid, f"C{i}"), source=_PAPER_VI) for i, doc in enumerate(_C_DOCS, 1)},
+        **{f"C{i}": _nonneg(doc, _field(StripFluid, f"C{i}"), source=_PAPER_VI, high=lim.MAX_COEFFICIENT,
+                            why=lim.REASONS["coefficient"]) for i, doc in enumerate(_C_DOCS, 1)},
         "points": Key("integer", _field(StripFluid, "points"), "Gauss–Legendre points per body for the drag", low=1,
                       high=200, source="assumed: Gauss-Legendre points per body; 10 -> 20 moves p(20 s) by 3e-6 m "
                       "(docs/model.md §11.3)"),
@@ -206,12 +229,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
                    "assumed: RK4 step; dt = 10 ms moves p(20 s) by 1e-8 m (docs/model.md §14)"),
         "method": Key("string", _arg(simulate, "method"), "integrator", choices=INTEGRATORS,
                       source="assumed: the paper used Matlab/Simulink without naming the solver"),
-        "record_every": Key("integer", _arg(simulate, "record_every"), "keep every k-th step in the results", low=1,
-                            source="assumed: keep every step in the results"),
+        "record_every": Key("integer", 0, "keep every k-th step in the results (0: every step for dt ≥ 5 ms, "
+                            "else at most 200 samples per second)", low=0, high=10**6,
+                            source="assumed: 200 Hz resolves the 0.33 Hz gait and keeps a 100 s run at dt = 1 ms "
+                            "near 100 MB; eelsim.simulate itself keeps every step"),
         "rtol": _pos("relative tolerance of the adaptive methods", _arg(simulate, "rtol"),
-                     source="assumed: used only by the adaptive methods (RK45, DOP853, Radau, LSODA)"),
+                     source="assumed: used only by the adaptive methods (RK45, DOP853, Radau, LSODA)", **_TOLERANCE),
         "atol": _pos("absolute tolerance of the adaptive methods", _arg(simulate, "atol"),
-                     source="assumed: used only by the adaptive methods"),
+                     source="assumed: used only by the adaptive methods", **_TOLERANCE),
     },
     "output": {
         "dir": Key("string", "eelsim-out", "output directory (relative to the working directory)",
@@ -221,8 +246,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "snapshots": Key("integer", 6, "number of body snapshots in snapshots.png", low=0, high=100,
                          source="assumed: body outlines drawn in snapshots.png"),
         "dpi": Key("integer", 120, "figure resolution", low=20, high=1200, source="assumed: figure resolution"),
-        "checkpoint_every": _nonneg("simulated time between checkpoints (0: no checkpoint, no --resume)", 5.0, "s",
-                                    "assumed: a checkpoint every 5 s of simulated time (for --resume)"),
+        "checkpoint_every": Key("number", 5.0, "simulated time between checkpoints (0: no checkpoint, no --resume; "
+                                "else ≥ 0.1 s)", "s", low=0.0, high=1e6,
+                                source="assumed: a checkpoint every 5 s of simulated time (for --resume)"),
     },
 }
 
@@ -270,9 +296,17 @@ def _check_time(cfg):
         raise ConfigError(f"simulation.dt: expected a step ≤ simulation.duration = {s['duration']:g} s, "
                           f"got {s['dt']!r}", key="simulation.dt", value=s["dt"])
     steps = s["duration"] / s["dt"]
+    if not steps <= MAX_STEPS + 0.5:
+        raise ConfigError(f"simulation.duration: {s['duration']:g} s at simulation.dt = {s['dt']:g} s is {steps:.3g} "
+                          f"steps, more than the cap of {MAX_STEPS:.0e} steps", key="simulation.duration",
+                          value=s["duration"])
     if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
         raise ConfigError(f"simulation.dt: expected a step that divides simulation.duration = {s['duration']:g} s into "
                           f"whole steps, got {s['dt']!r} ({steps:.6g} steps)", key="simulation.dt", value=s["dt"])
+    ck = cfg["output"]["checkpoint_every"]
+    if 0 < ck < MIN_CHECKPOINT:
+        raise ConfigError(f"output.checkpoint_every: expected 0 (no checkpoints) or ≥ {MIN_CHECKPOINT:g} s of "
+                          f"simulated time, got {ck!r}", key="output.checkpoint_every", value=ck)
 
 
 def is_list_per_module(name, value) -> bool:
@@ -293,7 +327,22 @@ def _check_geometry(cfg):
     module_geometries(cfg)  # the legs must close and be regular at home (ModuleGeometry's checks)
 
 
-CHECKS: list[Callable[[dict], None]] = [_check_per_body, _check_modules, _check_geometry, _check_fluid, _check_time]
+def _check_envelope(cfg):
+    """|A| e^{αs} ≤ 2π rad up to the tail s = L, for every wave driven (else it overflows or spins joints)."""
+    r, g = cfg["robot"], cfg["gait"]
+    L = sum(r["length"]) if isinstance(r["length"], list) else r["length"] * (r["n_modules"] + 1)
+    waves = [("gait", g)] if not g["waves"] else [(f"gait.waves[{i}]", w) for i, w in enumerate(g["waves"])]
+    for path, w in waves:
+        env = lim.envelope_exceeded(w["amplitude"], w["alpha"], L)
+        if env is not None:
+            raise ConfigError(f"{path}.alpha: the wave envelope |A| e^(α s) reaches {env:.4g} rad at the tail (s = "
+                              f"{L:.4g} m, {path}.amplitude = {w['amplitude']:g}), expected ≤ 2π rad "
+                              f"({lim.REASONS['angle']}); lower {path}.alpha or {path}.amplitude",
+                              key=f"{path}.alpha", value=w["alpha"])
+
+
+CHECKS: list[Callable[[dict], None]] = [_check_per_body, _check_modules, _check_geometry, _check_fluid, _check_time,
+                                        _check_envelope]
 
 
 _GEOMETRY_KEYS = ("rod_length", "crank_length", "pivot1", "pivot2", "platform_point1", "platform_point2",

@@ -12,7 +12,7 @@ from typing import Any
 
 from ...errors import ConfigError
 
-__all__ = ["Key", "section", "hint", "show", "per_module", "unknown", "KINDS"]
+__all__ = ["Key", "section", "hint", "show", "per_module", "unknown", "KINDS", "bounds"]
 
 
 @dataclass(frozen=True)
@@ -25,6 +25,8 @@ class Key:
            | "tables" (an array of tables checked against ``schema``).
     default : the value, or a callable ``default(cfg)`` of the config resolved so far.
     low, high : bounds of numbers/integers; ``strict`` makes ``low`` exclusive (> instead of ≥).
+    why : the reason for the bounds (a plausibility bound of :mod:`eelsim.core.limits`: beyond it
+          the value is absurd and products of it would overflow); shown in errors and in the docs.
     source : where the default comes from, "paper: …" or "assumed: …" (shown in the preset); keys
              without one are computed from others and left out of the preset.
     """
@@ -39,6 +41,7 @@ class Key:
     choices: tuple = ()
     schema: dict | None = None
     source: str = ""
+    why: str = ""
 
 
 def per_module(value) -> bool:
@@ -59,7 +62,7 @@ def show(value) -> str:
     return repr(value)
 
 
-def _bounds(key: Key) -> str:
+def bounds(key: Key) -> str:
     parts = []
     if key.low is not None:
         parts.append(f"{'>' if key.strict else '≥'} {key.low:g}")
@@ -71,21 +74,29 @@ def _bounds(key: Key) -> str:
 
 def _number(path, value, key: Key, what="a finite number"):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{path}: expected {what}{_bounds(key)}, got {show(value)}", key=path, value=value)
-    v = float(value)
+        raise ConfigError(f"{path}: expected {what}{bounds(key)}, got {show(value)}", key=path, value=value)
+    try:
+        v = float(value)
+    except OverflowError:  # a TOML integer beyond the float range
+        v = math.inf if value > 0 else -math.inf
     bad = not math.isfinite(v)
     if key.low is not None:
         bad = bad or v < key.low or (key.strict and v == key.low)
     if key.high is not None:
         bad = bad or v > key.high
     if bad:
-        raise ConfigError(f"{path}: expected {what}{_bounds(key)}, got {value!r}", key=path, value=value)
+        # the reason is for the plausibility bounds, not for the sign rule low = 0
+        beyond = (key.high is not None and v > key.high) or (key.low not in (None, 0) and v < key.low)
+        reason = f" ({key.why})" if key.why and beyond and (isinstance(value, int) or math.isfinite(v)) else ""
+        shown = f"an integer of {len(str(abs(value)))} digits" if isinstance(value, int) and abs(value) > 10**30 \
+            else repr(value)
+        raise ConfigError(f"{path}: expected {what}{bounds(key)}{reason}, got {shown}", key=path, value=value)
     return v
 
 
 def _integer(path, value, key: Key):
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(f"{path}: expected an integer{_bounds(key)}, got {show(value)}", key=path, value=value)
+        raise ConfigError(f"{path}: expected an integer{bounds(key)}, got {show(value)}", key=path, value=value)
     _number(path, value, key, "an integer")
     return int(value)
 
@@ -120,7 +131,7 @@ _VEC = "a 3-vector [x, y, z] of finite numbers"
 
 def _vector(path, value, key: Key, what=_VEC):
     if not isinstance(value, list) or len(value) != 3:
-        raise ConfigError(f"{path}: expected {what}{_bounds(key)}, got {show(value)}", key=path, value=value)
+        raise ConfigError(f"{path}: expected {what}{bounds(key)}, got {show(value)}", key=path, value=value)
     return [_number(f"{path}[{i}]", v, key) for i, v in enumerate(value)]
 
 
@@ -129,7 +140,7 @@ def _vectors(path, value, key: Key, what=_VEC, single=""):
     if per_module(value):
         return [_vector(f"{path}[{k}]", v, key, what) for k, v in enumerate(value)]
     if not isinstance(value, list) or len(value) != 3:
-        raise ConfigError(f"{path}: expected {single}{what}{_bounds(key)} or a list of them (one per module), got "
+        raise ConfigError(f"{path}: expected {single}{what}{bounds(key)} or a list of them (one per module), got "
                           f"{show(value)}", key=path, value=value)
     return _vector(path, value, key, what)
 
