@@ -298,14 +298,15 @@ class DenseEel:
         return out
 
     def _tail(self, V):
-        """Lighthill's tail force u P − ½ (V_T·P) e1 by the fluid on the tail, at the tip (Σ_n), moved to O_n."""
-        lm2, lm3, _ = _coefficients(self.model)
+        """Lighthill's tail wrench by the tail on the fluid: at the tip (Σ_n) the force K e1 − u P and the
+        roll flux −u π e1, with P = m_a V_T, π = C_am1 ω_x and K = ½ (V_T·P + ω_x π), moved to O_n."""
+        lm2, lm3, am1 = _coefficients(self.model)
         ell = float(self.model.lengths[-1])
-        x = np.array([ell, 0.0, 0.0])
+        x, e1 = np.array([ell, 0.0, 0.0]), np.eye(3)[0]
         VT = V[:3] + np.cross(V[3:], x)
-        P = np.array([0.0, lm2, lm3]) * VT
-        on_fluid = 0.5 * (VT @ P) * np.eye(3)[0] - VT[0] * P
-        return np.concatenate([on_fluid, np.cross(x, on_fluid)])
+        P, pi = np.array([0.0, lm2, lm3]) * VT, am1 * V[3]
+        on_fluid = 0.5 * (VT @ P + V[3] * pi) * e1 - VT[0] * P
+        return np.concatenate([on_fluid, np.cross(x, on_fluid) - VT[0] * pi * e1])
 
     def momentum(self, theta, x):
         Jac = jacobians(self.d, theta)  # complex Θ allowed
@@ -367,16 +368,24 @@ def test_trajectory_does_not_depend_on_density(rng, name):
 # --- Lighthill's tail term -------------------------------------------------------------------------
 
 def test_tail_term_power_is_the_wake_energy_flux(rng):
-    # V_n·f_tail = −½ u V_Tᵀ m_a V_T: with the tail moving head-first (u < 0) the fluid gains energy
+    # V_n·f_tail = −½ u (V_Tᵀ m_a V_T + i_a ω_x²): with the tail moving head-first (u < 0) the fluid gains
+    # energy; the roll part (i_a = C_am1 r⁴ at the tail tip) is a moment −u i_a ω_x about x_n
     model = eelsim.paper_model(fluid="lighthill", drag=False, leg_length=None)
     t = model.fluid_terms
+    assert t.tail_added_inertia == pytest.approx(_coefficients(model)[2], rel=1e-15) and t.tail_added_inertia > 0
     for _ in range(5):
         V = rng.standard_normal((model.n_bodies, 6))
         ft = F.tail_wrench(t, V)
         assert np.all(ft[:-1] == 0)
         VT = V[-1, :3] + np.cross(V[-1, 3:], [t.tail_length, 0, 0])
-        wake = -0.5 * VT[0] * VT @ (t.tail_added_mass * VT)
+        wake = -0.5 * VT[0] * (VT @ (t.tail_added_mass * VT) + t.tail_added_inertia * V[-1, 3] ** 2)
         assert abs(ft[-1] @ V[-1] - wake) < 1e-12 * max(1.0, abs(wake))
+        assert ft[-1, 3] == pytest.approx(-VT[0] * (t.tail_added_inertia * V[-1, 3]), rel=1e-15)
+        # without roll (ω_x = 0, as in any planar swim) the roll parts are exact zeros
+        Vp = V.copy()
+        Vp[-1, 3] = 0.0
+        P = t.tail_added_mass * (Vp[-1, :3] + np.cross(Vp[-1, 3:], [t.tail_length, 0, 0]))
+        assert F.tail_wrench(t, Vp)[-1, 3] == 0 and F.tail_wrench(t, Vp)[-1, 1] == -VT[0] * P[1]
         # a pure axial motion sheds nothing
         Va = np.zeros_like(V)
         Va[-1, 0] = V[-1, 0]

@@ -104,18 +104,20 @@ def _row3(buf, o, i, x0, x1, x2):
 
 @njit(**INLINE)
 def _tail_into(buf, hdr, V, fe):
-    """fe[n] += Lighthill's tail wrench at O_n (eelsim.fluid.tail_wrench)."""
+    """fe[n] += Lighthill's tail wrench at O_n, with the roll flux of i_a(ℓ_n) (eelsim.fluid.tail_wrench)."""
     n = hdr[H_N]
-    ot = hdr[H_TAILDATA]
+    ot = hdr[H_TAILDATA]  # [m_a(ℓ_n) diagonal, ℓ_n, i_a(ℓ_n)]
     ell = buf[ot + 3]
-    vx, vy, vz, wy, wz = V[n, 0], V[n, 1], V[n, 2], V[n, 4], V[n, 5]
+    vx, vy, vz, wx, wy, wz = V[n, 0], V[n, 1], V[n, 2], V[n, 3], V[n, 4], V[n, 5]
     tx, ty, tz = vx, vy + ell * wz, vz - ell * wy  # V_T = v + ω × ℓ e1
     px, py, pz = buf[ot] * tx, buf[ot + 1] * ty, buf[ot + 2] * tz
+    pr = buf[ot + 4] * wx  # π_T = i_a ω_x: 0 in a planar swim, so the roll parts add exact zeros
     fx, fy, fz = -tx * px, -tx * py, -tx * pz
-    fx += 0.5 * (tx * px + ty * py + tz * pz)
+    fx += 0.5 * ((tx * px + ty * py + tz * pz) + wx * pr)
     fe[n, 0] += fx
     fe[n, 1] += fy
     fe[n, 2] += fz
+    fe[n, 3] += -tx * pr
     fe[n, 4] += -ell * fz
     fe[n, 5] += ell * fy
 

@@ -14,7 +14,7 @@ Header ``hdr`` (int64): the slots ``H_*`` below —
   C_ld3 r: contiguous, so the node loop reads them in order), the per-body drag sums (n+1, 2) =
   [Σ weight C_ld1 r, Σ weight C_ad1 r⁴] (the axial force and roll moment are |v_x| v_x and |ω_x| ω_x
   times these), the legs (n, 26) = [L, c, σ_1, σ_2, opposed, A_1, A_2, ^kP_C1, ^kP_C2, I_a, F_v, F_s]
-  and the tail data (4) = [m_a(ℓ_n) diagonal, ℓ_n];
+  and the tail data (5) = [m_a(ℓ_n) diagonal, ℓ_n, i_a(ℓ_n)];
 * the first row of every field of the work buffers (:data:`WORK_FIELDS`) and the length of each of
   the four buffers: they are those of :class:`~eelsim.dynamics.results.InverseDynamicsResult`
   (rows of 6, 3, 3×3, 6×6 values) followed by the scratch β^c, J^c and the Cholesky factor of J^c_0;
@@ -26,7 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics.results import RESULT_FIELDS, buffer_size, result_layout
-from ..robot.gait import AXES, GaitSum, TravellingWave
+from ..robot.gait import AXES, GaitSum, TravellingWave, check_envelope
+from ..sim.options import check_model
 
 __all__ = ["PackedModel", "packed", "pack_model", "pack_gait", "gait_supported", "unsupported_reason",
            "WORK_FIELDS", "PASS_FIELDS", "EXTRA_FIELDS", "work_layout", "REACTIVE", "LEG_WIDTH", "WAVE_WIDTH"]
@@ -66,7 +67,11 @@ class PackedModel:
 
 def unsupported_reason(model) -> str | None:
     """None when the fast path can compute ``model``, else what it does not support (a phrase)."""
-    terms = model.fluid_terms
+    try:
+        terms = model.fluid_terms
+    except AttributeError:
+        check_model(model)  # not an EelModel: the TypeError of the reference API
+        raise
     if terms is not None and (getattr(terms, "fast", None) is None or terms.fast.reactive not in REACTIVE):
         return (f"the fluid model {type(model.fluid).__name__} (it has no compiled form; the fast path runs "
                 f"{', '.join(sorted(REACTIVE))}-type strip models)")
@@ -104,10 +109,10 @@ def pack_model(model) -> PackedModel:
     fast = None if model.fluid_terms is None else model.fluid_terms.fast
     zeros3 = np.zeros((nb, 3))
     Ja, m1, m2 = np.zeros((nb, 6, 6)), zeros3, zeros3
-    nodes, sums, counts, tail = np.zeros((4, 0)), np.zeros((nb, 2)), np.zeros(nb, int), np.zeros(4)
+    nodes, sums, counts, tail = np.zeros((4, 0)), np.zeros((nb, 2)), np.zeros(nb, int), np.zeros(5)
     if fast is not None:
         Ja, m1, m2 = model.fluid_terms.added_inertia, fast.m1, fast.m2
-        tail = np.r_[fast.tail_added_mass, fast.tail_length]
+        tail = np.r_[fast.tail_added_mass, fast.tail_length, fast.tail_added_inertia]
         if fast.s is not None:
             keep = fast.weight != 0.0  # the reference pads bodies with zero-weight nodes
             counts = keep.sum(axis=1)
@@ -163,6 +168,8 @@ def pack_gait(gait, model):
                          f"got {type(gait).__name__}")
     waves = np.array(rows, dtype=np.float64).reshape(-1, WAVE_WIDTH)
     X = model.joint_positions
+    for w in waves:  # an envelope past 2π rad (or overflowing) is refused, naming alpha
+        check_envelope(w[0], w[1], X)
     a = [2 * np.pi * (X / w[2]) + w[6] for w in waves]
     amps = np.array([[w[0] * np.exp(w[1] * X), np.sin(ak), np.cos(ak)] for w, ak in zip(waves, a, strict=True)])
     return waves, np.ascontiguousarray(amps.reshape(len(waves), 3, len(X)))

@@ -25,7 +25,8 @@ from .memory import carve
 from .motors import motor_terms
 from .rotations import quat_matrix
 
-__all__ = ["Records", "allocate", "gait_eval", "run", "run_batch", "complete_records", "stage", "record", "check_state"]
+__all__ = ["Records", "allocate", "gait_eval", "run", "run_batch", "complete_records", "tail_speeds", "stage", "record",
+           "check_state"]
 
 Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", "theta_dot", "theta_ddot", "wrenches",
                                  "fluid_wrenches", "body_twists", "body_positions", "body_rotations", "motor_angles",
@@ -280,6 +281,29 @@ def run_batch(bufs, hdrs, waves, nwaves, amps, Y, t0, dt, nsteps, rec_step, leve
         status[b] = run(bufs[b], hdrs[b], waves[b, :w], amps[b, :w], Y[b], t0, dt, 0, nsteps + 1, nsteps,
                               rec_step, ptr, level, ob, fl)
         fail[b] = fl[0]
+
+
+@njit(**JIT)
+def tail_speeds(waves, amps, X, d, times, head_twist, u):
+    """u[r] = V_n·x_n, the tail body's axial speed, at times[r] from the head twists (N, 6) and a packed
+    gait (:func:`gait_eval`); d (n,) = d_k. For the check of Lighthill's tail term (:mod:`eelsim.fast.tail`)."""
+    n = d.shape[0]
+    th, thd, thdd = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    R, wr, wdr = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
+    for r in range(times.shape[0]):
+        gait_eval(waves, amps, X, times[r], th, thd, thdd)
+        joint_terms(th, thd, thdd, R, wr, wdr)
+        vx, vy, vz = head_twist[r, 0], head_twist[r, 1], head_twist[r, 2]
+        ox, oy, oz = head_twist[r, 3], head_twist[r, 4], head_twist[r, 5]
+        for j in range(n):  # V_k = ^kT_{k−1} V_{k−1} + [0; w_k]: v_k = R (v + ω × d_k e1), ω_k = R ω + w_k
+            ax, ay, az = vx, vy + oz * d[j], vz - oy * d[j]
+            vx = R[j, 0, 0] * ax + R[j, 0, 1] * ay + R[j, 0, 2] * az
+            vy = R[j, 1, 0] * ax + R[j, 1, 1] * ay + R[j, 1, 2] * az
+            vz = R[j, 2, 0] * ax + R[j, 2, 1] * ay + R[j, 2, 2] * az
+            ox, oy, oz = (R[j, 0, 0] * ox + R[j, 0, 1] * oy + R[j, 0, 2] * oz + wr[j, 0],
+                          R[j, 1, 0] * ox + R[j, 1, 1] * oy + R[j, 1, 2] * oz + wr[j, 1],
+                          R[j, 2, 0] * ox + R[j, 2, 1] * oy + R[j, 2, 2] * oz + wr[j, 2])
+        u[r] = vx
 
 
 def allocate(n: int, n_records: int, full: bool, legs: bool, batch: tuple = ()) -> Records:

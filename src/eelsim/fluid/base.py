@@ -80,6 +80,7 @@ class FastFluid:
         allowed), or None when the model has no drag.
     m1, m2 : (n+1, 3)                    diagonals of the added-mass moments m_1, m_2.
     tail_added_mass : (3,), tail_length : float   m_a at the tail tip and ℓ_n (tail term).
+    tail_added_inertia : float           i_a = C_am1 r⁴ at the tail tip (the tail term's roll flux).
     """
 
     reactive: str
@@ -92,6 +93,7 @@ class FastFluid:
     m2: np.ndarray
     tail_added_mass: np.ndarray
     tail_length: float
+    tail_added_inertia: float = 0.0
 
 
 class FluidTerms:

@@ -101,6 +101,7 @@ class StripTerms(FluidTerms):
     added_inertia : (n+1, 6, 6) J^a_k of eq. (36), docs/model.md §11.3.
     drag : bool                 whether the drag part is on.
     tail_added_mass : (3,)      m_a(ℓ_n) = diag(0, C_lm2 r², C_lm3 r²) at the tail tip [kg/m].
+    tail_added_inertia : float  i_a(ℓ_n) = C_am1 r⁴ at the tail tip, the section's roll added inertia [kg m].
     tail_length : float         ℓ_n: the tail tip is O_n + ℓ_n x_n [m].
     """
 
@@ -134,13 +135,14 @@ class StripTerms(FluidTerms):
         self.m0, self.m1, self.m2, self.i0 = m0, m1, m2, i0
         self.drag = bool(model.drag)
         self.tail_added_mass = np.array([0.0, c["C_lm2"] * r**2, c["C_lm3"] * r**2])
+        self.tail_added_inertia = float(c["C_am1"] * r**4)
         self.tail_length = float(ell)
         for a in (S, W, c_lin, c_roll, m0, m1, m2, i0, self.tail_added_mass):
             a.setflags(write=False)
         on = self.drag
         self.fast = None if not type(self).compiled else FastFluid(
             self.reactive, self.tail, S if on else None, W if on else None, c_lin if on else None,
-            c_roll if on else None, m1, m2, self.tail_added_mass, self.tail_length)
+            c_roll if on else None, m1, m2, self.tail_added_mass, self.tail_length, self.tail_added_inertia)
 
     def reactive_wrench(self, V):
         """The velocity term of the reactive (added-mass) wrench (..., n+1, 6), drag excluded."""
@@ -216,9 +218,11 @@ class Kirchhoff(StripFluid, name="kirchhoff"):
 class Lighthill(StripFluid, name="lighthill"):
     """Kirchhoff slices plus the tail term of Lighthill's large-amplitude elongated-body theory.
 
-    At the tail tip T = O_n + ℓ_n x_n, with V_T its velocity, u = V_T·x_n and P_T = m_a(ℓ_n) V_T,
-    the fluid acts on the tail with u P_T − ½ (V_T·P_T) x_n (Lighthill 1971; Boyer et al. 2008,
-    Porez et al. 2014). Its power is the kinetic energy shed into the wake, −½ u V_T·P_T.
+    At the tail tip T = O_n + ℓ_n x_n, with V_T its velocity, u = V_T·x_n, P_T = m_a(ℓ_n) V_T, the
+    section's roll impulse π_T = i_a(ℓ_n) ω_x and K_T = ½ (V_T·P_T + ω_x π_T), the fluid acts on the
+    tail with the force u P_T − K_T x_n and the moment u π_T x_n (Lighthill 1971; Boyer et al. 2008,
+    Porez et al. 2014; the roll flux is eelsim's, docs/fluid_models.md §4). Its power is the kinetic
+    energy shed into the wake, −u K_T; it assumes u < 0 (:func:`eelsim.sim.tail.check_tail_speed`).
     Parameters: see :class:`StripFluid`.
     """
 
@@ -303,18 +307,22 @@ def kirchhoff_bias(terms: FluidTerms, V: np.ndarray) -> np.ndarray:
 def tail_wrench(terms: StripTerms, V: np.ndarray) -> np.ndarray:
     """Lighthill's tail term (..., n+1, 6) by the tail on the fluid, at O_n in Σ_n (other rows 0).
 
-    V_T = v_n + ω_n × ℓ_n e1, u = V_T·e1, P_T = m_a(ℓ_n) V_T: force ½ (V_T·P_T) e1 − u P_T at the
-    tail tip, moved to O_n (moment ℓ_n e1 × force). Its power V_n·f is −½ u V_T·P_T.
+    V_T = v_n + ω_n × ℓ_n e1, u = V_T·e1, P_T = m_a(ℓ_n) V_T, π_T = i_a(ℓ_n) ω_x: at the tail tip the
+    force ½ (V_T·P_T + ω_x π_T) e1 − u P_T (pressure and impulse flux across the tail plane) and the
+    moment −u π_T e1 (flux of the roll impulse), moved to O_n (moment + ℓ_n e1 × force). Its power
+    V_n·f is −½ u (V_T·P_T + ω_x π_T). In a planar swim ω_x = 0 and the roll parts vanish.
     """
     out = np.zeros(V.shape[:-1] + (6,))
     ell = terms.tail_length
     v, w = V[..., -1, :3], V[..., -1, 3:]
     VT = v + cross(w, np.array([ell, 0.0, 0.0]))
     P = terms.tail_added_mass * VT
+    pi = terms.tail_added_inertia * w[..., 0]
     u = VT[..., 0]
     f = -u[..., None] * P
-    f[..., 0] += 0.5 * (VT * P).sum(axis=-1)
+    f[..., 0] += 0.5 * ((VT * P).sum(axis=-1) + w[..., 0] * pi)
     out[..., -1, :3] = f
+    out[..., -1, 3] = -u * pi
     out[..., -1, 4] = -ell * f[..., 2]
     out[..., -1, 5] = ell * f[..., 1]
     return out
