@@ -49,7 +49,7 @@ def _single_error_line(err: str, start: str):
 
 def test_simulate_writes_results_figures_and_summary(tmp_path, small_cfg, capsys):
     out = tmp_path / "out"
-    assert main(["simulate", str(small_cfg), "--out", str(out)]) == 0
+    assert main(["simulate", str(small_cfg), "--out", str(out), "--workspace-report"]) == 0
     stdout = capsys.readouterr().out
     assert "mean speed over the last period (displacement / T): " in stdout and " m/s" in stdout
     assert "peak joint moment max |n_k|: " in stdout and "wrote 12 files" in stdout
@@ -58,9 +58,11 @@ def test_simulate_writes_results_figures_and_summary(tmp_path, small_cfg, capsys
     # the small robot's yaw wave of A = 0.2 stays inside up to beyond 10 × A (2.5 × 0.8096 / 0.2, see OUTSIDE)
     assert "largest amplitude scale inside the workspace (gait check; capped at 10): 10" in stdout
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["config.json", "head.csv", "head_trajectory.png", "head_velocity.png", "joint_angles.png",
-                     "joint_moments.png", "motor_power.png", "motor_torques.png", "results.npz", "snapshots.png",
-                     "summary.json", "workspace_margin.png"]
+    assert names == [".eelsim-manifest.json", "config.json", "head.csv", "head_trajectory.png", "head_velocity.png",
+                     "joint_angles.png", "joint_moments.png", "motor_power.png", "motor_torques.png", "results.npz",
+                     "snapshots.png", "summary.json", "workspace_margin.png"]
+    # the manifest lists every file of the run (what --force may delete), the checkpoint gone
+    assert json.loads((out / ".eelsim-manifest.json").read_text())["files"] == names[1:]
     cfg = C.load_config(small_cfg)
     direct = eelsim.simulate(C.model_from_config(cfg), C.gait_from_config(cfg), 0.25, 0.0078125)
     data = eio.load_arrays(out / "results.npz")
@@ -77,13 +79,14 @@ def test_quiet_no_figures_and_overrides(tmp_path, small_cfg, capsys):
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures", "--duration", "0.125"]) == 0
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == ""
-    assert sorted(p.name for p in out.iterdir()) == ["config.json", "head.csv", "results.npz", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".eelsim-manifest.json", "config.json", "head.csv", "results.npz",
+                                                     "summary.json"]
     assert eio.load_arrays(out / "results.npz")["time"][-1] == 0.125
 
 
 def test_plot_redraws_figures(tmp_path, small_cfg, capsys):
     out = tmp_path / "run"
-    assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures", "--workspace-report"]) == 0
     assert main(["plot", str(out / "results.npz"), "--out", str(tmp_path / "figs"), "--dpi", "40"]) == 0
     assert "wrote 8 figures" in capsys.readouterr().out  # the margins of the check are in results.npz
     assert all(p.read_bytes()[:4] == b"\x89PNG" for p in (tmp_path / "figs").iterdir())
@@ -102,11 +105,14 @@ def test_interrupt_then_resume_equals_uninterrupted(tmp_path, small_cfg, monkeyp
 
     monkeypatch.setattr(checkpoints, "simulate", interrupt_second_chunk)
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet"]) == 130
-    _single_error_line(capsys.readouterr().err, "interrupted; rerun the same command with --resume")
-    assert (out / "checkpoint.npz").exists() and not (out / "results.npz").exists()
+    _single_error_line(capsys.readouterr().err, f"interrupted by SIGINT; to continue: eelsim simulate {small_cfg} "
+                                                f"--out {out} --quiet --resume")
+    assert (out / "checkpoint" / "meta.json").exists() and not (out / "results.npz").exists()
     monkeypatch.setattr(checkpoints, "simulate", real)
+    assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures"]) == 2  # not silently redone
+    assert "holds another run" in capsys.readouterr().err
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures", "--resume"]) == 0
-    assert not (out / "checkpoint.npz").exists()
+    assert not (out / "checkpoint").exists()
     cfg = C.load_config(small_cfg)
     direct = eelsim.simulate(C.model_from_config(cfg), C.gait_from_config(cfg), 0.25, 0.0078125)
     np.testing.assert_array_equal(eio.load_arrays(out / "results.npz")["head_position"], direct.head_position)
@@ -121,7 +127,7 @@ def test_config_prints_preset_and_resolved(tmp_path, small_cfg, capsys):
 
 
 @pytest.mark.parametrize("argv, status, start", [
-    (["simulate", "{bad}"], 2, "fluid.C2: expected a finite number ≥ 0, got -1.0"),
+    (["simulate", "{bad}"], 2, "fluid.C2: expected a finite number ≥ 0 and ≤ 1000, got -1.0"),
     (["simulate", "{missing}"], 2, "{missing}: config file not found"),
     (["simulate", "--dt", "fast"], 2, "argument --dt: invalid float value: 'fast'"),
     (["simulate", "--bogus"], 2, "unrecognized arguments: --bogus"),

@@ -146,3 +146,21 @@ def test_energy_budget_refuses_another_models_result():
     energy_budget(a, r)
     with pytest.raises(ValueError, match=f"swum by model {a.fingerprint}, not by this model {b.fingerprint}"):
         energy_budget(b, r)
+
+
+def test_a_decimated_result_warns_with_the_size_of_its_work_residual():
+    # every step: the balance closes to round-off and nothing is said; every 10th: one EelsimWarning
+    # that gives the residual (measured ≈1e-8 relative for this 2 s kirchhoff swim)
+    model = eelsim.paper_model(fluid="kirchhoff", drag=False, leg_length=None)
+    full = eelsim.simulate(model, GAIT, 2.0, 5e-3)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        exact = energy_budget(model, full, gait=GAIT)
+    assert np.max(np.abs(exact.work_residual)) < 1e-12 * np.max(np.abs(exact.joint_work))
+    coarse = eelsim.simulate(model, GAIT, 2.0, 5e-3, record_every=10)
+    with pytest.warns(eelsim.EelsimWarning, match=r"every 10-th step \(record_every = 10\).*closes to (\S+) J") as w:
+        budget = energy_budget(model, coarse, gait=GAIT)
+    res = float(np.max(np.abs(budget.work_residual)))
+    assert f"{res:.2e} J" in str(w[0].message) and res > 1e3 * np.max(np.abs(exact.work_residual))

@@ -108,13 +108,66 @@ def test_load_results_rejects_bad_files(tmp_path, small):
     with pytest.raises(ValueError, match=r"wrenches: expected shape \(11, 3, 6\)"):
         eio.load_arrays(tmp_path / "shape.npz")
     np.savez(tmp_path / "version.npz", **{**arrays, "format_version": np.array(99)})
-    with pytest.raises(ValueError, match=r"format_version: expected 1, got 99"):
+    with pytest.raises(ValueError, match=r"format_version: expected one of \[1, 2\], got 99"):
         eio.load_arrays(tmp_path / "version.npz")
+    np.savez(tmp_path / "dtype.npz", **{**arrays, "theta": arrays["theta"].astype(np.float32)})
+    with pytest.raises(ValueError, match=r"theta: expected float64, got float32"):
+        eio.load_arrays(tmp_path / "dtype.npz")
+    empty = {k: (v[:0] if v.ndim and v.shape[0] == arrays["time"].shape[0] else v) for k, v in arrays.items()}
+    np.savez(tmp_path / "empty.npz", **empty)
+    with pytest.raises(ValueError, match=r"empty\.npz: holds 0 samples"):
+        eio.load_arrays(tmp_path / "empty.npz")
+    np.savez(tmp_path / "pickle.npz", **{**arrays, "theta": np.array([{"a": 1}], dtype=object)}, allow_pickle=True)
+    with pytest.raises(ValueError, match=r"theta: holds Python objects"):
+        eio.load_arrays(tmp_path / "pickle.npz")
     (tmp_path / "text.npz").write_text("time,x\n")
     with pytest.raises(ValueError, match=r"text\.npz: not an \.npz results file"):
         eio.load_arrays(tmp_path / "text.npz")
     with pytest.raises(FileNotFoundError, match="results file not found"):
         eio.load_arrays(tmp_path / "nothing.npz")
+
+
+def test_a_huge_unknown_or_oversized_key_is_never_decompressed(tmp_path, small):
+    # 512 MiB of zeros compress to ≈0.5 MB: an unknown key is skipped and a known key of the wrong
+    # shape refused from its header alone, so neither is ever inflated
+    model, result = small
+    arrays = eio.result_arrays(result, model)
+    huge = np.zeros((2**26,))  # calloc'd: compressing it reads the shared zero page, no resident memory
+    for name, extra in (("unknown.npz", {"junk": huge}), ("oversized.npz", {"wrenches": huge})):
+        with open(tmp_path / name, "wb") as fh:
+            np.savez_compressed(fh, **{**arrays, **extra})
+    del huge
+    assert eio.load_arrays(tmp_path / "unknown.npz").keys() == eio.load_arrays(
+        tmp_path / "unknown.npz", mmap=True).keys()
+    with pytest.raises(ValueError, match=r"oversized\.npz: wrenches: expected shape \(11, 3, 6\) "
+                                         r"\(= \('N', 'n', 6\)\), got \(67108864,\)"):
+        eio.load_arrays(tmp_path / "oversized.npz")
+    # a header that claims more samples than its member holds is refused before reading
+    import zipfile
+    with zipfile.ZipFile(tmp_path / "liar.npz", "w") as zf:
+        with zf.open("time.npy", "w") as fh:
+            np.lib.format.write_array_header_1_0(fh, {"descr": "<f8", "fortran_order": False, "shape": (10**12,)})
+    with pytest.raises(ValueError, match=r"liar\.npz: time: the member holds 128 bytes, fewer than"):
+        eio.load_arrays(tmp_path / "liar.npz")
+
+
+def test_version_1_compressed_files_still_load(tmp_path, small):
+    model, result = small
+    arrays = {**eio.result_arrays(result, model), "format_version": np.array(1)}
+    np.savez_compressed(tmp_path / "v1.npz", **arrays)
+    back = eio.load_results(tmp_path / "v1.npz", mmap=True)  # compressed members are read, not mapped
+    np.testing.assert_array_equal(back.wrenches, result.wrenches)
+
+
+def test_mmap_load_equals_read_load(tmp_path, small):
+    model, result = small
+    eio.save_results(result, model, None, tmp_path)
+    mapped = eio.load_arrays(tmp_path / "results.npz", mmap=True)
+    assert isinstance(mapped["theta"], np.memmap) and not mapped["theta"].flags.writeable
+    read = eio.load_arrays(tmp_path / "results.npz")
+    assert mapped.keys() == read.keys()
+    for k in read:
+        np.testing.assert_array_equal(mapped[k], read[k], err_msg=k)
 
 
 # --- atomic writing ----------------------------------------------------------------------------
@@ -125,11 +178,11 @@ def _half_write_then_fail(fh, *args, **kwargs):
     raise OSError(28, "No space left on device")
 
 
-@pytest.mark.parametrize("target", ["savez_compressed", "savetxt"])  # first file, then the second
+@pytest.mark.parametrize("target", ["write_npz", "savetxt"])  # first file, then the second
 def test_failed_save_leaves_no_partial_or_temp_file(tmp_path, small, monkeypatch, target):
     model, result = small
     (tmp_path / "results.npz").write_bytes(b"old results")  # a previous run's file must survive intact
-    monkeypatch.setattr(np, target, _half_write_then_fail)
+    monkeypatch.setattr(eio.results if target == "write_npz" else np, target, _half_write_then_fail)
     with pytest.raises(OSError, match="No space left"):
         eio.save_results(result, model, None, tmp_path)
     assert _files(tmp_path) == ["results.npz"]

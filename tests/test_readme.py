@@ -34,3 +34,37 @@ def test_readme_block_runs(i, tmp_path, monkeypatch):
         assert abs(namespace["swim"].head_position[-1][0] + 5.86) < 0.01
     if "FluidModel" in BLOCKS[i]:
         assert namespace["swim"].info["backend"] == "reference"
+
+
+# --- the shell commands -------------------------------------------------------------------------------
+
+SHELL = re.findall(r"```bash\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
+# installing, the whole test suite and the benchmark are exempt (CI and benchmarks/ run them)
+EXEMPT = ("python -m pip install", "python benchmarks/")
+COMMANDS = [line.strip() for block in SHELL for line in block.splitlines()
+            if line.strip() and not line.strip().startswith(EXEMPT)]
+
+
+def test_the_readme_has_its_commands():
+    assert {c.split()[1] for c in COMMANDS} == {"check-gait", "simulate", "plot", "config", "compare-fluids",
+                                                "export"}
+
+
+def test_readme_commands_run_in_order(tmp_path, monkeypatch, capsys):
+    import shlex
+
+    from eelsim.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    for line in COMMANDS:
+        words = shlex.split(line)
+        assert words[0] == "eelsim", line
+        target = None
+        if ">" in words:
+            words, target = words[:words.index(">")], words[words.index(">") + 1]
+        capsys.readouterr()
+        assert main(words[1:]) == 0, f"{line}: {capsys.readouterr().err}"
+        if target is not None:
+            Path(target).write_text(capsys.readouterr().out, encoding="utf-8")
+    assert (tmp_path / "swim" / "results.npz").is_file() and (tmp_path / "eel.xml").is_file()
+    assert len(list((tmp_path / "swim" / "figures").glob("*.png"))) == 7

@@ -19,8 +19,10 @@ from .errors import EelsimWarning
 from .sim import reference as _ref_sim
 from .sim.options import check_model
 from .sim.results import SimulationResult
+from .sim.tail import check_tail_speed
 
-__all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "simulate", "simulate_batch", "backend_for"]
+__all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "simulate", "simulate_batch", "backend_for",
+           "workspace_report"]
 
 BACKENDS = ("auto", "fast", "reference")
 _fast = None  # eelsim.fast.entry, imported on first use (importing numba costs ≈0.4 s)
@@ -175,11 +177,18 @@ def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: s
     ------
     SimulationDivergedError  when the state becomes non-finite or explodes (time and quantity named).
     WorkspaceError, SingularityError  when the gait drives a module out of its workspace.
+
+    Warns
+    -----
+    EelsimWarning  once, when the fluid has Lighthill's tail term and the tail moves tailwards
+                        (u > 0) at a recorded sample (:func:`eelsim.sim.tail.check_tail_speed`).
     """
     impl = _fast_entry() if backend_for(model, backend, method=method) == "fast" else _ref_sim
-    return impl.simulate(model, gait, duration, dt, method=method, record_every=record_every,
-                         initial_state=initial_state, t0=t0, rtol=rtol, atol=atol, progress=progress,
-                         check_workspace=check_workspace, start_step=start_step)
+    result = impl.simulate(model, gait, duration, dt, method=method, record_every=record_every,
+                           initial_state=initial_state, t0=t0, rtol=rtol, atol=atol, progress=progress,
+                           check_workspace=check_workspace, start_step=start_step)
+    check_tail_speed(model, result.time, result.body_twists[:, -1, 0])
+    return result
 
 
 def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, record_every: int = 1,
@@ -198,8 +207,37 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     errors : "raise" | "nan"   what a failing member (divergence, or a gait that leaves the workspace) does.
     threads : int, optional    numba threads (default all).
     check_workspace : bool     the workspace pre-check of :func:`simulate`, once per distinct (model, gait).
+
+    Processes and threads: numba's default threading layer on Linux without TBB is GNU OpenMP, which
+    does not survive ``fork``. So, unless you chose one (``NUMBA_THREADING_LAYER`` or
+    ``numba.config.THREADING_LAYER`` before the first parallel run), importing the fast path selects
+    numba's ``"forksafe"`` layer: TBB when installed, else ``workqueue`` (as fast here). After a batch,
+    ``os.fork`` and a ``multiprocessing`` Pool with the "fork" start method work, and give the same
+    numbers. ``workqueue`` is not thread-safe: concurrent calls from several Python threads are run
+    one at a time. With GNU OpenMP forced, a forked child raises
+    :class:`~eelsim.fast.threads.ForkedOpenMPError` instead of dying; use the "spawn" or
+    "forkserver" start method then.
     """
     from .fast import simulate_batch as batch
 
     return batch(models, gaits, duration, dt, record_every=record_every, initial_states=initial_states, t0=t0,
                  full=full, errors=errors, threads=threads, check_workspace=check_workspace)
+
+
+def workspace_report(model, gait, duration: float, *, t0: float = 0.0, full: bool = False, dt: float = 0.01,
+                     backend: str = "auto"):
+    """The gait's workspace report on [t0, t0 + duration], with the compiled margin search when the
+    fast path can run the model (the same margins as the reference's, see :mod:`eelsim.fast.workspace`).
+
+    ``full=False``: the pre-check :func:`simulate` runs (:func:`eelsim.robot.gait_check.pre_check`:
+    ``ok`` and the first exit, at the least cost); ``full=True``: :func:`eelsim.check_gait` sampled
+    every ``dt`` with the margins up to 10.
+    """
+    from .robot.gait_check import check_gait, pre_check
+
+    search = None
+    if getattr(model, "modules", ()) and backend_for(model, backend) == "fast":
+        search = _fast_entry().workspace_search(model)
+    if full:
+        return check_gait(model, gait, duration, dt=dt, t0=t0, search=search)
+    return pre_check(model, gait, duration, t0=t0, search=search)

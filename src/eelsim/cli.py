@@ -12,21 +12,20 @@ refuses such a gait before simulating or writing anything (``--no-check`` skips 
 from __future__ import annotations
 
 import argparse
-import hashlib
-import json
 import logging
+import shlex
+import signal
 import sys
-import time
 from pathlib import Path
 
-from .errors import ConfigError, EelsimError
+from .errors import ConfigError, EelsimError, Interrupted
 from .version import __version__
 
 __all__ = ["main", "build_parser"]
 
 log = logging.getLogger("eelsim")
 
-EXIT_RUNTIME, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
+EXIT_RUNTIME, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143  # 128 + SIGINT, 128 + SIGTERM
 EXIT_OUTSIDE = 1  # check-gait: the gait leaves the workspace
 CHECK_STEP = 0.01  # [s] sampling step of the workspace check (exit times lag the crossing by less)
 
@@ -56,9 +55,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", metavar="DIR", help="output directory (output.dir, default eelsim-out)")
     s.add_argument("--no-figures", action="store_true", help="do not draw figures (output.figures = false)")
     s.add_argument("--quiet", action="store_true", help="no progress bar, no summary on stdout")
-    s.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.npz of an interrupted run")
+    s.add_argument("--record-every", type=int, metavar="K", help="keep every K-th step in the results "
+                   "(simulation.record_every; default: every step for dt ≥ 5 ms, else at most 200 per second)")
+    s.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint of an interrupted run")
+    s.add_argument("--force", action="store_true",
+                   help="replace the run held in --out (deletes only the files eelsim wrote there)")
     s.add_argument("--no-check", action="store_true",
-                   help="skip the workspace check of the gait (see check-gait) before simulating")
+                   help="skip the workspace pre-check of the gait (see check-gait) before simulating")
+    s.add_argument("--workspace-report", action="store_true",
+                   help="run the full workspace check (check-gait) and store its margins with the results")
 
     w = sub.add_parser("check-gait", help="check that every module stays in its workspace along the gait",
                        description="Sample the gait of CONFIG (default: the paper preset) and report, for each "
@@ -83,6 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "per period, settled speed, lateral head amplitude, mean motor power, cost of "
                                    "transport, power bookkeeping) and write compare_fluids.{csv,json,png} "
                                    "into --out. The three 60 s swims take a few seconds.")
+    f.add_argument("config", nargs="?", metavar="CONFIG",
+                   help="TOML config whose robot and gait are swum (default: the paper preset)")
     f.add_argument("--models", nargs="+", default=["morison", "kirchhoff", "lighthill"], metavar="NAME",
                    help="fluid models to swim (default: morison kirchhoff lighthill)")
     f.add_argument("--duration", type=float, default=60.0, metavar="S", help="swim length [s] (60)")
@@ -107,25 +114,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _fingerprint(cfg: dict) -> str:
-    """Identifies what a checkpoint depends on: everything but the duration and the output."""
-    keep = {k: v for k, v in cfg.items() if k not in ("output",)}
-    keep["simulation"] = {k: v for k, v in cfg["simulation"].items() if k != "duration"}
-    return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
-
-
-def _workspace_check(model, gait, duration: float, step: float = CHECK_STEP):
-    """The gait's workspace report over [0, duration], or None when the model has no legs."""
-    if not model.modules:
-        return None
-    from .robot.gait_check import check_gait
-
-    start = time.perf_counter()
-    report = check_gait(model, gait, duration, dt=min(step, duration))
-    log.info("workspace check: %d samples in %.2f s", len(report.time), time.perf_counter() - start)
-    return report
-
-
 def _scale_advice(report, cfg) -> str:
     """The largest amplitude scale, and what it means for the config's amplitude(s)."""
     S, g = report.max_amplitude_scale, cfg["gait"]
@@ -141,7 +129,7 @@ def _refuse(report, cfg):
     e = report.first
     msg = (f"the gait leaves the workspace: module {e.module}, leg {e.leg} ({e.reason}) at t = {e.time:.4g} s; "
            f"largest amplitude scale that stays inside: {_scale_advice(report, cfg)}; "
-           "details: eelsim check-gait; to run anyway: --no-check")
+           "details: eelsim check-gait")
     return e.error_class(msg, module=e.module, leg=e.leg, pose=e.pose, time=e.time)
 
 
@@ -157,72 +145,80 @@ def _check(args) -> int:
         raise ConfigError("modules.legs: is false, so the model has no legs and no workspace to check; "
                           "set modules.legs = true", key="modules.legs", value=False)
     duration = cfg["simulation"]["duration"] if args.duration is None else args.duration
-    report = _workspace_check(model, gait, duration, args.step)
+    from .api import workspace_report
+
+    report = workspace_report(model, gait, duration, full=True, dt=min(args.step, duration))
     print(report.summary())
     print(f"largest amplitude scale that stays inside: {_scale_advice(report, cfg)}")
     return 0 if report.ok else EXIT_OUTSIDE
 
 
+class _Signals:
+    """SIGINT and SIGTERM during a run: the first one stops the run at its next checkpoint (at most one
+    chunk's work later; at once when there is no checkpoint to wait for), a second one at once."""
+
+    def __init__(self):
+        self.pending: str | None = None
+        self.defer = False
+        self._old = {}
+
+    def __enter__(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old[sig] = signal.signal(sig, self._handle)
+            except ValueError:  # not the main thread: leave the handlers alone
+                pass
+        return self
+
+    def __exit__(self, *exc):
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+    def _handle(self, signum, frame):
+        name = signal.Signals(signum).name
+        if self.pending or not self.defer:
+            raise Interrupted(name)
+        self.pending = name
+        print(f"eelsim: {name}: stopping at the next checkpoint (send it again to stop at once)", file=sys.stderr)
+
+    def poll(self) -> str | None:
+        return self.pending
+
+
 def _simulate(args) -> int:
     from .io import config as C
+    from .io.swim import run_swim
 
     overrides: dict = {"simulation": {}, "output": {}}
-    if args.duration is not None:
-        overrides["simulation"]["duration"] = args.duration
-    if args.dt is not None:
-        overrides["simulation"]["dt"] = args.dt
+    for name, key in (("duration", "duration"), ("dt", "dt"), ("record_every", "record_every")):
+        if getattr(args, name) is not None:
+            overrides["simulation"][key] = getattr(args, name)
     if args.out is not None:
         overrides["output"]["dir"] = args.out
     if args.no_figures:
         overrides["output"]["figures"] = False
+    if args.resume and args.force:
+        raise _UsageError("--resume and --force exclude each other: continue the run in --out, or replace it")
     cfg = C.load_config(args.config, overrides)
-    model, gait, opts = C.model_from_config(cfg), C.gait_from_config(cfg), C.sim_options(cfg)
-    report = None if args.no_check else _workspace_check(model, gait, opts["duration"])
-    if report is not None and not report.ok:
-        raise _refuse(report, cfg)  # before anything is simulated or written
-    out = Path(cfg["output"]["dir"])
-    from .analysis.metrics import format_summary, swim_summary
-    from .api import simulate
-    from .io import save_results, simulate_in_chunks
-    from .sim.progress import progress_bar
+    resume_cmd = shlex.join(["eelsim", *args.argv, *([] if args.resume else ["--resume"])])
 
-    start = time.perf_counter()
-    every = cfg["output"]["checkpoint_every"]
-    checkpoint = out / "checkpoint.npz"
-    progress = not args.quiet
-    if every > 0:
-        out.mkdir(parents=True, exist_ok=True)
-        args.interrupt_hint = f"rerun the same command with --resume to continue from the checkpoint in {out}"
-        result = simulate_in_chunks(model, gait, opts.pop("duration"), opts.pop("dt"), checkpoint, chunk=every,
-                                    resume=args.resume, fingerprint=_fingerprint(cfg), progress=progress,
-                                    check_workspace=False, **opts)  # checked above
-    else:
-        if args.resume:
-            raise ConfigError("--resume: needs checkpoints, but output.checkpoint_every = 0",
-                              key="output.checkpoint_every")
-        bar, tick = progress_bar(opts["duration"]) if progress else (None, False)
-        try:
-            result = simulate(model, gait, progress=tick, check_workspace=False, **opts)  # checked above
-        finally:
-            if bar is not None:
-                bar.close()
-    elapsed = time.perf_counter() - start
-    summary = swim_summary(result, C.gait_period(cfg))
-    summary["wall_time"] = elapsed
-    if report is not None:
-        summary.update(workspace_max_amplitude_scale=report.max_amplitude_scale, workspace_min_margin=report.min_margin)
-    files = save_results(result, model, cfg, out, summary=summary, workspace=report)
-    if cfg["output"]["figures"]:
-        from .io.plots import save_figures
+    def started(out):
+        args.interrupt_hint = lambda: (f"to continue: {resume_cmd}" if out.has_checkpoint() else None)
 
-        files.update({p.name: p for p in save_figures(result, out, model=model, workspace=report,
-                                                      snapshots=cfg["output"]["snapshots"], dpi=cfg["output"]["dpi"])})
-    if every > 0 and checkpoint.exists():
-        checkpoint.unlink()  # the run is complete: results.npz supersedes it
+    def compiling(path):
+        print(f"eelsim: compiling the fast path (once, ≈30 s; cached in {path})", file=sys.stderr, flush=True)
+
+    with _Signals() as signals:
+        signals.defer = cfg["output"]["checkpoint_every"] > 0
+        swim = run_swim(cfg, resume=args.resume, force=args.force, progress=not args.quiet, check=not args.no_check,
+                        full_report=args.workspace_report, refuse=lambda r: _refuse(r, cfg),
+                        on_compile=None if args.quiet else compiling, should_stop=signals.poll, on_start=started)
     if not args.quiet:
-        print("\n".join(format_summary(summary)))
-        print(f"wall time: {elapsed:.1f} s")
-        print(f"wrote {len(files)} files to {out}: {', '.join(sorted(files))}")
+        from .analysis.metrics import format_summary
+
+        print("\n".join(format_summary(swim.summary)))
+        print(f"wall time: {swim.elapsed:.1f} s")
+        print(f"wrote {len(swim.files)} files to {swim.out.path}: {', '.join(sorted(swim.files))}")
     return 0
 
 
@@ -234,7 +230,7 @@ def _plot(args) -> int:
         raise _UsageError(f"--snapshots: expected an integer ≥ 0, got {args.snapshots}")
     if not 20 <= args.dpi <= 1200:
         raise _UsageError(f"--dpi: expected an integer in [20, 1200], got {args.dpi}")
-    data = load_results(args.results)
+    data = load_results(args.results, mmap=True)  # only what the figures use is read
     out = Path(args.out) if args.out else Path(args.results).parent
     paths = save_figures(data, out, snapshots=args.snapshots, dpi=args.dpi)
     print(f"wrote {len(paths)} figures to {out}: {', '.join(p.name for p in paths)}")
@@ -263,7 +259,22 @@ def _compare_fluids(args) -> int:
         raise _UsageError(f"--models: unknown fluid model {bad[0]!r}; expected some of {sorted(FLUID_MODELS)}")
     if args.workers < 1:
         raise _UsageError(f"--workers: expected an integer ≥ 1, got {args.workers}")
-    comp = compare_fluids(args.models, duration=args.duration, dt=args.dt, drag=args.drag, workers=args.workers)
+    from .sim.options import plan_run
+
+    try:
+        plan_run(args.duration, args.dt)
+    except ValueError as exc:
+        raise _UsageError(f"--{exc}") from None
+    kw = {}
+    if args.config is not None:
+        from .io import config as C
+
+        cfg = C.load_config(args.config)
+        kw["gait"] = C.gait_from_config(cfg)
+        kw["models"] = {name: C.model_from_config({**cfg, "fluid": {**cfg["fluid"], "model": name,
+                                                                    "drag": cfg["fluid"]["drag"] and args.drag}})
+                        for name in args.models}
+    comp = compare_fluids(args.models, duration=args.duration, dt=args.dt, drag=args.drag, workers=args.workers, **kw)
     print(comp.table())
     for kind, path in write_comparison(comp, args.out).items():
         print(f"wrote {kind}: {path}")
@@ -317,6 +328,7 @@ def main(argv: list[str] | None = None) -> int:
     args = None
     try:
         args = build_parser().parse_args(argv)
+        args.argv = [a for a in argv if a != "--debug"]
         if args.command is None:
             raise _UsageError("no command given: expected one of simulate, check-gait, plot, config, compare-fluids, "
                               "export (see 'eelsim --help')")
@@ -325,7 +337,7 @@ def main(argv: list[str] | None = None) -> int:
         status = EXIT_USAGE
         err = exc
     except KeyboardInterrupt as exc:
-        status = EXIT_INTERRUPTED
+        status = EXIT_TERMINATED if getattr(exc, "signal", None) == "SIGTERM" else EXIT_INTERRUPTED
         err = exc
     except (EelsimError, ValueError, TypeError, OSError) as exc:
         status = EXIT_RUNTIME
@@ -336,7 +348,9 @@ def main(argv: list[str] | None = None) -> int:
     if debug and not isinstance(err, _UsageError):
         raise err
     if isinstance(err, KeyboardInterrupt):
-        msg = "interrupted" + (f"; {args.interrupt_hint}" if getattr(args, "interrupt_hint", None) else "")
+        hint = getattr(args, "interrupt_hint", None)
+        hint = hint() if callable(hint) else None
+        msg = f"interrupted by {getattr(err, 'signal', None) or 'SIGINT'}" + (f"; {hint}" if hint else "")
     elif isinstance(err, (_UsageError, ConfigError, EelsimError, ValueError, TypeError, OSError)):
         msg = _one_line(err)
     else:

@@ -12,6 +12,8 @@ __all__ = [
     "WorkspaceError",
     "SingularityError",
     "SimulationDivergedError",
+    "ResourceError",
+    "Interrupted",
     "EelsimWarning",
 ]
 
@@ -60,6 +62,31 @@ class SimulationDivergedError(EelsimError, RuntimeError):
         self.time = time
         self.quantity = quantity
         self.value = value
+
+
+class ResourceError(EelsimError, ValueError):
+    """A run would need more steps, memory or disk than allowed or available; refused before it starts.
+
+    ``key`` names the option (or config key) to change, ``needed`` and ``available`` the amounts.
+    """
+
+    def __init__(self, message: str, *, key: str | None = None, needed=None, available=None):
+        super().__init__(message)
+        self.key = key
+        self.needed = needed
+        self.available = available
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by a signal (SIGINT or SIGTERM) after its last checkpoint was written.
+
+    ``signal`` is the signal's name; ``steps`` the steps done (in the checkpoint).
+    """
+
+    def __init__(self, signal: str, steps: int = 0):
+        super().__init__(signal)
+        self.signal = signal
+        self.steps = steps
 
 
 class EelsimWarning(UserWarning):

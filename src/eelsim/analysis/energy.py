@@ -20,6 +20,7 @@ a kink); see :func:`cumulative_integral`.
 from __future__ import annotations
 
 import logging
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,7 @@ import numpy as np
 from ..core.rotations import omega_rpy_child
 from ..core.spatial import cross
 from ..dynamics.kinematics import accelerations, bias_accelerations, joint_terms
+from ..errors import EelsimWarning
 
 __all__ = ["EnergyBudget", "energy_budget", "cumulative_integral", "gait_breakpoints", "body_accelerations",
            "total_impulse"]
@@ -255,7 +257,7 @@ def energy_budget(model, result, *, breakpoints=None, gait=None) -> EnergyBudget
         motor_work = cumulative_integral(t, motor_total, breakpoints)
     imbalance = reactive - rate_f - wake
     bp = tuple(breakpoints)
-    return EnergyBudget(
+    budget = EnergyBudget(
         time=t, body_kinetic=ke_b, fluid_kinetic=ke_f, body_kinetic_rate=rate_b, fluid_kinetic_rate=rate_f,
         module_power=module, joint_power=joint, motor_power=motor, motor_power_total=motor_total, drag_power=drag,
         reactive_power=reactive, wake_power=wake, imbalance_power=imbalance,
@@ -263,6 +265,22 @@ def energy_budget(model, result, *, breakpoints=None, gait=None) -> EnergyBudget
         drag_work=cumulative_integral(t, drag, bp), reactive_work=cumulative_integral(t, reactive, bp),
         wake_work=cumulative_integral(t, wake, bp), imbalance_work=cumulative_integral(t, imbalance, bp),
         breakpoints=bp)
+    _warn_decimated(budget, getattr(result, "info", {}).get("record_every"))
+    return budget
+
+
+def _warn_decimated(budget: EnergyBudget, record_every) -> None:
+    """One EelsimWarning when the works are integrated from every k-th step only (record_every > 1),
+    with the size of the work balance's residual that this leaves."""
+    k = int(record_every or 1)
+    if k <= 1:
+        return
+    res = float(np.max(np.abs(budget.work_residual)))
+    scale = float(np.max(np.abs(budget.joint_work))) or 1.0
+    warnings.warn(f"energy_budget: the result keeps every {k}-th step (record_every = {k}), so the works are "
+                  f"integrated from those samples only: the work balance closes to {res:.2e} J ({res / scale:.1e} "
+                  "of the joint work) instead of round-off; swim with record_every=1 for exact works",
+                  EelsimWarning, stacklevel=3)
 
 
 def total_impulse(model, result, *, fluid: bool = True) -> np.ndarray:

@@ -117,15 +117,16 @@ def _fmt(v):
     return f"{v:.4g}"
 
 
-def _swim_one(name, drag, duration, dt, gait, model_options):
-    model = paper_model(fluid=name, drag=drag, **model_options)
+def _swim_one(name, drag, duration, dt, gait, model_options, model=None):
+    model = paper_model(fluid=name, drag=drag, **model_options) if model is None else model
     log.info("swimming %.3g s with the %s fluid (drag %s)", duration, name, "on" if drag else "off")
     result = simulate(model, gait, duration, dt)
     return model, result
 
 
 def compare_fluids(names=("morison", "kirchhoff", "lighthill"), *, duration: float = 60.0, dt: float = 5e-3,
-                   gait=None, drag: bool = True, workers: int = 1, path_samples: int = 400, **model_options):
+                   gait=None, drag: bool = True, workers: int = 1, path_samples: int = 400, models=None,
+                   **model_options):
     """Swim ``gait`` (default: the paper's :class:`TravellingWave`) with each fluid model.
 
     Parameters
@@ -135,6 +136,8 @@ def compare_fluids(names=("morison", "kirchhoff", "lighthill"), *, duration: flo
     drag : bool               keep the resistive drag (all models).
     workers : int             processes to swim the models in parallel.
     path_samples : int        samples of the nose path kept per model for the figure.
+    models : dict, optional   name → EelModel to swim instead of ``paper_model(fluid=name, drag=drag,
+                              **model_options)`` (e.g. one robot of a config with each fluid model).
     **model_options           passed to :func:`eelsim.paper_model` (e.g. ``leg_length=None``, ``points=20``).
 
     Returns
@@ -144,7 +147,7 @@ def compare_fluids(names=("morison", "kirchhoff", "lighthill"), *, duration: flo
     gait = TravellingWave() if gait is None else gait
     if not hasattr(gait, "period"):
         raise ValueError(f"gait: expected a periodic motion law with a 'period', got {type(gait).__name__}")
-    args = [(n, drag, duration, dt, gait, model_options) for n in names]
+    args = [(n, drag, duration, dt, gait, model_options, (models or {}).get(n)) for n in names]
     if workers > 1:
         from concurrent.futures import ProcessPoolExecutor
 

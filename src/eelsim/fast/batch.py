@@ -12,15 +12,16 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import get_num_threads, set_num_threads
 
 from ..core.rotations import quat_to_matrix
 from ..core.validation import real_array
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
-from ..sim.options import initial_state, plan_run
+from ..sim.options import check_memory, initial_state, plan_run
 from ..sim.reference import workspace_pre_check
+from ..sim.resources import sample_bytes
 from ..sim.state import check_state
 from . import loop as _loop
+from . import threads as _threads
 from .entry import explain_motor_failures, to_result
 from .layout import gait_supported, pack_gait, packed, unsupported_reason
 from .workspace import search
@@ -147,16 +148,13 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         waves[b, :len(w)], amps[b, :len(w)] = w, a
     rec = plan.records
     legs = any(p.has_legs for p in pks)
+    per = sample_bytes(n, legs and bool(full)) if full else 8 * 20  # compact: the head's 20 values
+    check_memory(len(rec), per, copies=B, hint="record fewer samples (record_every) or swim fewer members per call")
     out = _loop.allocate(n, len(rec), bool(full), legs and bool(full), batch=(B,))
     status, fail = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
-    old = get_num_threads()
-    if threads is not None:
-        set_num_threads(int(threads))
-    try:
+    with _threads.parallel_region(threads) as old:  # a fork-safe layer, one thread at a time on workqueue
         _loop.run_batch(bufs, hdrs, waves, nwaves, amps, Y, float(t0), float(dt), nsteps, rec, 2 if full else 0,
                         out, status, fail)
-    finally:
-        set_num_threads(old)
     failed = (status != 0) | np.array([r is not None for r in refused])
     if failed.any() and errors == "raise":
         b = int(np.flatnonzero(failed)[0])
@@ -167,6 +165,9 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
             raise SimulationDivergedError(f"member {b}: {exc}", time=exc.time, quantity=exc.quantity,
                                           value=exc.value) from None
         raise SimulationDivergedError(f"member {b}: simulation diverged at t = {t:.6g} s", time=t, quantity="state")
+    from .tail import check_batch_tails  # Lighthill's tail term: one warning if a tail moves tailwards
+
+    check_batch_tails(mlist, glist, t0 + rec * dt, out, failed)
     info = {"method": "rk4", "dt": dt, "backend": "fast", "threads": int(threads or old)}
     if full:
         results = []

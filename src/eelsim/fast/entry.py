@@ -12,10 +12,11 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ..core.validation import check_joint_arrays, check_out, check_shapes, real_array
+from ..core.validation import check_joint_arrays, check_out, joint_arrays
 from ..dynamics.passes import motor_terms as reference_motor_terms
 from ..dynamics.results import InverseDynamicsResult
 from ..errors import SimulationDivergedError
+from ..sim.options import check_model
 from ..sim.progress import progress_callback
 from ..sim.reference import prepare
 from ..sim.results import SimulationResult
@@ -55,13 +56,17 @@ def _kernel(name):
 def _inputs(n, args, check):
     """The four dynamics arguments as float64 C arrays, or the reference's error for bad ones (shapes
     are always checked, since the kernels index by them; finiteness only with ``check``)."""
-    if check:
-        arrs = check_joint_arrays(n, *args)
-    else:
-        arrs = [real_array(name, a, f"an array of real numbers of shape {shape}") for name, a, shape in
-                zip(("head_twist", "theta", "theta_dot", "theta_ddot"), args, ((6,),) + ((n, 3),) * 3, strict=True)]
-        check_shapes(n, *arrs)
+    arrs = check_joint_arrays(n, *args) if check else joint_arrays(n, *args)
     return tuple(_c(a) for a in arrs)
+
+
+def _packed_model(model):
+    """The PackedModel of ``model``; for anything but an EelModel, the TypeError of the reference API."""
+    try:
+        return model.cache.get("fast") or packed(model)
+    except AttributeError:
+        check_model(model)
+        raise
 
 
 def _call(name, pk, args, extra, check):
@@ -78,8 +83,7 @@ def _call(name, pk, args, extra, check):
 
 def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=True, out=None) -> np.ndarray:
     """:func:`eelsim.dynamics.passes.head_acceleration` by the compiled passes (same arguments, same result)."""
-    return head_acceleration_packed(model.cache.get("fast") or packed(model), head_twist, theta, theta_dot, theta_ddot,
-                                    bool(check), out)
+    return head_acceleration_packed(_packed_model(model), head_twist, theta, theta_dot, theta_ddot, bool(check), out)
 
 
 _HA = None  # the compiled head-acceleration entry, once compiled for float64 C arrays
@@ -120,7 +124,7 @@ def compiled_head_acceleration():
 def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=None, check=True,
                      motors=True) -> InverseDynamicsResult:
     """:func:`eelsim.dynamics.passes.inverse_dynamics` by the compiled passes (same arguments, same result)."""
-    pk = model.cache.get("fast") or packed(model)
+    pk = _packed_model(model)
     w = np.empty(pk.work_size)
     args = (head_twist, theta, theta_dot, theta_ddot)
     check, motors = bool(check), bool(motors)
@@ -137,6 +141,11 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     return res
 
 
+def workspace_search(model):
+    """The compiled margin search of ``model``'s legs (see :func:`eelsim.robot.gait_check.check_gait`)."""
+    return _workspace.search(packed(model))
+
+
 def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: str = "rk4",
              record_every: int = 1, initial_state=None, t0: float = 0.0, rtol: float = 1e-9,
              atol: float = 1e-12, progress=False, check_workspace: bool = True,
@@ -146,7 +155,7 @@ def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: s
     if method != "rk4":
         raise ValueError(f"method: the fast path integrates with 'rk4' only, got {method!r}; use "
                          "backend='reference' (or 'auto') for the adaptive methods")
-    pk = packed(model)  # refuses a model it cannot run, before any work
+    pk = _packed_model(model)  # refuses a model it cannot run, before any work
     plan = prepare(model, gait, duration, dt, method, record_every, initial_state, t0, rtol, atol, start_step,
                    check_workspace, search=_workspace.search(pk) if pk.has_legs else None)
     bar, tick = progress_callback(progress, plan.nsteps * plan.dt)
@@ -198,6 +207,9 @@ def _run_compiled(pk, waves, amps, y, t0, dt, s0, nsteps, rec, ptr, out, fail, t
     motor terms to the samples one chunk behind the integration (``complete_records``)."""
     from numba import get_num_threads
 
+    from .threads import select_layer
+
+    select_layer()  # get_num_threads launches numba's threads: a fork-safe layer first (eelsim.fast.threads)
     pipeline = len(rec) >= PIPELINE_MIN_RECORDS and get_num_threads() > 1
     chunk = _CHUNK_STEPS if (pipeline or tick is not None) else nsteps - s0 + 1
     if tick is not None:

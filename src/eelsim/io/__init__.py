@@ -7,7 +7,7 @@ this package.
 """
 
 from .atomic import write_atomic
-from .checkpoints import load_checkpoint, simulate_in_chunks
+from .checkpoints import Checkpoint, load_checkpoint, run_in_chunks, simulate_in_chunks
 from .results import (
     FORMAT_VERSION,
     RESULT_KEYS,
@@ -19,5 +19,5 @@ from .results import (
     save_results,
 )
 
-__all__ = ["write_atomic", "load_checkpoint", "simulate_in_chunks", "FORMAT_VERSION", "RESULT_KEYS", "ResultKey",
-           "load_arrays", "load_results", "result_arrays", "results_table", "save_results"]
+__all__ = ["write_atomic", "Checkpoint", "load_checkpoint", "run_in_chunks", "simulate_in_chunks", "FORMAT_VERSION",
+           "RESULT_KEYS", "ResultKey", "load_arrays", "load_results", "result_arrays", "results_table", "save_results"]

@@ -8,15 +8,57 @@ half-written file; if anything fails the temporaries are removed and no new file
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
+import re
 import uuid
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_atomic", "write_text", "write_bytes", "jsonable", "json_text"]
+__all__ = ["write_atomic", "write_text", "write_bytes", "jsonable", "json_text", "remove_orphans", "temp_name"]
+
+log = logging.getLogger(__name__)
+
+_TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[0-9a-f]{8}\.tmp$")
+
+
+def temp_name(name: str) -> str:
+    """The temporary name under which ``name`` is written: ``.NAME.PID.RANDOM.tmp``."""
+    return f".{name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+def remove_orphans(directory) -> list[Path]:
+    """Delete the temporaries of :func:`write_atomic` left in ``directory`` by a process that no longer
+    runs (a killed run: SIGKILL leaves no chance to clean up); returns the paths removed."""
+    removed = []
+    try:
+        entries = list(Path(directory).iterdir())
+    except FileNotFoundError:
+        return removed
+    for path in entries:
+        m = _TEMP.match(path.name)
+        if m and int(m["pid"]) != os.getpid() and not _alive(int(m["pid"])) and path.is_file():
+            try:
+                path.unlink()
+                removed.append(path)
+            except FileNotFoundError:
+                pass
+    if removed:
+        log.info("removed %d temporary file(s) of a killed run in %s", len(removed), directory)
+    return removed
 
 
 def write_atomic(directory, writers: dict[str, Callable]) -> dict[str, Path]:
@@ -33,7 +75,7 @@ def write_atomic(directory, writers: dict[str, Callable]) -> dict[str, Path]:
     temps: dict[str, Path] = {}
     try:
         for name, write in writers.items():
-            tmp = directory / f".{name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
+            tmp = directory / temp_name(name)
             temps[name] = tmp
             with open(tmp, "xb") as fh:  # plain open honours the umask, unlike mkstemp's 0600
                 write(fh)

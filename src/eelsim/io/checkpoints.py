@@ -1,66 +1,301 @@
-"""Long runs in chunks with an atomic checkpoint after each chunk, and resuming from one.
+"""Long runs in chunks, checkpointed incrementally, and resuming from a checkpoint.
 
-:func:`simulate_in_chunks` runs :func:`eelsim.simulate` chunk by chunk; each chunk continues from the
-previous one, so the joined result equals one uninterrupted run bit for bit (RK4, any dt).
+A checkpoint is a directory: ``meta.json`` (the run's identity and the parts done) and one
+uncompressed ``part-NNNNNN.npz`` per chunk holding only that chunk's new samples. A checkpoint
+therefore costs its new samples, not the whole history, and the bytes written over a run are
+about the size of its results. Each part is written atomically before ``meta.json`` lists it, so a
+crash at any instant leaves the last listed state readable; unlisted parts and temporaries left
+by a killed run are removed when the checkpoint is next opened.
+
+:func:`run_in_chunks` runs :func:`eelsim.simulate` chunk by chunk into such a directory and returns
+the :class:`Checkpoint`; each chunk continues from the previous one, so the joined result equals
+one uninterrupted run bit for bit (RK4, any dt, any record rate). :func:`simulate_in_chunks`
+returns the joined :class:`~eelsim.SimulationResult`.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import re
+import shutil
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..api import simulate
 from ..core.validation import real_number
+from ..errors import Interrupted
 from ..sim.options import plan_run
 from ..sim.progress import progress_bar
 from ..sim.results import SERIES, SimulationResult
-from .atomic import write_atomic
+from .atomic import remove_orphans, write_atomic, write_text
+from .npz import Pieces, read_headers, read_member, write_npz
 
-__all__ = ["simulate_in_chunks", "load_checkpoint"]
+__all__ = ["Checkpoint", "run_in_chunks", "simulate_in_chunks", "load_checkpoint", "CHECKPOINT_VERSION"]
 
 log = logging.getLogger(__name__)
 
-
-def _concat(parts: list[SimulationResult]) -> SimulationResult:
-    """Join chunk results; each chunk after the first repeats its predecessor's last sample."""
-    if len(parts) == 1:
-        return parts[0]
-    kw = {}
-    for name in SERIES:
-        vals = [getattr(p, name) for p in parts]
-        kw[name] = None if vals[0] is None else np.concatenate([vals[0]] + [v[1:] for v in vals[1:]])
-    return SimulationResult(**kw, info=dict(parts[0].info))
+CHECKPOINT_VERSION = 2  # 1: one checkpoint.npz holding the whole history (read, and converted on resume)
+META = "meta.json"
+_PART = re.compile(r"^part-(\d{6})\.npz$")
+_IDENTITY = ("dt", "method", "record_every", "fingerprint", "n_modules")
 
 
-def _save_checkpoint(path: Path, result: SimulationResult, meta: dict):
-    arrays = result.series()
-    arrays["_meta"] = np.array(json.dumps(meta))
-    write_atomic(path.parent, {path.name: lambda fh: np.savez(fh, **arrays)})
+def _part_name(i: int) -> str:
+    return f"part-{i:06d}.npz"
+
+
+class Checkpoint:
+    """The parts of a chunked run in ``directory``: ``meta`` (dt, method, record_every, fingerprint,
+    n_modules, steps done, parts) and the samples of every part, read one part at a time."""
+
+    def __init__(self, directory, meta: dict):
+        self.directory = Path(directory)
+        self.meta = meta
+        self._headers: dict[int, dict] = {}
+
+    # -- reading -----------------------------------------------------------------------------
+    @classmethod
+    def open(cls, directory) -> Checkpoint:
+        """The checkpoint in ``directory``; orphans of a killed run (temporaries, unlisted parts) removed."""
+        directory = Path(directory)
+        try:
+            meta = json.loads((directory / META).read_text(encoding="utf-8"))
+            if meta.get("version") != CHECKPOINT_VERSION:
+                raise ValueError(f"version {meta.get('version')!r}, expected {CHECKPOINT_VERSION}")
+            count = int(meta["parts"])
+            for i in range(1, count + 1):
+                if not (directory / _part_name(i)).is_file():
+                    raise ValueError(f"part {_part_name(i)} is missing")
+        except FileNotFoundError:
+            raise FileNotFoundError(f"{directory}: no checkpoint ({META} missing)") from None
+        except Exception as exc:  # noqa: BLE001 - any malformed checkpoint is refused in one line
+            raise ValueError(f"{directory}: not a readable eelsim checkpoint ({exc})") from None
+        remove_orphans(directory)
+        for path in directory.iterdir():
+            m = _PART.match(path.name)
+            if m and int(m[1]) > count:  # written, then killed before meta.json listed it
+                path.unlink()
+        return cls(directory, meta)
+
+    @property
+    def steps(self) -> int:
+        return int(self.meta["steps"])
+
+    @property
+    def samples(self) -> int:
+        return int(self.meta["samples"])
+
+    @property
+    def parts(self) -> int:
+        return int(self.meta["parts"])
+
+    def _part(self, i: int, names) -> dict[str, np.ndarray]:
+        """Arrays of part i (0-based), memory-mapped: the parts are uncompressed, and their headers
+        are read once."""
+        path = self.directory / _part_name(i + 1)
+        headers = self._headers.get(i)
+        if headers is None:
+            headers = self._headers[i] = read_headers(path)
+        return {k: read_member(path, k, headers[k], mmap=True) for k in names if k in headers}
+
+    def names(self) -> tuple[str, ...]:
+        """The series the parts hold (those of :data:`SERIES` that the run records)."""
+        if not self.parts:
+            return ()
+        have = read_headers(self.directory / _part_name(1))
+        return tuple(k for k in SERIES if k in have)
+
+    def final_state(self) -> np.ndarray:
+        """(13,) the state at the last sample, to continue the run bit for bit."""
+        last = self._part(self.parts - 1, ("head_position", "head_orientation", "head_twist"))
+        return np.concatenate([last["head_position"][-1], last["head_orientation"][-1], last["head_twist"][-1]])
+
+    def last_time(self) -> float:
+        return float(self._part(self.parts - 1, ("time",))["time"][-1])
+
+    def info(self) -> dict:
+        return {"method": self.meta["method"], "dt": self.meta["dt"], "record_every": self.meta["record_every"],
+                **({"model_fingerprint": self.meta["model_fingerprint"]} if self.meta.get("model_fingerprint")
+                   else {})}
+
+    def pieces(self) -> dict[str, Pieces]:
+        """Every series as :class:`~eelsim.io.npz.Pieces` read part by part (for a streamed results file),
+        with ``motor_power`` = Γ·q̇ when the motors are recorded."""
+        N = self.samples
+        first = read_headers(self.directory / _part_name(1))
+        out = {}
+        for name in self.names():
+            h = first[name]
+            out[name] = Pieces((N,) + h.shape[1:], h.dtype,
+                               lambda name=name: (self._part(i, (name,))[name] for i in range(self.parts)))
+        if "motor_torques" in out:
+            def power():
+                for i in range(self.parts):
+                    p = self._part(i, ("motor_torques", "motor_rates"))
+                    yield p["motor_torques"] * p["motor_rates"]
+            out["motor_power"] = Pieces(out["motor_torques"].shape, np.dtype(float), power)
+        return out
+
+    def result(self) -> SimulationResult:
+        """The whole run in memory (each series allocated once and filled part by part)."""
+        names = self.names()
+        if not names:
+            raise ValueError(f"{self.directory}: the checkpoint holds no samples yet")
+        pieces = self.pieces()
+        kw = {}
+        for name in names:
+            p = pieces[name]
+            kw[name] = arr = np.empty(p.shape, p.dtype)
+            row = 0
+            for block in p.blocks():
+                arr[row:row + len(block)] = block
+                row += len(block)
+        return SimulationResult(**kw, info=self.info())
+
+    # -- writing -----------------------------------------------------------------------------
+    @classmethod
+    def create(cls, directory, identity: dict) -> Checkpoint:
+        """An empty checkpoint in ``directory`` (an earlier one there is removed first)."""
+        directory = Path(directory)
+        if directory.is_dir():
+            shutil.rmtree(directory)
+        elif directory.exists():
+            directory.unlink()  # a version-1 checkpoint file at this path
+        ck = cls(directory, {"version": CHECKPOINT_VERSION, **identity, "steps": 0, "parts": 0, "samples": 0})
+        ck._write_meta()
+        return ck
+
+    def _write_meta(self):
+        write_text(self.directory / META, json.dumps(self.meta, indent=1) + "\n")
+
+    def append(self, part: SimulationResult, steps: int):
+        """Add a chunk's result (its first sample repeats the previous chunk's last, unless it is the
+        first part) and the steps done after it: the part file first, then ``meta.json``."""
+        drop = 1 if self.parts else 0
+        arrays = {name: value[drop:] for name, value in part.series().items()}
+        name = _part_name(self.parts + 1)
+        write_atomic(self.directory, {name: lambda fh: write_npz(fh, arrays)})
+        self.meta.update(parts=self.parts + 1, samples=self.samples + int(arrays["time"].shape[0]), steps=int(steps))
+        self._write_meta()
+
+    def remove(self):
+        """Delete the checkpoint (the run is complete: its results file supersedes it)."""
+        shutil.rmtree(self.directory, ignore_errors=True)
+
+
+def _convert_v1(path: Path, directory: Path) -> Checkpoint:
+    """A version-1 checkpoint file (the whole history in one .npz) as a one-part checkpoint directory."""
+    result, meta = _load_v1(path)
+    ck = Checkpoint.create(directory, {k: meta.get(k) for k in _IDENTITY})
+    ck.append(result, int(meta["steps"]))
+    if path != directory and path.exists():
+        path.unlink()
+    return ck
+
+
+def _load_v1(path: Path) -> tuple[SimulationResult, dict]:
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files if k in SERIES or k == "_meta"}
+        meta = json.loads(str(arrays.pop("_meta")))
+        result = SimulationResult(**{name: arrays.get(name) for name in SERIES},
+                                  info={"method": meta["method"], "dt": meta["dt"]})
+    except Exception as exc:  # noqa: BLE001
+        raise ValueError(f"{path}: not a readable eelsim checkpoint ({exc})") from None
+    return result, meta
 
 
 def load_checkpoint(path) -> tuple[SimulationResult, dict]:
-    """The partial result and the metadata (steps done, dt, method, fingerprint) of a checkpoint."""
+    """The partial result and the metadata (steps done, dt, method, fingerprint) of a checkpoint
+    (a checkpoint directory, or a version-1 ``checkpoint.npz``)."""
     path = Path(path)
+    if path.is_file():
+        return _load_v1(path)
+    ck = Checkpoint.open(path)
+    return ck.result(), dict(ck.meta)
+
+
+def _resume(path: Path, identity: dict, total: int, duration: float) -> Checkpoint | None:
+    legacy = path.with_suffix(".npz") if path.suffix != ".npz" else path
+    if path.is_dir():
+        ck = Checkpoint.open(path)
+    elif legacy.is_file():
+        ck = _convert_v1(legacy, path)
+        log.info("converted the version-1 checkpoint %s to %s", legacy, path)
+    else:
+        return None
+    for key in _IDENTITY:
+        if ck.meta.get(key) != identity[key]:
+            raise ValueError(f"{path}: the checkpoint was written by another run ({key} = {ck.meta.get(key)!r}, "
+                             f"this run has {identity[key]!r}); delete it or run without --resume")
+    if ck.steps > total:
+        raise ValueError(f"{path}: the checkpoint is at t = {ck.last_time():g} s, beyond the duration {duration:g} s")
+    return ck
+
+
+def run_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, chunk: float = 5.0,
+                  resume: bool = False, method: str = "rk4", record_every: int = 1, fingerprint: str = "",
+                  progress=False, should_stop=None, **simulate_kwargs) -> Checkpoint:
+    """:func:`eelsim.simulate` run chunk by chunk, each chunk appended to the checkpoint directory
+    ``checkpoint_path``; returns the complete :class:`Checkpoint`. Only one chunk is in memory at a
+    time. Arguments as :func:`simulate_in_chunks`, and
+
+    should_stop : callable, optional  called after each checkpoint; when it returns a signal name
+        (e.g. ``"SIGTERM"``) the run stops there with :class:`eelsim.errors.Interrupted` (a
+        KeyboardInterrupt), the checkpoint complete, so a signal costs at most one chunk's work.
+    """
+    path = Path(checkpoint_path)
+    chunk = real_number("chunk", chunk, low=0.0, strict=True, unit="s")
+    plan = plan_run(duration, dt, method=method, record_every=record_every)  # the rules of simulate
+    total, dt, record_every = plan.nsteps, plan.dt, plan.record_every
+    per = max(record_every, int(round(chunk / dt)) // record_every * record_every)
+    identity = {"dt": float(dt), "method": method, "record_every": int(record_every), "fingerprint": fingerprint,
+                "n_modules": model.n_modules}
+    ck = _resume(path, identity, total, duration) if resume else None
+    if resume and ck is None:
+        log.warning("no checkpoint at %s: starting at t = 0", path)
+    t0, state = (0.0, None) if ck is None or not ck.parts else (ck.last_time(), ck.final_state())
+    if ck is None:
+        ck = Checkpoint.create(path, identity)
+    elif t0 > 0:
+        log.info("resuming from %s at t = %g s", path, t0)
+    done = ck.steps
+    bar, tick = progress_bar(duration, t0) if progress is True else (None, progress or None)
+    warned: set = set()
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files}
-        meta = json.loads(str(arrays.pop("_meta")))
-        kw = {name: arrays.get(name) for name in SERIES}
-        result = SimulationResult(**kw, info={"method": meta["method"], "dt": meta["dt"]})
-    except FileNotFoundError:
-        raise
-    except Exception as exc:
-        raise ValueError(f"{path}: not a readable eelsim checkpoint ({exc})") from None
-    return result, meta
+        while done < total:
+            m = min(per, total - done)
+            with warnings.catch_warnings(record=True) as caught:  # a chunk's warnings once per run, not per chunk
+                warnings.simplefilter("always")
+                part = simulate(model, gait, m * dt, dt, method=method, record_every=record_every,
+                                initial_state=state, start_step=done, progress=tick, **simulate_kwargs)
+            for w in caught:
+                key = (w.category, str(w.message).split("(")[0])
+                if key not in warned:
+                    warned.add(key)
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+            done += m
+            state = part.final_state
+            fp = part.info.get("model_fingerprint")
+            if fp and ck.meta.get("model_fingerprint") != fp:
+                ck.meta["model_fingerprint"] = fp
+            ck.append(part, done)
+            sig = should_stop() if should_stop is not None and done < total else None
+            if sig:
+                raise Interrupted(sig, done)
+    finally:
+        if bar is not None:
+            bar.close()
+    return ck
 
 
 def simulate_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, chunk: float = 5.0,
                        resume: bool = False, method: str = "rk4", record_every: int = 1, fingerprint: str = "",
                        progress=False, **simulate_kwargs) -> SimulationResult:
-    """:func:`eelsim.simulate` run chunk by chunk with an atomic checkpoint after each chunk.
+    """:func:`eelsim.simulate` run chunk by chunk with a checkpoint after each chunk.
 
     Each chunk continues from the previous one (``initial_state=final_state``, ``start_step`` = the
     steps done, so its times are ``i dt`` of the single run); the first sample of a chunk repeats
@@ -70,52 +305,20 @@ def simulate_in_chunks(model, gait, duration: float, dt: float, checkpoint_path,
 
     Parameters
     ----------
-    checkpoint_path : path   where the checkpoint (.npz) is written after every chunk.
+    checkpoint_path : path   the checkpoint directory (``meta.json`` and one part per chunk). Without
+        ``resume`` an earlier checkpoint there is discarded.
     chunk : float  simulated seconds per chunk (rounded to whole multiples of ``record_every`` steps).
-    resume : bool  continue from ``checkpoint_path`` if it exists (else start at t = 0).
+    resume : bool  continue from the checkpoint at ``checkpoint_path`` if there is one (a version-1
+        ``checkpoint.npz`` beside it is converted), else start at t = 0.
     fingerprint : str  identifies the run (model, gait, options); a checkpoint written with another
-        fingerprint, dt, method or record_every is refused.
+        fingerprint, dt, method, record_every or number of modules is refused.
     progress : bool or callable  as for :func:`eelsim.simulate`, but one bar for the whole run.
-    **simulate_kwargs : rtol, atol of the adaptive methods.
+    **simulate_kwargs : rtol, atol of the adaptive methods, backend.
 
     Raises
     ------
     ValueError  bad arguments, or a checkpoint that does not belong to this run.
     """
-    path = Path(checkpoint_path)
-    chunk = real_number("chunk", chunk, low=0.0, strict=True, unit="s")
-    plan = plan_run(duration, dt, method=method, record_every=record_every)  # the rules of simulate
-    total, dt, record_every = plan.nsteps, plan.dt, plan.record_every
-    per = max(record_every, int(round(chunk / dt)) // record_every * record_every)
-    meta = {"dt": float(dt), "method": method, "record_every": int(record_every), "fingerprint": fingerprint,
-            "n_modules": model.n_modules, "steps": 0}
-    parts: list[SimulationResult] = []
-    done, t0, state = 0, 0.0, None
-    if resume and path.exists():
-        previous, old = load_checkpoint(path)
-        for key in ("dt", "method", "record_every", "fingerprint", "n_modules"):
-            if old.get(key) != meta[key]:
-                raise ValueError(f"{path}: the checkpoint was written by another run ({key} = {old.get(key)!r}, "
-                                 f"this run has {meta[key]!r}); delete it or run without --resume")
-        done = int(old["steps"])
-        if done > total:
-            raise ValueError(f"{path}: the checkpoint is at t = {previous.time[-1]:g} s, beyond the duration "
-                             f"{duration:g} s")
-        parts, t0, state = [previous], float(previous.time[-1]), previous.final_state
-        log.info("resuming from %s at t = %g s", path, t0)
-    elif resume:
-        log.warning("no checkpoint at %s: starting at t = 0", path)
-    bar, tick = progress_bar(duration, t0) if progress is True else (None, progress or None)
-    try:
-        while done < total:
-            m = min(per, total - done)
-            part = simulate(model, gait, m * dt, dt, method=method, record_every=record_every, initial_state=state,
-                            start_step=done, progress=tick, **simulate_kwargs)
-            parts = [_concat(parts + [part])]
-            done += m
-            t0, state = float(part.time[-1]), part.final_state
-            _save_checkpoint(path, parts[0], {**meta, "steps": done})
-    finally:
-        if bar is not None:
-            bar.close()
-    return parts[0]
+    return run_in_chunks(model, gait, duration, dt, checkpoint_path, chunk=chunk, resume=resume, method=method,
+                         record_every=record_every, fingerprint=fingerprint, progress=progress,
+                         **simulate_kwargs).result()

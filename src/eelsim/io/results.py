@@ -27,11 +27,13 @@ import numpy as np
 from ..core.rotations import quat_to_matrix
 from ..sim.results import SERIES, SimulationResult
 from .atomic import json_text, write_atomic
+from .npz import Pieces, read_headers, read_member, write_npz
 
 __all__ = ["ResultKey", "RESULT_KEYS", "FORMAT_VERSION", "result_arrays", "save_results", "load_results",
            "load_arrays", "results_table"]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: uncompressed (1: compressed); the keys are the same
+READABLE_VERSIONS = (1, 2)
 
 
 @dataclass(frozen=True)
@@ -110,8 +112,11 @@ def result_arrays(result, model=None, *, workspace=None) -> dict[str, np.ndarray
     (M,) and ``margin`` (M, n)) adds ``workspace_time`` and ``workspace_margin``. A dict of such
     arrays (from :func:`load_arrays`) is returned with the workspace arrays added.
     """
-    if isinstance(result, dict):
-        return {**result, **_workspace_arrays(workspace)}
+    if isinstance(result, dict):  # load_arrays' dict, or Pieces of a checkpoint (Checkpoint.pieces)
+        out = {**result, "format_version": np.array(FORMAT_VERSION)}
+        if model is not None:
+            out.update({name: np.asarray(getattr(model, name), dtype=float) for name in _MODEL_KEYS})
+        return {**out, **_workspace_arrays(workspace)}
     out = {"format_version": np.array(FORMAT_VERSION)}
     for name, value in result.series().items():
         out[name] = np.asarray(value, dtype=float)
@@ -129,9 +134,13 @@ def result_arrays(result, model=None, *, workspace=None) -> dict[str, np.ndarray
     return out
 
 
+def _whole(a) -> np.ndarray:
+    return np.concatenate(list(a.blocks())) if isinstance(a, Pieces) else a
+
+
 def _head_csv(arrays) -> Callable:
-    t, p, q = arrays["time"], arrays["head_position"], arrays["head_orientation"]
-    v = np.einsum("nij,nj->ni", quat_to_matrix(q), arrays["head_twist"][:, :3])
+    t, p, q = (_whole(arrays[k]) for k in ("time", "head_position", "head_orientation"))
+    v = np.einsum("nij,nj->ni", quat_to_matrix(q), _whole(arrays["head_twist"])[:, :3])
     table = np.column_stack([t, p, q, v, np.linalg.norm(v, axis=1)])
 
     def write(fh):
@@ -180,7 +189,7 @@ def save_results(result, model, config: dict | None, directory, *, summary: dict
         raise ValueError(f"model: needed to store {', '.join(missing)} (the body shapes the figures redraw); pass the "
                          "model that was swum")
     writers = {
-        "results.npz": lambda fh: np.savez_compressed(fh, **arrays),
+        "results.npz": lambda fh: write_npz(fh, arrays),
         "head.csv": _head_csv(arrays),
         "config.json": _text({**_versions(), "config": config}),
     }
@@ -189,24 +198,46 @@ def save_results(result, model, config: dict | None, directory, *, summary: dict
     return write_atomic(directory, writers)
 
 
-def _dims(arrays, path):
+_TEXT_KEYS = ("model_fingerprint",)
+_INT_KEYS = ("format_version", "record_every")
+MAX_SAMPLES = 10**8  # a results file of more samples than any run can write (see sim.resources.MAX_STEPS)
+
+
+def _dims(headers, path):
     try:
-        N = arrays["time"].shape[0]
-        n = arrays["theta"].shape[1]
+        N, n = headers["time"].shape[0], headers["theta"].shape[1]
     except (KeyError, IndexError):
         raise ValueError(f"{path}: not an eelsim results file (time and theta missing or malformed)") from None
-    wt = arrays.get("workspace_time")
-    M = wt.shape[0] if wt is not None and wt.ndim >= 1 else -1
+    if N == 0:
+        raise ValueError(f"{path}: holds 0 samples (time has shape (0,)): nothing to read")
+    if N > MAX_SAMPLES:
+        raise ValueError(f"{path}: time: {N} samples, more than the {MAX_SAMPLES} any eelsim run writes")
+    wt = headers.get("workspace_time")
+    M = wt.shape[0] if wt is not None and len(wt.shape) >= 1 else -1
     return {"N": N, "n": n, "n+1": n + 1, "M": M}
 
 
-def load_arrays(path) -> dict[str, np.ndarray]:
+def _kind_ok(name, dtype) -> bool:
+    if name in _TEXT_KEYS:
+        return dtype.kind == "U"
+    if name in _INT_KEYS:
+        return dtype.kind in "iu"
+    return dtype == np.float64
+
+
+def load_arrays(path, *, mmap: bool = False) -> dict[str, np.ndarray]:
     """Read and validate a ``results.npz`` written by :func:`save_results`: its known arrays by name.
+
+    Only the keys of :data:`RESULT_KEYS` are read, and each only after its header (shape and dtype)
+    has been checked, so a wrong or oversized array is refused before a byte of it is loaded.
+    ``mmap=True`` maps the arrays of an uncompressed file read-only instead of reading them (a long
+    run opens at once and only what is used is paged in); compressed files are read.
 
     Raises
     ------
     FileNotFoundError  no such file.
-    ValueError  not an npz file, a required key missing, or an array of the wrong shape (named).
+    ValueError  not an npz file, a required key missing, 0 samples, or an array of the wrong shape or
+        dtype (named).
     """
     path = Path(path)
     if not path.is_file():
@@ -214,40 +245,45 @@ def load_arrays(path) -> dict[str, np.ndarray]:
     with open(path, "rb") as fh:
         if fh.read(4) != b"PK\x03\x04":  # every .npz is a zip archive
             raise ValueError(f"{path}: not an .npz results file (expected a zip archive written by eelsim)")
-    known = {k.name for k in RESULT_KEYS}
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files if k in known}  # unknown keys are never decompressed
-    except Exception as exc:  # zipfile and format errors all mean "not our file"
+        headers = read_headers(path)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    except Exception as exc:  # zipfile errors all mean "not our file"
         raise ValueError(f"{path}: not a readable .npz results file ({exc})") from None
-    version = arrays.get("format_version")
-    if version is None or version.shape != () or int(version) != FORMAT_VERSION:
-        raise ValueError(f"{path}: format_version: expected {FORMAT_VERSION}, got "
-                         f"{None if version is None else version.tolist()!r}")
-    dims = _dims(arrays, path)
+    version = headers.get("format_version")
+    v = None if version is None or version.shape != () or not _kind_ok("format_version", version.dtype) else \
+        int(read_member(path, "format_version", version))
+    if v not in READABLE_VERSIONS:
+        raise ValueError(f"{path}: format_version: expected one of {list(READABLE_VERSIONS)}, got {v!r}")
+    dims = _dims(headers, path)
     out = {}
     for key in RESULT_KEYS:
-        if key.name not in arrays:
+        h = headers.get(key.name)
+        if h is None:
             if key.required:
                 raise ValueError(f"{path}: {key.name}: required array missing ({key.doc})")
             continue
         want = tuple(dims.get(s, s) for s in key.shape)
-        a = arrays[key.name]
-        if a.shape != want:
-            raise ValueError(f"{path}: {key.name}: expected shape {want} (= {key.shape}), got {a.shape}")
-        out[key.name] = a
+        if h.shape != want:
+            raise ValueError(f"{path}: {key.name}: expected shape {want} (= {key.shape}), got {h.shape}")
+        if not _kind_ok(key.name, h.dtype):
+            kind = "text" if key.name in _TEXT_KEYS else "integers" if key.name in _INT_KEYS else "float64"
+            raise ValueError(f"{path}: {key.name}: expected {kind}, got {h.dtype}")
+        out[key.name] = read_member(path, key.name, h, mmap=mmap)
     return out
 
 
-def load_results(path) -> SimulationResult:
-    """A :class:`SimulationResult` read from a ``results.npz`` of :func:`save_results`.
+def load_results(path, *, mmap: bool = False) -> SimulationResult:
+    """A :class:`SimulationResult` read from a ``results.npz`` of :func:`save_results` (``mmap``: as
+    :func:`load_arrays`).
 
     The model's lengths and sections and the gait check's margins are in ``result.extras``; the
     run's dt, record_every and model fingerprint in ``result.info`` (when the file has them).
     Analyses of the loaded result equal those of the in-memory one bit for bit (the arrays are
     stored as float64). Raises as :func:`load_arrays`.
     """
-    arrays = load_arrays(path)
+    arrays = load_arrays(path, mmap=mmap)
     result = SimulationResult(**{name: arrays.get(name) for name in SERIES})
     result.extras.update({k: arrays[k] for k in _EXTRA_KEYS if k in arrays})
     result.info["file"] = str(path)

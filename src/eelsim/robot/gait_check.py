@@ -190,6 +190,9 @@ def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.
                                max_amplitude_scale=float(margin.min()), s_max=s_max)
 
 
+PRE_CHECK_SAMPLES = 200_000  # the fine re-check before a coarse failure samples at most this many instants
+
+
 def pre_check(model, gait, duration: float, *, t0: float = 0.0, pose_step: float = POSE_STEP,
               search=None) -> GaitWorkspaceReport:
     """The check :func:`eelsim.simulate` runs before integrating: ``ok`` and ``first`` as
@@ -202,8 +205,19 @@ def pre_check(model, gait, duration: float, *, t0: float = 0.0, pose_step: float
     step = min(0.02, duration)
     th = sample_angles(gait, t0 + np.arange(0.0, duration + step, step), model)
     jump = float(np.max(np.abs(np.diff(th, axis=0)))) if len(th) > 1 else 0.0
-    if jump > pose_step:
-        step *= pose_step / jump
+    if not jump <= pose_step:
+        # the coarse grid first: if a sampled pose is already outside, only the span before it needs the
+        # fine step (a gait whose poses jump by radians between samples would otherwise need millions
+        # of samples to be refused)
+        coarse = check_gait(model, gait, duration, dt=step, t0=t0, s_max=1.05, samples=11, search=search)
+        fine = step * pose_step / jump if math.isfinite(jump) else 0.0
+        span = duration if coarse.ok else coarse.first.time - t0
+        if not coarse.ok and (span <= 0 or span / max(fine, 1e-300) > PRE_CHECK_SAMPLES):
+            return coarse
+        if not coarse.ok:
+            before = check_gait(model, gait, span, dt=min(fine, span), t0=t0, s_max=1.05, samples=11, search=search)
+            return before if not before.ok else coarse
+        step = fine
     return check_gait(model, gait, duration, dt=min(step, duration), t0=t0, s_max=1.05, samples=11, search=search)
 
 

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..core.validation import integer, real_number
+from ..errors import ResourceError
+from .resources import MAX_STEPS, available_memory, gigabytes
 from .state import ORIENTATION, STATE_SIZE, rest_state
 
-__all__ = ["INTEGRATORS", "RunPlan", "plan_run", "initial_state", "check_model", "check_model_and_gait"]
+__all__ = ["INTEGRATORS", "RunPlan", "plan_run", "initial_state", "check_model", "check_model_and_gait",
+           "sample_count", "default_record_every", "check_memory"]
 
 INTEGRATORS = ("rk4", "RK45", "DOP853", "Radau", "LSODA")
 
@@ -57,9 +61,38 @@ def check_model_and_gait(model, gait):
                         f"got {type(gait).__name__}")
 
 
+def sample_count(nsteps: int, record_every: int) -> int:
+    """Samples recorded by a run of ``nsteps`` steps keeping every ``record_every``-th (and the last)."""
+    return nsteps // record_every + 1 + (1 if nsteps % record_every else 0)
+
+
+def default_record_every(dt: float, max_rate: float = 200.0) -> int:
+    """The command line's record rate: every step for dt ≥ 1/max_rate (5 ms), else at most
+    ``max_rate`` samples per second (dt = 1 ms: every 5th step)."""
+    return max(1, int(math.ceil(1.0 / (max_rate * dt) - 1e-9)))
+
+
+def check_memory(samples: int, bytes_per_sample: int, *, copies: int = 1, key: str = "record_every",
+                 hint: str = "") -> None:
+    """ResourceError when ``samples`` × ``bytes_per_sample`` × ``copies`` exceeds what this process can
+    still allocate (:func:`eelsim.sim.resources.available_memory`)."""
+    need = samples * bytes_per_sample * copies
+    avail = available_memory()
+    if avail is not None and need > avail:
+        raise ResourceError(f"{key}: the run would record {samples} samples of {bytes_per_sample} bytes"
+                            f"{f' × {copies}' if copies > 1 else ''} = {gigabytes(need)}, more than the "
+                            f"{gigabytes(avail)} this process can allocate; "
+                            + (hint or "record fewer samples (record_every), shorten the run (duration) or run "
+                               "it in chunks (eelsim.io.run_in_chunks)"), key=key, needed=need, available=avail)
+
+
 def plan_run(duration, dt, *, method="rk4", record_every=1, initial_state_=None, t0=0.0, rtol=1e-9, atol=1e-12,
-             start_step=0) -> RunPlan:
-    """Check every option of :func:`eelsim.simulate` (names and allowed values in the errors)."""
+             start_step=0, sample_bytes: int = 0) -> RunPlan:
+    """Check every option of :func:`eelsim.simulate` (names and allowed values in the errors).
+
+    The number of steps is capped at :data:`eelsim.sim.resources.MAX_STEPS`; with ``sample_bytes``
+    (one recorded sample's size) a run whose samples would not fit in memory is refused too.
+    """
     duration = real_number("duration", duration, low=0.0, strict=True, unit="s")
     dt = real_number("dt", dt, low=0.0, strict=True, unit="s")
     t0 = real_number("t0", t0, unit="s")
@@ -71,8 +104,17 @@ def plan_run(duration, dt, *, method="rk4", record_every=1, initial_state_=None,
         raise ValueError(f"method: expected one of {list(INTEGRATORS)}, got {method!r}")
     record_every = integer("record_every", record_every, low=1)
     start_step = integer("start_step", start_step, low=0)
-    nsteps = int(round(duration / dt))
+    ratio = duration / dt
+    if not ratio <= MAX_STEPS + 0.5:  # also catches an overflow to inf
+        raise ResourceError(f"duration: {duration:g} s at dt = {dt:g} s is {ratio:.3g} steps, more than the cap of "
+                            f"{MAX_STEPS:.0e} steps (eelsim.sim.resources.MAX_STEPS)", key="duration",
+                            needed=ratio, available=MAX_STEPS)
+    nsteps = int(round(ratio))
     if abs(nsteps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(f"dt: duration {duration} s is not a whole number of steps of {dt} s")
-    records = np.unique(np.r_[np.arange(0, nsteps + 1, record_every), [nsteps]]).astype(np.int64)
+    if sample_bytes:
+        check_memory(sample_count(nsteps, record_every), int(sample_bytes) + 8)  # + the int64 record index
+    records = np.arange(0, nsteps + 1, record_every, dtype=np.int64)
+    if records[-1] != nsteps:  # the last step is always recorded
+        records = np.append(records, np.int64(nsteps))
     return RunPlan(initial_state(initial_state_), t0, dt, nsteps, start_step, record_every, records)

@@ -17,6 +17,7 @@ from ..errors import SimulationDivergedError
 from ..robot.gait_check import pre_check, require_inside
 from .options import check_model_and_gait, plan_run
 from .progress import progress_callback
+from .resources import sample_bytes
 from .results import SimulationResult
 from .state import ORIENTATION, POSITION, TWIST, check_state, state_rate
 
@@ -46,7 +47,8 @@ def prepare(model, gait, duration, dt, method, record_every, initial_state, t0, 
     """Validate a run (:func:`eelsim.sim.options.plan_run`) and run the workspace pre-check."""
     check_model_and_gait(model, gait)
     plan = plan_run(duration, dt, method=method, record_every=record_every, initial_state_=initial_state, t0=t0,
-                    rtol=rtol, atol=atol, start_step=start_step)
+                    rtol=rtol, atol=atol, start_step=start_step,
+                    sample_bytes=sample_bytes(model.n_modules, bool(model.modules)))
     workspace_pre_check(model, gait, plan, check_workspace, search)
     return plan
 

@@ -1,0 +1,126 @@
+"""Uncompressed ``.npz`` files written piece by piece and read header first.
+
+A ``.npz`` is a zip archive of ``.npy`` members. :func:`write_npz` writes it uncompressed
+(``ZIP_STORED``): zlib at the default level cost 14 of 20 profiled seconds of a 100 s run and saved
+little on floating-point series. A member may be given as :class:`Pieces` (its shape, dtype and an
+iterable of row blocks), so a long run's results are assembled from its checkpoint parts with one
+part in memory at a time. :func:`read_headers` reads every member's shape and dtype without
+touching its data, so a reader can refuse a wrong or oversized array before loading it, and
+:func:`read_member` can map a stored member into memory instead of reading it.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import zipfile
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Pieces", "Header", "write_npz", "read_headers", "read_member"]
+
+fmt = np.lib.format
+
+
+@dataclass(frozen=True)
+class Pieces:
+    """A member written from row blocks: ``blocks()`` yields arrays whose rows stack to ``shape``."""
+
+    shape: tuple
+    dtype: np.dtype
+    blocks: Callable[[], Iterable[np.ndarray]]
+
+
+@dataclass(frozen=True)
+class Header:
+    """What the ``.npy`` header of a member says, and where its data start (stored members only)."""
+
+    shape: tuple
+    dtype: np.dtype
+    fortran: bool
+    stored: bool           # uncompressed (ZIP_STORED): can be memory-mapped
+    data_offset: int       # byte offset of the data in the archive file (-1 if compressed)
+    file_size: int         # uncompressed size of the member [bytes]
+
+    @property
+    def nbytes(self) -> int:
+        return math.prod(self.shape) * self.dtype.itemsize
+
+
+def _write_member(zf: zipfile.ZipFile, name: str, value):
+    with zf.open(name + ".npy", "w", force_zip64=True) as fh:
+        if not isinstance(value, Pieces):
+            fmt.write_array(fh, np.asanyarray(value), allow_pickle=False)
+            return
+        dtype = np.dtype(value.dtype)
+        fmt.write_array_header_1_0(fh, {"descr": fmt.dtype_to_descr(dtype), "fortran_order": False,
+                                        "shape": tuple(value.shape)})
+        rows, row_shape = 0, tuple(value.shape[1:])
+        for block in value.blocks():
+            block = np.ascontiguousarray(block, dtype=dtype)
+            if block.shape[1:] != row_shape:
+                raise ValueError(f"{name}: a block of shape {block.shape} does not stack to {value.shape}")
+            fh.write(memoryview(block).cast("B"))
+            rows += block.shape[0]
+        if rows != value.shape[0]:
+            raise ValueError(f"{name}: the blocks hold {rows} rows, the header says {value.shape[0]}")
+
+
+def write_npz(fh, arrays: dict) -> None:
+    """Write ``arrays`` (name → ndarray or :class:`Pieces`) as an uncompressed ``.npz`` into ``fh``."""
+    with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+        for name, value in arrays.items():
+            _write_member(zf, name, value)
+
+
+def _data_offset(path: Path, info: zipfile.ZipInfo) -> int:
+    """Offset of a stored member's bytes: after its local file header (30 bytes + name + extra)."""
+    with open(path, "rb") as fh:
+        fh.seek(info.header_offset)
+        local = fh.read(30)
+    name_len, extra_len = struct.unpack("<HH", local[26:30])
+    return info.header_offset + 30 + name_len + extra_len
+
+
+def read_headers(path) -> dict[str, Header]:
+    """The header of every ``.npy`` member of the archive at ``path``, by name (no data read).
+
+    Raises ``ValueError`` for a member that is not a readable ``.npy`` (or holds Python objects).
+    """
+    path = Path(path)
+    out = {}
+    with zipfile.ZipFile(path) as zf:
+        for info in zf.infolist():
+            if not info.filename.endswith(".npy"):
+                continue
+            name = info.filename[:-4]
+            with zf.open(info) as fh:
+                try:
+                    version = fmt.read_magic(fh)
+                    read = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+                    shape, fortran, dtype = read(fh)
+                except Exception as exc:  # noqa: BLE001 - any malformed header means "not ours"
+                    raise ValueError(f"{name}: not a readable .npy member ({exc})") from None
+                header_len = fh.tell()
+            if dtype.hasobject:
+                raise ValueError(f"{name}: holds Python objects (pickles are never loaded)")
+            stored = info.compress_type == zipfile.ZIP_STORED
+            offset = _data_offset(path, info) + header_len if stored else -1
+            out[name] = Header(tuple(shape), dtype, bool(fortran), stored, offset, info.file_size)
+            if info.file_size < header_len + out[name].nbytes:
+                raise ValueError(f"{name}: the member holds {info.file_size} bytes, fewer than its header's "
+                                 f"shape {tuple(shape)} of {dtype} needs")
+    return out
+
+
+def read_member(path, name: str, header: Header, *, mmap: bool = False) -> np.ndarray:
+    """The array of member ``name``; memory-mapped read-only when ``mmap`` and the member is stored."""
+    path = Path(path)
+    if mmap and header.stored and header.nbytes > 0:
+        return np.memmap(path, dtype=header.dtype, mode="r", offset=header.data_offset, shape=header.shape,
+                         order="F" if header.fortran else "C")
+    with zipfile.ZipFile(path) as zf, zf.open(name + ".npy") as fh:
+        return fmt.read_array(fh, allow_pickle=False)

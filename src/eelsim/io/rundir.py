@@ -1,0 +1,131 @@
+"""An output directory that holds one run: what eelsim wrote there, and the rules for reusing it.
+
+``DIR/.eelsim-manifest.json`` lists every file eelsim wrote into ``DIR`` (updated as they are
+written), so a later run knows what belongs to a run and ``--force`` deletes exactly those files,
+never anything else. On start, in this order:
+
+1. temporaries left by a killed run (``.NAME.PID.RANDOM.tmp`` of a process that no longer runs) are
+   removed, in ``DIR`` and in its checkpoint;
+2. a directory holding another run (a manifest, a results file or a checkpoint) is refused unless
+   ``resume`` (continue its checkpoint) or ``force`` (empty it of that run's files first);
+3. the manifest is written at once, so an unwritable directory is refused before any work.
+
+A run that fails before writing anything leaves no empty directory behind (:meth:`RunDir.discard`).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+from ..errors import ConfigError
+from .atomic import remove_orphans, write_text
+
+__all__ = ["RunDir", "MANIFEST", "PRODUCTS"]
+
+MANIFEST = ".eelsim-manifest.json"
+CHECKPOINT = "checkpoint"
+LEGACY_CHECKPOINT = "checkpoint.npz"
+# what an eelsim without a manifest wrote (removed by --force when there is no manifest)
+PRODUCTS = ("results.npz", "head.csv", "config.json", "summary.json", LEGACY_CHECKPOINT)
+
+
+def _figure_names() -> tuple[str, ...]:
+    from .plots import FIGURES
+
+    return tuple(FIGURES)
+
+
+class RunDir:
+    """The output directory of one run (see the module docstring)."""
+
+    def __init__(self, path, *, key: str = "output.dir"):
+        self.path = Path(path)
+        self.key = key
+        self.created = False
+        self.files: list[str] = []
+
+    @property
+    def checkpoint(self) -> Path:
+        return self.path / CHECKPOINT
+
+    def has_checkpoint(self) -> bool:
+        return (self.checkpoint / "meta.json").is_file() or (self.path / LEGACY_CHECKPOINT).is_file()
+
+    def _manifest(self) -> list[str] | None:
+        try:
+            data = json.loads((self.path / MANIFEST).read_text(encoding="utf-8"))
+            return [str(f) for f in data["files"] if "/" not in str(f) and str(f) not in ("", ".", "..")]
+        except FileNotFoundError:
+            return None
+        except (ValueError, KeyError, TypeError):
+            return []  # unreadable: it still marks the directory as a run's
+
+    def held(self) -> list[str]:
+        """The names in the directory that belong to an earlier run (empty: none)."""
+        if not self.path.is_dir():
+            return []
+        known = set(PRODUCTS) | set(_figure_names()) | {CHECKPOINT} | set(self._manifest() or ())
+        return sorted(p.name for p in self.path.iterdir() if p.name in known)
+
+    def prepare(self, *, resume: bool = False, force: bool = False) -> None:
+        """Orphans removed, the no-overwrite rule applied, the manifest written (see module docstring)."""
+        for d in (self.path, self.checkpoint):
+            if d.is_dir():
+                remove_orphans(d)
+        held = self.held()
+        if held and force:
+            self.clear()
+        elif held and not (resume and self.has_checkpoint()):
+            shown = ", ".join(held[:5]) + (", …" if len(held) > 5 else "")
+            why = (f"--resume: {self.path} has no checkpoint to continue, but holds a finished run ({shown}); "
+                   if resume else f"{self.key}: {self.path} holds another run ({shown}); ")
+            raise ConfigError(why + "pass --force to replace it" + ("" if resume else ", --resume to continue its "
+                              "checkpoint") + ", or choose another --out", key=self.key, value=str(self.path))
+        self.created = not self.path.exists()
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            self.files = [n for n in (self._manifest() or []) if (self.path / n).exists()] if resume else []
+            self._write()
+        except OSError as exc:
+            self.discard()
+            raise OSError(f"{self.key}: cannot write into {self.path}: {exc.strerror or exc}") from None
+
+    def _write(self):
+        write_text(self.path / MANIFEST, json.dumps({"files": sorted(set(self.files))}, indent=1) + "\n")
+
+    def record(self, *names: str) -> None:
+        """Add files (names in the directory) to the manifest."""
+        self.files.extend(n for n in names if n not in self.files)
+        self._write()
+
+    def clear(self) -> None:
+        """Delete the files of the run held here (the manifest's, or eelsim's known names), and nothing else."""
+        listed = self._manifest()
+        names = listed if listed else list(PRODUCTS) + list(_figure_names())
+        for name in set(names) | {CHECKPOINT}:
+            p = self.path / name
+            if p.is_dir() and name == CHECKPOINT:
+                shutil.rmtree(p)
+            elif p.is_file():
+                p.unlink()
+        (self.path / MANIFEST).unlink(missing_ok=True)
+
+    def discard(self) -> None:
+        """After a failure: a checkpoint without a single part is deleted (there is nothing to resume);
+        then, if the run wrote nothing else, its manifest, and the directory if the run created it."""
+        ck = self.checkpoint
+        try:
+            if ck.is_dir() and json.loads((ck / "meta.json").read_text(encoding="utf-8")).get("parts") == 0:
+                shutil.rmtree(ck)
+        except (OSError, ValueError):
+            pass
+        if not self.path.is_dir() or self.held():
+            return
+        (self.path / MANIFEST).unlink(missing_ok=True)
+        if self.created:
+            try:
+                self.path.rmdir()  # only if empty
+            except OSError:
+                pass

@@ -1,0 +1,201 @@
+"""One swim from a resolved config to its output directory: what ``eelsim simulate`` runs.
+
+In order, and nothing written before step 4:
+
+1. bounds: the steps, the memory and the disk the run needs, estimated from the config and refused
+   with the key to change (:func:`check_bounds`);
+2. the gait's workspace pre-check (as :func:`eelsim.simulate`'s, with the compiled search); the full
+   :func:`eelsim.check_gait` report only when asked or when the pre-check fails;
+3. compilation of the fast path, announced once when it happens (``on_compile``), so that the
+   progress bar's ETA is measured on the run itself;
+4. the output directory (:class:`~eelsim.io.rundir.RunDir`: orphans removed, no silent overwrite);
+5. the run: in chunks with a checkpoint after each (memory: one chunk; results assembled from the
+   parts) or, without checkpoints, in one call;
+6. ``results.npz``, ``head.csv``, ``config.json``, then ``summary.json`` from the written results.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..api import simulate, workspace_report
+from ..errors import ConfigError, ResourceError
+from ..sim.options import check_memory, sample_count
+from ..sim.progress import progress_bar
+from ..sim.resources import file_sample_bytes, free_disk, gigabytes, sample_bytes
+from . import config as C
+from .checkpoints import Checkpoint, run_in_chunks
+from .results import load_results, save_results
+from .rundir import RunDir
+
+__all__ = ["Swim", "run_swim", "check_bounds", "fingerprint"]
+
+log = logging.getLogger("eelsim")
+
+CSV_ROW_BYTES = 12 * 19  # head.csv: 12 columns of ≤ 18 characters and a separator
+
+
+def fingerprint(cfg: dict) -> str:
+    """Identifies what a checkpoint depends on: everything but the duration and the output."""
+    keep = {k: v for k, v in cfg.items() if k not in ("output",)}
+    keep["simulation"] = {k: v for k, v in cfg["simulation"].items() if k != "duration"}
+    return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def check_bounds(model, opts: dict, checkpoint_every: float, out) -> int:
+    """Refuse a run that exceeds the step cap, the memory this process can allocate, or the free disk
+    of ``out``, naming the config key; returns the number of samples the run records."""
+    dt, every = opts["dt"], opts["record_every"]  # validated by the config schema (steps ≤ MAX_STEPS)
+    nsteps = int(round(opts["duration"] / dt))
+    n, legs = model.n_modules, bool(model.modules)
+    samples = sample_count(nsteps, every)
+    try:
+        if checkpoint_every > 0:  # one chunk in memory, and the head's series for head.csv
+            per = max(every, int(round(checkpoint_every / dt)))
+            check_memory(sample_count(per, every), sample_bytes(n, legs), copies=2,
+                         key="output.checkpoint_every", hint="checkpoint more often (output.checkpoint_every)")
+            check_memory(samples, 3 * 14 * 8, key="simulation.record_every",
+                         hint="record fewer samples (simulation.record_every) or shorten simulation.duration")
+        else:
+            check_memory(samples, sample_bytes(n, legs) + 8, key="simulation.record_every",
+                         hint="record fewer samples (simulation.record_every), shorten simulation.duration or "
+                              "write checkpoints (output.checkpoint_every > 0: then one chunk is in memory)")
+    except ResourceError as exc:
+        raise ConfigError(str(exc), key=exc.key) from None
+    need = samples * (file_sample_bytes(n, legs) * (2 if checkpoint_every > 0 else 1) + CSV_ROW_BYTES)
+    free = free_disk(out)
+    if free is not None and need > free:
+        raise ConfigError(f"output.dir: the run writes ≈{gigabytes(need)} ({samples} samples"
+                          f"{', results and checkpoints' if checkpoint_every > 0 else ''}) but {out} has "
+                          f"{gigabytes(free)} free; record fewer samples (simulation.record_every) or write "
+                          "elsewhere", key="output.dir", value=str(out))
+    return samples
+
+
+@dataclass
+class Swim:
+    """What :func:`run_swim` did: the summary, the files written (name → path), the workspace report
+    (or None), the output directory and the wall time [s]."""
+
+    summary: dict
+    files: dict
+    report: object
+    out: RunDir
+    elapsed: float
+    info: dict = field(default_factory=dict)
+
+
+def _workspace(model, gait, cfg, duration, *, check: bool, full: bool):
+    if not model.modules or not (check or full):
+        return None
+    start = time.perf_counter()
+    report = workspace_report(model, gait, duration, full=full)
+    if not report.ok and not full:
+        report = workspace_report(model, gait, duration, full=True)  # the details of the refusal
+    log.info("workspace check: %d samples in %.2f s", len(report.time), time.perf_counter() - start)
+    return report
+
+
+def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: bool = True, check: bool = True,
+             full_report: bool = False, refuse=None, on_compile=None, should_stop=None, on_start=None) -> Swim:
+    """Run the swim of ``cfg`` into ``cfg["output"]["dir"]`` (steps in the module docstring).
+
+    refuse(report) -> Exception  builds the error of a gait that leaves the workspace.
+    on_compile(path)  called once if the fast path compiles, with numba's cache directory.
+    should_stop() -> str | None  polled after each checkpoint (see :func:`eelsim.io.run_in_chunks`).
+    on_start(rundir)  called once the output directory is prepared (before the run).
+    """
+    model, gait, opts = C.model_from_config(cfg), C.gait_from_config(cfg), C.sim_options(cfg)
+    every = cfg["output"]["checkpoint_every"]
+    out = RunDir(cfg["output"]["dir"])
+    if resume and every == 0:
+        raise ConfigError("--resume: needs checkpoints, but output.checkpoint_every = 0", key="output.checkpoint_every")
+    check_bounds(model, opts, every, out.path)
+    with _compile_notice(on_compile):
+        report = _workspace(model, gait, cfg, opts["duration"], check=check, full=full_report)
+        if report is not None and not report.ok and refuse is not None:
+            raise refuse(report)  # before anything is written
+        _warm_up(model, gait, opts)
+    out.prepare(resume=resume, force=force)
+    if on_start is not None:
+        on_start(out)
+    start = time.perf_counter()
+    try:
+        result, files = _run(model, gait, cfg, opts, out, every, resume, progress, should_stop,
+                             report if full_report else None)
+    except BaseException:
+        out.discard()
+        raise
+    elapsed = time.perf_counter() - start
+    from ..analysis.metrics import swim_summary
+    from .atomic import json_text, write_atomic
+
+    summary = swim_summary(result, C.gait_period(cfg))
+    summary["wall_time"] = elapsed
+    if report is not None and full_report:
+        summary.update(workspace_max_amplitude_scale=report.max_amplitude_scale, workspace_min_margin=report.min_margin)
+    text = json_text(summary).encode("utf-8")
+    files.update(write_atomic(out.path, {"summary.json": lambda fh: fh.write(text)}))
+    out.record("summary.json")
+    if cfg["output"]["figures"]:
+        from .plots import save_figures
+
+        figs = save_figures(result, out.path, model=model, workspace=report if full_report else None,
+                            snapshots=cfg["output"]["snapshots"], dpi=cfg["output"]["dpi"])
+        files.update({p.name: p for p in figs})
+        out.record(*(p.name for p in figs))
+    if every > 0:
+        Checkpoint(out.checkpoint, {}).remove()  # the run is complete: results.npz supersedes it
+        out.files = [f for f in out.files if f != "checkpoint"]
+        out.record()
+    return Swim(summary, files, report, out, elapsed, {"record_every": opts["record_every"]})
+
+
+def _compile_notice(on_compile):
+    if on_compile is None:
+        return contextlib.nullcontext()
+    try:
+        from ..fast.cache import compile_notice
+    except ImportError:  # no numba: nothing compiles
+        return contextlib.nullcontext()
+    return compile_notice(on_compile)
+
+
+def _warm_up(model, gait, opts):
+    """Two steps of the run, so the fast path is compiled (or loaded from numba's cache) before the bar."""
+    dt = opts["dt"]
+    if opts["method"] == "rk4" and opts["duration"] >= 2 * dt:
+        simulate(model, gait, 2 * dt, dt, check_workspace=False)
+
+
+def _run(model, gait, cfg, opts, out, every, resume, progress, should_stop, ws):
+    opts = dict(opts)
+    duration, dt = opts.pop("duration"), opts.pop("dt")
+    if every > 0:
+        out.record("checkpoint")
+        ck = run_in_chunks(model, gait, duration, dt, out.checkpoint, chunk=every, resume=resume,
+                           fingerprint=fingerprint(cfg), progress=progress, should_stop=should_stop,
+                           check_workspace=False, **opts)  # checked above
+        info = ck.info()
+        arrays = {**ck.pieces(), "dt": np.array(float(dt)), "record_every": np.array(int(opts["record_every"]))}
+        if info.get("model_fingerprint"):
+            arrays["model_fingerprint"] = np.array(str(info["model_fingerprint"]))
+        files = save_results(arrays, model, cfg, out.path, workspace=ws)
+        out.record(*files)
+        return load_results(out.path / "results.npz", mmap=True), files
+    bar, tick = progress_bar(duration) if progress else (None, False)
+    try:
+        result = simulate(model, gait, duration, dt, progress=tick, check_workspace=False, **opts)  # checked above
+    finally:
+        if bar is not None:
+            bar.close()
+    files = save_results(result, model, cfg, out.path, workspace=ws)
+    out.record(*files)
+    return result, files

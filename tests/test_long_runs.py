@@ -1,0 +1,354 @@
+"""Long runs stay bounded and safe: bounds before work, incremental checkpoints, signals, orphans and
+the no-overwrite rule of the output directory (issue 9)."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_cli import SMALL as CLI_SMALL
+
+import eelsim
+from eelsim import io as eio
+from eelsim.cli import main
+from eelsim.io import checkpoints
+from eelsim.io.atomic import remove_orphans, temp_name
+from eelsim.io.npz import Pieces, read_headers, write_npz
+from eelsim.sim import resources
+
+SRC = str(Path(eelsim.__file__).resolve().parents[1])
+# the small robot of the CLI tests (3 modules, 0.25 s, a checkpoint every 0.125 s), without figures
+SMALL = CLI_SMALL.replace("snapshots = 3\ndpi = 40\n", "figures = false\n")
+assert "figures = false" in SMALL
+
+
+@pytest.fixture(scope="module")
+def vacuum():
+    return eelsim.paper_model(fluid=None, leg_length=None), eelsim.TravellingWave(ramp_time=0.2)
+
+
+@pytest.fixture(scope="module")
+def small():
+    model = eelsim.paper_model(3)
+    return model, eelsim.simulate(model, eelsim.TravellingWave(ramp_time=0.05), 0.1, 0.01)
+
+
+def _one_line(err: str, start: str):
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("eelsim: error: " + start), err
+
+
+def _tree(path: Path) -> list[str]:
+    return sorted(str(p.relative_to(path)) for p in path.rglob("*")) if path.exists() else []
+
+
+# --- bounds before work ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv, toml, start", [
+    (["--dt", "1e-300"], "", "simulation.duration: 20 s at simulation.dt = 1e-300 s is 2e+301 steps, more than the "
+                             "cap of 1e+09 steps"),
+    (["--duration", "1e300", "--no-check"], "", "simulation.duration: 1e+300 s at simulation.dt = 0.005 s is 2e+302 "
+                                                "steps, more than the cap of 1e+09 steps"),
+    (["--duration", "20", "--dt", "1e-8"], "", "simulation.duration: 20 s at simulation.dt = 1e-08 s is 2e+09 steps"),
+    ([], "[robot]\nn_modules = 1e19\n", "robot.n_modules: expected an integer"),
+    ([], "[robot]\nn_modules = 10000000000000000000\n", "robot.n_modules: expected an integer ≥ 1 and ≤ 1000"),
+    ([], "[robot]\nn_modules = 1001\n", "robot.n_modules: expected an integer ≥ 1 and ≤ 1000"),
+    ([], "[output]\ncheckpoint_every = 1e-9\n", "output.checkpoint_every: expected 0 (no checkpoints) or ≥ 0.1 s"),
+    ([], "[simulation]\nrecord_every = 1e19\n", "simulation.record_every: expected an integer"),
+    # 1e8 samples of 5.3 kB at every step, no checkpoints: 525 GB of memory, refused with the numbers
+    (["--duration", "500000", "--record-every", "1"], "[output]\ncheckpoint_every = 0\n",
+     "simulation.record_every: the run would record 100000001 samples of 5256 bytes"),
+])
+def test_absurd_values_are_refused_in_one_line_naming_the_key_and_nothing_is_written(tmp_path, capsys, argv, toml,
+                                                                                      start):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(toml)
+    out = tmp_path / "out"
+    assert main(["simulate", str(cfg), "--out", str(out), *argv]) == 2
+    _one_line(capsys.readouterr().err, start)
+    assert not out.exists()
+
+
+def test_the_disk_bound_names_the_output_directory(tmp_path, capsys, monkeypatch):
+    from eelsim.io import swim
+
+    monkeypatch.setattr(swim, "free_disk", lambda path: 10**6)  # 1 MB free
+    assert main(["simulate", "--out", str(tmp_path / "o"), "--no-check"]) == 2
+    _one_line(capsys.readouterr().err, "output.dir: the run writes ≈0.0452 GB (4001 samples, results and checkpoints)"
+                                       f" but {tmp_path / 'o'} has 0.001 GB free")
+
+
+def test_the_memory_bound_honours_the_address_space_limit(tmp_path):
+    # ulimit -v 3 GB: 100 s at dt = 1 ms recording every step, without checkpoints, needs 0.53 GB of
+    # samples — allowed — but 1000 s (5.3 GB) is refused, with the process's own limit in the message
+    code = ("import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, resource.RLIM_INFINITY)); "
+            "from eelsim.cli import main; sys.exit(main(sys.argv[1:]))")
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[output]\ncheckpoint_every = 0\n")
+    run = subprocess.run([sys.executable, "-c", code, "simulate", str(cfg), "--duration", "1000", "--dt", "1e-3",
+                          "--record-every", "1", "--out", str(tmp_path / "o")], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": SRC}, timeout=120)
+    assert run.returncode == 2, run.stderr
+    _one_line(run.stderr, "simulation.record_every: the run would record 1000001 samples of 5256 bytes = 5.26 GB, "
+                          "more than the ")
+    avail = float(run.stderr.split("more than the ")[1].split(" GB")[0])
+    assert avail < 3.3  # the limit's 3.2 GB less what the interpreter already maps, not the machine's 24 GB
+
+
+def test_api_refuses_steps_and_memory_before_allocating(vacuum):
+    model, gait = vacuum
+    with pytest.raises(eelsim.errors.ResourceError, match=r"^duration: 20 s at dt = 1e-300 s is 2e\+301 steps"):
+        eelsim.simulate(model, gait, 20.0, 1e-300)
+    with pytest.raises(eelsim.errors.ResourceError, match=r"^record_every: the run would record 500000001 samples"):
+        eelsim.simulate(model, gait, 5e5, 1e-3)
+
+
+# --- incremental checkpoints ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("record_every", [1, 2, 7])
+def test_resume_is_bit_identical_for_any_record_rate(tmp_path, vacuum, monkeypatch, record_every):
+    model, gait = vacuum
+    full = eelsim.simulate(model, gait, 0.5, 2**-7, record_every=record_every)
+    real, calls = checkpoints.simulate, []
+
+    def interrupt_third_chunk(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(checkpoints, "simulate", interrupt_third_chunk)
+    ck = tmp_path / "ck"
+    with pytest.raises(KeyboardInterrupt):
+        eio.simulate_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1, record_every=record_every)
+    monkeypatch.setattr(checkpoints, "simulate", real)
+    assert eio.Checkpoint.open(ck).parts == 2
+    resumed = eio.simulate_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1, record_every=record_every, resume=True)
+    for name, value in full.series().items():
+        np.testing.assert_array_equal(getattr(resumed, name), value, err_msg=name)
+
+
+def test_each_checkpoint_writes_only_its_new_samples(tmp_path, vacuum):
+    model, gait = vacuum
+    ck = eio.run_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "ck", chunk=0.125)
+    parts = sorted((tmp_path / "ck").glob("part-*.npz"))
+    assert [read_headers(p)["time"].shape for p in parts] == [(17,), (16,), (16,), (16,)]  # 65 samples, no repeat
+    assert ck.samples == 65 and ck.steps == 64
+    meta = json.loads((tmp_path / "ck" / "meta.json").read_text())
+    assert meta["parts"] == 4 and len(json.dumps(meta)) < 400  # meta.json does not grow with the run
+
+
+def test_a_version_1_checkpoint_is_converted_and_resumed(tmp_path, vacuum):
+    model, gait = vacuum
+    full = eelsim.simulate(model, gait, 0.5, 2**-7)
+    first = eelsim.simulate(model, gait, 0.25, 2**-7)
+    legacy = tmp_path / "checkpoint.npz"
+    meta = {"dt": 2**-7, "method": "rk4", "record_every": 1, "fingerprint": "f", "n_modules": 12, "steps": 32}
+    np.savez(legacy, **first.series(), _meta=np.array(json.dumps(meta)))
+    resumed = eio.simulate_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "checkpoint", fingerprint="f", resume=True)
+    np.testing.assert_array_equal(resumed.head_position, full.head_position)
+    assert not legacy.exists() and (tmp_path / "checkpoint" / "meta.json").exists()
+
+
+def test_streamed_npz_equals_numpys(tmp_path):
+    a = np.arange(24.0).reshape(4, 3, 2)
+    with open(tmp_path / "s.npz", "wb") as fh:
+        write_npz(fh, {"a": Pieces(a.shape, a.dtype, lambda: (a[:1], a[1:3], a[3:])), "b": np.array("text")})
+    with np.load(tmp_path / "s.npz") as npz:
+        np.testing.assert_array_equal(npz["a"], a)
+        assert str(npz["b"]) == "text"
+    with open(tmp_path / "bad.npz", "wb") as fh, pytest.raises(ValueError, match="the blocks hold 3 rows"):
+        write_npz(fh, {"a": Pieces(a.shape, a.dtype, lambda: (a[:3],))})
+
+
+def test_sample_bytes_match_a_recorded_sample(small):
+    model, result = small
+    per = sum(v.nbytes for v in result.series().values()) / result.time.size
+    assert per == resources.sample_bytes(model.n_modules, bool(model.modules))
+    arrays = eio.result_arrays(result, model)
+    file_per = sum(arrays[k].nbytes for k in arrays if arrays[k].shape[:1] == result.time.shape) / result.time.size
+    assert file_per == resources.file_sample_bytes(model.n_modules, True)
+
+
+# --- the output directory -------------------------------------------------------------------------
+
+def test_no_silent_overwrite_and_force_deletes_only_eelsims_files(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(SMALL.replace("figures = false", "figures = true\ndpi = 30"))
+    out = tmp_path / "out"
+    assert main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    (out / "notes.txt").write_text("mine")
+    (out / "old_figure.png").write_text("an earlier run's, listed in its manifest")
+    manifest = json.loads((out / ".eelsim-manifest.json").read_text())
+    (out / ".eelsim-manifest.json").write_text(json.dumps({"files": manifest["files"] + ["old_figure.png"]}))
+    assert main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 2
+    _one_line(capsys.readouterr().err, f"output.dir: {out} holds another run (config.json, head.csv, "
+                                       "head_trajectory.png")
+    assert main(["simulate", str(cfg), "--out", str(out), "--quiet", "--no-figures", "--force"]) == 0
+    assert _tree(out) == [".eelsim-manifest.json", "config.json", "head.csv", "notes.txt", "results.npz",
+                          "summary.json"]
+    assert main(["simulate", str(cfg), "--out", str(out), "--quiet", "--resume"]) == 2  # finished: nothing to resume
+    _one_line(capsys.readouterr().err, f"--resume: {out} has no checkpoint to continue, but holds a finished run")
+
+
+def test_unwritable_out_fails_before_simulating_and_a_failure_leaves_no_empty_folder(tmp_path, capsys, monkeypatch):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(SMALL)
+    (tmp_path / "file").write_text("")
+    called = []
+    monkeypatch.setattr(checkpoints, "simulate", lambda *a, **k: called.append(1))
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "file" / "out"), "--quiet", "--no-check"]) == 1
+    _one_line(capsys.readouterr().err, f"output.dir: cannot write into {tmp_path / 'file' / 'out'}")
+    assert called == []
+
+    def diverge(*args, **kwargs):
+        raise eelsim.errors.SimulationDivergedError("diverged at t = 0.1 s", time=0.1, quantity="state")
+
+    monkeypatch.setattr(checkpoints, "simulate", diverge)
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    assert not (tmp_path / "o").exists()  # not even the checkpoint's empty directory
+
+
+def test_orphans_of_a_dead_process_are_removed_and_live_ones_kept(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    orphan = tmp_path / f".results.npz.{int(dead.stdout)}.0123abcd.tmp"
+    orphan.write_text("half")
+    mine = tmp_path / temp_name("results.npz")
+    mine.write_text("being written")
+    other = tmp_path / ".notes.txt.swp"
+    other.write_text("not ours")
+    assert remove_orphans(tmp_path) == [orphan]
+    assert mine.exists() and other.exists()
+
+
+# --- signals --------------------------------------------------------------------------------------
+
+def _start(out: Path, *extra):
+    env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    cmd = [sys.executable, "-m", "eelsim", "simulate", "--duration", "600", "--dt", "1e-3", "--no-figures",
+           "--quiet", "--out", str(out), *extra]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def _wait_for_parts(out: Path, proc, parts: int, timeout: float = 120.0):
+    meta = out / "checkpoint" / "meta.json"
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            pytest.fail(f"the run ended early: {proc.communicate()}")
+        try:
+            if json.loads(meta.read_text())["parts"] >= parts:
+                return
+        except (FileNotFoundError, ValueError, KeyError):
+            pass
+        time.sleep(0.05)
+    proc.kill()
+    proc.communicate()
+    pytest.fail("no checkpoint appeared")
+
+
+def _temporaries(out: Path) -> list[str]:
+    return [p for p in _tree(out) if p.endswith(".tmp")]
+
+
+def test_sigterm_checkpoints_prints_the_resume_command_and_exits_143(tmp_path):
+    out = tmp_path / "run"
+    proc = _start(out)
+    _wait_for_parts(out, proc, 2)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 143, stderr
+    lines = stderr.strip().splitlines()
+    assert lines[-1] == ("eelsim: error: interrupted by SIGTERM; to continue: eelsim simulate --duration 600 "
+                         f"--dt 1e-3 --no-figures --quiet --out {out} --resume")
+    assert _temporaries(out) == [] and not (out / "results.npz").exists()
+    ck = eio.Checkpoint.open(out / "checkpoint")
+    assert ck.parts >= 2 and ck.steps == 5000 * ck.parts  # stopped at a checkpoint (5 s each)
+    # resumable: the checkpoint continues the one long run exactly (the first 20 s against the API)
+    part = ck.result()
+    direct = eelsim.simulate(eelsim.paper_model(), eelsim.TravellingWave(), 10.0, 1e-3, record_every=5)
+    np.testing.assert_array_equal(part.head_position[:direct.time.size], direct.head_position)
+
+
+def test_sigkill_at_a_random_instant_leaves_no_orphan_after_the_next_run(tmp_path):
+    rng = random.Random(9)
+    out = tmp_path / "run"
+    for _ in range(2):
+        proc = _start(out, "--resume")
+        _wait_for_parts(out, proc, 1 + len(list((out / "checkpoint").glob("part-*.npz"))))
+        time.sleep(rng.uniform(0.0, 0.3))  # somewhere inside the next chunk or its writes
+        proc.kill()
+        proc.communicate()  # closes its pipes
+    # the next run in that folder continues and cleans up whatever the kills left
+    proc = _start(out, "--resume", "--duration", "30")
+    proc.communicate(timeout=300)
+    assert proc.returncode == 0
+    assert _temporaries(out) == [] and not (out / "checkpoint").exists()
+    data = eio.load_arrays(out / "results.npz", mmap=True)
+    assert data["time"].shape == (6001,) and data["time"][-1] == 30.0
+
+
+# --- small ones -----------------------------------------------------------------------------------
+
+def test_the_compile_notice_fires_once_and_only_for_the_fast_path():
+    import numba
+
+    from eelsim.fast.cache import compile_notice
+
+    def ours(x):
+        return x + 1
+
+    def theirs(x):
+        return x + 2
+
+    ours.__module__ = "eelsim.fast.kernels"  # as the fast path's own functions (numba caches nothing here)
+    seen = []
+    with compile_notice(seen.append):
+        numba.njit(theirs)(1)
+        assert seen == []  # another package's compilation says nothing
+        numba.njit(ours)(1)
+        numba.njit(ours)(2.0)
+    assert len(seen) == 1
+
+
+def test_no_resume_hint_without_a_checkpoint(tmp_path, capsys, monkeypatch):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(SMALL)
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(checkpoints, "simulate", interrupt)  # in the first chunk: nothing to resume
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 130
+    _one_line(capsys.readouterr().err, "interrupted by SIGINT")
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("argv, start", [
+    (["--duration", "-1"], "--duration: expected a finite number > 0 [s], got -1.0"),
+    (["--duration", "1", "--dt", "0.3"], "--dt: duration 1.0 s is not a whole number of steps of 0.3 s"),
+    (["--workers", "0"], "--workers: expected an integer ≥ 1, got 0"),
+    (["--models", "foam"], "--models: unknown fluid model 'foam'"),
+])
+def test_compare_fluids_usage_errors_exit_2(capsys, argv, start):
+    assert main(["compare-fluids", *argv]) == 2
+    _one_line(capsys.readouterr().err, start)
+
+
+def test_compare_fluids_swims_the_robot_of_a_config(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[robot]\nn_modules = 4\n[gait]\nperiod = 1.0\nramp_time = 0.5\n")
+    out = tmp_path / "cf"
+    assert main(["compare-fluids", str(cfg), "--models", "morison", "kirchhoff", "--duration", "3", "--dt", "0.01",
+                 "--out", str(out)]) == 0
+    rows = json.loads((out / "compare_fluids.json").read_text())["rows"]
+    assert [r["model"] for r in rows] == ["morison", "kirchhoff"]
+    assert len(rows[0]["period_speed"]) == 3  # the config's period (1 s), not the paper's 3 s
