@@ -63,9 +63,10 @@ def _tree(path: Path) -> list[str]:
     ([], "[robot]\nn_modules = 1001\n", "robot.n_modules: expected an integer ≥ 1 and ≤ 1000"),
     ([], "[output]\ncheckpoint_every = 1e-9\n", "output.checkpoint_every: expected 0 (no checkpoints) or ≥ 0.1 s"),
     ([], "[simulation]\nrecord_every = 1e19\n", "simulation.record_every: expected an integer"),
-    # 1e8 samples of 5.3 kB at every step, no checkpoints: 525 GB of memory, refused with the numbers
+    # 1e8 samples at every step, no checkpoints: 6184 B each (5248 recorded + 8 index + 288 motor power
+    # + 640 for head.csv) = 618 GB of memory, refused with the numbers
     (["--duration", "500000", "--record-every", "1"], "[output]\ncheckpoint_every = 0\n",
-     "simulation.record_every: the run would record 100000001 samples of 5256 bytes"),
+     "simulation.record_every: the run would record 100000001 samples of 6184 bytes = 618 GB"),
 ])
 def test_absurd_values_are_refused_in_one_line_naming_the_key_and_nothing_is_written(tmp_path, capsys, argv, toml,
                                                                                       start):
@@ -87,8 +88,8 @@ def test_the_disk_bound_names_the_output_directory(tmp_path, capsys, monkeypatch
 
 
 def test_the_memory_bound_honours_the_address_space_limit(tmp_path):
-    # ulimit -v 3 GB: 100 s at dt = 1 ms recording every step, without checkpoints, needs 0.53 GB of
-    # samples — allowed — but 1000 s (5.3 GB) is refused, with the process's own limit in the message
+    # ulimit -v 3 GB: 1000 s at dt = 1 ms recording every step, without checkpoints, needs 6.2 GB
+    # (6184 B a sample) and is refused, with the process's own limit in the message
     code = ("import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, resource.RLIM_INFINITY)); "
             "from eelsim.cli import main; sys.exit(main(sys.argv[1:]))")
     cfg = tmp_path / "c.toml"
@@ -97,7 +98,7 @@ def test_the_memory_bound_honours_the_address_space_limit(tmp_path):
                           "--record-every", "1", "--out", str(tmp_path / "o")], capture_output=True, text=True,
                          env={**os.environ, "PYTHONPATH": SRC}, timeout=120)
     assert run.returncode == 2, run.stderr
-    _one_line(run.stderr, "simulation.record_every: the run would record 1000001 samples of 5256 bytes = 5.26 GB, "
+    _one_line(run.stderr, "simulation.record_every: the run would record 1000001 samples of 6184 bytes = 6.18 GB, "
                           "more than the ")
     avail = float(run.stderr.split("more than the ")[1].split(" GB")[0])
     assert avail < 3.3  # the limit's 3.2 GB less what the interpreter already maps, not the machine's 24 GB
@@ -352,3 +353,107 @@ def test_compare_fluids_swims_the_robot_of_a_config(tmp_path, capsys):
     rows = json.loads((out / "compare_fluids.json").read_text())["rows"]
     assert [r["model"] for r in rows] == ["morison", "kirchhoff"]
     assert len(rows[0]["period_speed"]) == 3  # the config's period (1 s), not the paper's 3 s
+
+
+# --- what the review found (nothing of the user's is deleted, readers never write, …) -------------
+
+def test_force_never_deletes_files_eelsim_did_not_write(tmp_path, capsys):
+    out = tmp_path / "mine"
+    (out / "checkpoint").mkdir(parents=True)
+    (out / "checkpoint" / "weights.pt").write_text("precious")
+    (out / "config.json").write_text('{"mine": 1}')
+    for extra in ([], ["--force"]):
+        assert main(["simulate", "--out", str(out), "--quiet", "--no-check", "--duration", "0.1", *extra]) == 2
+        _one_line(capsys.readouterr().err, f"output.dir: {out} holds files that eelsim did not write but would "
+                                           "replace (checkpoint, config.json)")
+    assert (out / "checkpoint" / "weights.pt").read_text() == "precious"
+    assert (out / "config.json").read_text() == '{"mine": 1}'
+
+
+def test_a_checkpoint_path_holding_other_files_is_refused_not_emptied(tmp_path, vacuum):
+    model, gait = vacuum
+    (tmp_path / "thesis").mkdir()
+    (tmp_path / "thesis" / "thesis.tex").write_text("years of work")
+    with pytest.raises(ValueError, match=r"holds files that are not an eelsim checkpoint's \(thesis\.tex\); "
+                                         "nothing was deleted"):
+        eio.simulate_in_chunks(model, gait, 0.125, 2**-7, tmp_path / "thesis", chunk=0.0625)
+    assert (tmp_path / "thesis" / "thesis.tex").read_text() == "years of work"
+
+
+def test_readers_never_change_a_checkpoint_and_a_second_writer_is_refused(tmp_path, vacuum, monkeypatch):
+    model, gait = vacuum
+    ck = tmp_path / "ck"
+    seen = []
+    real = checkpoints.Checkpoint._write_meta
+
+    def read_between_part_and_meta(self):
+        if self.parts >= 2:  # the new part is on disk, meta.json does not list it yet
+            seen.append(len(eio.load_checkpoint(ck)[0].time))
+            with pytest.raises(ValueError, match="another eelsim run is writing this checkpoint now"):
+                eio.simulate_in_chunks(model, gait, 0.25, 2**-7, ck, chunk=0.0625, resume=True)
+        real(self)
+
+    monkeypatch.setattr(checkpoints.Checkpoint, "_write_meta", read_between_part_and_meta)
+    done = eio.simulate_in_chunks(model, gait, 0.25, 2**-7, ck, chunk=0.0625)
+    assert seen == [9, 17, 25] and done.time.size == 33  # every part survived the readers
+
+
+def test_a_failed_version_1_conversion_keeps_the_version_1_file(tmp_path, vacuum, monkeypatch):
+    model, gait = vacuum
+    first = eelsim.simulate(model, gait, 0.25, 2**-7)
+    legacy = tmp_path / "checkpoint.npz"
+    meta = {"dt": 2**-7, "method": "rk4", "record_every": 1, "fingerprint": "f", "n_modules": 12, "steps": 32}
+    np.savez(legacy, **first.series(), _meta=np.array(json.dumps(meta)))
+    before = legacy.read_bytes()
+
+    def disk_full(self, part, steps):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(checkpoints.Checkpoint, "append", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        eio.simulate_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "checkpoint", fingerprint="f", resume=True)
+    assert legacy.read_bytes() == before and not (tmp_path / "checkpoint" / "meta.json").exists()
+
+
+def test_memory_mapped_results_are_aligned_and_analysed_like_the_in_memory_ones(tmp_path, small):
+    model, result = small
+    eio.save_results(result, model, None, tmp_path)
+    mapped = eio.load_results(tmp_path / "results.npz", mmap=True)
+    assert all(getattr(mapped, k).flags.aligned for k in ("time", "theta", "wrenches", "body_twists"))
+    a, b = eelsim.energy_budget(model, result), eelsim.energy_budget(model, mapped)
+    np.testing.assert_array_equal(a.joint_work, b.joint_work)
+
+
+def test_extending_a_checkpoint_that_ends_off_the_record_grid_is_refused(tmp_path, vacuum):
+    model, gait = vacuum
+    eio.simulate_in_chunks(model, gait, 5 * 2**-7, 2**-7, tmp_path / "ck", chunk=0.5, record_every=2)
+    with pytest.raises(ValueError, match=r"ends at step 5, the end of a shorter run and not a multiple of "
+                                         r"record_every = 2"):
+        eio.simulate_in_chunks(model, gait, 10 * 2**-7, 2**-7, tmp_path / "ck", chunk=0.5, record_every=2,
+                               resume=True)
+
+
+def test_a_signal_during_the_last_chunk_still_stops_before_assembly(tmp_path, vacuum):
+    model, gait = vacuum
+    with pytest.raises(eelsim.errors.Interrupted) as info:
+        eio.run_in_chunks(model, gait, 0.25, 2**-7, tmp_path / "ck", chunk=0.125, should_stop=lambda: "SIGTERM")
+    assert info.value.signal == "SIGTERM" and info.value.steps == 16  # the first chunk, checkpointed
+    ck = eio.run_in_chunks(model, gait, 0.25, 2**-7, tmp_path / "ck", chunk=0.125, resume=True)
+    assert ck.steps == 32
+
+
+def test_the_resume_command_drops_force(tmp_path, capsys, monkeypatch):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(SMALL)
+    real, calls = checkpoints.simulate, []
+
+    def interrupt_second_chunk(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(checkpoints, "simulate", interrupt_second_chunk)
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--quiet", "--force"]) == 130
+    _one_line(capsys.readouterr().err, f"interrupted by SIGINT; to continue: eelsim simulate {cfg} --out "
+                                       f"{tmp_path / 'o'} --quiet --resume")

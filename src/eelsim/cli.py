@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import shlex
 import signal
 import sys
@@ -179,7 +180,8 @@ class _Signals:
         if self.pending or not self.defer:
             raise Interrupted(name)
         self.pending = name
-        print(f"eelsim: {name}: stopping at the next checkpoint (send it again to stop at once)", file=sys.stderr)
+        # os.write: print() could re-enter a stderr write (the progress bar's) that the signal interrupted
+        os.write(2, f"\neelsim: {name}: stopping at the next checkpoint (send it again to stop at once)\n".encode())
 
     def poll(self) -> str | None:
         return self.pending
@@ -200,19 +202,21 @@ def _simulate(args) -> int:
     if args.resume and args.force:
         raise _UsageError("--resume and --force exclude each other: continue the run in --out, or replace it")
     cfg = C.load_config(args.config, overrides)
-    resume_cmd = shlex.join(["eelsim", *args.argv, *([] if args.resume else ["--resume"])])
+    again = [a for a in args.argv if a != "--force"]  # the command that continues it (--force would refuse)
+    resume_cmd = shlex.join(["eelsim", *again, *([] if args.resume else ["--resume"])])
 
-    def started(out):
+    def started(out):  # from here a signal waits for the next checkpoint (when there are checkpoints)
         args.interrupt_hint = lambda: (f"to continue: {resume_cmd}" if out.has_checkpoint() else None)
+        signals.defer = cfg["output"]["checkpoint_every"] > 0
 
     def compiling(path):
         print(f"eelsim: compiling the fast path (once, ≈30 s; cached in {path})", file=sys.stderr, flush=True)
 
     with _Signals() as signals:
-        signals.defer = cfg["output"]["checkpoint_every"] > 0
         swim = run_swim(cfg, resume=args.resume, force=args.force, progress=not args.quiet, check=not args.no_check,
                         full_report=args.workspace_report, refuse=lambda r: _refuse(r, cfg),
-                        on_compile=None if args.quiet else compiling, should_stop=signals.poll, on_start=started)
+                        on_compile=None if args.quiet else compiling, should_stop=signals.poll, on_start=started,
+                        on_chunks_done=lambda: setattr(signals, "defer", False))  # assembling: stop at once
     if not args.quiet:
         from .analysis.metrics import format_summary
 

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_atomic", "write_text", "write_bytes", "jsonable", "json_text", "remove_orphans", "temp_name"]
+__all__ = ["write_atomic", "write_text", "write_bytes", "jsonable", "json_text", "remove_orphans", "temp_name", "TEMP"]
 
 log = logging.getLogger(__name__)
 
-_TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[0-9a-f]{8}\.tmp$")
+TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[0-9a-f]{8}\.tmp$")
 
 
 def temp_name(name: str) -> str:
@@ -49,7 +49,7 @@ def remove_orphans(directory) -> list[Path]:
     except FileNotFoundError:
         return removed
     for path in entries:
-        m = _TEMP.match(path.name)
+        m = TEMP.match(path.name)
         if m and int(m["pid"]) != os.getpid() and not _alive(int(m["pid"])) and path.is_file():
             try:
                 path.unlink()

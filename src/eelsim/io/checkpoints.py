@@ -15,11 +15,13 @@ returns the joined :class:`~eelsim.SimulationResult`.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import logging
+import os
 import re
-import shutil
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -30,15 +32,17 @@ from ..errors import Interrupted
 from ..sim.options import plan_run
 from ..sim.progress import progress_bar
 from ..sim.results import SERIES, SimulationResult
-from .atomic import remove_orphans, write_atomic, write_text
+from .atomic import TEMP, remove_orphans, write_atomic, write_text
 from .npz import Pieces, read_headers, read_member, write_npz
 
-__all__ = ["Checkpoint", "run_in_chunks", "simulate_in_chunks", "load_checkpoint", "CHECKPOINT_VERSION"]
+__all__ = ["Checkpoint", "run_in_chunks", "simulate_in_chunks", "load_checkpoint", "clear_checkpoint", "lock_path",
+           "CHECKPOINT_VERSION"]
 
 log = logging.getLogger(__name__)
 
 CHECKPOINT_VERSION = 2  # 1: one checkpoint.npz holding the whole history (read, and converted on resume)
 META = "meta.json"
+LOCK = ".lock"
 _PART = re.compile(r"^part-(\d{6})\.npz$")
 _IDENTITY = ("dt", "method", "record_every", "fingerprint", "n_modules")
 
@@ -58,8 +62,10 @@ class Checkpoint:
 
     # -- reading -----------------------------------------------------------------------------
     @classmethod
-    def open(cls, directory) -> Checkpoint:
-        """The checkpoint in ``directory``; orphans of a killed run (temporaries, unlisted parts) removed."""
+    def open(cls, directory, *, write: bool = False) -> Checkpoint:
+        """The checkpoint in ``directory``. Reading never changes it; ``write=True`` (a run that continues
+        it, holding its lock) first removes what a killed writer left: temporaries and a part written
+        but not yet listed in ``meta.json``."""
         directory = Path(directory)
         try:
             meta = json.loads((directory / META).read_text(encoding="utf-8"))
@@ -73,11 +79,12 @@ class Checkpoint:
             raise FileNotFoundError(f"{directory}: no checkpoint ({META} missing)") from None
         except Exception as exc:  # noqa: BLE001 - any malformed checkpoint is refused in one line
             raise ValueError(f"{directory}: not a readable eelsim checkpoint ({exc})") from None
-        remove_orphans(directory)
-        for path in directory.iterdir():
-            m = _PART.match(path.name)
-            if m and int(m[1]) > count:  # written, then killed before meta.json listed it
-                path.unlink()
+        if write:
+            remove_orphans(directory)
+            for path in directory.iterdir():
+                m = _PART.match(path.name)
+                if m and int(m[1]) > count:  # written, then killed before meta.json listed it
+                    path.unlink()
         return cls(directory, meta)
 
     @property
@@ -158,12 +165,11 @@ class Checkpoint:
     # -- writing -----------------------------------------------------------------------------
     @classmethod
     def create(cls, directory, identity: dict) -> Checkpoint:
-        """An empty checkpoint in ``directory`` (an earlier one there is removed first)."""
+        """An empty checkpoint in ``directory``: an earlier eelsim checkpoint there is cleared first; a
+        directory holding anything else is refused (nothing but eelsim's own files is ever deleted)."""
         directory = Path(directory)
-        if directory.is_dir():
-            shutil.rmtree(directory)
-        elif directory.exists():
-            directory.unlink()  # a version-1 checkpoint file at this path
+        clear_checkpoint(directory)
+        directory.mkdir(parents=True, exist_ok=True)
         ck = cls(directory, {"version": CHECKPOINT_VERSION, **identity, "steps": 0, "parts": 0, "samples": 0})
         ck._write_meta()
         return ck
@@ -182,18 +188,90 @@ class Checkpoint:
         self._write_meta()
 
     def remove(self):
-        """Delete the checkpoint (the run is complete: its results file supersedes it)."""
-        shutil.rmtree(self.directory, ignore_errors=True)
+        """Delete the checkpoint and its lock file (the run is complete: its results file supersedes it)."""
+        clear_checkpoint(self.directory)
+        lock_path(self.directory).unlink(missing_ok=True)
 
 
-def _convert_v1(path: Path, directory: Path) -> Checkpoint:
-    """A version-1 checkpoint file (the whole history in one .npz) as a one-part checkpoint directory."""
-    result, meta = _load_v1(path)
-    ck = Checkpoint.create(directory, {k: meta.get(k) for k in _IDENTITY})
+def _is_ours(path: Path) -> bool:
+    """An eelsim file of a checkpoint directory: meta.json, a part, a lock or a write temporary."""
+    return path.name == META or bool(_PART.match(path.name)) or bool(TEMP.match(path.name))
+
+
+def clear_checkpoint(directory) -> None:
+    """Delete an eelsim checkpoint directory: its own files, then the directory if that leaves it empty.
+
+    Raises ValueError (deleting nothing) if ``directory`` holds a file that is not eelsim's, or a
+    ``meta.json`` that is not an eelsim checkpoint's."""
+    directory = Path(directory)
+    if directory.is_symlink() or directory.is_file():
+        raise ValueError(f"{directory}: expected a checkpoint directory, found a file; delete it or choose another "
+                         "path")
+    if not directory.is_dir():
+        return
+    entries = list(directory.iterdir())
+    foreign = [p.name for p in entries if not _is_ours(p) or p.is_dir()]
+    meta = directory / META
+    if not foreign and meta.exists():
+        try:
+            if json.loads(meta.read_text(encoding="utf-8")).get("version") is None:
+                foreign = [META]
+        except (ValueError, OSError, AttributeError):
+            foreign = [META]
+    if foreign:
+        shown = ", ".join(sorted(foreign)[:3])
+        raise ValueError(f"{directory}: holds files that are not an eelsim checkpoint's ({shown}); nothing was "
+                         "deleted: choose another checkpoint path")
+    for p in entries:
+        p.unlink(missing_ok=True)
+    try:
+        directory.rmdir()  # only if empty
+    except OSError:
+        pass
+
+
+def lock_path(directory) -> Path:
+    """The lock file of a checkpoint: ``.NAME.lock`` beside it (so the directory can be renamed)."""
+    directory = Path(directory)
+    return directory.with_name(f".{directory.name}{LOCK}")
+
+
+@contextmanager
+def _writer_lock(directory: Path):
+    """An exclusive lock on the checkpoint (:func:`lock_path`, held while the run writes): a second run
+    that would continue or restart the same checkpoint is refused instead of deleting its parts."""
+    directory.parent.mkdir(parents=True, exist_ok=True)
+    fh = open(lock_path(directory), "a+b")  # noqa: SIM115 - held for the whole run
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.close()
+        raise ValueError(f"{directory}: another eelsim run is writing this checkpoint now") from None
+    try:
+        yield
+    finally:
+        fh.close()  # releases the lock
+
+
+def _convert_v1(legacy: Path, directory: Path) -> Checkpoint:
+    """A version-1 checkpoint file (the whole history in one .npz) as a one-part checkpoint directory,
+    built beside it and renamed into place, so that a crash at any instant keeps one of the two."""
+    result, meta = _load_v1(legacy)
+    tmp = directory.with_name(f".{directory.name}.converting")
+    if tmp.exists():
+        clear_checkpoint(tmp)
+    ck = Checkpoint.create(tmp, {k: meta.get(k) for k in _IDENTITY})
     ck.append(result, int(meta["steps"]))
-    if path != directory and path.exists():
-        path.unlink()
-    return ck
+    if legacy == directory:  # the same path: park the file, move the directory in, then drop the file
+        parked = legacy.with_name(f".{legacy.name}.v1")
+        os.replace(legacy, parked)
+        os.replace(tmp, directory)
+        parked.unlink()
+    else:
+        clear_checkpoint(directory)  # an empty (0-part) directory of an earlier conversion or start
+        os.replace(tmp, directory)
+        legacy.unlink()
+    return Checkpoint.open(directory, write=True)
 
 
 def _load_v1(path: Path) -> tuple[SimulationResult, dict]:
@@ -220,8 +298,11 @@ def load_checkpoint(path) -> tuple[SimulationResult, dict]:
 
 def _resume(path: Path, identity: dict, total: int, duration: float) -> Checkpoint | None:
     legacy = path.with_suffix(".npz") if path.suffix != ".npz" else path
-    if path.is_dir():
-        ck = Checkpoint.open(path)
+    parked = legacy.with_name(f".{legacy.name}.v1")
+    if parked.is_file() and not legacy.exists() and not (path / META).exists():
+        os.replace(parked, legacy)  # a conversion killed between its two renames
+    if (path / META).is_file() and not (legacy.is_file() and _parts_of(path) == 0):
+        ck = Checkpoint.open(path, write=True)
     elif legacy.is_file():
         ck = _convert_v1(legacy, path)
         log.info("converted the version-1 checkpoint %s to %s", legacy, path)
@@ -233,7 +314,18 @@ def _resume(path: Path, identity: dict, total: int, duration: float) -> Checkpoi
                              f"this run has {identity[key]!r}); delete it or run without --resume")
     if ck.steps > total:
         raise ValueError(f"{path}: the checkpoint is at t = {ck.last_time():g} s, beyond the duration {duration:g} s")
+    if ck.steps < total and ck.steps % identity["record_every"]:
+        raise ValueError(f"{path}: the checkpoint ends at step {ck.steps}, the end of a shorter run and not a multiple "
+                         f"of record_every = {identity['record_every']}; continuing it to a longer duration would "
+                         "shift every later sample: rerun with its own duration or start afresh")
     return ck
+
+
+def _parts_of(path: Path) -> int:
+    try:
+        return int(json.loads((path / META).read_text(encoding="utf-8"))["parts"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return -1
 
 
 def run_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, chunk: float = 5.0,
@@ -249,11 +341,18 @@ def run_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, c
     """
     path = Path(checkpoint_path)
     chunk = real_number("chunk", chunk, low=0.0, strict=True, unit="s")
-    plan = plan_run(duration, dt, method=method, record_every=record_every)  # the rules of simulate
-    total, dt, record_every = plan.nsteps, plan.dt, plan.record_every
+    plan = plan_run(duration, dt, method=method, record_every=record_every, records=False)  # simulate's rules
+    dt, record_every = plan.dt, plan.record_every
     per = max(record_every, int(round(chunk / dt)) // record_every * record_every)
     identity = {"dt": float(dt), "method": method, "record_every": int(record_every), "fingerprint": fingerprint,
                 "n_modules": model.n_modules}
+    with _writer_lock(path):
+        return _run_locked(model, gait, path, identity, plan, per, duration, resume, progress, should_stop,
+                           simulate_kwargs)
+
+
+def _run_locked(model, gait, path, identity, plan, per, duration, resume, progress, should_stop, simulate_kwargs):
+    total, dt, record_every, method = plan.nsteps, plan.dt, plan.record_every, identity["method"]
     ck = _resume(path, identity, total, duration) if resume else None
     if resume and ck is None:
         log.warning("no checkpoint at %s: starting at t = 0", path)
@@ -283,8 +382,8 @@ def run_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, c
             if fp and ck.meta.get("model_fingerprint") != fp:
                 ck.meta["model_fingerprint"] = fp
             ck.append(part, done)
-            sig = should_stop() if should_stop is not None and done < total else None
-            if sig:
+            sig = should_stop() if should_stop is not None else None
+            if sig:  # also after the last chunk: the caller stops before assembling (resume re-assembles)
                 raise Interrupted(sig, done)
     finally:
         if bar is not None:

@@ -50,8 +50,24 @@ class Header:
         return math.prod(self.shape) * self.dtype.itemsize
 
 
+ALIGN = 64  # the data of every member start on a multiple of 64 bytes (numpy's own ARRAY_ALIGN)
+_PAD_ID = 0x6565  # a private zip extra-field id ("ee") that only pads
+
+
+def _aligned_info(zf: zipfile.ZipFile, name: str) -> zipfile.ZipInfo:
+    """A ZipInfo whose local header is padded (with an extra field) so that the member's bytes start
+    at a multiple of ALIGN: numpy pads the .npy header to ALIGN, so the array data are then aligned
+    and can be memory-mapped as an aligned array (scipy's splines refuse unaligned ones)."""
+    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+    info.compress_type = zipfile.ZIP_STORED
+    start = zf.fp.tell() + 30 + len(name.encode("utf-8")) + 20  # local header + name + the zip64 extra
+    pad = (-(start + 4)) % ALIGN
+    info.extra = struct.pack("<HH", _PAD_ID, pad) + b"\0" * pad
+    return info
+
+
 def _write_member(zf: zipfile.ZipFile, name: str, value):
-    with zf.open(name + ".npy", "w", force_zip64=True) as fh:
+    with zf.open(_aligned_info(zf, name + ".npy"), "w", force_zip64=True) as fh:
         if not isinstance(value, Pieces):
             fmt.write_array(fh, np.asanyarray(value), allow_pickle=False)
             return
@@ -119,7 +135,7 @@ def read_headers(path) -> dict[str, Header]:
 def read_member(path, name: str, header: Header, *, mmap: bool = False) -> np.ndarray:
     """The array of member ``name``; memory-mapped read-only when ``mmap`` and the member is stored."""
     path = Path(path)
-    if mmap and header.stored and header.nbytes > 0:
+    if mmap and header.stored and header.nbytes > 0 and header.data_offset % header.dtype.alignment == 0:
         return np.memmap(path, dtype=header.dtype, mode="r", offset=header.data_offset, shape=header.shape,
                          order="F" if header.fortran else "C")
     with zipfile.ZipFile(path) as zf, zf.open(name + ".npy") as fh:

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.rotations import quat_to_matrix
+from ..sim.resources import MAX_STEPS
 from ..sim.results import SERIES, SimulationResult
 from .atomic import json_text, write_atomic
 from .npz import Pieces, read_headers, read_member, write_npz
@@ -200,7 +201,7 @@ def save_results(result, model, config: dict | None, directory, *, summary: dict
 
 _TEXT_KEYS = ("model_fingerprint",)
 _INT_KEYS = ("format_version", "record_every")
-MAX_SAMPLES = 10**8  # a results file of more samples than any run can write (see sim.resources.MAX_STEPS)
+MAX_SAMPLES = MAX_STEPS + 1  # more samples than any run writes (its steps are capped, sim.resources.MAX_STEPS)
 
 
 def _dims(headers, path):

@@ -16,11 +16,11 @@ A run that fails before writing anything leaves no empty directory behind (:meth
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 from ..errors import ConfigError
 from .atomic import remove_orphans, write_text
+from .checkpoints import clear_checkpoint, lock_path
 
 __all__ = ["RunDir", "MANIFEST", "PRODUCTS"]
 
@@ -62,11 +62,23 @@ class RunDir:
         except (ValueError, KeyError, TypeError):
             return []  # unreadable: it still marks the directory as a run's
 
+    def _known(self) -> set[str]:
+        return set(PRODUCTS) | set(_figure_names()) | {CHECKPOINT} | set(self._manifest() or ())
+
+    def is_eelsims(self) -> bool:
+        """Whether the directory holds an eelsim run: a manifest, eelsim's config.json, or a checkpoint."""
+        if (self.path / MANIFEST).is_file() or (self.checkpoint / "meta.json").is_file():
+            return True
+        try:
+            return "eelsim_version" in json.loads((self.path / "config.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError, TypeError):
+            return False
+
     def held(self) -> list[str]:
         """The names in the directory that belong to an earlier run (empty: none)."""
         if not self.path.is_dir():
             return []
-        known = set(PRODUCTS) | set(_figure_names()) | {CHECKPOINT} | set(self._manifest() or ())
+        known = self._known()
         return sorted(p.name for p in self.path.iterdir() if p.name in known)
 
     def prepare(self, *, resume: bool = False, force: bool = False) -> None:
@@ -75,6 +87,9 @@ class RunDir:
             if d.is_dir():
                 remove_orphans(d)
         held = self.held()
+        if held and not self.is_eelsims():  # files of eelsim's names that eelsim did not write: never touched
+            raise ConfigError(f"{self.key}: {self.path} holds files that eelsim did not write but would replace "
+                              f"({', '.join(held[:5])}); choose another --out", key=self.key, value=str(self.path))
         if held and force:
             self.clear()
         elif held and not (resume and self.has_checkpoint()):
@@ -103,12 +118,15 @@ class RunDir:
     def clear(self) -> None:
         """Delete the files of the run held here (the manifest's, or eelsim's known names), and nothing else."""
         listed = self._manifest()
-        names = listed if listed else list(PRODUCTS) + list(_figure_names())
-        for name in set(names) | {CHECKPOINT}:
+        names = listed if listed else list(PRODUCTS) + list(_figure_names())  # an eelsim run without a manifest
+        try:
+            clear_checkpoint(self.checkpoint)  # only a checkpoint's own files, or nothing
+        except ValueError as exc:
+            raise ConfigError(f"{self.key}: {exc}", key=self.key, value=str(self.path)) from None
+        lock_path(self.checkpoint).unlink(missing_ok=True)
+        for name in set(names) - {CHECKPOINT}:
             p = self.path / name
-            if p.is_dir() and name == CHECKPOINT:
-                shutil.rmtree(p)
-            elif p.is_file():
+            if p.is_file() or p.is_symlink():
                 p.unlink()
         (self.path / MANIFEST).unlink(missing_ok=True)
 
@@ -118,7 +136,8 @@ class RunDir:
         ck = self.checkpoint
         try:
             if ck.is_dir() and json.loads((ck / "meta.json").read_text(encoding="utf-8")).get("parts") == 0:
-                shutil.rmtree(ck)
+                clear_checkpoint(ck)
+                lock_path(ck).unlink(missing_ok=True)
         except (OSError, ValueError):
             pass
         if not self.path.is_dir() or self.held():

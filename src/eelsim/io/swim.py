@@ -22,10 +22,11 @@ import json
 import logging
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from ..api import simulate, workspace_report
+from ..api import backend_for, simulate, workspace_report
 from ..errors import ConfigError, ResourceError
 from ..sim.options import check_memory, sample_count
 from ..sim.progress import progress_bar
@@ -39,7 +40,9 @@ __all__ = ["Swim", "run_swim", "check_bounds", "fingerprint"]
 
 log = logging.getLogger("eelsim")
 
-CSV_ROW_BYTES = 12 * 19  # head.csv: 12 columns of ≤ 18 characters and a separator
+CSV_ROW_BYTES = 12 * 19  # head.csv on disk: 12 columns of ≤ 18 characters and a separator
+CSV_MEMORY_BYTES = 640  # head.csv while written: its table, text and encoding (measured 444–618 B per row)
+REFERENCE_FACTOR = 4  # the reference path holds ≈4× the fast path's bytes per sample (measured 20.5 kB, n = 12)
 
 
 def fingerprint(cfg: dict) -> str:
@@ -56,20 +59,26 @@ def check_bounds(model, opts: dict, checkpoint_every: float, out) -> int:
     nsteps = int(round(opts["duration"] / dt))
     n, legs = model.n_modules, bool(model.modules)
     samples = sample_count(nsteps, every)
+    run = sample_bytes(n, legs) * (1 if backend_for(model, "auto", method=opts["method"]) == "fast"
+                                   else REFERENCE_FACTOR)
     try:
         if checkpoint_every > 0:  # one chunk in memory, and the head's series for head.csv
             per = max(every, int(round(checkpoint_every / dt)))
-            check_memory(sample_count(per, every), sample_bytes(n, legs), copies=2,
+            check_memory(sample_count(per, every), run, copies=2,
                          key="output.checkpoint_every", hint="checkpoint more often (output.checkpoint_every)")
-            check_memory(samples, 3 * 14 * 8, key="simulation.record_every",
+            check_memory(samples, CSV_MEMORY_BYTES, key="simulation.record_every",
                          hint="record fewer samples (simulation.record_every) or shorten simulation.duration")
         else:
-            check_memory(samples, sample_bytes(n, legs) + 8, key="simulation.record_every",
+            check_memory(samples, run + 8 + (file_sample_bytes(n, legs) - sample_bytes(n, legs)) + CSV_MEMORY_BYTES,
+                         key="simulation.record_every",
                          hint="record fewer samples (simulation.record_every), shorten simulation.duration or "
                               "write checkpoints (output.checkpoint_every > 0: then one chunk is in memory)")
     except ResourceError as exc:
         raise ConfigError(str(exc), key=exc.key) from None
     need = samples * (file_sample_bytes(n, legs) * (2 if checkpoint_every > 0 else 1) + CSV_ROW_BYTES)
+    done = Path(out) / "checkpoint"  # what a resumed run has already written counts as written
+    if done.is_dir():
+        need -= sum(p.stat().st_size for p in done.glob("part-*.npz"))
     free = free_disk(out)
     if free is not None and need > free:
         raise ConfigError(f"output.dir: the run writes ≈{gigabytes(need)} ({samples} samples"
@@ -104,13 +113,15 @@ def _workspace(model, gait, cfg, duration, *, check: bool, full: bool):
 
 
 def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: bool = True, check: bool = True,
-             full_report: bool = False, refuse=None, on_compile=None, should_stop=None, on_start=None) -> Swim:
+             full_report: bool = False, refuse=None, on_compile=None, should_stop=None, on_start=None,
+             on_chunks_done=None) -> Swim:
     """Run the swim of ``cfg`` into ``cfg["output"]["dir"]`` (steps in the module docstring).
 
     refuse(report) -> Exception  builds the error of a gait that leaves the workspace.
     on_compile(path)  called once if the fast path compiles, with numba's cache directory.
     should_stop() -> str | None  polled after each checkpoint (see :func:`eelsim.io.run_in_chunks`).
     on_start(rundir)  called once the output directory is prepared (before the run).
+    on_chunks_done()  called when the last chunk is checkpointed, before the results are assembled.
     """
     model, gait, opts = C.model_from_config(cfg), C.gait_from_config(cfg), C.sim_options(cfg)
     every = cfg["output"]["checkpoint_every"]
@@ -129,7 +140,7 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
     start = time.perf_counter()
     try:
         result, files = _run(model, gait, cfg, opts, out, every, resume, progress, should_stop,
-                             report if full_report else None)
+                             report if full_report else None, on_chunks_done)
     except BaseException:
         out.discard()
         raise
@@ -168,14 +179,19 @@ def _compile_notice(on_compile):
     return compile_notice(on_compile)
 
 
+WARM_UP_STEPS = 300  # more records than fast.entry's PIPELINE_MIN_RECORDS, so its pipelined path compiles too
+
+
 def _warm_up(model, gait, opts):
-    """Two steps of the run, so the fast path is compiled (or loaded from numba's cache) before the bar."""
+    """A few hundred steps of the run (a few ms), so that every kernel it uses is compiled (or loaded
+    from numba's cache) before the progress bar starts."""
     dt = opts["dt"]
-    if opts["method"] == "rk4" and opts["duration"] >= 2 * dt:
-        simulate(model, gait, 2 * dt, dt, check_workspace=False)
+    steps = min(WARM_UP_STEPS, int(round(opts["duration"] / dt)))
+    if opts["method"] == "rk4" and steps >= 2:
+        simulate(model, gait, steps * dt, dt, check_workspace=False)
 
 
-def _run(model, gait, cfg, opts, out, every, resume, progress, should_stop, ws):
+def _run(model, gait, cfg, opts, out, every, resume, progress, should_stop, ws, on_chunks_done):
     opts = dict(opts)
     duration, dt = opts.pop("duration"), opts.pop("dt")
     if every > 0:
@@ -183,6 +199,8 @@ def _run(model, gait, cfg, opts, out, every, resume, progress, should_stop, ws):
         ck = run_in_chunks(model, gait, duration, dt, out.checkpoint, chunk=every, resume=resume,
                            fingerprint=fingerprint(cfg), progress=progress, should_stop=should_stop,
                            check_workspace=False, **opts)  # checked above
+        if on_chunks_done is not None:
+            on_chunks_done()
         info = ck.info()
         arrays = {**ck.pieces(), "dt": np.array(float(dt)), "record_every": np.array(int(opts["record_every"]))}
         if info.get("model_fingerprint"):

@@ -87,11 +87,12 @@ def check_memory(samples: int, bytes_per_sample: int, *, copies: int = 1, key: s
 
 
 def plan_run(duration, dt, *, method="rk4", record_every=1, initial_state_=None, t0=0.0, rtol=1e-9, atol=1e-12,
-             start_step=0, sample_bytes: int = 0) -> RunPlan:
+             start_step=0, sample_bytes: int = 0, records: bool = True) -> RunPlan:
     """Check every option of :func:`eelsim.simulate` (names and allowed values in the errors).
 
     The number of steps is capped at :data:`eelsim.sim.resources.MAX_STEPS`; with ``sample_bytes``
-    (one recorded sample's size) a run whose samples would not fit in memory is refused too.
+    (one recorded sample's size) a run whose samples would not fit in memory is refused too;
+    ``records=False`` validates without building the record index (``plan.records`` is then empty).
     """
     duration = real_number("duration", duration, low=0.0, strict=True, unit="s")
     dt = real_number("dt", dt, low=0.0, strict=True, unit="s")
@@ -114,6 +115,8 @@ def plan_run(duration, dt, *, method="rk4", record_every=1, initial_state_=None,
         raise ValueError(f"dt: duration {duration} s is not a whole number of steps of {dt} s")
     if sample_bytes:
         check_memory(sample_count(nsteps, record_every), int(sample_bytes) + 8)  # + the int64 record index
+    if not records:
+        return RunPlan(initial_state(initial_state_), t0, dt, nsteps, start_step, record_every, np.zeros(0, np.int64))
     records = np.arange(0, nsteps + 1, record_every, dtype=np.int64)
     if records[-1] != nsteps:  # the last step is always recorded
         records = np.append(records, np.int64(nsteps))

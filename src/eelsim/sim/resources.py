@@ -61,10 +61,26 @@ def _address_space_left() -> int | None:
     return max(0, soft - used)
 
 
+def _cgroup_left() -> int | None:
+    """What the process's cgroup (v2: a container's or a batch job's memory.max) still allows."""
+    try:
+        with open("/proc/self/cgroup", encoding="ascii") as fh:
+            rel = next(line.split(":", 2)[2].strip() for line in fh if line.startswith("0::"))
+        base = f"/sys/fs/cgroup{rel}".rstrip("/")
+        with open(f"{base}/memory.max", encoding="ascii") as fh:
+            limit = fh.read().strip()
+        if limit == "max":
+            return None
+        with open(f"{base}/memory.current", encoding="ascii") as fh:
+            return max(0, int(limit) - int(fh.read().strip()))
+    except (OSError, ValueError, StopIteration, IndexError):
+        return None
+
+
 def available_memory() -> int | None:
-    """Bytes this process can still allocate: the smaller of the machine's available memory and what
-    the address-space limit leaves; None when neither is known."""
-    values = [v for v in (_meminfo_available(), _address_space_left()) if v is not None]
+    """Bytes this process can still allocate: the smallest of the machine's available memory, what the
+    cgroup's memory.max leaves and what the address-space limit leaves; None when none is known."""
+    values = [v for v in (_meminfo_available(), _cgroup_left(), _address_space_left()) if v is not None]
     return min(values) if values else None
 
 
