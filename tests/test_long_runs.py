@@ -46,6 +46,20 @@ def _one_line(err: str, start: str):
     assert len(lines) == 1 and lines[0].startswith("eelsim: error: " + start), err
 
 
+def _interrupt_at(monkeypatch, call: int):
+    """Make the chunked runs' simulate raise KeyboardInterrupt at its ``call``-th call; returns the real one."""
+    real, calls = checkpoints.simulate, []
+
+    def interrupting(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == call:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(checkpoints, "simulate", interrupting)
+    return real
+
+
 def _tree(path: Path) -> list[str]:
     return sorted(str(p.relative_to(path)) for p in path.rglob("*")) if path.exists() else []
 
@@ -118,15 +132,7 @@ def test_api_refuses_steps_and_memory_before_allocating(vacuum):
 def test_resume_is_bit_identical_for_any_record_rate(tmp_path, vacuum, monkeypatch, record_every):
     model, gait = vacuum
     full = eelsim.simulate(model, gait, 0.5, 2**-7, record_every=record_every)
-    real, calls = checkpoints.simulate, []
-
-    def interrupt_third_chunk(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 3:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(checkpoints, "simulate", interrupt_third_chunk)
+    real = _interrupt_at(monkeypatch, 3)
     ck = tmp_path / "ck"
     with pytest.raises(KeyboardInterrupt):
         eio.simulate_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1, record_every=record_every)
@@ -445,15 +451,7 @@ def test_a_signal_during_the_last_chunk_still_stops_before_assembly(tmp_path, va
 def test_the_resume_command_drops_force(tmp_path, capsys, monkeypatch):
     cfg = tmp_path / "c.toml"
     cfg.write_text(SMALL)
-    real, calls = checkpoints.simulate, []
-
-    def interrupt_second_chunk(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 2:
-            raise KeyboardInterrupt
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(checkpoints, "simulate", interrupt_second_chunk)
+    _interrupt_at(monkeypatch, 2)
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--quiet", "--force"]) == 130
     _one_line(capsys.readouterr().err, f"interrupted by SIGINT; to continue: eelsim simulate {cfg} --out "
                                        f"{tmp_path / 'o'} --quiet --resume")
