@@ -455,3 +455,15 @@ def test_the_resume_command_drops_force(tmp_path, capsys, monkeypatch):
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--quiet", "--force"]) == 130
     _one_line(capsys.readouterr().err, f"interrupted by SIGINT; to continue: eelsim simulate {cfg} --out "
                                        f"{tmp_path / 'o'} --quiet --resume")
+
+
+@pytest.mark.parametrize("kw, error, match", [
+    (dict(models=[None]), TypeError, r"^models\[0\]: expected an EelModel"),
+    (dict(threads=0), ValueError, r"^threads: expected an integer ≥ 1, got 0"),
+    (dict(threads="x"), ValueError, r"^threads: expected an integer ≥ 1, got 'x'"),
+])
+def test_simulate_batch_names_bad_members_and_threads(kw, error, match):
+    args = dict(models=eelsim.paper_model(3, leg_length=None), gaits=eelsim.TravellingWave(), duration=0.05,
+                dt=5e-3) | kw
+    with pytest.raises(error, match=match):
+        eelsim.simulate_batch(**args)

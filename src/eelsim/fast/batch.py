@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.rotations import quat_to_matrix
-from ..core.validation import real_array
+from ..core.validation import integer, real_array
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
-from ..sim.options import check_memory, initial_state, plan_run
+from ..sim.options import check_memory, check_model, initial_state, plan_run
 from ..sim.reference import workspace_pre_check
 from ..sim.resources import sample_bytes
 from ..sim.state import check_state
@@ -120,8 +120,15 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         raise ValueError(f"errors: expected 'raise' or 'nan', got {errors!r}")
     if full and errors == "nan":
         raise ValueError("errors: 'nan' is for compact results; use full=False or errors='raise'")
+    if threads is not None:
+        threads = integer("threads", threads, low=1)
     plan = plan_run(duration, dt, record_every=record_every, t0=t0)
     nsteps, y0 = plan.nsteps, plan.y0
+    for b, m in enumerate(mlist):
+        try:
+            check_model(m)
+        except TypeError as exc:
+            raise TypeError(f"models[{b}]: {str(exc).split(': ', 1)[1]}") from None
     n = mlist[0].n_modules
     for b, (m, g) in enumerate(zip(mlist, glist, strict=True)):
         if m.n_modules != n:
