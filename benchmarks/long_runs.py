@@ -6,7 +6,7 @@
 Each run is ``eelsim simulate --duration D --dt DT --no-figures --quiet`` in a fresh process; its
 wall time, the bytes it passed to write(2) (``wchar`` of /proc/PID/io, so every checkpoint rewrite
 counts), the bytes of checkpoints among them (all writes minus the final files) and its peak
-resident memory (``ru_maxrss``) are measured by a wrapper in that process. The same swim through
+resident memory (``VmHWM``) are measured by a wrapper in that process. The same swim through
 ``eelsim.simulate`` (same record rate, compiled and warm, in this process) gives the reference
 time of the ratio "CLI / API". Writes benchmarks/results/long_runs.json atomically.
 """
@@ -32,13 +32,15 @@ except ImportError:  # a source checkout without installing
 
 # runs in the child: the CLI, then its own I/O counters and peak memory as one JSON line on stderr
 _WRAPPER = r"""
-import json, resource, sys, time
+import json, sys, time
 start = time.perf_counter()
 from eelsim.cli import main
 rc = main(sys.argv[1:])
 wall = time.perf_counter() - start
 io = dict(line.split(": ") for line in open("/proc/self/io").read().split("\n") if line)
-rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+# VmHWM, not ru_maxrss: Linux keeps ru_maxrss across exec, so a child forked from a big parent would
+# report the parent's memory as its own peak
+rss = next(int(x.split()[1]) * 1024 for x in open("/proc/self/status") if x.startswith("VmHWM:"))
 print("BENCH " + json.dumps({"rc": rc, "wall": wall, "wchar": int(io["wchar"]), "rss": rss}), file=sys.stderr)
 """
 

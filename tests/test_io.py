@@ -341,3 +341,15 @@ def test_a_saved_swim_loads_back_as_a_result_with_the_same_analyses(tmp_path):
     drawn = {p.name for p in save_figures(back, tmp_path / "figs", dpi=30)}
     assert {"head_trajectory.png", "motor_torques.png", "snapshots.png"} <= drawn
     assert eio.load_arrays(tmp_path / "results.npz").keys() >= {"time", "lengths", "dt"}
+
+
+def test_head_csv_is_the_text_of_numpys_savetxt(tmp_path, small):
+    import io
+
+    model, result = small
+    eio.save_results(result, model, None, tmp_path)
+    v = result.head_velocity_world
+    table = np.column_stack([result.time, result.head_position, result.head_orientation, v, np.linalg.norm(v, axis=1)])
+    ref = io.StringIO()
+    np.savetxt(ref, table, delimiter=",", fmt="%.12g", comments="", header="time,x,y,z,qx,qy,qz,qw,vx,vy,vz,speed")
+    assert (tmp_path / "head.csv").read_text() == ref.getvalue()
