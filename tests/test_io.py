@@ -178,11 +178,12 @@ def _half_write_then_fail(fh, *args, **kwargs):
     raise OSError(28, "No space left on device")
 
 
-@pytest.mark.parametrize("target", ["write_npz", "savetxt"])  # first file, then the second
+@pytest.mark.parametrize("target", ["write_npz", "_head_csv"])  # first file, then the second
 def test_failed_save_leaves_no_partial_or_temp_file(tmp_path, small, monkeypatch, target):
     model, result = small
     (tmp_path / "results.npz").write_bytes(b"old results")  # a previous run's file must survive intact
-    monkeypatch.setattr(eio.results if target == "write_npz" else np, target, _half_write_then_fail)
+    failing = _half_write_then_fail if target == "write_npz" else (lambda arrays: _half_write_then_fail)
+    monkeypatch.setattr(eio.results, target, failing)
     with pytest.raises(OSError, match="No space left"):
         eio.save_results(result, model, None, tmp_path)
     assert _files(tmp_path) == ["results.npz"]
