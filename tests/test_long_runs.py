@@ -232,8 +232,12 @@ def test_orphans_of_a_dead_process_are_removed_and_live_ones_kept(tmp_path):
     mine.write_text("being written")
     other = tmp_path / ".notes.txt.swp"
     other.write_text("not ours")
-    assert remove_orphans(tmp_path) == [orphan]
-    assert mine.exists() and other.exists()
+    remote = tmp_path / f".results.npz.another-machine-{int(dead.stdout)}.0123abcd.tmp"  # a shared folder
+    remote.write_text("being written elsewhere")
+    local = tmp_path / temp_name("head.csv").replace(f"-{os.getpid()}.", f"-{int(dead.stdout)}.")
+    local.write_text("half")
+    assert sorted(remove_orphans(tmp_path)) == sorted([orphan, local])
+    assert mine.exists() and other.exists() and remote.exists()
 
 
 # --- signals --------------------------------------------------------------------------------------

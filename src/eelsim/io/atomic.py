@@ -12,6 +12,7 @@ import logging
 import math
 import os
 import re
+import socket
 import uuid
 from collections.abc import Callable
 from pathlib import Path
@@ -22,12 +23,18 @@ __all__ = ["write_atomic", "write_text", "write_bytes", "jsonable", "json_text",
 
 log = logging.getLogger(__name__)
 
-TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.[0-9a-f]{8}\.tmp$")
+TEMP = re.compile(r"^\.(?P<name>.+)\.(?:(?P<host>[A-Za-z0-9-]{1,32})-)?(?P<pid>\d+)\.[0-9a-f]{8}\.tmp$")
+
+
+def _host() -> str:
+    """This machine's name as it appears in temporary names (letters, digits and '-', ≤ 32)."""
+    return (re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname()) or "host")[:32]
 
 
 def temp_name(name: str) -> str:
-    """The temporary name under which ``name`` is written: ``.NAME.PID.RANDOM.tmp``."""
-    return f".{name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
+    """The temporary name under which ``name`` is written: ``.NAME.HOST-PID.RANDOM.tmp`` (the host,
+    so that a run on another machine sharing the folder is never taken for a dead local process)."""
+    return f".{name}.{_host()}-{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
 
 
 def _alive(pid: int) -> bool:
@@ -43,14 +50,16 @@ def _alive(pid: int) -> bool:
 def remove_orphans(directory) -> list[Path]:
     """Delete the temporaries of :func:`write_atomic` left in ``directory`` by a process that no longer
     runs (a killed run: SIGKILL leaves no chance to clean up); returns the paths removed."""
-    removed = []
+    removed, host = [], _host()
     try:
         entries = list(Path(directory).iterdir())
     except FileNotFoundError:
         return removed
     for path in entries:
         m = TEMP.match(path.name)
-        if m and int(m["pid"]) != os.getpid() and not _alive(int(m["pid"])) and path.is_file():
+        if not m or m["host"] not in (None, host):  # another machine's: its PIDs mean nothing here
+            continue
+        if int(m["pid"]) != os.getpid() and not _alive(int(m["pid"])) and path.is_file():
             try:
                 path.unlink()
                 removed.append(path)
