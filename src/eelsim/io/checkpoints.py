@@ -35,8 +35,8 @@ from ..sim.results import SERIES, SimulationResult
 from .atomic import TEMP, remove_orphans, write_atomic, write_text
 from .npz import Pieces, read_headers, read_member, write_npz
 
-__all__ = ["Checkpoint", "run_in_chunks", "simulate_in_chunks", "load_checkpoint", "clear_checkpoint", "lock_path",
-           "CHECKPOINT_VERSION"]
+__all__ = ["Checkpoint", "run_in_chunks", "simulate_in_chunks", "load_checkpoint", "clear_checkpoint",
+           "remove_checkpoint", "lock_path", "parts_of", "CHECKPOINT_VERSION"]
 
 log = logging.getLogger(__name__)
 
@@ -99,20 +99,23 @@ class Checkpoint:
     def parts(self) -> int:
         return int(self.meta["parts"])
 
-    def _part(self, i: int, names) -> dict[str, np.ndarray]:
-        """Arrays of part i (0-based), memory-mapped: the parts are uncompressed, and their headers
-        are read once."""
-        path = self.directory / _part_name(i + 1)
+    def _part_headers(self, i: int) -> dict:
+        """The member headers of part i (0-based), read once."""
         headers = self._headers.get(i)
         if headers is None:
-            headers = self._headers[i] = read_headers(path)
+            headers = self._headers[i] = read_headers(self.directory / _part_name(i + 1))
+        return headers
+
+    def _part(self, i: int, names) -> dict[str, np.ndarray]:
+        """Arrays of part i (0-based), memory-mapped (the parts are uncompressed)."""
+        path, headers = self.directory / _part_name(i + 1), self._part_headers(i)
         return {k: read_member(path, k, headers[k], mmap=True) for k in names if k in headers}
 
     def names(self) -> tuple[str, ...]:
         """The series the parts hold (those of :data:`SERIES` that the run records)."""
         if not self.parts:
             return ()
-        have = read_headers(self.directory / _part_name(1))
+        have = self._part_headers(0)
         return tuple(k for k in SERIES if k in have)
 
     def final_state(self) -> np.ndarray:
@@ -131,8 +134,7 @@ class Checkpoint:
     def pieces(self) -> dict[str, Pieces]:
         """Every series as :class:`~eelsim.io.npz.Pieces` read part by part (for a streamed results file),
         with ``motor_power`` = Γ·q̇ when the motors are recorded."""
-        N = self.samples
-        first = read_headers(self.directory / _part_name(1))
+        N, first = self.samples, self._part_headers(0)
         out = {}
         for name in self.names():
             h = first[name]
@@ -189,8 +191,7 @@ class Checkpoint:
 
     def remove(self):
         """Delete the checkpoint and its lock file (the run is complete: its results file supersedes it)."""
-        clear_checkpoint(self.directory)
-        lock_path(self.directory).unlink(missing_ok=True)
+        remove_checkpoint(self.directory)
 
 
 def _is_ours(path: Path) -> bool:
@@ -234,6 +235,12 @@ def lock_path(directory) -> Path:
     """The lock file of a checkpoint: ``.NAME.lock`` beside it (so the directory can be renamed)."""
     directory = Path(directory)
     return directory.with_name(f".{directory.name}{LOCK}")
+
+
+def remove_checkpoint(directory) -> None:
+    """:func:`clear_checkpoint`, then its lock file (:func:`lock_path`)."""
+    clear_checkpoint(directory)
+    lock_path(directory).unlink(missing_ok=True)
 
 
 @contextmanager
@@ -301,7 +308,7 @@ def _resume(path: Path, identity: dict, total: int, duration: float) -> Checkpoi
     parked = legacy.with_name(f".{legacy.name}.v1")
     if parked.is_file() and not legacy.exists() and not (path / META).exists():
         os.replace(parked, legacy)  # a conversion killed between its two renames
-    if (path / META).is_file() and not (legacy.is_file() and _parts_of(path) == 0):
+    if (path / META).is_file() and not (legacy.is_file() and parts_of(path) == 0):
         ck = Checkpoint.open(path, write=True)
     elif legacy.is_file():
         ck = _convert_v1(legacy, path)
@@ -321,7 +328,8 @@ def _resume(path: Path, identity: dict, total: int, duration: float) -> Checkpoi
     return ck
 
 
-def _parts_of(path: Path) -> int:
+def parts_of(path) -> int:
+    """The parts listed in the checkpoint at ``path`` (-1: no readable checkpoint there)."""
     try:
         return int(json.loads((path / META).read_text(encoding="utf-8"))["parts"])
     except (OSError, ValueError, KeyError, TypeError):

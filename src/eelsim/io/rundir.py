@@ -20,7 +20,7 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from .atomic import remove_orphans, write_text
-from .checkpoints import clear_checkpoint, lock_path
+from .checkpoints import META, parts_of, remove_checkpoint
 
 __all__ = ["RunDir", "MANIFEST", "PRODUCTS"]
 
@@ -51,7 +51,7 @@ class RunDir:
         return self.path / CHECKPOINT
 
     def has_checkpoint(self) -> bool:
-        return (self.checkpoint / "meta.json").is_file() or (self.path / LEGACY_CHECKPOINT).is_file()
+        return (self.checkpoint / META).is_file() or (self.path / LEGACY_CHECKPOINT).is_file()
 
     def _manifest(self) -> list[str] | None:
         try:
@@ -67,7 +67,7 @@ class RunDir:
 
     def is_eelsims(self) -> bool:
         """Whether the directory holds an eelsim run: a manifest, eelsim's config.json, or a checkpoint."""
-        if (self.path / MANIFEST).is_file() or (self.checkpoint / "meta.json").is_file():
+        if (self.path / MANIFEST).is_file() or (self.checkpoint / META).is_file():
             return True
         try:
             return "eelsim_version" in json.loads((self.path / "config.json").read_text(encoding="utf-8"))
@@ -115,15 +115,19 @@ class RunDir:
         self.files.extend(n for n in names if n not in self.files)
         self._write()
 
+    def forget(self, name: str) -> None:
+        """Remove a name from the manifest (a file of the run that is gone, e.g. the checkpoint)."""
+        self.files = [f for f in self.files if f != name]
+        self._write()
+
     def clear(self) -> None:
         """Delete the files of the run held here (the manifest's, or eelsim's known names), and nothing else."""
         listed = self._manifest()
         names = listed if listed else list(PRODUCTS) + list(_figure_names())  # an eelsim run without a manifest
         try:
-            clear_checkpoint(self.checkpoint)  # only a checkpoint's own files, or nothing
+            remove_checkpoint(self.checkpoint)  # only a checkpoint's own files, or nothing
         except ValueError as exc:
             raise ConfigError(f"{self.key}: {exc}", key=self.key, value=str(self.path)) from None
-        lock_path(self.checkpoint).unlink(missing_ok=True)
         for name in set(names) - {CHECKPOINT}:
             p = self.path / name
             if p.is_file() or p.is_symlink():
@@ -133,13 +137,11 @@ class RunDir:
     def discard(self) -> None:
         """After a failure: a checkpoint without a single part is deleted (there is nothing to resume);
         then, if the run wrote nothing else, its manifest, and the directory if the run created it."""
-        ck = self.checkpoint
-        try:
-            if ck.is_dir() and json.loads((ck / "meta.json").read_text(encoding="utf-8")).get("parts") == 0:
-                clear_checkpoint(ck)
-                lock_path(ck).unlink(missing_ok=True)
-        except (OSError, ValueError):
-            pass
+        if parts_of(self.checkpoint) == 0:
+            try:
+                remove_checkpoint(self.checkpoint)
+            except (OSError, ValueError):
+                pass
         if not self.path.is_dir() or self.held():
             return
         (self.path / MANIFEST).unlink(missing_ok=True)

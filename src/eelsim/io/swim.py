@@ -21,7 +21,7 @@ import hashlib
 import json
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +32,7 @@ from ..sim.options import check_memory, sample_count
 from ..sim.progress import progress_bar
 from ..sim.resources import file_sample_bytes, free_disk, gigabytes, sample_bytes
 from . import config as C
-from .checkpoints import Checkpoint, run_in_chunks
+from .checkpoints import remove_checkpoint, run_in_chunks
 from .results import load_results, save_results
 from .rundir import RunDir
 
@@ -98,10 +98,9 @@ class Swim:
     report: object
     out: RunDir
     elapsed: float
-    info: dict = field(default_factory=dict)
 
 
-def _workspace(model, gait, cfg, duration, *, check: bool, full: bool):
+def _workspace(model, gait, duration, *, check: bool, full: bool):
     if not model.modules or not (check or full):
         return None
     start = time.perf_counter()
@@ -130,7 +129,7 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
         raise ConfigError("--resume: needs checkpoints, but output.checkpoint_every = 0", key="output.checkpoint_every")
     check_bounds(model, opts, every, out.path)
     with _compile_notice(on_compile):
-        report = _workspace(model, gait, cfg, opts["duration"], check=check, full=full_report)
+        report = _workspace(model, gait, opts["duration"], check=check, full=full_report)
         if report is not None and not report.ok and refuse is not None:
             raise refuse(report)  # before anything is written
         _warm_up(model, gait, opts)
@@ -146,14 +145,13 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
         raise
     elapsed = time.perf_counter() - start
     from ..analysis.metrics import swim_summary
-    from .atomic import json_text, write_atomic
+    from .atomic import json_text, write_text
 
     summary = swim_summary(result, C.gait_period(cfg))
     summary["wall_time"] = elapsed
     if report is not None and full_report:
         summary.update(workspace_max_amplitude_scale=report.max_amplitude_scale, workspace_min_margin=report.min_margin)
-    text = json_text(summary).encode("utf-8")
-    files.update(write_atomic(out.path, {"summary.json": lambda fh: fh.write(text)}))
+    files["summary.json"] = write_text(out.path / "summary.json", json_text(summary))
     out.record("summary.json")
     if cfg["output"]["figures"]:
         from .plots import save_figures
@@ -163,10 +161,9 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
         files.update({p.name: p for p in figs})
         out.record(*(p.name for p in figs))
     if every > 0:
-        Checkpoint(out.checkpoint, {}).remove()  # the run is complete: results.npz supersedes it
-        out.files = [f for f in out.files if f != "checkpoint"]
-        out.record()
-    return Swim(summary, files, report, out, elapsed, {"record_every": opts["record_every"]})
+        remove_checkpoint(out.checkpoint)  # the run is complete: results.npz supersedes it
+        out.forget("checkpoint")
+    return Swim(summary, files, report, out, elapsed)
 
 
 def _compile_notice(on_compile):
