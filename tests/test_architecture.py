@@ -20,13 +20,13 @@ import pytest
 
 import eelsim
 import eelsim.fast
-from eelsim.dynamics import passes
+from eelsim.dynamics import forward, passes
 from eelsim.sim import reference
 
 SRC = Path(eelsim.__file__).resolve().parent
 # the layer of each top-level part of the package (eelsim/__init__.py's docstring)
-LAYERS = {"errors": 0, "version": 0, "core": 0, "mechanism": 1, "fluid": 1, "robot": 2, "dynamics": 3, "sim": 4,
-          "fast": 5, "api": 6, "analysis": 7, "io": 8, "": 9, "export": 9, "cli": 10, "__main__": 11}
+LAYERS = {"errors": 0, "version": 0, "core": 0, "mechanism": 1, "fluid": 1, "robot": 2, "dynamics": 3, "control": 4,
+          "sim": 5, "fast": 6, "api": 7, "analysis": 8, "io": 9, "": 10, "export": 10, "cli": 11, "__main__": 12}
 EDGES = ("io", "export", "cli", "__main__")
 
 
@@ -160,6 +160,7 @@ def _params(fn, drop=("backend",)):
     ("inverse_dynamics", eelsim.fast.inverse_dynamics, passes.inverse_dynamics),
     ("head_acceleration", eelsim.fast.head_acceleration, passes.head_acceleration),
     ("simulate", eelsim.fast.simulate, reference.simulate),
+    ("forward_dynamics", eelsim.fast.forward_dynamics, forward.forward_dynamics),
 ])
 def test_one_signature_per_algorithm(name, fast, ref):
     top = getattr(eelsim, name)

@@ -53,7 +53,9 @@ def test_save_load_round_trip(tmp_path, small):
     assert _files(tmp_path / "run") == sorted(files)  # no temporaries left
     data = eio.load_arrays(files["results.npz"])
     for key in eio.RESULT_KEYS:
-        assert (key.name in data) == (not key.name.startswith("workspace_")), key.name  # no check given here
+        # no check given here, and a prescribed swim has no torque-driven series
+        assert (key.name in data) == (not key.name.startswith("workspace_") and key.name not in eio.TORQUE_KEYS), \
+            key.name
     for name in ("time", "head_position", "theta", "wrenches", "body_rotations", "motor_torques", "motor_rates"):
         np.testing.assert_array_equal(data[name], getattr(result, name), err_msg=name)
     np.testing.assert_array_equal(data["motor_power"], result.motor_torques * result.motor_rates)

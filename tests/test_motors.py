@@ -20,6 +20,7 @@ from eelsim import mechanism as pm
 from eelsim.analysis.energy import cumulative_integral
 from eelsim.errors import SingularityError, WorkspaceError
 from eelsim.mechanism import legs
+from eelsim.mechanism.friction import friction_torques
 from eelsim.robot.gait import GaitSum, TravellingWave
 from eelsim.robot.gait_check import GaitWorkspaceReport, check_gait, require_inside
 
@@ -106,13 +107,13 @@ def _power_terms(model, d):
         body=np.einsum("nka,kab,nkb->n", V, J, Vp),  # dKE/dt = Σ V_kᵀ J_k (V̇_k − [ω_k × v_k; 0])
         fluid=np.einsum("nka,nka->n", d["fluid_wrenches"], V),  # Σ (f'_ek + J^a_k V̇_k)·V_k
         rotor=np.einsum("kj,nkj,nkj->n", Ia, qdd, qd),
-        friction=np.einsum("kj,nkj->n", Fv, qd**2) + np.einsum("kj,nkj->n", Fs, np.abs(qd)),
+        friction=np.einsum("nkj,nkj->n", friction_torques(Fv, Fs, qd), qd),
         gross=np.einsum("nkj->n", np.abs(d["motor_torques"] * qd)),
         ke_body=0.5 * np.einsum("nka,kab,nkb->n", V, J, V), ke_rotor=0.5 * np.einsum("kj,nkj->n", Ia, qd**2))
 
 
 def test_power_balance_at_every_sample(swim_3d):
-    # Σ Γ·q̇ = dKE/dt + fluid power + Σ I_a q̈ q̇ + Σ (F_v q̇ + F_s sign q̇) q̇, instantaneous, at all
+    # Σ Γ·q̇ = dKE/dt + fluid power + Σ I_a q̈ q̇ + Σ (F_v q̇ + F_s s(q̇)) q̇, instantaneous, at all
     # 801 samples: 1e-9 of the largest gross motor power Σ|Γ·q̇| (measured ~5e-15)
     model, sw, d = swim_3d
     # the re-evaluation reproduces the recorded swim (the simulator's path may round differently)

@@ -31,6 +31,7 @@ from eelsim.mechanism import (
     motor_torques,
     workspace_margin,
 )
+from eelsim.mechanism.friction import COULOMB_VELOCITY
 from eelsim.mechanism.legs import _igm_closed_form
 
 L0 = 0.06
@@ -287,9 +288,11 @@ def test_rotor_inertia_and_friction_terms():
     theta = rng.uniform(-0.2, 0.2, (6, 3))
     q = motor_angles(g, theta)
     qd, qdd, nk = rng.normal(size=(6, 3)), rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
-    qd[0] = 0.0  # sign(0) = 0
+    qd[0] = 0.0  # s(0) = 0
+    qd[1, 0] = 1e-3  # inside the regularisation: s = tanh(0.1), not 1
     extra = motor_torques(g, theta, q, qd, qdd, nk) - motor_torques(g0, theta, q, qd, qdd, nk)
-    expect = np.array(kw["rotor_inertia"]) * qdd + np.array(kw["viscous_friction"]) * qd + 0.05 * np.sign(qd)
+    expect = (np.array(kw["rotor_inertia"]) * qdd + np.array(kw["viscous_friction"]) * qd
+              + 0.05 * np.tanh(qd / COULOMB_VELOCITY))
     np.testing.assert_allclose(extra, expect, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(extra[0], expect[0], atol=1e-15)
 

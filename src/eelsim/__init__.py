@@ -9,23 +9,24 @@ Layers, lowest first; a module imports only from its own layer and those below
 (tests/test_architecture.py checks it):
 
 0. ``errors``, ``core``        spatial algebra, rotations, input checks
-1. ``mechanism``, ``fluid``    the parallel modules' legs; the fluid models
+1. ``mechanism``, ``fluid``    the parallel modules' legs and actuation; the fluid models
 2. ``robot``                   bodies, the model, the paper's preset, gaits, the gait's workspace check
-3. ``dynamics``                the reference kinematics and three passes
-4. ``sim``                     the head state, run options, results, the reference integrators
-5. ``fast``                    the compiled copy of 3 and 4
-6. ``api``                     one name per algorithm, with the backend switch
-7. ``analysis``                energy books, swim metrics, studies
-8. ``io``                      files: results, checkpoints, configs, figures
-9. ``export``, ``cli``         Pinocchio and MuJoCo models, the command line
+3. ``dynamics``                the reference kinematics, the three passes and the forward dynamics
+4. ``control``                 controllers (PD, computed torque, CPG, heading), actuator limits
+5. ``sim``                     the head state, run options, results, the reference integrators
+6. ``fast``                    the compiled copy of 3 and 5
+7. ``api``                     one name per algorithm, with the backend switch
+8. ``analysis``                energy books, swim metrics, studies
+9. ``io``                      files: results, checkpoints, configs, figures
+10. ``export``, ``cli``        Pinocchio and MuJoCo models, the command line
 """
 
 from __future__ import annotations
 
 from .analysis.energy import energy_budget
 from .analysis.metrics import swim_summary
-from .api import head_acceleration, inverse_dynamics, simulate, simulate_batch
-from .dynamics.results import InverseDynamicsResult
+from .api import forward_dynamics, head_acceleration, inverse_dynamics, simulate, simulate_batch
+from .dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
 from .errors import (
     ConfigError,
     EelsimError,
@@ -45,7 +46,8 @@ from .version import __version__
 
 __all__ = [
     "__version__", "build_model", "check_gait", "ConfigError", "EelModel", "EelsimError", "EelsimWarning",
-    "energy_budget", "FLUID_MODELS", "FluidModel", "FluidTerms", "FunctionGait", "GaitSum", "head_acceleration",
+    "energy_budget", "FLUID_MODELS", "forward_dynamics", "ForwardDynamicsResult", "FluidModel", "FluidTerms",
+    "FunctionGait", "GaitSum", "head_acceleration",
     "inverse_dynamics", "InverseDynamicsResult", "JointMotion", "Kirchhoff", "Lighthill", "ModuleGeometry",
     "module_geometries", "Morison", "paper_model", "SampledGait", "simulate", "simulate_batch",
     "SimulationDivergedError", "SimulationResult", "SingularityError", "swim_summary", "TravellingWave",

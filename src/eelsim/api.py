@@ -1,4 +1,4 @@
-"""One name per algorithm, fast by default: the backend switch (layer 6, above both backends).
+"""One name per algorithm, fast by default: the backend switch (layer 7, above both backends).
 
 :func:`inverse_dynamics`, :func:`head_acceleration` and :func:`simulate` take one ``backend``
 argument — ``"auto"`` (the compiled fast path when the model allows, else the reference with one
@@ -13,15 +13,17 @@ import warnings
 
 import numpy as np
 
+from .dynamics import forward as _ref_forward
 from .dynamics import passes as _ref_dynamics
-from .dynamics.results import InverseDynamicsResult
+from .dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
 from .errors import EelsimWarning
 from .sim import reference as _ref_sim
 from .sim.options import check_model
 from .sim.results import SimulationResult
 from .sim.tail import check_tail_speed
 
-__all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "simulate", "simulate_batch", "backend_for",
+__all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "forward_dynamics", "simulate", "simulate_batch",
+           "backend_for",
            "workspace_report"]
 
 BACKENDS = ("auto", "fast", "reference")
@@ -142,16 +144,72 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
     return impl.head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, check=check, out=out)
 
 
-def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: str = "rk4",
-             record_every: int = 1, initial_state=None, t0: float = 0.0, rtol: float = 1e-9,
-             atol: float = 1e-12, progress=False, check_workspace: bool = True, start_step: int = 0,
-             backend: str = "auto") -> SimulationResult:
-    """Swim: integrate the head state from rest under a prescribed gait (docs/model.md §14).
+def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_torques=None, time=None,
+                     check=True, backend: str = "auto") -> ForwardDynamicsResult:
+    """Head acceleration and Θ̈ of a free-floating hybrid eel under joint or motor torques, in O(n).
+
+    The articulated-body algorithm (Featherstone's ABA with 3-dof spherical joints) with the fluid's
+    added inertia J^a_k in the articulated inertias and its velocity wrenches in the biases, for every
+    fluid model (docs/model.md §15). It inverts :func:`inverse_dynamics`: with
+    ``tau=inverse_dynamics(...).generalized_forces`` it returns that call's Θ̈ and head acceleration.
 
     Parameters
     ----------
     model : EelModel
-    gait : motion law with ``evaluate(t, model) -> JointMotion`` (e.g. :class:`TravellingWave`).
+    head_twist : (6,)    ^0V_0 = [v_0; ω_0] of the head in Σ_0 [m/s, rad/s].
+    theta, theta_dot : (n, 3)  Θ_k, Θ̇_k (columns θ, φ, ψ; row k−1 = module k).
+    tau : (n, 3), optional     τ_Θ, the generalized forces conjugate to Θ (as
+                         ``InverseDynamicsResult.generalized_forces``), applied directly: no rotors, no friction.
+    motor_torques : (n, 3), optional  the motors' Γ [N m], through each module's legs: rotor inertia
+                         reflected into joint space, viscous and (regularised) Coulomb friction
+                         (:mod:`eelsim.mechanism.actuation`). Needs leg geometry. At most one of
+                         ``tau`` and ``motor_torques``; neither is zero torque.
+    time : float, optional  only used to name the instant in an error.
+    check : bool         validate shapes and finiteness.
+    backend : "auto" | "fast" | "reference"  see :mod:`eelsim.api`.
+
+    Returns
+    -------
+    ForwardDynamicsResult  ``.head_acceleration`` (6,) classical [v̇_0; ω̇_0] in Σ_0, ``.theta_ddot``
+    (n, 3), ``.wrenches`` (n, 6) the joint wrenches f_k, ``.body_accelerations``, ``.fluid_wrenches``,
+    and with ``motor_torques`` the motors' q, q̇, q̈.
+
+    Raises
+    ------
+    ValueError   wrong shapes, non-finite values, both torques given, motor torques without legs.
+    SingularityError   a module at |cos φ| < 1e-3 (Θ̈ undetermined), or a leg singularity.
+    WorkspaceError   with ``motor_torques``, a leg that cannot reach the pose.
+    """
+    check_model(model)
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
+    impl = _ref_forward
+    if backend != "reference" and _fast_forward(model, backend):
+        impl = _fast_entry()
+    return impl.forward_dynamics(model, head_twist, theta, theta_dot, tau, motor_torques=motor_torques, time=time,
+                                 check=check)
+
+
+def _fast_forward(model, backend) -> bool:
+    """Whether the compiled forward dynamics runs ``model`` (``backend="fast"`` raises when it cannot)."""
+    return backend_for(model, backend) == "fast" and hasattr(_fast_entry(), "forward_dynamics")
+
+
+def simulate(model, driver, duration: float = 20.0, dt: float = 5e-3, *, method: str = "rk4",
+             record_every: int = 1, initial_state=None, t0: float = 0.0, rtol: float = 1e-9,
+             atol: float = 1e-12, progress=False, check_workspace: bool = True, start_step: int = 0,
+             backend: str = "auto", actuators=None, initial_theta=None,
+             initial_theta_dot=None) -> SimulationResult:
+    """Swim: integrate the head state from rest under a prescribed gait (docs/model.md §14), or the
+    head and the joints under a controller's torques (docs/control.md).
+
+    Parameters
+    ----------
+    model : EelModel
+    driver : a motion law with ``evaluate(t, model) -> JointMotion`` (e.g. :class:`TravellingWave`):
+                        prescribed motion, the paper's problem; or an :class:`eelsim.control.Controller`
+                        (PD, ComputedTorque, CPG, Heading, your own): torque-driven, by the forward
+                        dynamics (:func:`forward_dynamics`); RK4 only.
     duration : float    simulated time [s].
     dt : float          RK4 step [s]; for the adaptive scipy methods, the output interval.
     method : "rk4" (fixed step, default) or a scipy ``solve_ivp`` method ("RK45", "DOP853", …).
@@ -172,6 +230,14 @@ def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: s
                         is bit-identical to one long run.
     backend : "auto" | "fast" | "reference"  see :mod:`eelsim.api`; ``result.info["backend"]`` says
                         which ran. Both give the same result (≈1e-14 relative).
+    actuators : eelsim.control.Actuators, optional  torque-driven only: torque and speed limits,
+                        passive modules.
+    initial_theta, initial_theta_dot : (n, 3), optional  torque-driven only: Θ, Θ̇ at the start
+                        (default: the controller's reference there, else zero). ``initial_state`` may
+                        also be the whole torque-driven state (``result.final_state`` of such a run).
+
+    A torque-driven result also has ``joint_torques``, ``commanded_torques``, ``applied_torques``,
+    ``tracking_error`` (when the controller has a reference) and ``controller_state``.
 
     Raises
     ------
@@ -183,10 +249,12 @@ def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: s
     EelsimWarning  once, when the fluid has Lighthill's tail term and the tail moves tailwards
                         (u > 0) at a recorded sample (:func:`eelsim.sim.tail.check_tail_speed`).
     """
+    gait = driver
     impl = _fast_entry() if backend_for(model, backend, method=method) == "fast" else _ref_sim
     result = impl.simulate(model, gait, duration, dt, method=method, record_every=record_every,
                            initial_state=initial_state, t0=t0, rtol=rtol, atol=atol, progress=progress,
-                           check_workspace=check_workspace, start_step=start_step)
+                           check_workspace=check_workspace, start_step=start_step, actuators=actuators,
+                           initial_theta=initial_theta, initial_theta_dot=initial_theta_dot)
     check_tail_speed(model, result.time, result.body_twists[:, -1, 0])
     return result
 

@@ -1,12 +1,13 @@
 """Layer 3, the reference dynamics: the recursive kinematics (2)–(8) and the three passes of
-section IV.B, readable beside the paper (docs/model.md §5–§8).
+section IV.B and the forward dynamics (articulated bodies), readable beside the paper (docs/model.md §5–§8).
 
 Imports core, mechanism, fluid and robot only.
 """
 
+from .forward import forward_dynamics
 from .kinematics import BodyKinematics, body_poses, forward_kinematics
 from .passes import head_acceleration, inverse_dynamics
-from .results import InverseDynamicsResult
+from .results import ForwardDynamicsResult, InverseDynamicsResult
 
-__all__ = ["BodyKinematics", "body_poses", "forward_kinematics", "head_acceleration", "inverse_dynamics",
-           "InverseDynamicsResult"]
+__all__ = ["BodyKinematics", "body_poses", "forward_dynamics", "forward_kinematics", "ForwardDynamicsResult",
+           "head_acceleration", "inverse_dynamics", "InverseDynamicsResult"]

@@ -22,13 +22,15 @@ motor_angles … motor_torques (n, 3)     q_k, q̇_k, q̈_k, Γ_k (None without 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from .kinematics import BodyKinematics
 
-__all__ = ["InverseDynamicsResult", "RESULT_FIELDS", "MOTOR_FIELDS", "GROUPS", "result_layout", "buffer_size", "groups"]
+__all__ = ["InverseDynamicsResult", "ForwardDynamicsResult", "RESULT_FIELDS", "MOTOR_FIELDS", "GROUPS", "result_layout",
+           "buffer_size", "groups"]
 
 # name → shape in symbols ("n" modules, "b" = n+1 bodies), in buffer order
 RESULT_FIELDS: tuple[tuple[str, tuple], ...] = (
@@ -147,3 +149,39 @@ def _field(name):
 
 for _name, _ in RESULT_FIELDS:
     setattr(InverseDynamicsResult, _name, _field(_name))
+
+
+@dataclass(frozen=True, eq=False)
+class ForwardDynamicsResult:
+    """The forward dynamics at one instant (:func:`eelsim.forward_dynamics`); n modules, b = n+1 bodies.
+
+    Attributes
+    ----------
+    head_acceleration : (6,)     classical [v̇_0; ω̇_0] in Σ_0 (as :class:`InverseDynamicsResult`).
+    theta_ddot : (n, 3)          Θ̈_k.
+    wrenches : (n, 6)            f_k on body k by body k−1, at O_k in Σ_k.
+    body_accelerations : (b, 6)  ^kV̇_k, classical; body_twists (b, 6) ^kV_k.
+    fluid_wrenches : (b, 6)      f_ek = J^a_k V̇_k + f'_ek, by body k on the fluid.
+    generalized_forces : (n, 3)  τ_Θk = ^kΩ^T ^kn_k transmitted to the bodies (equal to ``tau`` without
+                                 rotors; with them, the motors' share less M_r Θ̈ + b_r).
+    joint_torques, motor_torques : (n, 3) or None   the τ_Θ or Γ applied (as given).
+    motor_angles, motor_rates, motor_accelerations : (n, 3) or None   q, q̇, q̈ with ``motor_torques``.
+    """
+
+    head_acceleration: np.ndarray
+    theta_ddot: np.ndarray
+    wrenches: np.ndarray
+    body_accelerations: np.ndarray
+    body_twists: np.ndarray
+    fluid_wrenches: np.ndarray
+    generalized_forces: np.ndarray
+    joint_torques: np.ndarray | None = None
+    motor_torques: np.ndarray | None = None
+    motor_angles: np.ndarray | None = None
+    motor_rates: np.ndarray | None = None
+    motor_accelerations: np.ndarray | None = None
+
+    @property
+    def joint_moments(self) -> np.ndarray:
+        """(n, 3) ^kn_k, the moment part of f_k."""
+        return self.wrenches[:, 3:]

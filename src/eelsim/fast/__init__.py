@@ -1,11 +1,14 @@
-"""Layer 5, the fast path: numba-compiled three passes, strip-fluid terms, motor terms and RK4 loop.
+"""Layer 6, the fast path: numba-compiled three passes, strip-fluid terms, motor terms and RK4 loop.
 
 The reference (:mod:`eelsim.dynamics`, :mod:`eelsim.sim`) stays the definition; this subpackage
 computes the same numbers (agreement ≈1e-14 relative, tested to 1e-12) with the same signatures:
 
 * :func:`head_acceleration` (model, head_twist, theta, theta_dot, theta_ddot) → (6,)
 * :func:`inverse_dynamics` → the same :class:`~eelsim.InverseDynamicsResult` as the reference
-* :func:`simulate` → the same :class:`~eelsim.SimulationResult` (RK4)
+* :func:`forward_dynamics` (model, head_twist, theta, theta_dot, tau | motor_torques=) → the same
+  :class:`~eelsim.ForwardDynamicsResult` (articulated bodies)
+* :func:`simulate` → the same :class:`~eelsim.SimulationResult` (RK4; a torque-driven swim runs the
+  compiled forward dynamics from a Python RK4 loop, its controller in Python)
 * :func:`simulate_batch` (models, gaits, duration, dt) → many swims at once on all cores
 
 :func:`eelsim.inverse_dynamics`, :func:`eelsim.head_acceleration` and :func:`eelsim.simulate` use
@@ -21,10 +24,10 @@ process loads it in milliseconds. :func:`warmup` compiles every entry point ahea
 from __future__ import annotations
 
 from .batch import BatchResult, simulate_batch
-from .entry import head_acceleration, inverse_dynamics, simulate
+from .entry import forward_dynamics, head_acceleration, inverse_dynamics, simulate
 from .layout import gait_supported, unsupported_reason
 
-__all__ = ["head_acceleration", "inverse_dynamics", "simulate", "simulate_batch", "BatchResult",
+__all__ = ["forward_dynamics", "head_acceleration", "inverse_dynamics", "simulate", "simulate_batch", "BatchResult",
            "unsupported_reason", "gait_supported", "warmup"]
 
 
@@ -39,6 +42,8 @@ def warmup() -> None:
     z = np.zeros((2, 3))
     head_acceleration(m, np.zeros(6), z, z, z)
     inverse_dynamics(m, np.zeros(6), z, z, z)
+    forward_dynamics(m, np.zeros(6), z, z, z)
+    forward_dynamics(m, np.zeros(6), z, z, motor_torques=z)
     simulate(m, TravellingWave(), 0.3, 1e-3)  # enough samples to use the second thread
     simulate(m, FunctionGait(lambda t: (z, z, z)), 0.02, 0.01)
     simulate_batch(m, [TravellingWave()] * 2, 0.02, 0.01)

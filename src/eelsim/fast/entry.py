@@ -13,20 +13,27 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from ..core.validation import check_joint_arrays, check_out, joint_arrays
+from ..dynamics.forward import articulated_body as reference_articulated_body
+from ..dynamics.forward import forward_arguments
 from ..dynamics.passes import motor_terms as reference_motor_terms
-from ..dynamics.results import InverseDynamicsResult
+from ..dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
 from ..errors import SimulationDivergedError
-from ..sim.options import check_model
+from ..mechanism.actuation import JointActuation, joint_actuation
+from ..mechanism.geometry import geometry_arrays
+from ..sim.options import check_model, is_controller, prescribed_only
 from ..sim.progress import progress_callback
 from ..sim.reference import prepare
 from ..sim.results import SimulationResult
 from ..sim.state import ORIENTATION, POSITION, TWIST, check_state
+from ..sim.torque import simulate_torque
+from . import forward as _fwd
 from . import kernels as _k
 from . import loop as _loop
 from . import workspace as _workspace
 from .layout import gait_supported, pack_gait, packed
 
 __all__ = ["head_acceleration", "head_acceleration_packed", "compiled_head_acceleration", "inverse_dynamics",
+           "forward_dynamics", "compiled_forward",
            "simulate", "run_rk4", "to_result", "explain_motor_failures"]
 
 _F8 = np.dtype(np.float64)
@@ -141,17 +148,84 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     return res
 
 
+def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_torques=None, time=None,
+                     check=True) -> ForwardDynamicsResult:
+    """:func:`eelsim.dynamics.forward.forward_dynamics` by the compiled articulated-body passes (same
+    arguments, same result to rounding; errors re-raised by the reference at the failing state)."""
+    pk = _packed_model(model)
+    head_twist, theta, theta_dot, tau, motor_torques = forward_arguments(model, head_twist, theta, theta_dot, tau,
+                                                                         motor_torques, check)
+    return compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time)
+
+
+def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time=None):
+    """The compiled forward dynamics of validated float arrays (``tau``, ``motor_torques``: (n, 3) or
+    None; both may be given); a failure (singularity, workspace) re-runs the reference to raise."""
+    n = pk.n
+    z = np.zeros((n, 3))
+    motors = motor_torques is not None
+    outs = (np.empty((n, 3)), np.empty((n + 1, 6)), np.empty((n, 6)), np.empty((n, 3)), np.empty((n, 3)),
+            np.empty((n, 3)), np.empty((n + 1, 6)), np.empty((n + 1, 6)), np.empty((n, 3)))
+    st = _fwd.forward_entry(pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot), z if tau is None else _c(tau),
+                            z if not motors else _c(motor_torques), motors, *outs)
+    if st != 0:  # the reference raises the exact error (or, at a rounding threshold, returns its values)
+        return reference_articulated_body(model, head_twist, theta, theta_dot, tau, motor_torques, time=time)
+    thdd, acc, f, q, qd, qdd, V, fluid, gen = outs
+    return ForwardDynamicsResult(
+        head_acceleration=acc[0].copy(), theta_ddot=thdd, wrenches=f, body_accelerations=acc, body_twists=V,
+        fluid_wrenches=fluid, generalized_forces=gen, joint_torques=None if tau is None else np.array(tau),
+        motor_torques=np.array(motor_torques) if motors else None, motor_angles=q if motors else None,
+        motor_rates=qd if motors else None, motor_accelerations=qdd if motors else None)
+
+
+def compiled_actuation(model, theta, theta_dot, time=None) -> JointActuation:
+    """:func:`eelsim.mechanism.actuation.joint_actuation` by the compiled motor kernel (the torque loop's
+    legs); a failure re-runs the reference to raise its WorkspaceError or SingularityError."""
+    pk = _packed_model(model)
+    n = pk.n
+    th, thd = _c(theta), _c(theta_dot)
+    q, qd, qdd0, g0, H = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
+    if _fwd.motor_jacobian(pk.buf, pk.hdr, th, thd, q, qd, qdd0, H, g0, np.empty((4, n, 3))) != 0:
+        return joint_actuation(model.modules, th, thd, time=time)
+    Ia = geometry_arrays(model.modules, n).Ia
+    return JointActuation(q, qd, H, qdd0, np.einsum("kji,kj,kjl->kil", H, Ia, H), np.einsum("kji,kj->ki", H, Ia * qdd0),
+                          g0 - Ia * qdd0, Ia)
+
+
+def _torque_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation):
+    return compiled_forward(model, model.cache["fast"], head_twist, theta, theta_dot, tau, motor_torques, time)
+
+
+def _torque_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motors):
+    return inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=False, motors=motors)
+
+
+TORQUE_BACKEND = dict(forward=_torque_forward, actuation=compiled_actuation, inverse=_torque_inverse, backend="fast")
+"""The compiled forward dynamics and legs for :func:`eelsim.sim.torque.simulate_torque` (the RK4 loop
+and the controllers stay in Python: a torque-driven step costs ≈30× a prescribed one)."""
+
+
 def workspace_search(model):
     """The compiled margin search of ``model``'s legs (see :func:`eelsim.robot.gait_check.check_gait`)."""
     return _workspace.search(packed(model))
 
 
-def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: str = "rk4",
+def simulate(model, driver, duration: float = 20.0, dt: float = 5e-3, *, method: str = "rk4",
              record_every: int = 1, initial_state=None, t0: float = 0.0, rtol: float = 1e-9,
              atol: float = 1e-12, progress=False, check_workspace: bool = True,
-             start_step: int = 0) -> SimulationResult:
+             start_step: int = 0, actuators=None, initial_theta=None, initial_theta_dot=None) -> SimulationResult:
     """:func:`eelsim.simulate` on the compiled fast path (RK4 only; parameters, results and errors as
     the reference's)."""
+    if is_controller(driver):
+        if method != "rk4":
+            raise ValueError(f"method: a torque-driven swim integrates with 'rk4' only, got {method!r}")
+        _packed_model(model)
+        return simulate_torque(model, driver, duration, dt, record_every=record_every, initial_state=initial_state,
+                               t0=t0, progress=progress, start_step=start_step, actuators=actuators,
+                               initial_theta=initial_theta, initial_theta_dot=initial_theta_dot,
+                               backend=TORQUE_BACKEND)
+    prescribed_only(actuators, initial_theta, initial_theta_dot)
+    gait = driver
     if method != "rk4":
         raise ValueError(f"method: the fast path integrates with 'rk4' only, got {method!r}; use "
                          "backend='reference' (or 'auto') for the adaptive methods")

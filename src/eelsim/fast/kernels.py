@@ -41,7 +41,8 @@ from .motors import motor_terms
 from .rotations import cos_sin, rpy_matrix
 
 __all__ = ["Work", "Extra", "new_work", "work_groups", "work_views", "extra_views", "passes", "joint_stage",
-           "joint_terms", "velocity_stage", "check_inputs", "head_acceleration_entry", "inverse_dynamics_entry"]
+           "joint_terms", "velocity_stage", "twists_biases", "composite_stage", "transport_acceleration",
+           "check_inputs", "head_acceleration_entry", "inverse_dynamics_entry"]
 
 Work = namedtuple("Work", PASS_FIELDS)
 """The work arrays of the three passes, by name (views of one flat buffer)."""
@@ -148,8 +149,15 @@ def joint_stage(buf, hdr, th, thd, thdd, wk):
 @njit(**INLINE)
 def velocity_stage(buf, hdr, nu, wk, full):
     """The rest of steps i–ii (twists, γ, β, β^c (24), V̇_0 (26)) and step iii when ``full``."""
+    twists_biases(buf, hdr, nu, wk)
+    return composite_stage(buf, hdr, wk, full)
+
+
+@njit(**INLINE)
+def twists_biases(buf, hdr, nu, wk):
+    """Step i: the twists V_k (3), γ_k (5)–(8) and β_k (20), (37) (into wk.betac), from the joint terms in wk."""
     R, V, gam, wr, wdr = wk.R_child_parent, wk.body_twists, wk.gamma, wk.rel_omega, wk.rel_omega_dot
-    betac, fe, Jc, acc, f, Lc = wk.betac, wk.fluid_velocity_wrenches, wk.Jc, wk.body_accelerations, wk.wrenches, wk.L
+    betac, fe = wk.betac, wk.fluid_velocity_wrenches
     n = hdr[H_N]
     nb = n + 1
     od, oms, oin = hdr[H_D], hdr[H_MS], hdr[H_I]
@@ -199,6 +207,15 @@ def velocity_stage(buf, hdr, nu, wk, full):
         betac[k, 3] = fe[k, 3] + (oy * i2 - oz * i1)
         betac[k, 4] = fe[k, 4] + (oz * i0 - ox * i2)
         betac[k, 5] = fe[k, 5] + (ox * i1 - oy * i0)
+
+
+@njit(**INLINE)
+def composite_stage(buf, hdr, wk, full):
+    """Step ii: composite biases β^c_k (24) from β_k in wk.betac, V̇_0 (26); step iii when ``full``."""
+    R, gam, betac, Jc, acc, f, Lc = (wk.R_child_parent, wk.gamma, wk.betac, wk.Jc, wk.body_accelerations,
+                                     wk.wrenches, wk.L)
+    n = hdr[H_N]
+    od = hdr[H_D]
     # step ii: composite biases (24), tail to head (J^c_k from joint_stage)
     for k in range(n, 0, -1):
         j = k - 1
@@ -267,18 +284,24 @@ def _cholesky_solve(L, betac, acc):
         acc[0, i] = -acc[0, i]
 
 
+@njit(**INLINE)
+def transport_acceleration(R, dk, gam, acc, k):
+    """acc[k] = ^kT_{k−1} acc[k−1] + γ_k (8), T applied through R = ^kR_{k−1} and p = [d_k, 0, 0]."""
+    j = k - 1
+    ax, ay, az = acc[j, 0], acc[j, 1] + acc[j, 5] * dk, acc[j, 2] - acc[j, 4] * dk
+    bx, by, bz = acc[j, 3], acc[j, 4], acc[j, 5]
+    for i in range(3):
+        acc[k, i] = (R[j, i, 0] * ax + R[j, i, 1] * ay + R[j, i, 2] * az) + gam[j, i]
+        acc[k, 3 + i] = (R[j, i, 0] * bx + R[j, i, 1] * by + R[j, i, 2] * bz) + gam[j, 3 + i]
+
+
 @njit(**JIT)
 def _forward_wrenches(buf, hdr, R, gam, Jc, betac, acc, f):
     """Step iii: V̇_k = ^kT_{k−1} V̇_{k−1} + γ_k (8) and f_k = J^c_k V̇_k + β^c_k (22)."""
     od = hdr[H_D]
     for k in range(1, hdr[H_N] + 1):
         j = k - 1
-        dk = buf[od + j]
-        ax, ay, az = acc[j, 0], acc[j, 1] + acc[j, 5] * dk, acc[j, 2] - acc[j, 4] * dk
-        bx, by, bz = acc[j, 3], acc[j, 4], acc[j, 5]
-        for i in range(3):
-            acc[k, i] = (R[j, i, 0] * ax + R[j, i, 1] * ay + R[j, i, 2] * az) + gam[j, i]
-            acc[k, 3 + i] = (R[j, i, 0] * bx + R[j, i, 1] * by + R[j, i, 2] * bz) + gam[j, 3 + i]
+        transport_acceleration(R, buf[od + j], gam, acc, k)
         for i in range(6):
             f[j, i] = (Jc[k, i, 0] * acc[k, 0] + Jc[k, i, 1] * acc[k, 1] + Jc[k, i, 2] * acc[k, 2]
                        + Jc[k, i, 3] * acc[k, 3] + Jc[k, i, 4] * acc[k, 4] + Jc[k, i, 5] * acc[k, 5]) + betac[k, i]

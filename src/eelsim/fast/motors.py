@@ -14,6 +14,7 @@ import math
 
 from numba import njit
 
+from ..mechanism.friction import COULOMB_VELOCITY
 from ..mechanism.geometry import SINGULAR_TOL
 from .cache import INLINE, JIT
 from .layout import H_LEG, H_N, LEG_WIDTH
@@ -167,7 +168,7 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
     Q[j, 0], Q[j, 1], Q[j, 2] = q0, q1, th[0]
     QD[j, 0], QD[j, 1], QD[j, 2] = qd0, qd1, qd2
     QDD[j, 0], QDD[j, 1], QDD[j, 2] = qdd0, qdd1, thdd[0]
-    # Γ = J⁻ᵀ ^{k−1}n_k + I_a q̈ + F_v q̇ + F_s sign(q̇), ^{k−1}n_k = ^{k−1}R_k ^kn_k
+    # Γ = J⁻ᵀ ^{k−1}n_k + I_a q̈ + F_v q̇ + F_s s(q̇), ^{k−1}n_k = ^{k−1}R_k ^kn_k
     R = Rm if not opp else rpy_matrix(ct, st, cp, sp, cs, ss)
     npar = (R[0] * nk[0] + R[1] * nk[1] + R[2] * nk[2], R[3] * nk[0] + R[4] * nk[1] + R[5] * nk[2],
             R[6] * nk[0] + R[7] * nk[1] + R[8] * nk[2])
@@ -183,6 +184,6 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
 
 @njit(**INLINE)
 def _motor_torque(row, i, g, x, xdd):
-    """((J⁻ᵀn)_i + I_a q̈) + F_v q̇ + F_s sign(q̇), with np.sign's sign(0) = 0 and NaN kept."""
-    sgn = x if x != x else (0.0 if x == 0.0 else math.copysign(1.0, x))
+    """((J⁻ᵀn)_i + I_a q̈) + F_v q̇ + F_s tanh(q̇/ε) (the regularised sign of eelsim.mechanism.friction)."""
+    sgn = math.tanh(x / COULOMB_VELOCITY)
     return ((g + row[17 + i] * xdd) + row[20 + i] * x) + row[23 + i] * sgn

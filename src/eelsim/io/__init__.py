@@ -1,4 +1,4 @@
-"""Layer 8, the edges that touch files: results files, checkpoints and chunked runs, atomic writes,
+"""Layer 9, the edges that touch files: results files, checkpoints and chunked runs, atomic writes,
 configs, figures.
 
 Public: :func:`load_results`, :func:`save_results`, :func:`load_arrays`, :data:`RESULT_KEYS`,
@@ -11,6 +11,7 @@ from .checkpoints import Checkpoint, load_checkpoint, run_in_chunks, simulate_in
 from .results import (
     FORMAT_VERSION,
     RESULT_KEYS,
+    TORQUE_KEYS,
     ResultKey,
     load_arrays,
     load_results,
@@ -20,4 +21,5 @@ from .results import (
 )
 
 __all__ = ["write_atomic", "Checkpoint", "load_checkpoint", "run_in_chunks", "simulate_in_chunks", "FORMAT_VERSION",
-           "RESULT_KEYS", "ResultKey", "load_arrays", "load_results", "result_arrays", "results_table", "save_results"]
+           "RESULT_KEYS", "TORQUE_KEYS", "ResultKey", "load_arrays", "load_results", "result_arrays", "results_table",
+           "save_results"]

@@ -29,7 +29,7 @@ from ..sim.results import SERIES, SimulationResult
 from .atomic import json_text, write_atomic
 from .npz import Pieces, read_headers, read_member, write_npz
 
-__all__ = ["ResultKey", "RESULT_KEYS", "FORMAT_VERSION", "result_arrays", "save_results", "load_results",
+__all__ = ["ResultKey", "RESULT_KEYS", "TORQUE_KEYS", "FORMAT_VERSION", "result_arrays", "save_results", "load_results",
            "load_arrays", "results_table"]
 
 FORMAT_VERSION = 2  # 2: uncompressed (1: compressed); the keys are the same
@@ -69,6 +69,15 @@ RESULT_KEYS: tuple[ResultKey, ...] = (
     ResultKey("motor_torques", ("N", "n", 3), "N m", "Γ_k (when the legs are modelled)", required=False),
     ResultKey("motor_power", ("N", "n", 3), "W", "Γ_k q̇_k of each motor = motor_torques * motor_rates",
               required=False),
+    ResultKey("joint_torques", ("N", "n", 3), "N m", "torque-driven: τ_Θ = ^kΩ^T n_k transmitted to the bodies",
+              required=False),
+    ResultKey("commanded_torques", ("N", "n", 3), "N m",
+              "torque-driven: the controller's output (τ_Θ or Γ, see summary.json) before the actuators",
+              required=False),
+    ResultKey("applied_torques", ("N", "n", 3), "N m",
+              "torque-driven: the controller's output after the limits and passive modules", required=False),
+    ResultKey("tracking_error", ("N", "n", 3), "rad", "torque-driven: Θ_ref − Θ", required=False),
+    ResultKey("controller_state", ("N", "m"), "", "torque-driven: the controller's internal state", required=False),
     ResultKey("workspace_time", ("M",), "s", "sample times of the gait's workspace check", required=False),
     ResultKey("workspace_margin", ("M", "n"), "",
               "largest s with s Θ_k(t) reachable (inside iff ≥ 1; capped at 10), from the workspace check",
@@ -83,6 +92,8 @@ RESULT_KEYS: tuple[ResultKey, ...] = (
               required=False),
 )
 
+TORQUE_KEYS = ("joint_torques", "commanded_torques", "applied_torques", "tracking_error", "controller_state")
+"""The keys only a torque-driven swim writes."""
 _MODEL_KEYS = ("lengths", "semi_y", "semi_z", "nose_length")
 _EXTRA_KEYS = _MODEL_KEYS + ("workspace_time", "workspace_margin")
 _INFO_KEYS = ("dt", "record_every", "model_fingerprint")
@@ -214,7 +225,9 @@ def _dims(headers, path):
         raise ValueError(f"{path}: time: {N} samples, more than the {MAX_SAMPLES} any eelsim run writes")
     wt = headers.get("workspace_time")
     M = wt.shape[0] if wt is not None and len(wt.shape) >= 1 else -1
-    return {"N": N, "n": n, "n+1": n + 1, "M": M}
+    cs = headers.get("controller_state")
+    m = cs.shape[1] if cs is not None and len(cs.shape) == 2 else -1
+    return {"N": N, "n": n, "n+1": n + 1, "M": M, "m": m}
 
 
 def _kind_ok(name, dtype) -> bool:

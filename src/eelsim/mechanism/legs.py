@@ -16,6 +16,7 @@ import numpy as np
 from ..core.rotations import module_rotation, omega_rpy_parent, omega_rpy_parent_dot, rotate_module
 from ..core.spatial import cross
 from ..errors import SingularityError, WorkspaceError
+from .friction import friction_torques
 from .geometry import LEG_SIGNS, SINGULAR_TOL, GeometryArrays, GeometryLike, frozen, geometry_arrays
 
 __all__ = ["motor_angles", "inverse_jacobian", "motor_rates", "motor_accelerations", "module_jacobian",
@@ -293,7 +294,7 @@ def module_jacobian(geometry: GeometryLike, theta, q, *, time=None) -> np.ndarra
 def motor_torques(
     geometry: GeometryLike, theta, q, q_dot, q_ddot, joint_moment, *, time=None
 ) -> np.ndarray:
-    """Γ_k = ^kJ_k^T ^kn_k + I_ak q̈_k + F_vk q̇_k + F_sk sign(q̇_k), shape (n, 3) [N m].
+    """Γ_k = ^kJ_k^T ^kn_k + I_ak q̈_k + F_vk q̇_k + F_sk s(q̇_k), shape (n, 3) [N m].
 
     Parameters
     ----------
@@ -306,7 +307,8 @@ def motor_torques(
     Notes
     -----
     ^kJ_k^T ^kn_k = (^{k−1}J_k^{−1})^{−T} ^{k−1}n_k is solved, not inverted. Frictionless and
-    without rotor inertia, Γ·q̇ = ^kn_k·^kw_k (virtual power). sign(0) = 0.
+    without rotor inertia, Γ·q̇ = ^kn_k·^kw_k (virtual power). s is the regularised Coulomb sign
+    tanh(q̇/ε) of :mod:`eelsim.mechanism.friction`.
 
     References
     ----------
@@ -321,7 +323,7 @@ def motor_torques(
     Jinv = _jinv(g, theta, q, time)
     n_parent = np.einsum("kij,kj->ki", module_rotation(theta), nk)  # ^{k-1}n_k
     gamma = np.linalg.solve(np.swapaxes(Jinv, -1, -2), n_parent[..., None])[..., 0]
-    return gamma + g.Ia * q_ddot + g.Fv * q_dot + g.Fs * np.sign(q_dot)
+    return gamma + g.Ia * q_ddot + friction_torques(g.Fv, g.Fs, q_dot)
 
 
 @dataclass(frozen=True)

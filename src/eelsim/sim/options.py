@@ -13,7 +13,7 @@ from .resources import MAX_STEPS, available_memory, gigabytes
 from .state import ORIENTATION, STATE_SIZE, rest_state
 
 __all__ = ["INTEGRATORS", "RunPlan", "plan_run", "initial_state", "check_model", "check_model_and_gait",
-           "sample_count", "default_record_every", "check_memory"]
+           "is_controller", "prescribed_only", "sample_count", "default_record_every", "check_memory"]
 
 INTEGRATORS = ("rk4", "RK45", "DOP853", "Radau", "LSODA")
 
@@ -59,6 +59,23 @@ def check_model_and_gait(model, gait):
     if not callable(getattr(gait, "evaluate", None)):
         raise TypeError(f"gait: expected a motion law with evaluate(t, model) (e.g. TravellingWave), "
                         f"got {type(gait).__name__}")
+
+
+def is_controller(driver) -> bool:
+    """Whether ``driver`` makes a torque-driven swim (an :class:`eelsim.control.Controller`) rather than
+    a prescribed one (a motion law)."""
+    from ..control.base import Controller
+
+    return isinstance(driver, Controller)
+
+
+def prescribed_only(actuators, initial_theta, initial_theta_dot) -> None:
+    """ValueError for the torque-driven options given with a prescribed gait."""
+    for name, value in (("actuators", actuators), ("initial_theta", initial_theta),
+                        ("initial_theta_dot", initial_theta_dot)):
+        if value is not None:
+            raise ValueError(f"{name}: only for a torque-driven swim (a Controller as driver); a prescribed gait "
+                             "fixes Θ(t)")
 
 
 def sample_count(nsteps: int, record_every: int) -> int:

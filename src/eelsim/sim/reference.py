@@ -15,11 +15,12 @@ from ..dynamics.kinematics import body_poses
 from ..dynamics.passes import inverse_dynamics
 from ..errors import SimulationDivergedError
 from ..robot.gait_check import pre_check, require_inside
-from .options import check_model_and_gait, plan_run
+from .options import check_model_and_gait, is_controller, plan_run, prescribed_only
 from .progress import progress_callback
 from .resources import sample_bytes
 from .results import SimulationResult
 from .state import ORIENTATION, POSITION, TWIST, check_state, state_rate
+from .torque import simulate_torque
 
 __all__ = ["simulate", "head_state_derivative", "prepare", "workspace_pre_check"]
 
@@ -53,11 +54,19 @@ def prepare(model, gait, duration, dt, method, record_every, initial_state, t0, 
     return plan
 
 
-def simulate(model, gait, duration: float = 20.0, dt: float = 5e-3, *, method: str = "rk4",
+def simulate(model, driver, duration: float = 20.0, dt: float = 5e-3, *, method: str = "rk4",
              record_every: int = 1, initial_state=None, t0: float = 0.0, rtol: float = 1e-9,
              atol: float = 1e-12, progress=False, check_workspace: bool = True,
-             start_step: int = 0) -> SimulationResult:
+             start_step: int = 0, actuators=None, initial_theta=None, initial_theta_dot=None) -> SimulationResult:
     """:func:`eelsim.simulate` on the reference path (parameters, results and errors are the same)."""
+    if is_controller(driver):
+        if method != "rk4":
+            raise ValueError(f"method: a torque-driven swim integrates with 'rk4' only, got {method!r}")
+        return simulate_torque(model, driver, duration, dt, record_every=record_every, initial_state=initial_state,
+                               t0=t0, progress=progress, start_step=start_step, actuators=actuators,
+                               initial_theta=initial_theta, initial_theta_dot=initial_theta_dot)
+    prescribed_only(actuators, initial_theta, initial_theta_dot)
+    gait = driver
     plan = prepare(model, gait, duration, dt, method, record_every, initial_state, t0, rtol, atol, start_step,
                    check_workspace)
     bar, tick = progress_callback(progress, plan.nsteps * plan.dt)

@@ -29,6 +29,12 @@ class SimulationResult:
     body_positions : (N, n+1, 3)    world positions of O_k
     body_rotations : (N, n+1, 3, 3) world orientations R_wk
     motor_angles, motor_rates, motor_accelerations, motor_torques : (N, n, 3) or None
+    joint_torques : (N, n, 3) or None    torque-driven: τ_Θ = ^kΩ^T n_k transmitted to the bodies
+    commanded_torques, applied_torques : (N, n, 3) or None   torque-driven: the controller's output
+                                    (τ_Θ or Γ, ``info["control_output"]``) before and after the
+                                    actuators' limits and passive modules
+    tracking_error : (N, n, 3) or None   Θ_ref − Θ when the controller tracks a reference
+    controller_state : (N, m) or None    the controller's internal state (torque-driven)
     info : dict                     how it was computed: method, dt, backend, record_every,
                                     model_fingerprint, …
     extras : dict                   arrays stored beside the swim in a results file: the model's
@@ -53,6 +59,11 @@ class SimulationResult:
     motor_rates: np.ndarray | None = None
     motor_accelerations: np.ndarray | None = None
     motor_torques: np.ndarray | None = None
+    joint_torques: np.ndarray | None = None
+    commanded_torques: np.ndarray | None = None
+    applied_torques: np.ndarray | None = None
+    tracking_error: np.ndarray | None = None
+    controller_state: np.ndarray | None = None
     info: dict = field(default_factory=dict)
     extras: dict = field(default_factory=dict)
 
@@ -70,9 +81,13 @@ class SimulationResult:
 
     @property
     def final_state(self) -> np.ndarray:
-        """(13,) [p_0, q_0, v, ω] at the last sample: pass as ``initial_state`` (with ``start_step`` =
+        """(13,) [p_0, q_0, v, ω] at the last sample — for a torque-driven swim the whole state
+        (13 + 6n + m,) [head, Θ, Θ̇, controller] — : pass as ``initial_state`` (with ``start_step`` =
         the steps done) to continue the run bit for bit."""
-        return np.concatenate([self.head_position[-1], self.head_orientation[-1], self.head_twist[-1]])
+        head = [self.head_position[-1], self.head_orientation[-1], self.head_twist[-1]]
+        if self.controller_state is None:
+            return np.concatenate(head)
+        return np.concatenate(head + [self.theta[-1].ravel(), self.theta_dot[-1].ravel(), self.controller_state[-1]])
 
     def series(self) -> dict[str, np.ndarray]:
         """The time series by name (the fields of :data:`SERIES` that are not None)."""

@@ -1,0 +1,20 @@
+"""Layer 4, control: what drives a torque-driven swim (docs/control.md).
+
+:class:`Controller` is the interface (``torques(t, state)`` → τ_Θ or Γ, with ``output = "joint" |
+"motor"``, and optional internal dynamics); the built-ins are :class:`PD`, :class:`ComputedTorque`,
+:class:`CPG` (Ijspeert's coupled oscillators) and :class:`Heading` (a PID on the head's mean yaw
+that steers any of them through the turn offset). :class:`Actuators` holds the motors' torque and
+speed limits and the passive modules; :class:`TurnBias` is a motion law with a ramped yaw bias.
+Pass a controller to :func:`eelsim.simulate` instead of a gait.
+
+Imports core, mechanism, robot and dynamics only.
+"""
+
+from .actuators import Actuators, Passive
+from .base import OUTPUTS, Controller, ControlState, head_yaw
+from .cpg import CPG, CPGDrive
+from .heading import Heading, wrap_angle
+from .tracking import PD, ComputedTorque, TurnBias
+
+__all__ = ["Actuators", "ComputedTorque", "ControlState", "Controller", "CPG", "CPGDrive", "Heading", "head_yaw",
+           "OUTPUTS", "Passive", "PD", "TurnBias", "wrap_angle"]

@@ -1,0 +1,176 @@
+"""Tracking controllers of a motion law: joint PD and computed torque; the turn offset (docs/control.md §2).
+
+Both track Θ_ref(t) of any motion law (the paper's :class:`~eelsim.TravellingWave`, a
+:class:`TurnBias`, a :class:`~eelsim.SampledGait`, …) plus the turn offset δ a steering controller
+asks for (added to every module's yaw ψ). With ``output="motor"`` the joint torque is mapped to the
+motors (PD: Γ = H^{−T} τ, the statics of the legs; computed torque: the inverse dynamics' Γ, rotors
+and friction included).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.validation import real_number
+from ..dynamics.passes import inverse_dynamics
+from ..mechanism.actuation import joint_actuation
+from ..robot.gait import AXES, JointMotion, quintic_ramp
+from .base import OUTPUTS, Controller, gains
+
+__all__ = ["PD", "ComputedTorque", "TurnBias", "offset_reference", "Gains", "pd_law", "to_output"]
+
+_YAW = AXES["yaw"]
+
+
+def _law(name, gait):
+    if not callable(getattr(gait, "evaluate", None)):
+        raise TypeError(f"{name}.gait: expected a motion law with evaluate(t, model) (e.g. TravellingWave), "
+                        f"got {type(gait).__name__}")
+    return gait
+
+
+def _output(name, output):
+    if output not in OUTPUTS:
+        raise ValueError(f"{name}.output: expected one of {list(OUTPUTS)}, got {output!r}")
+    return output
+
+
+class Gains:
+    """K_p, K_d of a controller, validated once and broadcast to (n, 3) per model size."""
+
+    def __init__(self, owner: str, kp, kd):
+        self.owner, self.kp, self.kd = owner, kp, kd
+        for name, v in (("kp", kp), ("kd", kd)):
+            gains(f"{owner}.{name}", v, len(v) if np.ndim(v) == 2 else 1)
+        self._by_n: dict = {}
+
+    def __call__(self, n: int):
+        g = self._by_n.get(n)
+        if g is None:
+            g = self._by_n[n] = (gains(f"{self.owner}.kp", self.kp, n), gains(f"{self.owner}.kd", self.kd, n))
+        return g
+
+
+def pd_law(kp, kd, ref: JointMotion, state) -> np.ndarray:
+    """K_p (Θ_ref − Θ) + K_d (Θ̇_ref − Θ̇), (n, 3)."""
+    return kp * (ref.theta - state.theta) + kd * (ref.theta_dot - state.theta_dot)
+
+
+def to_output(output: str, tau, state, t) -> np.ndarray:
+    """τ_Θ as the controller's output: itself, or the motor torques Γ = H^{−T} τ_Θ of the legs' statics."""
+    if output == "joint":
+        return tau
+    act = state.actuation()
+    if act is None:
+        act = joint_actuation(state.model.modules, state.theta, state.theta_dot, time=t)
+    return act.static_motor_torques(tau)
+
+
+def offset_reference(ref: JointMotion, offset: float) -> JointMotion:
+    """Θ_ref with δ added to every module's yaw (δ constant over the step: its rate is the steering
+    controller's business, which is slow by design)."""
+    if offset == 0.0:
+        return ref
+    th = np.array(ref.theta)
+    th[:, _YAW] += offset
+    return JointMotion(th, ref.theta_dot, ref.theta_ddot)
+
+
+class PD(Controller):
+    """Joint PD tracking without a model: τ_Θ = K_p (Θ_ref − Θ) + K_d (Θ̇_ref − Θ̇).
+
+    Parameters
+    ----------
+    gait : motion law tracked.
+    kp [N m/rad], kd [N m s/rad] : a number, per axis (3,) or per module (n, 3), ≥ 0.
+    output : "joint" (default) or "motor" (Γ = H^{−T} τ_Θ through the legs' statics).
+    """
+
+    def __init__(self, gait, kp=1.0, kd=0.1, *, output: str = "joint"):
+        self.gait = _law("PD", gait)
+        self.kp, self.kd, self.output = kp, kd, _output("PD", output)
+        self.gains = Gains("PD", kp, kd)
+
+    def reference(self, t, state, model):
+        ref = self.gait.evaluate(t, model)
+        return ref if state is None else offset_reference(ref, state.turn_offset)
+
+    def torques(self, t, state):
+        kp, kd = self.gains(state.model.n_modules)
+        return to_output(self.output, pd_law(kp, kd, self.reference(t, state, state.model), state), state, t)
+
+    def __repr__(self):
+        return f"PD(kp={self.kp!r}, kd={self.kd!r}, output={self.output!r})"
+
+
+class ComputedTorque(Controller):
+    """Inverse-dynamics feedforward plus PD: Θ̈_cmd = Θ̈_ref + K_p (Θ_ref − Θ) + K_d (Θ̇_ref − Θ̇), and the
+    torques the model needs for Θ̈_cmd at the current state (free head included).
+
+    Parameters
+    ----------
+    gait : motion law tracked.
+    kp [1/s²], kd [1/s] : a number, per axis (3,) or per module (n, 3), ≥ 0.
+    output : "joint" (τ_Θ = the inverse dynamics' generalized forces) or "motor" (its Γ).
+    model : the controller's model of the robot (default: the simulated one; give another to study
+            model error).
+    """
+
+    def __init__(self, gait, kp=100.0, kd=20.0, *, output: str = "joint", model=None):
+        self.gait = _law("ComputedTorque", gait)
+        self.kp, self.kd, self.output, self.model = kp, kd, _output("ComputedTorque", output), model
+        self.gains = Gains("ComputedTorque", kp, kd)
+
+    def reference(self, t, state, model):
+        ref = self.gait.evaluate(t, model)
+        return ref if state is None else offset_reference(ref, state.turn_offset)
+
+    def torques(self, t, state):
+        model = state.model if self.model is None else self.model
+        n = model.n_modules
+        ref = self.reference(t, state, model)
+        kp, kd = self.gains(n)
+        acc = ref.theta_ddot + pd_law(kp, kd, ref, state)
+        motors = self.output == "motor"
+        if state.inverse is not None and model is state.model:
+            res = state.inverse(model, state.head_twist, state.theta, state.theta_dot, acc, t, motors)
+        else:
+            res = inverse_dynamics(model, state.head_twist, state.theta, state.theta_dot, acc, time=t, check=False,
+                                   motors=motors)
+        return np.array(res.generalized_forces if self.output == "joint" else res.motor_torques)
+
+    def __repr__(self):
+        return f"ComputedTorque(kp={self.kp!r}, kd={self.kd!r}, output={self.output!r})"
+
+
+@dataclass(frozen=True)
+class TurnBias:
+    """A motion law plus a yaw bias δ(t) = offset · f(t) on every module (f: the quintic ramp over
+    ``ramp_time`` starting at ``start``), with analytic rates. A gait: usable prescribed or tracked.
+
+    offset [rad] (positive turns left, towards +y_w, for a head swimming along +x_w);
+    start, ramp_time [s] (default: from t = 0 over 4 s, the paper's ramp).
+    """
+
+    gait: object
+    offset: float = 0.0
+    start: float = 0.0
+    ramp_time: float = 4.0
+
+    def __post_init__(self):
+        _law("TurnBias", self.gait)
+        object.__setattr__(self, "offset", real_number("TurnBias.offset", self.offset, low=-1.0, high=1.0,
+                                                       unit="rad"))
+        object.__setattr__(self, "start", real_number("TurnBias.start", self.start, unit="s"))
+        object.__setattr__(self, "ramp_time", real_number("TurnBias.ramp_time", self.ramp_time, low=0.0,
+                                                          high=1e6, unit="s"))
+
+    def evaluate(self, t, model) -> JointMotion:
+        m = self.gait.evaluate(t, model)
+        f, fd, fdd = quintic_ramp(t - self.start, self.ramp_time) if t >= self.start else (0.0, 0.0, 0.0)
+        out = [np.array(a) for a in m]
+        for arr, v in zip(out, (f, fd, fdd), strict=True):
+            arr[:, _YAW] += self.offset * v
+        return JointMotion(*out)

@@ -1,0 +1,272 @@
+"""Compiled forward dynamics: the articulated-body algorithm of :mod:`eelsim.dynamics.forward`.
+
+The same three passes, one body at a time over plain arrays: step i is the inverse dynamics' own
+(:func:`eelsim.fast.kernels.twists_biases`, at Θ̈ = 0, so γ_k = c_k); step ii projects each
+articulated inertia through its spherical joint by 3×3 blocks,
+
+    I^a_k = [[A − B D⁻¹ Bᵀ, B D⁻¹ M_w], [M_w D⁻¹ Bᵀ, C D⁻¹ M_w]],   D = C + M_w,
+
+and moves it to the parent with the composite transform of eq. (23)
+(:func:`eelsim.fast.inertia.set_transformed_inertia`); step iii solves the head by Cholesky and
+each joint by its 3×3 D. With motor torques, the rotors' M_r and the friction come from the motor
+kernel (:func:`eelsim.fast.motors.motor_terms`): q̈ is affine in Θ̈, so its values at Θ̈ = 0 and at
+the three unit Θ̈ give q̈⁰ and H (q̇ = H Θ̇) to rounding, and Γ(n = 0, Θ̈ = 0) = I_a q̈⁰ + friction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .cache import INLINE, JIT
+from .fluid import fluid_full
+from .inertia import set_transformed_inertia
+from .kernels import (
+    _cholesky,
+    _cholesky_solve,
+    joint_terms,
+    new_work,
+    transport_acceleration,
+    twists_biases,
+    work_views,
+)
+from .layout import H_D, H_JT, H_LEG, H_N, LEG_WIDTH
+from .motors import motor_terms
+
+__all__ = ["forward_entry", "articulated", "joint_space_motors", "motor_jacobian"]
+
+
+@njit(**INLINE)
+def _inv3(a):
+    """Inverse of a 3×3 matrix (row-major 9-tuple) by its adjugate."""
+    c00, c01, c02 = a[4] * a[8] - a[5] * a[7], a[5] * a[6] - a[3] * a[8], a[3] * a[7] - a[4] * a[6]
+    det = a[0] * c00 + a[1] * c01 + a[2] * c02
+    return (c00 / det, (a[2] * a[7] - a[1] * a[8]) / det, (a[1] * a[5] - a[2] * a[4]) / det,
+            c01 / det, (a[0] * a[8] - a[2] * a[6]) / det, (a[2] * a[3] - a[0] * a[5]) / det,
+            c02 / det, (a[1] * a[6] - a[0] * a[7]) / det, (a[0] * a[4] - a[1] * a[3]) / det)
+
+
+@njit(**INLINE)
+def _omega(th):
+    """^kΩ of eq. (12) as a row-major 9-tuple."""
+    cp, sp = math.cos(th[1]), math.sin(th[1])
+    cs, ss = math.cos(th[2]), math.sin(th[2])
+    return (cp * cs, ss, 0.0, -cp * ss, cs, 0.0, sp, 0.0, 1.0)
+
+
+@njit(**JIT)
+def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u, thdd):
+    """V̇_0 (into wk.body_accelerations[0]), V̇_k, Θ̈ (n, 3) and f_k (wk.wrenches) under the net joint
+    forces ``tau`` (n, 3), with the rotors' ``Mr`` (n, 3, 3) when ``rotors``. Returns 0, 1 when the
+    head's articulated inertia is not positive definite, 2 at an RPY singularity (|cos φ| < 1e-3)."""
+    n = hdr[H_N]
+    od, ojt = hdr[H_D], hdr[H_JT]
+    R, acc, f, gam = wk.R_child_parent, wk.body_accelerations, wk.wrenches, wk.gamma
+    zero = np.zeros((n, 3))
+    joint_terms(th, thd, zero, R, wk.rel_omega, wk.rel_omega_dot)  # ẇ at Θ̈ = 0: γ_k = c_k
+    twists_biases(buf, hdr, nu, wk)
+    beta = wk.betac
+    D, Mw, BD, X, y = np.empty((3, 3)), np.zeros((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(6)
+    for j in range(n):
+        if abs(math.cos(th[j, 1])) < 1e-3:
+            return 2
+    # step ii: I^A_n = J_n; then tail to head
+    for i in range(6):
+        for m in range(6):
+            IA[n, i, m] = buf[ojt + 36 * n + 6 * i + m]
+        pA[n, i] = beta[n, i]
+    for k in range(n, 0, -1):
+        j = k - 1
+        om = _omega(th[j])
+        oi = _inv3(om)  # Ω⁻¹; Ω⁻ᵀ = its transpose
+        # n_k = Ω⁻ᵀ τ and M_w = Ω⁻ᵀ M_r Ω⁻¹
+        n0 = oi[0] * tau[j, 0] + oi[3] * tau[j, 1] + oi[6] * tau[j, 2]
+        n1 = oi[1] * tau[j, 0] + oi[4] * tau[j, 1] + oi[7] * tau[j, 2]
+        n2 = oi[2] * tau[j, 0] + oi[5] * tau[j, 1] + oi[8] * tau[j, 2]
+        for a in range(3):
+            for b in range(3):
+                if rotors:
+                    s = 0.0
+                    for p in range(3):
+                        for q in range(3):
+                            s += oi[3 * p + a] * Mr[j, p, q] * oi[3 * q + b]
+                    Mw[a, b] = s
+                D[a, b] = IA[k, 3 + a, 3 + b] + Mw[a, b]
+        for a in range(3):  # exactly symmetric
+            for b in range(a):
+                D[a, b] = D[b, a] = 0.5 * (D[a, b] + D[b, a])
+        di = _inv3((D[0, 0], D[0, 1], D[0, 2], D[1, 0], D[1, 1], D[1, 2], D[2, 0], D[2, 1], D[2, 2]))
+        for a in range(3):
+            for b in range(3):
+                Dinv[j, a, b] = di[3 * a + b]
+        u[j, 0], u[j, 1], u[j, 2] = n0 - pA[k, 3], n1 - pA[k, 4], n2 - pA[k, 5]
+        # Pa[k] = I^a_k; BD = B D⁻¹ (3×3), X = D⁻¹ M_w
+        for a in range(3):
+            for b in range(3):
+                BD[a, b] = IA[k, a, 3] * di[b] + IA[k, a, 4] * di[3 + b] + IA[k, a, 5] * di[6 + b]
+        for a in range(3):
+            for b in range(a, 3):
+                v = IA[k, a, b] - (BD[a, 0] * IA[k, b, 3] + BD[a, 1] * IA[k, b, 4] + BD[a, 2] * IA[k, b, 5])
+                Pa[k, a, b] = Pa[k, b, a] = v
+        for a in range(3):
+            for b in range(3):
+                Pa[k, a, 3 + b] = 0.0
+                Pa[k, 3 + a, 3 + b] = 0.0
+        if rotors:
+            for a in range(3):
+                for b in range(3):
+                    X[a, b] = di[3 * a] * Mw[0, b] + di[3 * a + 1] * Mw[1, b] + di[3 * a + 2] * Mw[2, b]
+            for a in range(3):
+                for b in range(3):
+                    Pa[k, a, 3 + b] = IA[k, a, 3] * X[0, b] + IA[k, a, 4] * X[1, b] + IA[k, a, 5] * X[2, b]
+                    Pa[k, 3 + a, 3 + b] = (IA[k, 3 + a, 3] * X[0, b] + IA[k, 3 + a, 4] * X[1, b]
+                                           + IA[k, 3 + a, 5] * X[2, b])
+            for a in range(3):
+                for b in range(a):
+                    Pa[k, 3 + a, 3 + b] = Pa[k, 3 + b, 3 + a] = 0.5 * (Pa[k, 3 + a, 3 + b] + Pa[k, 3 + b, 3 + a])
+        for a in range(3):
+            for b in range(3):
+                Pa[k, 3 + a, b] = Pa[k, b, 3 + a]
+        # p^a = p^A + I^a c + [B; C] D⁻¹ u
+        du0 = di[0] * u[j, 0] + di[1] * u[j, 1] + di[2] * u[j, 2]
+        du1 = di[3] * u[j, 0] + di[4] * u[j, 1] + di[5] * u[j, 2]
+        du2 = di[6] * u[j, 0] + di[7] * u[j, 1] + di[8] * u[j, 2]
+        for i in range(6):
+            s = pA[k, i] + IA[k, i, 3] * du0 + IA[k, i, 4] * du1 + IA[k, i, 5] * du2
+            for m in range(6):
+                s += Pa[k, i, m] * gam[j, m]
+            y[i] = s
+        # parent: I^A_{k−1} = J_{k−1} + Tᵀ I^a_k T (23), p^A_{k−1} = β_{k−1} + Tᵀ p^a
+        dk = buf[od + j]
+        set_transformed_inertia(R, dk, Pa, k, buf, ojt + 36 * j)
+        for i in range(6):
+            for m in range(6):
+                IA[j, i, m] = Pa[j, i, m]
+        f0 = R[j, 0, 0] * y[0] + R[j, 1, 0] * y[1] + R[j, 2, 0] * y[2]
+        f1 = R[j, 0, 1] * y[0] + R[j, 1, 1] * y[1] + R[j, 2, 1] * y[2]
+        f2 = R[j, 0, 2] * y[0] + R[j, 1, 2] * y[1] + R[j, 2, 2] * y[2]
+        m0 = R[j, 0, 0] * y[3] + R[j, 1, 0] * y[4] + R[j, 2, 0] * y[5]
+        m1 = R[j, 0, 1] * y[3] + R[j, 1, 1] * y[4] + R[j, 2, 1] * y[5]
+        m2 = R[j, 0, 2] * y[3] + R[j, 1, 2] * y[4] + R[j, 2, 2] * y[5]
+        pA[j, 0], pA[j, 1], pA[j, 2] = beta[j, 0] + f0, beta[j, 1] + f1, beta[j, 2] + f2
+        pA[j, 3], pA[j, 4], pA[j, 5] = beta[j, 3] + m0, beta[j, 4] + (m1 - dk * f2), beta[j, 5] + (m2 + dk * f1)
+    # step iii: the head (f_0 = 0), then each joint
+    L = wk.L
+    _cholesky(IA, L)
+    _cholesky_solve(L, pA, acc)
+    if not L[0, 0] == L[0, 0]:
+        return 1
+    for k in range(1, n + 1):
+        j = k - 1
+        transport_acceleration(R, buf[od + j], gam, acc, k)
+        r0, r1, r2 = u[j, 0], u[j, 1], u[j, 2]
+        for m in range(6):
+            r0 -= IA[k, 3, m] * acc[k, m]
+            r1 -= IA[k, 4, m] * acc[k, m]
+            r2 -= IA[k, 5, m] * acc[k, m]
+        s0 = Dinv[j, 0, 0] * r0 + Dinv[j, 0, 1] * r1 + Dinv[j, 0, 2] * r2
+        s1 = Dinv[j, 1, 0] * r0 + Dinv[j, 1, 1] * r1 + Dinv[j, 1, 2] * r2
+        s2 = Dinv[j, 2, 0] * r0 + Dinv[j, 2, 1] * r1 + Dinv[j, 2, 2] * r2
+        acc[k, 3] += s0
+        acc[k, 4] += s1
+        acc[k, 5] += s2
+        oi = _inv3(_omega(th[j]))
+        thdd[j, 0] = oi[0] * s0 + oi[1] * s1 + oi[2] * s2
+        thdd[j, 1] = oi[3] * s0 + oi[4] * s1 + oi[5] * s2
+        thdd[j, 2] = oi[6] * s0 + oi[7] * s1 + oi[8] * s2
+        for i in range(6):
+            s = pA[k, i]
+            for m in range(6):
+                s += IA[k, i, m] * acc[k, m]
+            f[j, i] = s
+    return 0
+
+
+@njit(**JIT)
+def motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, scratch):
+    """q, q̇, q̈⁰ (n, 3), H (n, 3, 3) with q̇ = H Θ̇, and Γ⁰ = I_a q̈⁰ + friction (n, 3), by the motor kernel
+    at Θ̈ = 0 and at the unit Θ̈ of each axis. Returns the kernel's failure code (0 = fine)."""
+    n = hdr[H_N]
+    zero = np.zeros((n, 3))
+    unit = np.zeros((n, 3))
+    code = motor_terms(buf, hdr, th, thd, zero, zero, q, qd, qdd0, g0)
+    if code != 0:
+        return code
+    qq, qqd, qqdd, gg = scratch[0], scratch[1], scratch[2], scratch[3]
+    for c in range(3):
+        for j in range(n):
+            for i in range(3):
+                unit[j, i] = 1.0 if i == c else 0.0
+        motor_terms(buf, hdr, th, thd, unit, zero, qq, qqd, qqdd, gg)
+        for j in range(n):
+            for i in range(3):
+                H[j, i, c] = qqdd[j, i] - qdd0[j, i]
+    return 0
+
+
+@njit(**JIT)
+def joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H, scratch):
+    """The motors seen from the joints: adds H^T (Γ − I_a q̈⁰ − friction) to ``tau`` and sets
+    M_r = H^T I_a H, q, q̇, q̈⁰, H (n, 3, 3). Returns the motor kernel's failure code (0 = fine)."""
+    n = hdr[H_N]
+    g0 = np.empty((n, 3))
+    code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, scratch)
+    if code != 0:
+        return code
+    ol = hdr[H_LEG]
+    for j in range(n):
+        row = ol + LEG_WIDTH * j
+        for a in range(3):
+            s = 0.0
+            for i in range(3):
+                s += H[j, i, a] * (gamma[j, i] - g0[j, i])
+            tau[j, a] += s
+            for b in range(3):
+                s = 0.0
+                for i in range(3):
+                    s += H[j, i, a] * buf[row + 17 + i] * H[j, i, b]
+                Mr[j, a, b] = s
+    return 0
+
+
+@njit(**JIT)
+def forward_entry(buf, hdr, nu, th, thd, tau_in, gamma, use_motors, thdd, acc_out, f_out, q, qd, qdd, V_out,
+                  fluid_out, gen_out):
+    """Θ̈, V̇ (n+1, 6), f (n, 6), the twists V (n+1, 6), the fluid wrenches (n+1, 6) and τ_Θ = Ω^T n_k
+    (n, 3) under τ_Θ (``tau_in``) and/or the motor torques ``gamma`` (with q, q̇, q̈ then). Returns 0,
+    1 (head inertia not SPD), 2 (RPY singularity), 10 + the motor code (workspace/leg singularity)."""
+    n = hdr[H_N]
+    wk = work_views(new_work(hdr), hdr)
+    tau = np.empty((n, 3))
+    for j in range(n):
+        for i in range(3):
+            tau[j, i] = tau_in[j, i]
+    Mr = np.zeros((n, 3, 3))
+    H = np.zeros((n, 3, 3))
+    qdd0 = np.zeros((n, 3))
+    if use_motors:
+        scratch = np.empty((4, n, 3))
+        code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H, scratch)
+        if code != 0:
+            return 10 + code
+    IA, Pa = np.empty((n + 1, 6, 6)), np.empty((n + 1, 6, 6))
+    pA, Dinv, u = np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3))
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd)
+    fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, fluid_out)
+    for k in range(n + 1):
+        for i in range(6):
+            acc_out[k, i] = wk.body_accelerations[k, i]
+            V_out[k, i] = wk.body_twists[k, i]
+    for j in range(n):
+        for i in range(6):
+            f_out[j, i] = wk.wrenches[j, i]
+        om = _omega(th[j])
+        n0, n1, n2 = f_out[j, 3], f_out[j, 4], f_out[j, 5]
+        for i in range(3):
+            gen_out[j, i] = (om[i] * n0 + om[3 + i] * n1) + om[6 + i] * n2
+        if use_motors:
+            for i in range(3):
+                qdd[j, i] = qdd0[j, i] + H[j, i, 0] * thdd[j, 0] + H[j, i, 1] * thdd[j, 1] + H[j, i, 2] * thdd[j, 2]
+    return st

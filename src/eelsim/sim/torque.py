@@ -1,0 +1,269 @@
+"""Torque-driven swimming, the reference integrator (docs/control.md §6).
+
+The state is y = [p_0 (3), q_0 (4), ν (6), Θ (3n), Θ̇ (3n), c (m)]: the head state of
+:mod:`eelsim.sim.state`, the joints, and the controller's internal state. Each RK4 stage asks the
+controller for its torques, passes them through the actuators (limits, passive modules) and runs
+the forward dynamics (:func:`eelsim.dynamics.forward.articulated_body`) for V̇_0 and Θ̈:
+
+    ẏ = [state_rate(head, V̇_0), Θ̇, Θ̈, ċ].
+
+Steps are at t0 + (start_step + i)·dt as for a prescribed swim, so a run continued from
+``result.final_state`` (which is the whole y here) is bit-identical to one long run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control.actuators import Actuators
+from ..control.base import ControlState, check_output
+from ..core.rotations import quat_to_matrix
+from ..dynamics.forward import articulated_body
+from ..dynamics.kinematics import body_poses
+from ..dynamics.passes import inverse_dynamics, motor_terms
+from ..errors import SimulationDivergedError
+from ..mechanism.actuation import joint_actuation
+from .options import check_model, plan_run
+from .progress import progress_callback
+from .resources import sample_bytes
+from .results import SimulationResult
+from .state import ORIENTATION, POSITION, STATE_SIZE, TWIST, check_state, state_rate
+
+__all__ = ["TorqueSystem", "simulate_torque", "MAX_JOINT_RATE"]
+
+MAX_JOINT_RATE = 1e3  # a joint rate above this [rad/s] is taken as divergence
+
+
+def reference_actuation(model, theta, theta_dot, time):
+    return joint_actuation(model.modules, theta, theta_dot, time=time)
+
+
+def reference_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motors):
+    return inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=False, motors=motors)
+
+
+def reference_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation):
+    return articulated_body(model, head_twist, theta, theta_dot, tau, motor_torques, time=time, actuation=actuation)
+
+
+@dataclass(frozen=True, eq=False)
+class TorqueSystem:
+    """A model, a controller and its actuators: the right-hand side of the torque-driven swim.
+
+    ``forward(model, ν, Θ, Θ̇, τ, Γ, t, actuation)``, ``actuation(model, Θ, Θ̇, t)`` and
+    ``inverse(model, ν, Θ, Θ̇, Θ̈, t, motors)`` are the backend's forward dynamics, legs and inverse
+    dynamics (the reference's by default; :mod:`eelsim.fast` passes its compiled ones).
+    """
+
+    model: object
+    controller: object
+    actuators: Actuators
+    n: int
+    m: int
+    forward: object = reference_forward
+    actuation: object = reference_actuation
+    inverse: object = reference_inverse
+    backend: str = "reference"
+
+    @classmethod
+    def build(cls, model, controller, actuators=None, *, forward=reference_forward, actuation=reference_actuation,
+              inverse=reference_inverse, backend="reference"):
+        check_model(model)
+        if actuators is None:
+            actuators = Actuators()
+        if not isinstance(actuators, Actuators):
+            raise TypeError(f"actuators: expected an eelsim.control.Actuators, got {type(actuators).__name__}")
+        if controller.output == "motor" and not model.modules:
+            raise ValueError(f"{type(controller).__name__}: output 'motor' needs the legs' geometry "
+                             "(robot.leg_length); use output='joint'")
+        if actuators.passive is not None:
+            actuators.passive.mask(model.n_modules)  # refuses a module that does not exist
+        m = int(controller.state_size(model))
+        return cls(model, controller, actuators, model.n_modules, m, forward, actuation, inverse, backend)
+
+    @property
+    def size(self) -> int:
+        return STATE_SIZE + 6 * self.n + self.m
+
+    def split(self, y):
+        n, s = self.n, STATE_SIZE
+        return y[:s], y[s:s + 3 * n].reshape(n, 3), y[s + 3 * n:s + 6 * n].reshape(n, 3), y[s + 6 * n:]
+
+    def control_state(self, y) -> ControlState:
+        head, th, thd, c = self.split(y)
+        return ControlState(self.model, head[POSITION], head[ORIENTATION], head[TWIST], th, thd, c)
+
+    def evaluate(self, t, y, record=False, legs_check=False):
+        """ẏ at (t, y); with ``record`` also the sample's quantities (a dict). ``legs_check``: evaluate the
+        legs even for a joint-output controller (raises WorkspaceError when a leg cannot reach Θ)."""
+        ctrl, act, model = self.controller, self.actuators, self.model
+        head, th, thd, c = self.split(y)
+        cache = []
+
+        def legs():  # once per state, shared by the controller, the limits and the dynamics
+            if not cache:
+                cache.append(self.actuation(model, th, thd, t))
+            return cache[0]
+
+        st = ControlState(model, head[POSITION], head[ORIENTATION], head[TWIST], th, thd, c,
+                          legs=legs if model.modules else None, inverse=self.inverse)
+        cmd = check_output(ctrl, t, ctrl.torques(t, st), self.n)
+        motor = ctrl.output == "motor"
+        lg = legs() if (motor or legs_check) and model.modules else None
+        applied = act.apply(cmd, lg.q_dot if motor else thd)
+        passive = act.passive_torques(th, thd)
+        if motor:
+            fwd = self.forward(model, head[TWIST], th, thd, passive, applied, t, lg)
+        else:
+            fwd = self.forward(model, head[TWIST], th, thd, applied if passive is None else applied + passive, None, t,
+                               None)
+        dc = np.zeros(0)
+        if self.m:
+            dc = np.asarray(ctrl.controller_rate(t, st), dtype=float)
+            if dc.shape != (self.m,) or not np.all(np.isfinite(dc)):
+                raise ValueError(f"{type(ctrl).__name__}.controller_rate at t = {t:.6g} s: expected {self.m} finite "
+                                 f"values, got shape {dc.shape}" + ("" if dc.shape != (self.m,) else " with non-finite"
+                                                                     " entries"))
+        dy = np.concatenate([state_rate(head, fwd.head_acceleration), thd.ravel(), fwd.theta_ddot.ravel(), dc])
+        if not record:
+            return dy, None
+        ref = ctrl.reference(t, st, model)
+        rec = dict(fwd=fwd, commanded=cmd, applied=applied, reference=ref)
+        return dy, rec
+
+    def check(self, t, y):
+        """SimulationDivergedError if the head or the joints blow up (time and quantity named)."""
+        head, th, thd, _ = self.split(y)
+        check_state(t, head)
+        for name, a in (("theta", th), ("theta_dot", thd), ("controller_state", self.split(y)[3])):
+            if not np.all(np.isfinite(a)):
+                raise SimulationDivergedError(f"simulation diverged at t = {t:.6g} s: {name} is not finite",
+                                              time=t, quantity=name)
+        rate = float(np.max(np.abs(thd))) if self.n else 0.0
+        if rate > MAX_JOINT_RATE:
+            j = int(np.argmax(np.abs(thd).max(axis=1)))
+            raise SimulationDivergedError(f"simulation diverged at t = {t:.6g} s: |theta_dot| of module {j + 1} = "
+                                          f"{rate:.3g} rad/s exceeds {MAX_JOINT_RATE:g}", time=t,
+                                          quantity="theta_dot", value=rate)
+
+    def initial(self, t0, initial_state=None, initial_theta=None, initial_theta_dot=None) -> np.ndarray:
+        """The full y at t0: the head's (13,) or the whole state from ``initial_state``; Θ, Θ̇ from the
+        arguments, else the controller's reference at t0, else zero; the controller's initial state."""
+        from .options import initial_state as head_state
+
+        n = self.n
+        y = np.asarray(initial_state, dtype=float) if initial_state is not None else None
+        if y is not None and y.shape == (self.size,) and self.size != STATE_SIZE:
+            if initial_theta is not None or initial_theta_dot is not None:
+                raise ValueError("initial_theta, initial_theta_dot: not with a full initial_state (it holds Θ, Θ̇)")
+            out = y.copy()
+            out[:STATE_SIZE] = head_state(y[:STATE_SIZE])
+            if not np.all(np.isfinite(out)):
+                raise ValueError("initial_state: expected finite values")
+            return out
+        if y is not None and y.shape != (STATE_SIZE,):
+            raise ValueError(f"initial_state: expected the head state (13 values) or the whole torque-driven state "
+                             f"({self.size} = 13 + 6n + {self.m}: head, Θ, Θ̇, controller), got shape {y.shape}")
+        head = head_state(initial_state)
+        ref = self.controller.reference(t0, None, self.model)
+        th = _joint("initial_theta", initial_theta, n, None if ref is None else ref.theta)
+        thd = _joint("initial_theta_dot", initial_theta_dot, n, None if ref is None else ref.theta_dot)
+        c = np.asarray(self.controller.initial_controller_state(self.model, t0, head), dtype=float)
+        if c.shape != (self.m,) or not np.all(np.isfinite(c)):
+            raise ValueError(f"{type(self.controller).__name__}.initial_controller_state: expected {self.m} finite "
+                             f"values, got shape {c.shape}")
+        return np.concatenate([head, th.ravel(), thd.ravel(), c])
+
+
+def _joint(name, value, n, default):
+    if value is None:
+        return np.zeros((n, 3)) if default is None else np.array(default, dtype=float)
+    a = np.asarray(value, dtype=float)
+    if a.shape != (n, 3) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: expected finite values of shape ({n}, 3), got shape {a.shape}")
+    return a.copy()
+
+
+def simulate_torque(model, controller, duration=20.0, dt=5e-3, *, record_every=1, initial_state=None, t0=0.0,
+                    progress=False, start_step=0, actuators=None, initial_theta=None,
+                    initial_theta_dot=None, backend=None) -> SimulationResult:
+    """:func:`eelsim.simulate` with a controller (RK4), on the reference path, or on the backend whose
+    forward dynamics and legs ``backend`` = dict(forward=…, actuation=…, backend=name) gives."""
+    system = TorqueSystem.build(model, controller, actuators, **(backend or {}))
+    n, m = system.n, system.m
+    extra = 8 * (4 * 3 * n + m)  # joint_torques, commanded, tracking error, controller state
+    plan = plan_run(duration, dt, record_every=record_every, t0=t0, start_step=start_step,
+                    sample_bytes=sample_bytes(n, bool(model.modules)) + extra)
+    t_start = plan.t0 + plan.start_step * plan.dt
+    y = system.initial(t_start, initial_state, initial_theta, initial_theta_dot)
+    bar, tick = progress_callback(progress, plan.nsteps * plan.dt)
+    try:
+        records = _rk4(system, plan, y, tick)
+    finally:
+        if bar is not None:
+            bar.close()
+    result = _assemble(system, records)
+    result.info.update(method="rk4", dt=plan.dt, backend=system.backend, record_every=plan.record_every,
+                       model_fingerprint=model.fingerprint, driver="controller", controller=repr(controller),
+                       control_output=controller.output, controller_state_size=m)
+    return result
+
+
+def _rk4(system, plan, y, tick):
+    t0, dt, s0 = plan.t0, plan.dt, plan.start_step
+    rec = set(plan.records.tolist())
+    out = []
+    for i in range(plan.nsteps + 1):
+        t = t0 + (s0 + i) * dt
+        system.check(t, y)
+        record = i in rec
+        k1, sample = system.evaluate(t, y, record=record, legs_check=True)
+        if record:
+            out.append((t, y.copy(), sample))
+        if i == plan.nsteps:
+            break
+        k2 = system.evaluate(t + dt / 2, y + dt / 2 * k1)[0]
+        k3 = system.evaluate(t + dt / 2, y + dt / 2 * k2)[0]
+        k4 = system.evaluate(t0 + (s0 + i + 1) * dt, y + dt * k3)[0]
+        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        y[ORIENTATION] /= np.linalg.norm(y[ORIENTATION])
+        if tick is not None:
+            tick(dt)
+    return out
+
+
+def _assemble(system, records) -> SimulationResult:
+    model, n = system.model, system.n
+    t = np.array([r[0] for r in records])
+    Y = np.array([r[1] for r in records])
+    head, th, thd = Y[:, :STATE_SIZE], Y[:, STATE_SIZE:STATE_SIZE + 3 * n], Y[:, STATE_SIZE + 3 * n:STATE_SIZE + 6 * n]
+    th, thd = th.reshape(-1, n, 3), thd.reshape(-1, n, 3)
+    samples = [r[2] for r in records]
+    fwd = [s["fwd"] for s in samples]
+    Rw, pw = body_poses(model.joint_offsets, th, quat_to_matrix(head[:, ORIENTATION]), head[:, POSITION])
+    motors = [None] * 4
+    if model.modules:
+        per = []
+        for ti, a, b, f in zip(t, th, thd, fwd, strict=True):
+            if f.motor_torques is not None:
+                per.append((f.motor_angles, f.motor_rates, f.motor_accelerations, f.motor_torques))
+            else:  # a joint-output controller: the motor torques that deliver its τ_Θ
+                per.append(motor_terms(model, a, b, f.theta_ddot, f.wrenches[:, 3:], ti))
+        motors = [np.array([p[i] for p in per]) for i in range(4)]
+    refs = [s["reference"] for s in samples]
+    tracking = None
+    if refs[0] is not None:
+        tracking = np.array([r.theta for r in refs]) - th
+    stack = lambda name: np.array([getattr(f, name) for f in fwd])  # noqa: E731
+    return SimulationResult(
+        time=t, head_position=head[:, POSITION], head_orientation=head[:, ORIENTATION], head_twist=head[:, TWIST],
+        head_acceleration=stack("head_acceleration"), theta=th, theta_dot=thd, theta_ddot=stack("theta_ddot"),
+        wrenches=stack("wrenches"), fluid_wrenches=stack("fluid_wrenches"), body_twists=stack("body_twists"),
+        body_positions=pw, body_rotations=Rw, motor_angles=motors[0], motor_rates=motors[1],
+        motor_accelerations=motors[2], motor_torques=motors[3], joint_torques=stack("generalized_forces"),
+        commanded_torques=np.array([s["commanded"] for s in samples]),
+        applied_torques=np.array([s["applied"] for s in samples]), tracking_error=tracking,
+        controller_state=Y[:, STATE_SIZE + 6 * n:])
+

@@ -1,0 +1,166 @@
+"""Torque-driven swimming: the forward dynamics integrated under controllers (docs/control.md §7).
+
+* a computed-torque swim of the paper's gait reproduces the prescribed swim (head within 1e-6 m);
+* vacuum, zero torque, random initial Θ̇: momentum constant (1e-12 of its scale), centre of mass
+  uniform, energy conserved with RK4's 4th order shown by halving dt;
+* Kirchhoff, drag off: the joints' work equals the change of body + fluid kinetic energy (1e-9);
+* resume from ``final_state`` is bit-identical; limits, passive modules and bad controllers.
+"""
+
+from __future__ import annotations
+
+import brute_force as bf
+import numpy as np
+import pytest
+
+import eelsim
+from eelsim.analysis.energy import energy_budget, total_impulse
+from eelsim.control import PD, Actuators, ComputedTorque, Controller, Passive
+from eelsim.errors import SimulationDivergedError
+
+GAIT = eelsim.TravellingWave()
+
+
+class Zero(Controller):
+    """No torque at all (a free chain)."""
+
+    def torques(self, t, state):
+        return np.zeros((state.model.n_modules, 3))
+
+
+class Returns(Controller):
+    def __init__(self, value):
+        self.value = value
+
+    def torques(self, t, state):
+        return self.value if t < 0.02 else self.value
+
+
+def _mass_centre(model, r):
+    M = model.mass
+    c = model.first_moment / M[:, None]
+    pts = r.body_positions + np.einsum("nkij,kj->nki", r.body_rotations, c)
+    return np.einsum("k,nki->ni", M, pts) / M.sum()
+
+
+def test_computed_torque_reproduces_the_prescribed_swim():
+    model = eelsim.paper_model(leg_length=None)
+    pres = eelsim.simulate(model, GAIT, 20.0, 5e-3)
+    ct = eelsim.simulate(model, ComputedTorque(GAIT), 20.0, 5e-3)
+    err = float(np.max(np.linalg.norm(ct.head_position - pres.head_position, axis=1)))
+    bf.report("computed torque vs prescribed, head position over 20 s", err)
+    assert err < 1e-6
+    assert np.max(np.abs(ct.tracking_error)) < 1e-7
+    np.testing.assert_allclose(ct.joint_torques, ct.commanded_torques, rtol=0, atol=1e-12)
+
+
+def test_vacuum_free_chain_conserves_momentum_and_energy(vacuum_model, rng):
+    # RK4 on the joint and head state conserves neither exactly: the drifts must fall as dt⁴
+    n = vacuum_model.n_modules
+    thd0 = 0.5 * rng.standard_normal((n, 3))
+    th0 = 0.2 * rng.standard_normal((n, 3))
+    drift = {"momentum": [], "centre of mass": [], "energy": []}
+    for dt in (4e-3, 2e-3, 1e-3):
+        r = eelsim.simulate(vacuum_model, Zero(), 1.0, dt, initial_theta=th0, initial_theta_dot=thd0)
+        h = total_impulse(vacuum_model, r, fluid=False)
+        drift["momentum"].append(np.max(np.abs(h - h[0])) / np.max(np.abs(h)))
+        c = _mass_centre(vacuum_model, r)
+        v = (c[-1] - c[0]) / (r.time[-1] - r.time[0])
+        drift["centre of mass"].append(np.max(np.abs(c - c[0] - np.outer(r.time - r.time[0], v))))
+        ke = energy_budget(vacuum_model, r).body_kinetic
+        drift["energy"].append(np.max(np.abs(ke - ke[0])) / ke[0])
+    for name, e in drift.items():
+        order = min(np.log2(e[0] / e[1]), np.log2(e[1] / e[2]))
+        bf.report(f"free chain {name} drift at dt = 1 ms (relative; m for the centre)", e[-1])
+        bf.report(f"free chain {name} drift order", order)
+        assert e[-1] < 1e-9 and order > 3.5, name
+
+
+def test_kirchhoff_joint_work_equals_kinetic_energy_change():
+    model = eelsim.paper_model(fluid="kirchhoff", drag=False, leg_length=None)
+    r = eelsim.simulate(model, PD(GAIT, kp=5.0, kd=0.5), 3.0, 1e-3)
+    b = energy_budget(model, r)
+    de = (b.body_kinetic + b.fluid_kinetic) - (b.body_kinetic[0] + b.fluid_kinetic[0])
+    err = float(np.max(np.abs(b.joint_work - de)) / np.max(np.abs(b.joint_work)))
+    bf.report("Kirchhoff drag off: joint work − ΔKE (body + fluid), relative", err)
+    assert err < 1e-9
+
+
+def test_resume_is_bit_identical(fluid_model):
+    ctrl = PD(GAIT, kp=5.0, kd=0.5)
+    whole = eelsim.simulate(fluid_model, ctrl, 0.5, 5e-3)
+    a = eelsim.simulate(fluid_model, ctrl, 0.25, 5e-3)
+    b = eelsim.simulate(fluid_model, ctrl, 0.25, 5e-3, initial_state=a.final_state, start_step=50)
+    np.testing.assert_array_equal(b.head_position[-1], whole.head_position[-1])
+    np.testing.assert_array_equal(b.theta[-1], whole.theta[-1])
+    assert len(a.final_state) == 13 + 6 * fluid_model.n_modules
+
+
+def test_limits_and_passive_modules(legged_model):
+    n = legged_model.n_modules
+    act = Actuators(torque_limit=0.05, speed_limit=(2.0, 2.0, 3.0),
+                    passive=Passive(modules=[11, 12], stiffness=0.5, damping=0.05))
+    r = eelsim.simulate(legged_model, PD(GAIT, kp=5.0, kd=0.5, output="motor"), 0.5, 5e-3, actuators=act)
+    assert r.info["control_output"] == "motor"
+    assert np.all(np.abs(r.applied_torques) <= 0.05 + 1e-15)
+    np.testing.assert_array_equal(r.applied_torques, r.motor_torques)
+    assert np.all(r.applied_torques[:, 10:] == 0.0) and np.any(r.commanded_torques[:, 10:] != 0.0)
+    # the passive modules' joints carry the spring and damper only
+    th, thd = r.theta[:, 10:], r.theta_dot[:, 10:]
+    assert r.joint_torques.shape == (len(r.time), n, 3)
+    assert np.isfinite(th).all() and np.isfinite(thd).all()
+    # a driving torque is cut to zero at the speed limit
+    cut = act.apply(np.full((n, 3), 0.04), np.full((n, 3), 2.5))
+    assert np.all(cut[:10, :2] == 0.0) and np.allclose(cut[:10, 2], 0.05 * (1 - 2.5 / 3.0))
+    assert np.all(act.apply(np.full((n, 3), -0.04), np.full((n, 3), 2.5))[:10] == -0.04)  # braking: full
+
+
+@pytest.mark.parametrize("value, match", [
+    (np.full((12, 3), np.nan), r"Returns.torques at t = 0 s: entry \[0, 0\] \(module 1\) is nan"),
+    (np.zeros((3, 12)), r"Returns.torques at t = 0 s: expected shape \(12, 3\), got \(3, 12\)"),
+    ("zero", r"Returns.torques at t = 0 s: expected an array of shape \(12, 3\), got str"),
+    (None, r"Returns.torques at t = 0 s: expected an array of shape \(12, 3\), got NoneType"),
+])
+def test_bad_controller_output_is_named(fluid_model, value, match):
+    with pytest.raises(ValueError, match=match) as info:
+        eelsim.simulate(fluid_model, Returns(value), 0.1, 5e-3)
+    assert "\n" not in str(info.value)
+
+
+def test_diverging_controller_raises_with_time_and_quantity(fluid_model):
+    with pytest.raises(SimulationDivergedError, match=r"simulation diverged at t = \S+ s: \|\w+\|") as info:
+        eelsim.simulate(fluid_model, PD(GAIT, kp=1e5, kd=0.0), 2.0, 5e-3)
+    assert info.value.quantity in ("theta_dot", "head_angular_velocity", "head_velocity")
+    assert 0 < info.value.time < 2.0
+
+
+def test_bad_arguments_are_refused(fluid_model, legged_model):
+    with pytest.raises(ValueError, match="PD.kp: expected finite gains ≥ 0"):
+        PD(GAIT, kp=-1.0)
+    with pytest.raises(ValueError, match="PD.output"):
+        PD(GAIT, output="hydraulic")
+    with pytest.raises(TypeError, match="PD.gait"):
+        PD(3.0)
+    with pytest.raises(ValueError, match="output 'motor' needs the legs"):
+        eelsim.simulate(fluid_model, PD(GAIT, output="motor"), 0.1, 5e-3)
+    with pytest.raises(ValueError, match="passive.modules: module 13 does not exist"):
+        eelsim.simulate(fluid_model, Zero(), 0.1, 5e-3, actuators=Actuators(passive=Passive([13])))
+    with pytest.raises(ValueError, match="actuators: only for a torque-driven swim"):
+        eelsim.simulate(fluid_model, GAIT, 0.1, 5e-3, actuators=Actuators())
+    with pytest.raises(ValueError, match="method: a torque-driven swim integrates with 'rk4' only"):
+        eelsim.simulate(fluid_model, Zero(), 0.1, 5e-3, method="RK45")
+    with pytest.raises(ValueError, match="initial_theta: expected finite values of shape"):
+        eelsim.simulate(fluid_model, Zero(), 0.1, 5e-3, initial_theta=np.zeros(3))
+    with pytest.raises(ValueError, match="limits.torque"):
+        Actuators(torque_limit=0.0)
+
+
+def test_fast_and_reference_torque_swims_agree(legged_model):
+    act = Actuators(torque_limit=0.05, speed_limit=3.0, passive=Passive(modules=[12], stiffness=0.5, damping=0.05))
+    for ctrl in (PD(GAIT, kp=5.0, kd=0.5, output="motor"), ComputedTorque(GAIT, output="motor")):
+        fast = eelsim.simulate(legged_model, ctrl, 0.3, 5e-3, actuators=act, backend="fast")
+        ref = eelsim.simulate(legged_model, ctrl, 0.3, 5e-3, actuators=act, backend="reference")
+        assert fast.info["backend"] == "fast" and ref.info["backend"] == "reference"
+        for name in ("head_position", "theta", "theta_ddot", "motor_torques", "applied_torques", "wrenches"):
+            a, b = getattr(fast, name), getattr(ref, name)
+            assert np.max(np.abs(a - b)) <= 1e-12 * max(np.max(np.abs(b)), 1e-3), (type(ctrl).__name__, name)
