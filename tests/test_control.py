@@ -164,3 +164,78 @@ def test_fast_and_reference_torque_swims_agree(legged_model):
         for name in ("head_position", "theta", "theta_ddot", "motor_torques", "applied_torques", "wrenches"):
             a, b = getattr(fast, name), getattr(ref, name)
             assert np.max(np.abs(a - b)) <= 1e-12 * max(np.max(np.abs(b)), 1e-3), (type(ctrl).__name__, name)
+
+
+def _state(model, controller, heading=np.pi, position=(0.0, 0.0)):
+    from eelsim.control import ControlState
+
+    half = heading - np.pi  # the nose is −x_0: a head yaw of heading − π
+    q = np.array([0.0, 0.0, np.sin(half / 2), np.cos(half / 2)])
+    n = model.n_modules
+    return ControlState(model, np.array([*position, 0.0]), q, np.zeros(6), np.zeros((n, 3)), np.zeros((n, 3)),
+                        np.asarray(controller, dtype=float))
+
+
+def test_cpg_from_gait_locks_onto_the_gaits_wave(fluid_model):
+    from eelsim.control import CPG
+
+    cpg = CPG.from_gait(GAIT, fluid_model)
+    n = fluid_model.n_modules
+    # the locked, converged state at t: φ_k = ωt − arg c_k + π/2, r = R: the setpoints are the steady wave
+    t = 10.0  # past the gait's 4 s ramp
+    X = fluid_model.joint_positions
+    z = GAIT.amplitude * np.exp((GAIT.alpha + 2j * np.pi / GAIT.wavelength) * X)
+    c = z[1:] - z[:-1]
+    phi = 2 * np.pi * t / GAIT.period - np.angle(c) + np.pi / 2
+    st = _state(fluid_model, np.concatenate([phi, np.abs(c), np.zeros(n)]))
+    ref = cpg.reference(t, st, fluid_model)
+    np.testing.assert_allclose(ref.theta, GAIT.evaluate(t, fluid_model).theta, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ref.theta_dot, GAIT.evaluate(t, fluid_model).theta_dot, rtol=0, atol=1e-12)
+    # from rest the oscillators lock (phase differences → the lags) and the amplitudes converge
+    from scipy.integrate import solve_ivp
+
+    y0 = cpg.initial_controller_state(fluid_model, 0.0)
+    y0[:n] += 0.3 * np.sin(np.arange(n))  # unlocked start
+    sol = solve_ivp(lambda s, y: cpg.controller_rate(s, _state(fluid_model, y)), (0.0, 60.0), y0, rtol=1e-10,
+                    atol=1e-12)
+    yT = sol.y[:, -1]
+    lags = -np.diff(yT[:n])
+    assert np.max(np.abs(np.angle(np.exp(1j * (lags - cpg.drive.lags(n)))))) < 1e-6
+    np.testing.assert_allclose(yT[n:2 * n], np.abs(c), rtol=1e-6)
+
+
+def test_cpg_drive_inputs_are_validated():
+    from eelsim.control import CPG, CPGDrive
+
+    with pytest.raises(ValueError, match="CPG.frequency"):
+        CPGDrive(frequency=-1.0)
+    with pytest.raises(ValueError, match="CPG.amplitude"):
+        CPGDrive(amplitude=[0.1, np.nan])
+    with pytest.raises(ValueError, match="CPG.amplitude: expected one value or 12 values, got 3"):
+        CPG(CPGDrive(amplitude=[0.1, 0.2, 0.3])).controller_rate(0.0, _state(eelsim.paper_model(leg_length=None),
+                                                                              np.zeros(36)))
+
+
+def test_heading_pid_steers_towards_the_target(fluid_model):
+    from eelsim.control import Heading
+
+    h = Heading(PD(GAIT), heading=np.pi - 0.2)  # the target 0.2 rad clockwise of the start
+    c0 = h.initial_controller_state(fluid_model, 0.0, np.array([0, 0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0]))
+    assert c0[0] == c0[1] == pytest.approx(np.pi)  # the filter starts at the initial heading
+    # heading error −0.2 (target to the right): a positive turn offset (which turns clockwise, measured)
+    assert h.turn_offset(_state(fluid_model, c0)) == pytest.approx(0.3 * 0.2)
+    assert Heading(PD(GAIT), heading=np.pi + 1.0).turn_offset(_state(fluid_model, c0)) == -0.1  # clipped
+    w = Heading(PD(GAIT), waypoint=(-10.0, -10.0))
+    assert w.target(_state(fluid_model, c0)) == pytest.approx(-3 * np.pi / 4)
+
+
+def test_positive_turn_offset_turns_clockwise():
+    from eelsim.control import TurnBias, nose_heading
+
+    model = eelsim.paper_model(leg_length=None)
+    r = eelsim.simulate(model, TurnBias(GAIT, 0.05), 16.0, 5e-3)
+    heading = np.unwrap([nose_heading(q) for q in r.head_orientation])
+    assert heading[-1] - heading[0] < -0.5  # clockwise seen from +z_w: what Heading's sign relies on
+    m0 = GAIT.evaluate(5.0, model)
+    m1 = TurnBias(GAIT, 0.05).evaluate(5.0, model)
+    np.testing.assert_allclose(m1.theta[:, 2] - m0.theta[:, 2], np.full(12, 0.05), rtol=0, atol=1e-15)

@@ -166,6 +166,13 @@ METRIC_INFO: dict[str, tuple[str, str, str, float]] = {
     "motor_energy_drawn": ("energy drawn by the motors ∫ Σ max(Γ q̇, 0) dt (trapezoid, no regeneration)", "J",
                            ".4g", 1.0),
     "motor_net_work": ("net motor work ∫ Σ Γ q̇ dt (trapezoid)", "J", ".4g", 1.0),
+    "control_output": ("torque-driven: the controller commands", "", "", 1),
+    "max_tracking_error": ("max tracking error |Θ_ref − Θ|", "rad", ".4g", 1.0),
+    "rms_tracking_error": ("RMS tracking error", "rad", ".4g", 1.0),
+    "peak_commanded_torque": ("peak commanded torque", "N m", ".4g", 1.0),
+    "peak_applied_torque": ("peak applied torque", "N m", ".4g", 1.0),
+    "torque_limit": ("torque limit", "N m", ".4g", 1.0),
+    "saturated_fraction": ("fraction of samples with a saturated actuator", "%", ".2f", 100.0),
     "workspace_max_amplitude_scale": ("largest amplitude scale inside the workspace (gait check; capped at 10)", "",
                                       ".4g", 1.0),
 }

@@ -11,10 +11,10 @@ Imports core, mechanism, robot and dynamics only.
 """
 
 from .actuators import Actuators, Passive
-from .base import OUTPUTS, Controller, ControlState, head_yaw
+from .base import OUTPUTS, Controller, ControlState, nose_heading
 from .cpg import CPG, CPGDrive
 from .heading import Heading, wrap_angle
 from .tracking import PD, ComputedTorque, TurnBias
 
-__all__ = ["Actuators", "ComputedTorque", "ControlState", "Controller", "CPG", "CPGDrive", "Heading", "head_yaw",
-           "OUTPUTS", "Passive", "PD", "TurnBias", "wrap_angle"]
+__all__ = ["Actuators", "ComputedTorque", "ControlState", "Controller", "CPG", "CPGDrive", "Heading",
+           "nose_heading", "OUTPUTS", "Passive", "PD", "TurnBias", "wrap_angle"]

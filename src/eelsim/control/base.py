@@ -17,7 +17,7 @@ import numpy as np
 
 from ..core.validation import real_array
 
-__all__ = ["Controller", "ControlState", "OUTPUTS", "gains", "head_yaw", "check_output"]
+__all__ = ["Controller", "ControlState", "OUTPUTS", "gains", "nose_heading", "check_output"]
 
 OUTPUTS = ("joint", "motor")
 
@@ -51,19 +51,20 @@ class ControlState:
         return None if self.legs is None else self.legs()
 
     @property
-    def yaw(self) -> float:
-        """The head's yaw ψ_0 [rad] about z_w, in (−π, π]."""
-        return head_yaw(self.head_orientation)
+    def heading(self) -> float:
+        """The swimming direction [rad]: the nose's direction −x_0 in the x_w–y_w plane, from +x_w."""
+        return nose_heading(self.head_orientation)
 
     def inner(self, controller, turn_offset: float) -> ControlState:
         """The state an inner controller sees: its own slice of the internal state and a turn offset."""
         return replace(self, controller=controller, turn_offset=turn_offset)
 
 
-def head_yaw(q) -> float:
-    """Yaw of a scalar-last quaternion (x, y, z, w): the heading of the head's x_0 axis in x_w–y_w."""
+def nose_heading(q) -> float:
+    """The direction [rad, in (−π, π]] of the nose −x_0 projected on x_w–y_w, from +x_w, for the head's
+    scalar-last quaternion (x, y, z, w) (x_0 runs from the nose to the tail, so the robot swims along −x_0)."""
     x, y, z, w = (float(v) for v in q)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return math.atan2(-2.0 * (x * y + w * z) + 0.0, -(1.0 - 2.0 * (y * y + z * z)))  # + 0.0: −0 → +0, so π not −π
 
 
 class Controller:

@@ -84,7 +84,7 @@ class CPG(Controller):
     """
 
     def __init__(self, drive: CPGDrive | None = None, *, coupling: float = 10.0, convergence: float = 4.0,
-                 kp=1.0, kd=0.1, axis: str = "yaw", output: str = "joint"):
+                 kp=20.0, kd=0.5, axis: str = "yaw", output: str = "joint"):
         self.drive = CPGDrive() if drive is None else drive
         if not isinstance(self.drive, CPGDrive):
             raise TypeError(f"CPG.drive: expected a CPGDrive, got {type(drive).__name__}")

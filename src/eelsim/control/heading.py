@@ -1,15 +1,16 @@
-"""Steering: a PID on the head's mean yaw that drives any controller's turn offset (docs/control.md §4).
+"""Steering: a PID on the head's mean heading that drives any controller's turn offset (docs/control.md §4).
 
-The head yaw ψ_0 oscillates at the gait frequency; the PID acts on its mean, ψ̄, the output of two
-first-order low-pass stages of time constant τ_f = T/2 (T the gait period; the oscillation is
-attenuated 11× at the gait frequency) — a moving average over one period would need a delay line,
-which an ODE state cannot hold. With e = wrap(ψ_target − ψ̄):
+The heading ψ (the nose's direction −x_0 in x_w–y_w) oscillates at the gait frequency; the PID acts
+on its mean ψ̄, the output of two first-order low-pass stages of time constant τ_f = T/2 (T the gait
+period; the oscillation is attenuated 11× at the gait frequency) — a moving average over one period
+would need a delay line, which an ODE state cannot hold. With e = wrap(ψ_target − ψ̄):
 
-    δ = clip(K_p e + K_i ∫e dt − K_d dψ̄/dt, ±max_offset),
+    δ = −clip(K_p e + K_i ∫e dt − K_d dψ̄/dt, ±max_offset),
 
 with the integral frozen while δ saturates (anti-windup). The target is a fixed heading, or the
-bearing of a waypoint in the x_w–y_w plane. A positive δ (every module's yaw biased to +z) turns the
-robot towards +ψ (measured: docs/control.md §4), so the gains are positive.
+bearing of a waypoint in the x_w–y_w plane. The minus sign is measured: a positive δ (every module's
+yaw biased to +z) turns the robot clockwise seen from +z_w (the paper's gait with δ = +0.05 rad turns
+its heading by −185° in 30 s), so a heading error e > 0 (target to the left) needs δ < 0.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import math
 import numpy as np
 
 from ..core.validation import real_array, real_number
-from .base import Controller, head_yaw
+from .base import Controller, nose_heading
 
 __all__ = ["Heading", "wrap_angle"]
 
@@ -36,7 +37,8 @@ class Heading(Controller):
     Parameters
     ----------
     inner : Controller whose reference takes the turn offset (PD, ComputedTorque, CPG).
-    heading : target yaw [rad] (default 0), or
+    heading : target heading [rad] of the nose in x_w–y_w, from +x_w (default π: the paper's robot starts
+              swimming towards −x_w), or
     waypoint : (x, y) [m] in the x_w–y_w plane (then the target is the bearing of the waypoint).
     kp [rad/rad], ki [rad/(rad s)], kd [rad s/rad] : PID gains ≥ 0.
     max_offset : |δ| limit [rad] (default 0.1: keeps the default gait inside the workspace).
@@ -51,8 +53,8 @@ class Heading(Controller):
         if heading is not None and waypoint is not None:
             raise ValueError("Heading: give a heading or a waypoint, not both")
         self.inner, self.output = inner, inner.output
-        self.heading = real_number("Heading.heading", 0.0 if heading is None else heading, low=-10.0, high=10.0,
-                                   unit="rad")
+        self.heading = real_number("Heading.heading", math.pi if heading is None else heading, low=-10.0,
+                                   high=10.0, unit="rad")
         self.waypoint = None
         if waypoint is not None:
             w = real_array("Heading.waypoint", waypoint, "a point (x, y) [m]")
@@ -71,7 +73,7 @@ class Heading(Controller):
 
     def initial_controller_state(self, model, t0, head_state=None):
         # the filter starts at the initial yaw: no transient from a wrong mean
-        yaw = 0.0 if head_state is None else head_yaw(np.asarray(head_state)[3:7])
+        yaw = math.pi if head_state is None else nose_heading(np.asarray(head_state)[3:7])
         return np.concatenate([[yaw, yaw, 0.0], self.inner.initial_controller_state(model, t0, head_state)])
 
     def target(self, state) -> float:
@@ -83,14 +85,14 @@ class Heading(Controller):
     def _pid(self, state):
         f1, f2, integral = (float(v) for v in state.controller[:3])
         tau_f = self.period / 2
-        yaw = state.yaw
+        yaw = state.heading
         d1 = wrap_angle(yaw - f1) / tau_f
         d2 = (f1 - f2) / tau_f
         e = wrap_angle(self.target(state) - f2)
         raw = self.kp * e + self.ki * integral - self.kd * d2
-        delta = min(max(raw, -self.max_offset), self.max_offset)
-        saturated = raw != delta and (raw > 0) == (e > 0)
-        return delta, np.array([d1, d2, 0.0 if saturated else e])
+        turn = min(max(raw, -self.max_offset), self.max_offset)
+        saturated = raw != turn and (raw > 0) == (e > 0)
+        return -turn, np.array([d1, d2, 0.0 if saturated else e])
 
     def turn_offset(self, state) -> float:
         """δ [rad] at this state."""

@@ -88,7 +88,7 @@ class PD(Controller):
     output : "joint" (default) or "motor" (Γ = H^{−T} τ_Θ through the legs' statics).
     """
 
-    def __init__(self, gait, kp=1.0, kd=0.1, *, output: str = "joint"):
+    def __init__(self, gait, kp=20.0, kd=0.5, *, output: str = "joint"):
         self.gait = _law("PD", gait)
         self.kp, self.kd, self.output = kp, kd, _output("PD", output)
         self.gains = Gains("PD", kp, kd)

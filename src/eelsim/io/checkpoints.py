@@ -119,9 +119,13 @@ class Checkpoint:
         return tuple(k for k in SERIES if k in have)
 
     def final_state(self) -> np.ndarray:
-        """(13,) the state at the last sample, to continue the run bit for bit."""
-        last = self._part(self.parts - 1, ("head_position", "head_orientation", "head_twist"))
-        return np.concatenate([last["head_position"][-1], last["head_orientation"][-1], last["head_twist"][-1]])
+        """The state at the last sample, to continue the run bit for bit: (13,), or for a torque-driven
+        run the whole (13 + 6n + m,) [head, Θ, Θ̇, controller] (as ``SimulationResult.final_state``)."""
+        torque = "controller_state" in self._part_headers(self.parts - 1)
+        names = ("head_position", "head_orientation", "head_twist") + (
+            ("theta", "theta_dot", "controller_state") if torque else ())
+        last = self._part(self.parts - 1, names)
+        return np.concatenate([np.ravel(last[k][-1]) for k in names])
 
     def last_time(self) -> float:
         return float(self._part(self.parts - 1, ("time",))["time"][-1])

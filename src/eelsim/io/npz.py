@@ -79,7 +79,8 @@ def _write_member(zf: zipfile.ZipFile, name: str, value):
             block = np.ascontiguousarray(block, dtype=dtype)
             if block.shape[1:] != row_shape:
                 raise ValueError(f"{name}: a block of shape {block.shape} does not stack to {value.shape}")
-            fh.write(memoryview(block).cast("B"))
+            if block.size:  # an empty block (e.g. a controller with no state: (N, 0)) has no bytes
+                fh.write(memoryview(block).cast("B"))
             rows += block.shape[0]
         if rows != value.shape[0]:
             raise ValueError(f"{name}: the blocks hold {rows} rows, the header says {value.shape[0]}")

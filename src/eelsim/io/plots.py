@@ -14,13 +14,14 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..analysis.control import saturated
 from ..core.rotations import quat_to_matrix
 from .atomic import write_atomic
 from .results import result_arrays
 
 __all__ = ["save_figures", "FIGURES", "trajectory_figure", "velocity_figure", "joint_angle_figure",
            "joint_moment_figure", "snapshot_figure", "motor_torque_figure", "motor_power_figure",
-           "workspace_margin_figure", "MARGIN_POINTS"]
+           "workspace_margin_figure", "control_figure", "MARGIN_POINTS"]
 
 _AXES = ("roll θ", "pitch φ", "yaw ψ")
 _MOTORS = ("motor 1 (crank, leg 1)", "motor 2 (crank, leg 2)", "motor 3 (roll shaft)")
@@ -197,6 +198,36 @@ def snapshot_figure(d: dict, count: int = 6) -> Figure:
     return fig
 
 
+def control_figure(d: dict) -> Figure:
+    """A torque-driven swim: the tracking error |Θ_ref − Θ| per module over time (a heat map), and each
+    actuator axis's peak applied torque over the modules against the limit, with the saturated samples."""
+    t, cmd, app = d["time"], d["commanded_torques"], d["applied_torques"]
+    err = d.get("tracking_error")
+    fig, axes = _figure(2 if err is not None else 1, size=(8.0, 6.5 if err is not None else 3.5))
+    ax = axes[0]
+    if err is not None:
+        e = np.abs(err).max(axis=2).T  # (n, N)
+        im = ax.pcolormesh(t, np.arange(1, e.shape[0] + 1), e, shading="nearest", cmap="magma")
+        fig.colorbar(im, ax=ax, label="max over θ, φ, ψ of |Θ_ref − Θ| [rad]")
+        ax.set(ylabel="module", title="Tracking error")
+        ax = axes[1]
+    names = _MOTORS if d.get("_output") == "motor" else _AXES
+    for c in range(3):
+        ax.plot(t, np.abs(app[:, :, c]).max(axis=1), lw=1.0, label=f"|applied|, {names[c]}")
+    sat = saturated(cmd, app, d.get("_actuators")).any(axis=(1, 2))
+    lim = d.get("_torque_limit")
+    if lim is not None:
+        ax.axhline(lim, color="k", ls="--", lw=1.0, label=f"limit {lim:.3g} N m")
+    if sat.any():
+        top = float(np.max(np.abs(app))) * 1.05
+        ax.fill_between(t, 0.0, top, where=sat, color="tab:red", alpha=0.12, lw=0,
+                        label=f"saturated ({100 * sat.mean():.1f} % of samples)")
+    ax.set(xlabel="time [s]", ylabel="[N m]", title="Peak applied torque over the modules")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
+    return fig
+
+
 # file name → (function, needed keys)
 FIGURES = {
     "head_trajectory.png": (trajectory_figure, ("head_position",)),
@@ -207,10 +238,12 @@ FIGURES = {
     "motor_power.png": (motor_power_figure, ("motor_torques", "motor_rates")),
     "workspace_margin.png": (workspace_margin_figure, ("workspace_time", "workspace_margin")),
     "snapshots.png": (snapshot_figure, ("body_positions", "body_rotations")),
+    "control.png": (control_figure, ("commanded_torques", "applied_torques")),
 }
 
 
-def save_figures(result, directory, *, model=None, workspace=None, snapshots: int = 6, dpi: int = 120) -> list[Path]:
+def save_figures(result, directory, *, model=None, workspace=None, snapshots: int = 6, dpi: int = 120,
+                 limits=None, control_output: str | None = None) -> list[Path]:
     """Draw every figure whose data is present and write them as PNG into ``directory``.
 
     Parameters
@@ -224,12 +257,18 @@ def save_figures(result, directory, *, model=None, workspace=None, snapshots: in
     workspace : GaitWorkspaceReport, optional  margins of a gait check (:func:`eelsim.check_gait`).
     snapshots : int  number of body outlines in snapshots.png (0: no snapshot figure).
     dpi : int
+    limits : eelsim.control.Actuators, optional  the torque limit and passive modules of control.png
+        (torque-driven runs); control_output: "motor" or "joint", what the torques there are.
 
     Returns
     -------
     list of Path  the files written.
     """
     d = result_arrays(result, model, workspace=workspace)
+    if limits is not None and limits.torque_limit is not None:
+        d["_torque_limit"] = float(np.max(limits.torque_limit))
+    info = {} if isinstance(result, dict) else result.info
+    d["_output"], d["_actuators"] = control_output or info.get("control_output"), limits
     if "workspace_margin" in d:
         step = np.diff(d["workspace_time"])
         d = {**d, "_workspace_note": f"sampled every {np.median(step):.3g} s" if step.size else "1 sample"}

@@ -123,6 +123,7 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
     on_chunks_done()  called when the last chunk is checkpointed, before the results are assembled.
     """
     model, gait, opts = C.model_from_config(cfg), C.gait_from_config(cfg), C.sim_options(cfg)
+    driver, actuators = C.driver_from_config(cfg, model, gait)
     every = cfg["output"]["checkpoint_every"]
     out = RunDir(cfg["output"]["dir"])
     if resume and every == 0:
@@ -132,14 +133,14 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
         report = _workspace(model, gait, opts["duration"], check=check, full=full_report)
         if report is not None and not report.ok and refuse is not None:
             raise refuse(report)  # before anything is written
-        _warm_up(model, gait, opts)
+        _warm_up(model, driver, opts, actuators)
     out.prepare(resume=resume, force=force)
     if on_start is not None:
         on_start(out)
     start = time.perf_counter()
     try:
-        result, files = _run(model, gait, cfg, opts, out, every, resume, progress, should_stop,
-                             report if full_report else None, on_chunks_done)
+        result, files = _run(model, driver, cfg, opts, out, every, resume, progress, should_stop,
+                             report if full_report else None, on_chunks_done, actuators)
     except BaseException:
         out.discard()
         raise
@@ -148,6 +149,10 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
     from .atomic import json_text, write_text
 
     summary = swim_summary(result, C.gait_period(cfg))
+    if actuators is not None:
+        from ..analysis.control import control_summary
+
+        summary.update(control_summary(result, actuators, output=getattr(driver, "output", None)))
     summary["wall_time"] = elapsed
     if report is not None and full_report:
         summary.update(workspace_max_amplitude_scale=report.max_amplitude_scale, workspace_min_margin=report.min_margin)
@@ -157,7 +162,8 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
         from .plots import save_figures
 
         figs = save_figures(result, out.path, model=model, workspace=report if full_report else None,
-                            snapshots=cfg["output"]["snapshots"], dpi=cfg["output"]["dpi"])
+                            snapshots=cfg["output"]["snapshots"], dpi=cfg["output"]["dpi"],
+                            limits=actuators, control_output=getattr(driver, "output", None))
         files.update({p.name: p for p in figs})
         out.record(*(p.name for p in figs))
     if every > 0:
@@ -179,17 +185,19 @@ def _compile_notice(on_compile):
 WARM_UP_STEPS = 300  # more records than fast.entry's PIPELINE_MIN_RECORDS, so its pipelined path compiles too
 
 
-def _warm_up(model, gait, opts):
+def _warm_up(model, driver, opts, actuators=None):
     """A few hundred steps of the run (a few ms), so that every kernel it uses is compiled (or loaded
-    from numba's cache) before the progress bar starts."""
+    from numba's cache) before the progress bar starts (a torque-driven run: a few steps)."""
     dt = opts["dt"]
-    steps = min(WARM_UP_STEPS, int(round(opts["duration"] / dt)))
+    steps = min(WARM_UP_STEPS if actuators is None else 3, int(round(opts["duration"] / dt)))
     if opts["method"] == "rk4" and steps >= 2:
-        simulate(model, gait, steps * dt, dt, check_workspace=False)
+        simulate(model, driver, steps * dt, dt, check_workspace=False, actuators=actuators)
 
 
-def _run(model, gait, cfg, opts, out, every, resume, progress, should_stop, ws, on_chunks_done):
+def _run(model, gait, cfg, opts, out, every, resume, progress, should_stop, ws, on_chunks_done, actuators=None):
     opts = dict(opts)
+    if actuators is not None:  # a torque-driven run (gait is its controller)
+        opts["actuators"] = actuators
     duration, dt = opts.pop("duration"), opts.pop("dt")
     if every > 0:
         out.record("checkpoint")

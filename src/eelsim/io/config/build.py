@@ -18,10 +18,12 @@ from ...fluid import FLUID_MODELS
 from ...robot.gait import GaitSum, TravellingWave
 from ...robot.model import build_model
 from ...sim.options import default_record_every
+from .control import controller_from_config
 from .schema import SCHEMA, SECTION_NOTES, WAVE, module_geometries, resolve_config
 from .values import bounds, hint
 
 __all__ = ["PRESETS", "load_config", "load_preset", "preset_text", "model_from_config", "gait_from_config",
+           "driver_from_config",
            "gait_period", "sim_options", "dump_toml", "schema_markdown"]
 
 # preset name → its header lines; the body is generated from SCHEMA
@@ -63,7 +65,9 @@ def preset_text(name: str = "paper") -> str:
         out += ["", f"[{sec}]", *(f"# {line}" for line in SECTION_NOTES.get(sec, ()))]
         for key_name, key in schema.items():
             if key.source:
-                out.append(f"{key_name + ' = ' + _toml_value(values[sec][key_name]):<23} # {key.source}")
+                v = values[sec][key_name]
+                text = _inline(v) if key.kind == "table" else _toml_value(v)
+                out.append(f"{key_name + ' = ' + text:<23} # {key.source}")
     return "\n".join(out) + "\n"
 
 
@@ -134,6 +138,13 @@ def gait_from_config(cfg: dict):
     return GaitSum(tuple(GAIT_TYPES[w["type"]](w) for w in g["waves"]))
 
 
+def driver_from_config(cfg: dict, model=None, gait=None):
+    """(driver, actuators): the gait and None, or the controller of ``[control]`` and its Actuators."""
+    cfg = resolve_config(cfg)
+    model = model_from_config(cfg) if model is None else model
+    return controller_from_config(cfg, model, gait_from_config(cfg) if gait is None else gait)
+
+
 def gait_period(cfg: dict) -> float:
     """The period used by the swim summary: the longest period of the waves [s]."""
     g = resolve_config(cfg)["gait"]
@@ -163,10 +174,17 @@ def _toml_value(v) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
+def _inline(values: dict) -> str:
+    return "{" + ", ".join(f"{k} = {_toml_value(v)}" for k, v in values.items()) + "}"
+
+
 def _toml_lines(values: dict, schema: dict) -> list[str]:
     lines = []
     for name, key in schema.items():
         if key.kind == "tables":
+            continue
+        if key.kind == "table":
+            lines.append(f"{name + ' = ' + _inline(values[name]):<28} # {key.doc}")
             continue
         doc = key.doc + (f" [{key.unit}]" if key.unit else "")
         lines.append(f"{name + ' = ' + _toml_value(values[name]):<28} # {doc}")
@@ -191,6 +209,11 @@ def schema_markdown() -> str:
     rows = ["| key | default | unit | meaning | source |", "|---|---|---|---|---|"]
     for section, schema in SCHEMA.items():
         for name, key in schema.items():
+            if key.kind == "table":  # one row per key of the inline table
+                for sub, k in key.schema.items():
+                    d = "computed" if callable(k.default) else f"`{_toml_value(k.default)}`"
+                    rows.append(f"| `{section}.{name}.{sub}` | {d} | {k.unit} | {k.doc}. | {k.source} |")
+                continue
             default = "computed" if callable(key.default) else f"`{_toml_value(key.default)}`"
             allowed = f" One of {', '.join(map(str, key.choices))}." if key.choices else ""
             if key.low is not None or key.high is not None:  # the range, and why it stops where it does

@@ -2,11 +2,11 @@
 
 This is the one place where loose input enters eelsim. A config file has the sections ``[robot]``,
 ``[modules]`` (the legs of the parallel modules), ``[fluid]``, ``[gait]`` (with optional
-``[[gait.waves]]``), ``[simulation]`` and ``[output]``; every key has a default, so an empty file is
-the paper's example. The defaults are read from the classes they configure (:data:`eelsim.robot.paper.PAPER`,
-:class:`~eelsim.mechanism.ModuleGeometry`, :class:`~eelsim.fluid.StripFluid`,
-:class:`~eelsim.TravellingWave`, :func:`eelsim.simulate`), never repeated; each key says where its
-value comes from (``paper: …`` or ``assumed: …``), which the generated preset shows.
+``[[gait.waves]]``), ``[simulation]``, ``[output]`` and ``[control]`` (:mod:`.control`); every key has
+a default, so an empty file is the paper's example. The defaults are read from the classes they
+configure (:data:`eelsim.robot.paper.PAPER`, :class:`~eelsim.mechanism.ModuleGeometry`,
+:class:`~eelsim.fluid.StripFluid`, :class:`~eelsim.TravellingWave`, :func:`eelsim.simulate`), never
+repeated; each key says where its value comes from (``paper: …`` or ``assumed: …``), which the generated preset shows.
 
 :data:`SCHEMA` maps section → key → :class:`~eelsim.io.config.values.Key`. Adding a section means
 adding one entry there, a cross-check to :data:`CHECKS` if keys depend on each other, and reading it
@@ -31,6 +31,7 @@ from ...robot.gait import WAVE_BOUNDS, TravellingWave
 from ...robot.paper import PAPER
 from ...sim.options import INTEGRATORS
 from ...sim.resources import MAX_STEPS
+from .control import CONTROL, check_control
 from .values import Key, per_module, section, show, unknown
 
 __all__ = ["SCHEMA", "CHECKS", "MOVED", "SECTION_NOTES", "resolve_config", "module_geometries", "is_list_per_module"]
@@ -250,10 +251,16 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                 "else ≥ 0.1 s)", "s", low=0.0, high=1e6,
                                 source="assumed: a checkpoint every 5 s of simulated time (for --resume)"),
     },
+    "control": CONTROL,
 }
 
 # comments printed under a section's header in the preset
 SECTION_NOTES = {
+    "control": (
+        'type = "none" swims the prescribed [gait] (the paper). Any other type makes the swim torque-driven:',
+        "the controller tracks [gait] (cpg: oscillators locked to it) and the forward dynamics integrates the",
+        "joints. Gains kp, kd default by type (pd, cpg: 20 N m/rad, 0.5 N m s/rad; computed_torque: 100 1/s²,",
+        "20 1/s); set them to override. Explicit RK4 limits PD gains: kd dt / (joint inertia) < 2.8."),
     "modules": (
         "The paper gives no leg geometry: every value here is the choice of docs/model.md §9.1. With only",
         "rod_length set, the other lengths and points follow it: crank_length = rod_length / sqrt(2),",
@@ -342,7 +349,7 @@ def _check_envelope(cfg):
 
 
 CHECKS: list[Callable[[dict], None]] = [_check_per_body, _check_modules, _check_geometry, _check_fluid, _check_time,
-                                        _check_envelope]
+                                        _check_envelope, check_control]
 
 
 _GEOMETRY_KEYS = ("rod_length", "crank_length", "pivot1", "pivot2", "platform_point1", "platform_point2",

@@ -20,9 +20,11 @@ class Key:
     """One config key.
 
     kind : "number" | "integer" | "boolean" | "string" | "numbers" (a number or a list of numbers)
+           | "integers" (a list of integers, possibly empty)
            | "vectors" (a 3-vector, or a list of 3-vectors: one per module)
            | "motors" (a number, a 3-vector [motor 1, 2, 3], or a list of them: one per module)
-           | "tables" (an array of tables checked against ``schema``).
+           | "tables" (an array of tables checked against ``schema``)
+           | "table" (one inline table checked against ``schema``, its keys defaulted).
     default : the value, or a callable ``default(cfg)`` of the config resolved so far.
     low, high : bounds of numbers/integers; ``strict`` makes ``low`` exclusive (> instead of ≥).
     why : the reason for the bounds (a plausibility bound of :mod:`eelsim.core.limits`: beyond it
@@ -152,6 +154,13 @@ def _motors(path, value, key: Key):
     return _vectors(path, value, key, "a 3-vector [motor 1, motor 2, motor 3]", single="a number, ")
 
 
+def _table(path, value, key: Key, cfg):
+    if not isinstance(value, dict):
+        raise ConfigError(f"{path}: expected a table ({path.split('.')[-1]} = {{...}}), got {show(value)}", key=path,
+                          value=value)
+    return section(path, value, key.schema, cfg)
+
+
 def _tables(path, value, key: Key, cfg):
     if isinstance(value, dict):
         value = [value]
@@ -161,8 +170,15 @@ def _tables(path, value, key: Key, cfg):
     return [section(f"{path}[{i}]", v, key.schema, cfg) for i, v in enumerate(value)]
 
 
+def _integers(path, value, key: Key):
+    if not isinstance(value, list):
+        raise ConfigError(f"{path}: expected a list of integers{bounds(key)} (may be empty), got {show(value)}",
+                          key=path, value=value)
+    return [_integer(f"{path}[{i}]", v, key) for i, v in enumerate(value)]
+
+
 KINDS: dict[str, Callable] = {"number": _number, "integer": _integer, "boolean": _boolean, "string": _string,
-                               "numbers": _numbers, "vectors": _vectors, "motors": _motors}
+                               "numbers": _numbers, "vectors": _vectors, "motors": _motors, "integers": _integers}
 
 
 def hint(word, options) -> str:
@@ -199,5 +215,8 @@ def section(path, raw, schema, cfg, moved=None):
             v = raw[name]
         else:
             v = key.default(cfg) if callable(key.default) else copy.deepcopy(key.default)
-        out[name] = _tables(p, v, key, cfg) if key.kind == "tables" else KINDS[key.kind](p, v, key)
+        if key.kind in ("tables", "table"):
+            out[name] = (_tables if key.kind == "tables" else _table)(p, v, key, cfg)
+        else:
+            out[name] = KINDS[key.kind](p, v, key)
     return out
