@@ -17,7 +17,7 @@ Layers, lowest first; a module imports only from its own layer and those below
 6. ``fast``                    the compiled copy of 3 and 5
 7. ``api``                     one name per algorithm, with the backend switch
 8. ``analysis``                energy books, swim metrics, studies
-9. ``io``                      files: results, checkpoints, configs, figures
+9. ``io``, ``envs``            files: results, checkpoints, configs, figures; the Gymnasium environment
 10. ``export``, ``cli``        Pinocchio and MuJoCo models, the command line
 """
 

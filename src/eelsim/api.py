@@ -180,6 +180,9 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
     SingularityError   a module at |cos φ| < 1e-3 (Θ̈ undetermined), or a leg singularity.
     WorkspaceError   with ``motor_torques``, a leg that cannot reach the pose.
     """
+    if backend == "auto" and _fast is not None and "fast" in getattr(model, "cache", _NO_CACHE):
+        return _fast.forward_dynamics(model, head_twist, theta, theta_dot, tau, motor_torques=motor_torques, time=time,
+                                      check=check)
     check_model(model)
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")

@@ -179,8 +179,8 @@ def articulated_body(model, head_twist, theta, theta_dot, tau=None, motor_torque
     q = qd = qdd = None
     if act is not None:
         q, qd, qdd = act.q, act.q_dot, act.motor_accelerations(thdd)
-    return ForwardDynamicsResult(
-        head_acceleration=acc[0].copy(), theta_ddot=thdd, wrenches=f, body_accelerations=acc, body_twists=kin.twist,
+    return ForwardDynamicsResult.from_arrays(
+        model.n_modules, theta_ddot=thdd, wrenches=f, body_accelerations=acc, body_twists=kin.twist,
         fluid_wrenches=fluid, generalized_forces=np.einsum("kji,kj->ki", Om, f[:, 3:]),
         joint_torques=None if tau is None else np.array(tau, dtype=float),
         motor_torques=None if motor_torques is None else np.array(motor_torques, dtype=float),

@@ -22,15 +22,14 @@ motor_angles … motor_torques (n, 3)     q_k, q̇_k, q̈_k, Γ_k (None without 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from .kinematics import BodyKinematics
 
-__all__ = ["InverseDynamicsResult", "ForwardDynamicsResult", "RESULT_FIELDS", "MOTOR_FIELDS", "GROUPS", "result_layout",
-           "buffer_size", "groups"]
+__all__ = ["InverseDynamicsResult", "ForwardDynamicsResult", "FORWARD_FIELDS", "forward_layout", "RESULT_FIELDS",
+           "MOTOR_FIELDS", "GROUPS", "result_layout", "buffer_size", "groups"]
 
 # name → shape in symbols ("n" modules, "b" = n+1 bodies), in buffer order
 RESULT_FIELDS: tuple[tuple[str, tuple], ...] = (
@@ -151,15 +150,33 @@ for _name, _ in RESULT_FIELDS:
     setattr(InverseDynamicsResult, _name, _field(_name))
 
 
-@dataclass(frozen=True, eq=False)
+# the forward dynamics' fields in its flat buffer: (name, columns, extra rows) — n (+ extra) rows each
+FORWARD_FIELDS: tuple[tuple[str, int, int], ...] = (
+    ("theta_ddot", 3, 0), ("body_accelerations", 6, 1), ("wrenches", 6, 0), ("motor_angles", 3, 0),
+    ("motor_rates", 3, 0), ("motor_accelerations", 3, 0), ("body_twists", 6, 1), ("fluid_wrenches", 6, 1),
+    ("generalized_forces", 3, 0))
+_FORWARD_MOTOR = ("motor_angles", "motor_rates", "motor_accelerations")
+
+
+@lru_cache(maxsize=64)
+def forward_layout(n: int):
+    """name → (start, rows, columns) in the flat buffer of n modules, and its size (39 n + 18)."""
+    out, o = {}, 0
+    for name, c, e in FORWARD_FIELDS:
+        out[name] = (o, n + e, c)
+        o += c * (n + e)
+    return out, o
+
+
 class ForwardDynamicsResult:
     """The forward dynamics at one instant (:func:`eelsim.forward_dynamics`); n modules, b = n+1 bodies.
 
-    Attributes
-    ----------
+    Fields (views of one flat buffer, made when read; both backends fill the same layout,
+    :data:`FORWARD_FIELDS`):
+
     head_acceleration : (6,)     classical [v̇_0; ω̇_0] in Σ_0 (as :class:`InverseDynamicsResult`).
     theta_ddot : (n, 3)          Θ̈_k.
-    wrenches : (n, 6)            f_k on body k by body k−1, at O_k in Σ_k.
+    wrenches : (n, 6)            f_k on body k by body k−1, at O_k in Σ_k; joint_moments (n, 3) = its [:, 3:].
     body_accelerations : (b, 6)  ^kV̇_k, classical; body_twists (b, 6) ^kV_k.
     fluid_wrenches : (b, 6)      f_ek = J^a_k V̇_k + f'_ek, by body k on the fluid.
     generalized_forces : (n, 3)  τ_Θk = ^kΩ^T ^kn_k transmitted to the bodies (equal to ``tau`` without
@@ -168,20 +185,51 @@ class ForwardDynamicsResult:
     motor_angles, motor_rates, motor_accelerations : (n, 3) or None   q, q̇, q̈ with ``motor_torques``.
     """
 
-    head_acceleration: np.ndarray
-    theta_ddot: np.ndarray
-    wrenches: np.ndarray
-    body_accelerations: np.ndarray
-    body_twists: np.ndarray
-    fluid_wrenches: np.ndarray
-    generalized_forces: np.ndarray
-    joint_torques: np.ndarray | None = None
-    motor_torques: np.ndarray | None = None
-    motor_angles: np.ndarray | None = None
-    motor_rates: np.ndarray | None = None
-    motor_accelerations: np.ndarray | None = None
+    __slots__ = ("buffer", "n_modules", "joint_torques", "motor_torques", "backend", "_views")
+
+    def __init__(self, buffer, n_modules, joint_torques=None, motor_torques=None, backend="reference"):
+        self.buffer, self.n_modules, self.backend = buffer, n_modules, backend
+        self.joint_torques, self.motor_torques = joint_torques, motor_torques
+        self._views = {}
+
+    @classmethod
+    def from_arrays(cls, n_modules, *, joint_torques=None, motor_torques=None, backend="reference", **arrays):
+        fields, size = forward_layout(n_modules)
+        buf = np.empty(size)
+        for name, (o, r, c) in fields.items():
+            v = arrays.get(name)
+            buf[o:o + r * c] = np.nan if v is None else np.ravel(v)
+        return cls(buf, n_modules, joint_torques, motor_torques, backend)
+
+    def _view(self, name):
+        v = self._views.get(name)
+        if v is None:
+            o, r, c = forward_layout(self.n_modules)[0][name]
+            v = self._views[name] = self.buffer[o:o + r * c].reshape(r, c)
+        return v
+
+    @property
+    def head_acceleration(self) -> np.ndarray:
+        """(6,) [v̇_0; ω̇_0], classical, in Σ_0."""
+        return self._view("body_accelerations")[0]
 
     @property
     def joint_moments(self) -> np.ndarray:
         """(n, 3) ^kn_k, the moment part of f_k."""
-        return self.wrenches[:, 3:]
+        return self._view("wrenches")[:, 3:]
+
+    def __repr__(self) -> str:
+        how = "motor torques" if self.motor_torques is not None else "joint torques"
+        return f"ForwardDynamicsResult(n_modules={self.n_modules}, {how}, backend={self.backend!r})"
+
+
+def _forward_field(name):
+    def get(self):
+        if name in _FORWARD_MOTOR and self.motor_torques is None:
+            return None
+        return self._view(name)
+    return property(get, doc=f"``{name}``: see :class:`ForwardDynamicsResult`.")
+
+
+for _name, _, _ in FORWARD_FIELDS:
+    setattr(ForwardDynamicsResult, _name, _forward_field(_name))

@@ -151,31 +151,56 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
 def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_torques=None, time=None,
                      check=True) -> ForwardDynamicsResult:
     """:func:`eelsim.dynamics.forward.forward_dynamics` by the compiled articulated-body passes (same
-    arguments, same result to rounding; errors re-raised by the reference at the failing state)."""
+    arguments, same result to rounding; errors re-raised by the reference at the failing state).
+
+    The compiled entry checks shapes and finiteness itself; only a refused call runs the readable
+    checks, to raise their error."""
     pk = _packed_model(model)
-    head_twist, theta, theta_dot, tau, motor_torques = forward_arguments(model, head_twist, theta, theta_dot, tau,
-                                                                         motor_torques, check)
-    return compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time)
+    if tau is not None and motor_torques is not None or (motor_torques is not None and not pk.has_legs):
+        forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, check)  # raises
+    try:
+        return compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time, bool(check))
+    except _BadInput:
+        args = forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, check)  # raises, or
+        return compiled_forward(model, pk, *args, time, bool(check))  # arrays of another type, converted
 
 
-def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time=None):
-    """The compiled forward dynamics of validated float arrays (``tau``, ``motor_torques``: (n, 3) or
-    None; both may be given); a failure (singularity, workspace) re-runs the reference to raise."""
+class _BadInput(Exception):
+    pass
+
+
+_ZEROS: dict = {}  # zero (n, 3) arrays by n (the kernel never writes its inputs)
+
+
+def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time=None, check=False):
+    """The compiled forward dynamics (``tau``, ``motor_torques``: (n, 3) or None; both may be given); a
+    failure (singularity, workspace) re-runs the reference to raise. Raises _BadInput for arguments the
+    kernel refuses (shapes, non-finite with ``check``, or not float64 C arrays)."""
     n = pk.n
-    z = np.zeros((n, 3))
+    z = _ZEROS.get(n)
+    if z is None:
+        z = _ZEROS[n] = np.zeros((n, 3))
     motors = motor_torques is not None
-    outs = (np.empty((n, 3)), np.empty((n + 1, 6)), np.empty((n, 6)), np.empty((n, 3)), np.empty((n, 3)),
-            np.empty((n, 3)), np.empty((n + 1, 6)), np.empty((n + 1, 6)), np.empty((n, 3)))
-    st = _fwd.forward_entry(pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot), z if tau is None else _c(tau),
-                            z if not motors else _c(motor_torques), motors, *outs)
+    flat = np.empty(39 * n + 18)  # forward_layout(n)
+    kernel = _FWD or _kernel_fwd()
+    try:
+        if kernel is None:  # the first call in this process: compile (or load) on float64 C arrays only
+            st = _fwd.forward_entry(pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot),
+                                    _c(z if tau is None else tau), _c(motor_torques if motors else z),
+                                    int(motors) | (2 if check else 0), flat)
+            _kernel_fwd()
+        else:
+            st = kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, z if tau is None else tau,
+                        motor_torques if motors else z, int(motors) | (2 if check else 0), flat)
+    except TypeError:  # arrays of another type: converted by the caller
+        raise _BadInput from None
+    if st == 3:
+        raise _BadInput
     if st != 0:  # the reference raises the exact error (or, at a rounding threshold, returns its values)
-        return reference_articulated_body(model, head_twist, theta, theta_dot, tau, motor_torques, time=time)
-    thdd, acc, f, q, qd, qdd, V, fluid, gen = outs
-    return ForwardDynamicsResult(
-        head_acceleration=acc[0].copy(), theta_ddot=thdd, wrenches=f, body_accelerations=acc, body_twists=V,
-        fluid_wrenches=fluid, generalized_forces=gen, joint_torques=None if tau is None else np.array(tau),
-        motor_torques=np.array(motor_torques) if motors else None, motor_angles=q if motors else None,
-        motor_rates=qd if motors else None, motor_accelerations=qdd if motors else None)
+        return reference_articulated_body(model, np.asarray(head_twist, dtype=float), np.asarray(theta, dtype=float),
+                                          np.asarray(theta_dot, dtype=float), tau, motor_torques, time=time)
+    return ForwardDynamicsResult(flat, n, None if tau is None else np.array(tau, dtype=float),
+                                 np.array(motor_torques, dtype=float) if motors else None, "fast")
 
 
 def compiled_actuation(model, theta, theta_dot, time=None) -> JointActuation:
@@ -190,6 +215,21 @@ def compiled_actuation(model, theta, theta_dot, time=None) -> JointActuation:
     Ia = geometry_arrays(model.modules, n).Ia
     return JointActuation(q, qd, H, qdd0, np.einsum("kji,kj,kjl->kil", H, Ia, H), np.einsum("kji,kj->ki", H, Ia * qdd0),
                           g0 - Ia * qdd0, Ia)
+
+
+_FWD = None  # forward_entry once compiled for float64 C arrays
+
+
+def _kernel_fwd():
+    """forward_entry once compiled for float64 C arrays (then other types raise TypeError), else None."""
+    global _FWD
+    if _FWD is None:
+        k = _fwd.forward_entry
+        if not k.signatures:
+            return None
+        k.disable_compile()
+        _FWD = k
+    return _FWD
 
 
 def _torque_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation):

@@ -57,15 +57,17 @@ def _omega(th):
 
 
 @njit(**JIT)
-def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u, thdd):
+def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u, thdd, Oi):
     """V̇_0 (into wk.body_accelerations[0]), V̇_k, Θ̈ (n, 3) and f_k (wk.wrenches) under the net joint
     forces ``tau`` (n, 3), with the rotors' ``Mr`` (n, 3, 3) when ``rotors``. Returns 0, 1 when the
     head's articulated inertia is not positive definite, 2 at an RPY singularity (|cos φ| < 1e-3)."""
     n = hdr[H_N]
     od, ojt = hdr[H_D], hdr[H_JT]
     R, acc, f, gam = wk.R_child_parent, wk.body_accelerations, wk.wrenches, wk.gamma
-    zero = np.zeros((n, 3))
-    joint_terms(th, thd, zero, R, wk.rel_omega, wk.rel_omega_dot)  # ẇ at Θ̈ = 0: γ_k = c_k
+    for j in range(n):  # thdd doubles as the Θ̈ = 0 of step i until step iii writes it
+        for i in range(3):
+            thdd[j, i] = 0.0
+    joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot)  # ẇ at Θ̈ = 0: γ_k = c_k
     twists_biases(buf, hdr, nu, wk)
     beta = wk.betac
     D, Mw, BD, X, y = np.empty((3, 3)), np.zeros((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(6)
@@ -79,8 +81,9 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
         pA[n, i] = beta[n, i]
     for k in range(n, 0, -1):
         j = k - 1
-        om = _omega(th[j])
-        oi = _inv3(om)  # Ω⁻¹; Ω⁻ᵀ = its transpose
+        oi = _inv3(_omega(th[j]))  # Ω⁻¹; Ω⁻ᵀ = its transpose (kept for step iii)
+        for i in range(9):
+            Oi[j, i] = oi[i]
         # n_k = Ω⁻ᵀ τ and M_w = Ω⁻ᵀ M_r Ω⁻¹
         n0 = oi[0] * tau[j, 0] + oi[3] * tau[j, 1] + oi[6] * tau[j, 2]
         n1 = oi[1] * tau[j, 0] + oi[4] * tau[j, 1] + oi[7] * tau[j, 2]
@@ -172,7 +175,7 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
         acc[k, 3] += s0
         acc[k, 4] += s1
         acc[k, 5] += s2
-        oi = _inv3(_omega(th[j]))
+        oi = Oi[j]
         thdd[j, 0] = oi[0] * s0 + oi[1] * s1 + oi[2] * s2
         thdd[j, 1] = oi[3] * s0 + oi[4] * s1 + oi[5] * s2
         thdd[j, 2] = oi[6] * s0 + oi[7] * s1 + oi[8] * s2
@@ -231,29 +234,74 @@ def joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H, scratc
     return 0
 
 
+@njit(**INLINE)
+def _rows_ok(a, n, check):
+    """Shape (n, 3), and with ``check`` finite values."""
+    if a.shape[0] != n or a.shape[1] != 3:
+        return False
+    if check:
+        for j in range(n):
+            for i in range(3):
+                if not math.isfinite(a[j, i]):
+                    return False
+    return True
+
+
 @njit(**JIT)
-def forward_entry(buf, hdr, nu, th, thd, tau_in, gamma, use_motors, thdd, acc_out, f_out, q, qd, qdd, V_out,
-                  fluid_out, gen_out):
-    """Θ̈, V̇ (n+1, 6), f (n, 6), the twists V (n+1, 6), the fluid wrenches (n+1, 6) and τ_Θ = Ω^T n_k
-    (n, 3) under τ_Θ (``tau_in``) and/or the motor torques ``gamma`` (with q, q̇, q̈ then). Returns 0,
-    1 (head inertia not SPD), 2 (RPY singularity), 10 + the motor code (workspace/leg singularity)."""
+def _inputs_ok(n, nu, th, thd, tau, gamma, check):
+    """The shapes (6,), (n, 3) ×4, and with ``check`` finite values."""
+    if nu.shape[0] != 6:
+        return False
+    if check:
+        for i in range(6):
+            if not math.isfinite(nu[i]):
+                return False
+    return _rows_ok(th, n, check) and _rows_ok(thd, n, check) and _rows_ok(tau, n, check) and \
+        _rows_ok(gamma, n, check)
+
+
+@njit(**INLINE)
+def _carve(out, n):
+    a = 3 * n
+    b = a + 6 * (n + 1)
+    c = b + 6 * n
+    d = c + 9 * n
+    e = d + 6 * (n + 1)
+    g = e + 6 * (n + 1)
+    return (out[:a].reshape((n, 3)), out[a:b].reshape((n + 1, 6)), out[b:c].reshape((n, 6)),
+            out[c:c + 3 * n].reshape((n, 3)), out[c + 3 * n:c + 6 * n].reshape((n, 3)),
+            out[c + 6 * n:d].reshape((n, 3)), out[d:e].reshape((n + 1, 6)), out[e:g].reshape((n + 1, 6)),
+            out[g:g + 3 * n].reshape((n, 3)))
+
+
+@njit(**JIT)
+def forward_entry(buf, hdr, nu, th, thd, tau_in, gamma, flags, out):
+    """Into the flat ``out`` (the layout of :func:`eelsim.dynamics.results.forward_layout`): Θ̈, V̇ (n+1, 6), f (n, 6),
+    q, q̇, q̈ (with motors), the twists V (n+1, 6), the fluid wrenches (n+1, 6) and τ_Θ = Ω^T n_k (n, 3)
+    under τ_Θ (``tau_in``) and/or the motor torques ``gamma``. ``flags``: 1 = use the motor torques,
+    2 = check finiteness (shapes always). Few arguments: numba's dispatch costs ≈0.5 µs per argument.
+    Returns 0, 1 (head inertia not SPD), 2 (RPY singularity), 3 (bad shapes, or non-finite values when
+    checked), 10 + the motor code (workspace/leg singularity)."""
     n = hdr[H_N]
+    use_motors, check = (flags & 1) != 0, (flags & 2) != 0
+    if out.shape[0] != 39 * n + 18 or not _inputs_ok(n, nu, th, thd, tau_in, gamma, check):
+        return 3
+    thdd, acc_out, f_out, q, qd, qdd, V_out, fluid_out, gen_out = _carve(out, n)
     wk = work_views(new_work(hdr), hdr)
     tau = np.empty((n, 3))
     for j in range(n):
         for i in range(3):
             tau[j, i] = tau_in[j, i]
-    Mr = np.zeros((n, 3, 3))
-    H = np.zeros((n, 3, 3))
-    qdd0 = np.zeros((n, 3))
+    m = n if use_motors else 0
+    Mr, H, qdd0 = np.zeros((m, 3, 3)), np.zeros((m, 3, 3)), np.zeros((m, 3))
     if use_motors:
         scratch = np.empty((4, n, 3))
         code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H, scratch)
         if code != 0:
             return 10 + code
     IA, Pa = np.empty((n + 1, 6, 6)), np.empty((n + 1, 6, 6))
-    pA, Dinv, u = np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3))
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd)
+    pA, Dinv, u, Oi = np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 9))
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd, Oi)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, fluid_out)
     for k in range(n + 1):
         for i in range(6):

@@ -1,0 +1,108 @@
+"""Forward dynamics and torque-driven swims against their prescribed counterparts and Pinocchio's ``aba``.
+
+    python benchmarks/torque.py            # about a minute; --quick for a smoke run
+
+Every per-call time is the median of interleaved rounds (a change of machine speed affects all
+cases alike); the ratios come from the same run. Pinocchio's ``aba(model, data, q, v, tau)`` is
+called as its documentation shows, on the exported rigid model (vacuum: Pinocchio has no fluid).
+The goals of issue 10: ``eelsim.forward_dynamics`` ≤ 2 × ``eelsim.head_acceleration`` per call, and
+a torque-driven RK4 step with a built-in controller ≤ 2 × a prescribed step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+try:
+    import eelsim
+except ImportError:  # a source checkout without installing
+    sys.path.insert(0, str(HERE.parent / "src"))
+    import eelsim
+sys.path.insert(0, str(HERE))
+from run import has, interleaved  # noqa: E402
+
+from eelsim import export  # noqa: E402
+from eelsim.control import PD, ComputedTorque  # noqa: E402
+
+
+def per_call(q):
+    """Per call, n = 12, a random 3-D state (|Θ| ≤ 0.3), fluid and vacuum."""
+    rng = np.random.default_rng(0)
+    m_fl, m_vac, m_legs = (eelsim.paper_model(leg_length=None), eelsim.paper_model(fluid=None, leg_length=None),
+                           eelsim.paper_model())
+    n = 12
+    nu, th, thd = 0.3 * rng.normal(size=6), rng.uniform(-0.3, 0.3, (n, 3)), rng.normal(size=(n, 3))
+    thdd, tau = rng.normal(size=(n, 3)), 0.1 * rng.normal(size=(n, 3))
+    calls = {
+        "head_acceleration_fluid": lambda: eelsim.head_acceleration(m_fl, nu, th, thd, thdd),
+        "forward_dynamics_fluid": lambda: eelsim.forward_dynamics(m_fl, nu, th, thd, tau),
+        "forward_dynamics_vacuum": lambda: eelsim.forward_dynamics(m_vac, nu, th, thd, tau),
+        "forward_dynamics_motors": lambda: eelsim.forward_dynamics(m_legs, nu, th, thd, motor_torques=tau),
+        "inverse_dynamics_fluid": lambda: eelsim.inverse_dynamics(m_fl, nu, th, thd, thdd, motors=False),
+    }
+    if has("pinocchio"):
+        import pinocchio as pin
+
+        pm = export.to_pinocchio(m_vac)
+        data = pm.createData()
+        qp, vp = export.pinocchio_state(m_vac, nu, th, thd)[:2]
+        tp = np.concatenate([np.zeros(6), tau.ravel()])
+        calls["pinocchio_aba_vacuum"] = lambda: pin.aba(pm, data, qp, vp, tp)
+    return interleaved(calls, 500 if q else 4000, 5 if q else 15)
+
+
+def per_step(q):
+    """Per RK4 step of a swim at dt = 5 ms (the paper's gait), prescribed and torque-driven."""
+    model, gait = eelsim.paper_model(), eelsim.TravellingWave()
+    dur = 1.0 if q else 4.0
+    steps = int(round(dur / 5e-3))
+    cases = {
+        "prescribed": lambda: eelsim.simulate(model, gait, dur, 5e-3),
+        "pd_joint": lambda: eelsim.simulate(model, PD(gait), dur, 5e-3),
+        "pd_motor": lambda: eelsim.simulate(model, PD(gait, output="motor"), dur, 5e-3),
+        "computed_torque_motor": lambda: eelsim.simulate(model, ComputedTorque(gait, output="motor"), dur, 5e-3),
+    }
+    times = {k: [] for k in cases}
+    for fn in cases.values():
+        fn()
+    for _ in range(2 if q else 5):
+        for k, fn in cases.items():
+            t = time.perf_counter()
+            fn()
+            times[k].append((time.perf_counter() - t) / steps)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args(argv)
+    c, s = per_call(a.quick), per_step(a.quick)
+    ha = c["head_acceleration_fluid"]
+    print(f"{'per call (n = 12, 3-D state)':44s} {'µs':>9s} {'ratio':>8s}  note")
+    rows = [("eelsim.head_acceleration, fluid", "head_acceleration_fluid", ha, "1"),
+            ("eelsim.forward_dynamics(tau=), fluid", "forward_dynamics_fluid", ha, "× head_acceleration (goal ≤ 2)"),
+            ("eelsim.forward_dynamics(tau=), vacuum", "forward_dynamics_vacuum", c.get("pinocchio_aba_vacuum"),
+             "× Pinocchio aba (vacuum)"),
+            ("eelsim.forward_dynamics(motor_torques=), legs", "forward_dynamics_motors", ha, "× head_acceleration"),
+            ("eelsim.inverse_dynamics(motors=False), fluid", "inverse_dynamics_fluid", ha, "× head_acceleration"),
+            ("Pinocchio aba, vacuum", "pinocchio_aba_vacuum", None, "")]
+    for label, key, den, note in rows:
+        if key in c:
+            r = "" if den is None else f"{c[key] / den:8.3f}"
+            print(f"{label:44s} {c[key] * 1e6:9.2f} {r:>8s}  {note}")
+    p = s["prescribed"]
+    print(f"\n{'per RK4 step, dt = 5 ms, legs, Morison':44s} {'µs':>9s} {'ratio':>8s}  note")
+    for k, v in s.items():
+        print(f"{k:44s} {v * 1e6:9.1f} {v / p:8.2f}  × prescribed" + (" (goal ≤ 2)" if k == "pd_joint" else ""))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,259 @@
+"""The swimming eel as a Gymnasium environment (:class:`EelSwimEnv`, id ``"eelsim/EelSwim-v0"``).
+
+An agent drives the torque-driven swim (:func:`eelsim.simulate` with a controller) one control
+period at a time; the action is held over the period (zero-order hold) and the run is continued
+bit for bit from the previous period's final state (``start_step`` = the steps done).
+
+* ``action="torques"``: the action, 3n numbers in [−1, 1], is the joint torques τ_Θ (n, 3) in units
+  of ``torque_limit`` (module k's θ, φ, ψ at 3(k−1) … 3k−1).
+* ``action="cpg"``: the action, 4 numbers in [−1, 1], sets the drive of a CPG (Ijspeert's coupled
+  oscillators tracked by a PD, :class:`eelsim.control.CPG`) around the gait's own drive
+  (:meth:`~eelsim.control.CPG.from_gait`): [frequency in [0.1, 1] Hz, amplitude scale in [0, 1.5],
+  phase-lag scale in [0.5, 1.5], turn offset in [−0.1, 0.1] rad], each mapped linearly from [−1, 1].
+  :meth:`EelSwimEnv.cpg_action` gives the action of a drive (``cpg_action()``: the gait's own).
+
+Observation (float32): the head twist [v; ω] in Σ_0 (6), the head quaternion xyzw (4), Θ (3n), Θ̇ (3n);
+with ``"cpg"`` also the oscillators' sin φ, cos φ, amplitudes r and amplitude rates ṙ (n each).
+
+Reward per period: the forward speed, the head's displacement along its nose direction −x_0 at the
+period's start divided by the period, minus ``energy_weight`` × the energy the actuators spent,
+∫ Σ max(τ θ̇, 0) dt (per joint axis; Γ q̇ per motor for a motor-output controller), by the trapezoid
+rule over the period's steps. A swim that diverges, or drives a leg out of its workspace or into a
+singularity, terminates with reward −``termination_penalty`` and ``info["error"]`` the message (a
+further step raises RuntimeError until :meth:`~EelSwimEnv.reset`); an episode is truncated after
+``episode_time``. Nothing is random but the perturbation ``reset(options={"randomize": True})`` draws
+from ``np_random``: the same seed and actions give the same observations, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..api import simulate
+from ..control import CPG, Actuators, Controller, CPGDrive
+from ..core.rotations import quat_to_matrix
+from ..core.validation import real_number
+from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
+from ..robot.gait import TravellingWave
+from ..robot.paper import paper_model
+from ..sim.state import MAX_SPEED, ORIENTATION, POSITION, STATE_SIZE, TWIST, rest_state
+from ..sim.torque import MAX_JOINT_RATE
+
+__all__ = ["EelSwimEnv", "ACTIONS", "CPG_LOW", "CPG_HIGH", "CPG_INPUTS"]
+
+ACTIONS = ("torques", "cpg")
+CPG_INPUTS = ("frequency", "amplitude_scale", "phase_lag_scale", "offset")
+CPG_LOW = np.array([0.1, 0.0, 0.5, -0.1])  # Hz, ×, ×, rad
+CPG_HIGH = np.array([1.0, 1.5, 1.5, 0.1])
+FAILURES = (SimulationDivergedError, WorkspaceError, SingularityError)
+_ANGLE_BOUND = 1e3  # [rad] Θ's observation bound: no swim winds a joint this far
+_AMPLITUDE_BOUND = 10.0  # [rad, rad/s] the oscillators' r and ṙ (the drive's amplitudes are within ±1 rad)
+
+
+class _Held(Controller):
+    """The agent's joint torques, held constant over a control period."""
+
+    output = "joint"
+
+    def __init__(self, n: int):
+        self.tau = np.zeros((n, 3))
+
+    def torques(self, t, state):
+        return self.tau
+
+
+class EelSwimEnv(gym.Env):
+    """The eel swimming under an agent's joint torques or CPG drive (see the module docstring).
+
+    Parameters
+    ----------
+    model : EelModel, optional   default :func:`eelsim.paper_model` (12 modules).
+    action : "torques" | "cpg"   what the action drives.
+    control_period : float       how long an action is held [s]; a whole number of ``dt``.
+    dt : float                   the RK4 step [s].
+    episode_time : float         the truncation time [s]; a whole number of control periods.
+    torque_limit : float         [N m] the actuators' limit; with ``"torques"`` the action's unit too.
+                                 With ``"cpg"`` it saturates the CPG's PD (None: no limit).
+    energy_weight : float        [m/s per J] the weight of the actuators' energy in the reward.
+    termination_penalty : float  the reward of a step that ends in a failure is −penalty.
+    gait : TravellingWave, optional   the ``"cpg"`` mode's base drive (default the paper's gait).
+    kp, kd : the CPG's PD gains.
+    render_mode : None (no rendering is implemented).
+    """
+
+    metadata = {"render_modes": [], "render_fps": 10}
+
+    def __init__(self, model=None, *, action: str = "torques", control_period: float = 0.1, dt: float = 5e-3,
+                 episode_time: float = 20.0, torque_limit: float | None = 5.0, energy_weight: float = 0.01,
+                 termination_penalty: float = 10.0, gait=None, kp=20.0, kd=0.5, render_mode=None):
+        if action not in ACTIONS:
+            raise ValueError(f"action: expected one of {list(ACTIONS)}, got {action!r}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode: EelSwimEnv renders nothing (render_modes = []), got {render_mode!r}")
+        self.render_mode = None
+        self.model = paper_model() if model is None else model
+        self.n = n = int(self.model.n_modules)
+        self.mode = action
+        self.dt = real_number("dt", dt, low=0.0, strict=True, high=1.0, unit="s")
+        self.control_period = real_number("control_period", control_period, low=0.0, strict=True, unit="s")
+        self.episode_time = real_number("episode_time", episode_time, low=0.0, strict=True, unit="s")
+        self.period_steps = _whole("control_period", self.control_period, self.dt, "dt")
+        self.max_steps = _whole("episode_time", self.episode_time, self.period_steps * self.dt, "control_period")
+        if torque_limit is None and action == "torques":
+            raise ValueError("torque_limit: action='torques' needs a limit (the action's unit), got None")
+        self.torque_limit = None if torque_limit is None else \
+            real_number("torque_limit", torque_limit, low=0.0, strict=True, high=1e6, unit="N m")
+        self.energy_weight = real_number("energy_weight", energy_weight, low=0.0)
+        self.termination_penalty = real_number("termination_penalty", termination_penalty, low=0.0)
+        self.actuators = Actuators(torque_limit=self.torque_limit)
+        if action == "torques":
+            self.controller = _Held(n)
+            self.action_space = spaces.Box(-1.0, 1.0, (3 * n,), dtype=np.float32)
+        else:
+            self.gait = TravellingWave() if gait is None else gait
+            self.controller = CPG.from_gait(self.gait, self.model, kp=kp, kd=kd)
+            self.base_drive = self.controller.drive
+            self.action_space = spaces.Box(-1.0, 1.0, (len(CPG_INPUTS),), dtype=np.float32)
+        high = np.concatenate([np.full(6, MAX_SPEED), np.ones(4), np.full(3 * n, _ANGLE_BOUND),
+                               np.full(3 * n, MAX_JOINT_RATE)])
+        if action == "cpg":
+            high = np.concatenate([high, np.ones(2 * n), np.full(2 * n, _AMPLITUDE_BOUND)])
+        self._high = high.astype(np.float32)
+        self.observation_space = spaces.Box(-self._high, self._high, dtype=np.float32)
+        self._y = None  # the whole simulator state at the current period's start
+        self._steps = 0  # control periods done
+        self._failed = False  # the episode ended in a failure (step refuses to go on)
+
+    # -- the action ---------------------------------------------------------------------------
+
+    def cpg_action(self, frequency: float | None = None, amplitude_scale: float = 1.0,
+                   phase_lag_scale: float = 1.0, offset: float = 0.0) -> np.ndarray:
+        """The ``"cpg"`` action (4,) float32 of a drive; ``frequency`` default the gait's (1/3 Hz for the
+        paper's); all 1 scales and no offset: the gait's own drive."""
+        if self.mode != "cpg":
+            raise ValueError("cpg_action: only for action='cpg'")
+        f = self.base_drive.frequency if frequency is None else frequency
+        x = np.array([f, amplitude_scale, phase_lag_scale, offset], dtype=float)
+        if not np.all(np.isfinite(x)) or np.any(x < CPG_LOW - 1e-12) or np.any(x > CPG_HIGH + 1e-12):
+            raise ValueError(f"cpg_action: expected {dict(zip(CPG_INPUTS, x.tolist(), strict=True))} within "
+                             f"{CPG_LOW.tolist()} … {CPG_HIGH.tolist()}")
+        return np.clip(2.0 * (x - CPG_LOW) / (CPG_HIGH - CPG_LOW) - 1.0, -1.0, 1.0).astype(np.float32)
+
+    def drive(self, action) -> CPGDrive:
+        """The CPG drive of a ``"cpg"`` action (clipped to [−1, 1])."""
+        if self.mode != "cpg":
+            raise ValueError("drive: only for action='cpg'")
+        a = self._check_action(action)
+        f, amp, lag, offset = CPG_LOW + (a + 1.0) / 2.0 * (CPG_HIGH - CPG_LOW)
+        n, base = self.n, self.base_drive
+        return CPGDrive(f, np.clip(amp * base.amplitudes(n), -1.0, 1.0), lag * base.lags(n), offset)
+
+    def _check_action(self, action) -> np.ndarray:
+        shape = self.action_space.shape
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"EelSwimEnv: expected an action of {shape[0]} numbers in [-1, 1] "
+                             f"(action={self.mode!r}), got {type(action).__name__}") from None
+        if a.shape != shape:
+            what = f"{self.n} modules × 3 joint torques" if self.mode == "torques" else ", ".join(CPG_INPUTS)
+            raise ValueError(f"EelSwimEnv: expected an action of shape {shape} ({what}, in [-1, 1]), got shape "
+                             f"{a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"EelSwimEnv: expected finite actions, got {a.tolist()}")
+        return np.clip(a, -1.0, 1.0)
+
+    # -- the Gymnasium interface ----------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """From rest at the origin (the CPG at its initial, phase-locked state of zero amplitude).
+
+        ``options``: ``{"randomize": True}`` adds a uniform perturbation of ±``noise`` rad (default
+        0.02) to every joint angle, drawn from ``self.np_random``.
+        """
+        super().reset(seed=seed)
+        options = {} if options is None else dict(options)
+        unknown = set(options) - {"randomize", "noise"}
+        if unknown:
+            raise ValueError(f"reset: unknown options {sorted(unknown)}; expected 'randomize', 'noise'")
+        n, model = self.n, self.model
+        theta, theta_dot, c = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(0)
+        if self.mode == "cpg":
+            self.controller.drive = self.base_drive
+            c = np.asarray(self.controller.initial_controller_state(model, 0.0), dtype=float)
+            ref = self.controller.reference(0.0, None, model)
+            theta, theta_dot = np.array(ref.theta, dtype=float), np.array(ref.theta_dot, dtype=float)
+        else:
+            self.controller.tau = np.zeros((n, 3))
+        if options.get("randomize", False):
+            noise = real_number("reset noise", options.get("noise", 0.02), low=0.0, high=0.5, unit="rad")
+            theta = theta + self.np_random.uniform(-noise, noise, size=(n, 3))
+        self._y = np.concatenate([rest_state(), theta.ravel(), theta_dot.ravel(), c])
+        self._steps, self._failed = 0, False
+        return self._observation(self._y), {"time": 0.0}
+
+    def step(self, action):
+        if self._y is None:
+            raise RuntimeError("EelSwimEnv.step: call reset() first")
+        if self._failed:
+            raise RuntimeError("EelSwimEnv.step: the episode terminated (the swim failed); call reset()")
+        a = self._check_action(action)
+        if self.mode == "torques":
+            self.controller.tau = a.reshape(self.n, 3) * self.torque_limit
+        else:
+            self.controller.drive = self.drive(a)
+        k, T = self._steps, self.period_steps * self.dt
+        self._steps += 1
+        truncated = self._steps >= self.max_steps
+        try:
+            r = simulate(self.model, self.controller, T, self.dt, initial_state=self._y, t0=0.0,
+                         start_step=k * self.period_steps, actuators=self.actuators)
+        except FAILURES as exc:
+            self._failed = True
+            when = getattr(exc, "time", None)
+            info = {"time": float(self._steps * T if when is None else when), "error": f"{type(exc).__name__}: {exc}"}
+            return self._observation(self._y), -self.termination_penalty, True, truncated, info
+        y0, self._y = self._y, r.final_state
+        nose = -quat_to_matrix(y0[ORIENTATION])[:, 0]
+        speed = float((self._y[POSITION] - y0[POSITION]) @ nose) / T
+        energy = _energy(r)
+        reward = speed - self.energy_weight * energy
+        info = {"time": float(r.time[-1]), "forward_speed": speed, "energy": energy,
+                "head_position": self._y[POSITION].copy()}
+        return self._observation(self._y), reward, False, truncated, info
+
+    def render(self):
+        return None
+
+    def _observation(self, y) -> np.ndarray:
+        n, s = self.n, STATE_SIZE
+        parts = [y[TWIST], y[ORIENTATION], y[s:s + 6 * n]]
+        if self.mode == "cpg":
+            c = y[s + 6 * n:]
+            phi = c[:n]
+            parts += [np.sin(phi), np.cos(phi), c[n:]]
+        obs = np.concatenate(parts).astype(np.float32)
+        return np.clip(obs, -self._high, self._high)
+
+
+def _whole(name, value, unit, unit_name) -> int:
+    """``value`` / ``unit`` as a whole number ≥ 1, or a ValueError."""
+    k = int(round(value / unit))
+    if k < 1 or not math.isclose(k * unit, value, rel_tol=1e-9, abs_tol=1e-12):
+        raise ValueError(f"{name}: expected a whole number (≥ 1) of {unit_name} = {unit:g} s, got {value:g} s")
+    return k
+
+
+def _energy(result) -> float:
+    """∫ Σ max(P, 0) dt [J] over the run by the trapezoid rule: P = τ θ̇ per joint axis (the applied
+    torques) for a joint-output controller, Γ q̇ per motor for a motor-output one."""
+    if result.info.get("control_output") == "motor":
+        power = result.motor_power
+    else:
+        power = result.applied_torques * result.theta_dot
+    p = np.maximum(power, 0.0).sum(axis=(1, 2))
+    return float(np.sum(np.diff(result.time) * (p[1:] + p[:-1])) / 2.0)

@@ -1,0 +1,171 @@
+"""The Gymnasium environment eelsim.envs.EelSwimEnv ("eelsim/EelSwim-v0"): Gymnasium's own checker in
+both action modes, determinism, a CPG swim at the paper's drive, failures and bad actions."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+# skipped only where Gymnasium is absent; CI sets EELSIM_REQUIRE_PEERS=1 so a broken install fails instead
+if os.environ.get("EELSIM_REQUIRE_PEERS"):
+    import gymnasium
+else:
+    gymnasium = pytest.importorskip("gymnasium")
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+import eelsim.envs  # noqa: E402
+from eelsim.envs import ENV_ID, EelSwimEnv  # noqa: E402
+
+N = 12  # the paper's modules
+
+
+@pytest.mark.parametrize("mode", ["torques", "cpg"])
+def test_gymnasium_checker_passes(mode):
+    env = gymnasium.make(ENV_ID, action=mode, episode_time=2.0)
+    n_obs = 10 + 6 * N + (4 * N if mode == "cpg" else 0)
+    assert env.observation_space.shape == (n_obs,) and env.observation_space.dtype == np.float32
+    assert env.action_space.shape == ((3 * N,) if mode == "torques" else (4,))
+    check_env(env.unwrapped)  # any warning of the checker is an error (pytest's filterwarnings)
+    # the wrapped env: the only warning is that it is wrapped (pytest.warns re-emits any other one)
+    with pytest.warns(UserWarning, match="different from the unwrapped"):
+        check_env(env)
+    env.close()
+
+
+def _rollout(env, seed, actions, **options):
+    obs, _ = env.reset(seed=seed, options=options or None)
+    out, rewards = [obs], []
+    for a in actions:
+        obs, reward, terminated, truncated, info = env.step(a)
+        assert not terminated and not truncated, info
+        out.append(obs)
+        rewards.append(reward)
+    return np.array(out), np.array(rewards)
+
+
+def test_zero_action_rollout_is_finite_and_deterministic():
+    env = EelSwimEnv()
+    zeros = [np.zeros(3 * N, dtype=np.float32)] * 5
+    rest, r_rest = _rollout(env, 0, zeros)
+    assert np.all(rest == rest[0]) and np.all(r_rest == 0.0)  # from rest, no torque: nothing moves
+    assert np.array_equal(rest[0][6:10], [0, 0, 0, 1])  # the head quaternion at rest
+    a, ra = _rollout(env, 7, zeros, randomize=True)
+    b, rb = _rollout(env, 7, zeros, randomize=True)
+    c, _ = _rollout(env, 8, zeros, randomize=True)
+    assert np.all(np.isfinite(a)) and np.all(np.isfinite(ra))
+    assert np.array_equal(a, b) and np.array_equal(ra, rb)  # same seed, same actions: the same swim
+    assert not np.array_equal(a[0], c[0])  # another seed, another perturbation
+    assert np.max(np.abs(a[0, 10:10 + 3 * N])) <= 0.02  # Θ perturbed by at most ±0.02 rad
+    assert np.array_equal(a[0], a[-1])  # no torque, no spring, still water: the perturbed pose stays at rest
+    push = np.zeros((N, 3), dtype=np.float32)
+    push[:, 2] = np.linspace(-0.01, 0.01, N)  # free joints: a constant torque winds them up
+    d, rd = _rollout(env, 7, [push.ravel()] * 5, randomize=True)
+    e, re = _rollout(env, 7, [push.ravel()] * 5, randomize=True)
+    assert np.all(np.isfinite(d)) and not np.array_equal(d[0], d[-1])  # now it swims
+    assert np.array_equal(d, e) and np.array_equal(rd, re)
+
+
+def test_torque_action_reward_and_energy():
+    env = EelSwimEnv(energy_weight=0.5)
+    env.reset(seed=0)
+    action = np.zeros((N, 3), dtype=np.float32)
+    action[:, 2] = 0.2  # every yaw joint at 1 N m
+    obs, reward, terminated, truncated, info = env.step(action.ravel())
+    assert not terminated and not truncated and info["time"] == pytest.approx(0.1)
+    assert info["energy"] > 0 and reward == pytest.approx(info["forward_speed"] - 0.5 * info["energy"])
+    assert np.all(obs[10 + 3 * N:][2::3] != 0)  # the yaw rates respond
+    env.reset(seed=0)
+    _, _, _, _, twice = env.step(2 * action.ravel())
+    assert twice["energy"] > info["energy"]
+
+
+def test_cpg_at_the_paper_drive_swims_forward():
+    env = EelSwimEnv(action="cpg", episode_time=6.0)
+    a = env.cpg_action()  # the paper gait's own drive: f = 1/3 Hz, scales 1, no offset
+    np.testing.assert_allclose(a, [2 * (1 / 3 - 0.1) / 0.9 - 1, 1 / 3, 0.0, 0.0], atol=1e-7)
+    drive, base = env.drive(a), env.base_drive
+    assert drive.frequency == pytest.approx(base.frequency) and drive.offset == pytest.approx(0.0, abs=1e-8)
+    np.testing.assert_allclose(drive.amplitudes(N), base.amplitudes(N), rtol=1e-6)
+    np.testing.assert_allclose(drive.lags(N), base.lags(N), rtol=1e-6)
+    obs, _ = env.reset(seed=0)
+    rewards, speeds = [], []
+    for i in range(1000):  # noqa: B007 (i counts the steps after the loop)
+        obs, reward, terminated, truncated, info = env.step(a)
+        assert not terminated, info
+        rewards.append(reward)
+        speeds.append(info["forward_speed"])
+        if truncated:
+            break
+    assert i + 1 == 60 and info["time"] == pytest.approx(6.0)  # truncated at episode_time
+    assert np.all(np.isfinite(obs)) and obs in env.observation_space
+    assert np.mean(rewards) > 0.02 and np.mean(speeds[-20:]) > 0.1  # [m/s] once the amplitudes have grown
+    assert info["head_position"][0] < -0.3  # along −x_w, the initial nose direction
+
+
+def test_a_failing_swim_terminates_with_the_error():
+    env = EelSwimEnv(termination_penalty=7.0)
+    env.reset(seed=0)
+    for _ in range(40):  # full roll and pitch torques drive the legs out of their workspace
+        obs, reward, terminated, truncated, info = env.step(np.ones(3 * N, dtype=np.float32))
+        if terminated:
+            break
+    assert terminated and not truncated and reward == -7.0
+    assert info["error"].startswith(("WorkspaceError", "SingularityError", "SimulationDivergedError"))
+    assert obs in env.observation_space
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(np.zeros(3 * N, dtype=np.float32))
+    env.reset(seed=0)
+    env.step(np.zeros(3 * N, dtype=np.float32))  # a reset starts a new episode
+
+
+@pytest.mark.parametrize("mode, good", [("torques", 3 * N), ("cpg", 4)])
+def test_bad_actions_raise_a_clear_value_error(mode, good):
+    env = EelSwimEnv(action=mode)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=rf"expected an action of shape \({good},\).*got shape \({good - 1},\)"):
+        env.step(np.zeros(good - 1))
+    with pytest.raises(ValueError, match="expected an action of shape"):
+        env.step(np.zeros((1, good)))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full(good, np.nan))
+    with pytest.raises(ValueError, match="numbers"):
+        env.step("fast")
+
+
+def test_options_are_checked():
+    with pytest.raises(ValueError, match="action: expected one of"):
+        EelSwimEnv(action="legs")
+    with pytest.raises(ValueError, match="control_period: expected a whole number"):
+        EelSwimEnv(control_period=0.0123)
+    with pytest.raises(ValueError, match="episode_time: expected a whole number"):
+        EelSwimEnv(episode_time=1.05)
+    with pytest.raises(ValueError, match="render_mode"):
+        EelSwimEnv(render_mode="human")
+    with pytest.raises(ValueError, match="torque_limit"):
+        EelSwimEnv(torque_limit=None)
+    with pytest.raises(ValueError, match="unknown options"):
+        EelSwimEnv().reset(options={"random": True})
+    with pytest.raises(RuntimeError, match="reset"):
+        EelSwimEnv().step(np.zeros(3 * N))
+    with pytest.raises(ValueError, match="cpg_action"):
+        EelSwimEnv(action="cpg").cpg_action(frequency=2.0)
+
+
+def test_registered_once():
+    assert ENV_ID in gymnasium.registry
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # re-registering would warn
+        importlib.reload(eelsim.envs)
+    assert gymnasium.registry[ENV_ID].entry_point == "eelsim.envs.swim:EelSwimEnv"
+
+
+def test_eelsim_imports_without_the_envs():
+    code = "import sys, eelsim; assert 'eelsim.envs' not in sys.modules and 'gymnasium' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
