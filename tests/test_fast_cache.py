@@ -20,10 +20,10 @@ from numba.core.registry import CPUDispatcher
 import eelsim.fast  # noqa: F401 - imports every kernel module
 from eelsim.fast import cache
 
-FAST_MODULES = ("batch", "cache", "entry", "fluid", "kernels", "layout", "loop", "motors", "rotations")
+FAST_MODULES = tuple(sorted(p.stem for p in cache.SOURCES if p.parent.name == "fast" and p.stem != "__init__"))
 # the modules with compiled code (batch and entry are the Python drivers around them; layout holds
 # the header slots the kernels read, and is itself hashed)
-KERNEL_MODULES = ("cache", "fluid", "kernels", "loop", "motors", "rotations")
+KERNEL_MODULES = ("cache", "fluid", "forward", "inertia", "kernels", "loop", "motors", "rotations", "workspace")
 
 
 def _dispatchers():
@@ -48,7 +48,8 @@ def test_every_cached_kernel_is_stamped_with_the_source_hash():
 def test_the_hash_changes_with_any_source(tmp_path):
     copies = []
     for p in cache.SOURCES:
-        q = tmp_path / p.name
+        q = tmp_path / p.parent.name / p.name  # fast/workspace.py and mechanism/workspace.py share a name
+        q.parent.mkdir(exist_ok=True)
         shutil.copy(p, q)
         copies.append(q)
     assert cache.source_hash(copies) == cache.SOURCE_HASH

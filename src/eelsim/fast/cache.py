@@ -31,7 +31,8 @@ _PKG = _HERE.parent
 # every file whose code or constants are compiled into the fast path (tests check the imports of
 # the kernel modules are all here)
 SOURCES: tuple[Path, ...] = tuple(sorted(_HERE.glob("*.py"))) + (
-    _PKG / "sim" / "state.py", _PKG / "mechanism" / "geometry.py", _PKG / "mechanism" / "friction.py")
+    _PKG / "sim" / "state.py", _PKG / "mechanism" / "geometry.py", _PKG / "mechanism" / "friction.py",
+    _PKG / "mechanism" / "workspace.py")
 
 
 def source_hash(paths=SOURCES) -> str:

@@ -13,38 +13,28 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from ..core.validation import check_joint_arrays, check_out, joint_arrays
-from ..dynamics.forward import articulated_body as reference_articulated_body
-from ..dynamics.forward import forward_arguments
 from ..dynamics.passes import motor_terms as reference_motor_terms
-from ..dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
+from ..dynamics.results import InverseDynamicsResult
 from ..errors import SimulationDivergedError
-from ..mechanism.actuation import JointActuation, joint_actuation
-from ..mechanism.geometry import geometry_arrays
-from ..sim.options import check_model, is_controller, prescribed_only
+from ..sim.options import is_controller, prescribed_only
 from ..sim.progress import progress_callback
 from ..sim.reference import prepare
 from ..sim.results import SimulationResult
 from ..sim.state import ORIENTATION, POSITION, TWIST, check_state
 from ..sim.torque import simulate_torque
-from . import forward as _fwd
 from . import kernels as _k
 from . import loop as _loop
 from . import workspace as _workspace
+from .arrays import c_array as _c
+from .arrays import packed_model as _packed_model
+from .forward_entry import TORQUE_BACKEND, forward_dynamics
 from .layout import gait_supported, pack_gait, packed
 
 __all__ = ["head_acceleration", "head_acceleration_packed", "compiled_head_acceleration", "inverse_dynamics",
-           "forward_dynamics", "compiled_forward",
+           "forward_dynamics",
            "simulate", "run_rk4", "to_result", "explain_motor_failures"]
 
-_F8 = np.dtype(np.float64)
 _KERNELS = {}  # entry kernels, compile-disabled after their first (canonical) compilation
-
-
-def _c(x):
-    """x as a C-contiguous, writable float64 array (the one type the entry kernels are compiled for)."""
-    if type(x) is np.ndarray and x.dtype is _F8 and x.flags.c_contiguous and x.flags.writeable:
-        return x
-    return np.array(x, dtype=np.float64, order="C")
 
 
 def _kernel(name):
@@ -65,15 +55,6 @@ def _inputs(n, args, check):
     are always checked, since the kernels index by them; finiteness only with ``check``)."""
     arrs = check_joint_arrays(n, *args) if check else joint_arrays(n, *args)
     return tuple(_c(a) for a in arrs)
-
-
-def _packed_model(model):
-    """The PackedModel of ``model``; for anything but an EelModel, the TypeError of the reference API."""
-    try:
-        return model.cache.get("fast") or packed(model)
-    except AttributeError:
-        check_model(model)
-        raise
 
 
 def _call(name, pk, args, extra, check):
@@ -146,103 +127,6 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
                                strict=True):
             view[:] = value  # not raised (rounding at a threshold): keep the reference's values
     return res
-
-
-def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_torques=None, time=None,
-                     check=True) -> ForwardDynamicsResult:
-    """:func:`eelsim.dynamics.forward.forward_dynamics` by the compiled articulated-body passes (same
-    arguments, same result to rounding; errors re-raised by the reference at the failing state).
-
-    The compiled entry checks shapes and finiteness itself; only a refused call runs the readable
-    checks, to raise their error."""
-    pk = _packed_model(model)
-    if tau is not None and motor_torques is not None or (motor_torques is not None and not pk.has_legs):
-        forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, check)  # raises
-    try:
-        return compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time, bool(check))
-    except _BadInput:
-        args = forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, check)  # raises, or
-        return compiled_forward(model, pk, *args, time, bool(check))  # arrays of another type, converted
-
-
-class _BadInput(Exception):
-    pass
-
-
-_ZEROS: dict = {}  # zero (n, 3) arrays by n (the kernel never writes its inputs)
-
-
-def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time=None, check=False):
-    """The compiled forward dynamics (``tau``, ``motor_torques``: (n, 3) or None; both may be given); a
-    failure (singularity, workspace) re-runs the reference to raise. Raises _BadInput for arguments the
-    kernel refuses (shapes, non-finite with ``check``, or not float64 C arrays)."""
-    n = pk.n
-    z = _ZEROS.get(n)
-    if z is None:
-        z = _ZEROS[n] = np.zeros((n, 3))
-    motors = motor_torques is not None
-    flat = np.empty(39 * n + 18)  # forward_layout(n)
-    kernel = _FWD or _kernel_fwd()
-    try:
-        if kernel is None:  # the first call in this process: compile (or load) on float64 C arrays only
-            st = _fwd.forward_entry(pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot),
-                                    _c(z if tau is None else tau), _c(motor_torques if motors else z),
-                                    int(motors) | (2 if check else 0), flat)
-            _kernel_fwd()
-        else:
-            st = kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, z if tau is None else tau,
-                        motor_torques if motors else z, int(motors) | (2 if check else 0), flat)
-    except TypeError:  # arrays of another type: converted by the caller
-        raise _BadInput from None
-    if st == 3:
-        raise _BadInput
-    if st != 0:  # the reference raises the exact error (or, at a rounding threshold, returns its values)
-        return reference_articulated_body(model, np.asarray(head_twist, dtype=float), np.asarray(theta, dtype=float),
-                                          np.asarray(theta_dot, dtype=float), tau, motor_torques, time=time)
-    return ForwardDynamicsResult(flat, n, None if tau is None else np.array(tau, dtype=float),
-                                 np.array(motor_torques, dtype=float) if motors else None, "fast")
-
-
-def compiled_actuation(model, theta, theta_dot, time=None) -> JointActuation:
-    """:func:`eelsim.mechanism.actuation.joint_actuation` by the compiled motor kernel (the torque loop's
-    legs); a failure re-runs the reference to raise its WorkspaceError or SingularityError."""
-    pk = _packed_model(model)
-    n = pk.n
-    th, thd = _c(theta), _c(theta_dot)
-    q, qd, qdd0, g0, H = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
-    if _fwd.motor_jacobian(pk.buf, pk.hdr, th, thd, q, qd, qdd0, H, g0, np.empty((4, n, 3))) != 0:
-        return joint_actuation(model.modules, th, thd, time=time)
-    Ia = geometry_arrays(model.modules, n).Ia
-    return JointActuation(q, qd, H, qdd0, np.einsum("kji,kj,kjl->kil", H, Ia, H), np.einsum("kji,kj->ki", H, Ia * qdd0),
-                          g0 - Ia * qdd0, Ia)
-
-
-_FWD = None  # forward_entry once compiled for float64 C arrays
-
-
-def _kernel_fwd():
-    """forward_entry once compiled for float64 C arrays (then other types raise TypeError), else None."""
-    global _FWD
-    if _FWD is None:
-        k = _fwd.forward_entry
-        if not k.signatures:
-            return None
-        k.disable_compile()
-        _FWD = k
-    return _FWD
-
-
-def _torque_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation):
-    return compiled_forward(model, model.cache["fast"], head_twist, theta, theta_dot, tau, motor_torques, time)
-
-
-def _torque_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motors):
-    return inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=False, motors=motors)
-
-
-TORQUE_BACKEND = dict(forward=_torque_forward, actuation=compiled_actuation, inverse=_torque_inverse, backend="fast")
-"""The compiled forward dynamics and legs for :func:`eelsim.sim.torque.simulate_torque` (the RK4 loop
-and the controllers stay in Python: a torque-driven step costs ≈30× a prescribed one)."""
 
 
 def workspace_search(model):

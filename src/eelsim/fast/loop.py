@@ -26,7 +26,7 @@ from .motors import motor_terms
 from .rotations import quat_matrix
 
 __all__ = ["Records", "allocate", "gait_eval", "run", "run_batch", "complete_records", "tail_speeds", "stage", "record",
-           "check_state"]
+           "check_state", "head_rates"]
 
 Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", "theta_dot", "theta_ddot", "wrenches",
                                  "fluid_wrenches", "body_twists", "body_positions", "body_rotations", "motor_angles",
@@ -108,6 +108,15 @@ def _rates(y, acc, R0, dy):
     dy[_V + 1] = acc[0, 1] - (w2 * v0 - w0 * v2)
     dy[_V + 2] = acc[0, 2] - (w0 * v1 - w1 * v0)
     dy[_W], dy[_W + 1], dy[_W + 2] = acc[0, 3], acc[0, 4], acc[0, 5]
+
+
+@njit(**JIT)
+def head_rates(y, acc6, dy):
+    """ẏ (13,) of the head state from the classical head acceleration (6,) (sim.state.state_rate)."""
+    acc = np.empty((1, 6))
+    for i in range(6):
+        acc[0, i] = acc6[i]
+    _rates(y, acc, np.empty((3, 3)), dy)
 
 
 @njit(**JIT)

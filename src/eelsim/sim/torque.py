@@ -44,6 +44,10 @@ def reference_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, mot
     return inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=False, motors=motors)
 
 
+def reference_motors(model, theta, theta_dot, theta_ddot, moments, time):
+    return motor_terms(model, theta, theta_dot, theta_ddot, moments, time)
+
+
 def reference_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation):
     return articulated_body(model, head_twist, theta, theta_dot, tau, motor_torques, time=time, actuation=actuation)
 
@@ -52,9 +56,10 @@ def reference_forward(model, head_twist, theta, theta_dot, tau, motor_torques, t
 class TorqueSystem:
     """A model, a controller and its actuators: the right-hand side of the torque-driven swim.
 
-    ``forward(model, ν, Θ, Θ̇, τ, Γ, t, actuation)``, ``actuation(model, Θ, Θ̇, t)`` and
-    ``inverse(model, ν, Θ, Θ̇, Θ̈, t, motors)`` are the backend's forward dynamics, legs and inverse
-    dynamics (the reference's by default; :mod:`eelsim.fast` passes its compiled ones).
+    ``forward(model, ν, Θ, Θ̇, τ, Γ, t, actuation)``, ``actuation(model, Θ, Θ̇, t)``,
+    ``inverse(model, ν, Θ, Θ̇, Θ̈, t, motors)``, ``motors(model, Θ, Θ̇, Θ̈, n, t)`` (q, q̇, q̈, Γ) and
+    ``rate(head, V̇_0)`` are the backend's forward dynamics, legs, inverse dynamics, motor terms and
+    head-state rate (the reference's by default; :mod:`eelsim.fast` passes its compiled ones).
     """
 
     model: object
@@ -65,11 +70,13 @@ class TorqueSystem:
     forward: object = reference_forward
     actuation: object = reference_actuation
     inverse: object = reference_inverse
+    motors: object = reference_motors
+    rate: object = state_rate
     backend: str = "reference"
 
     @classmethod
     def build(cls, model, controller, actuators=None, *, forward=reference_forward, actuation=reference_actuation,
-              inverse=reference_inverse, backend="reference"):
+              inverse=reference_inverse, motors=reference_motors, rate=state_rate, backend="reference"):
         check_model(model)
         if actuators is None:
             actuators = Actuators()
@@ -81,7 +88,7 @@ class TorqueSystem:
         if actuators.passive is not None:
             actuators.passive.mask(model.n_modules)  # refuses a module that does not exist
         m = int(controller.state_size(model))
-        return cls(model, controller, actuators, model.n_modules, m, forward, actuation, inverse, backend)
+        return cls(model, controller, actuators, model.n_modules, m, forward, actuation, inverse, motors, rate, backend)
 
     @property
     def size(self) -> int:
@@ -126,7 +133,7 @@ class TorqueSystem:
                 raise ValueError(f"{type(ctrl).__name__}.controller_rate at t = {t:.6g} s: expected {self.m} finite "
                                  f"values, got shape {dc.shape}" + ("" if dc.shape != (self.m,) else " with non-finite"
                                                                      " entries"))
-        dy = np.concatenate([state_rate(head, fwd.head_acceleration), thd.ravel(), fwd.theta_ddot.ravel(), dc])
+        dy = np.concatenate([self.rate(head, fwd.head_acceleration), thd.ravel(), fwd.theta_ddot.ravel(), dc])
         if not record:
             return dy, None
         ref = ctrl.reference(t, st, model)
@@ -250,7 +257,7 @@ def _assemble(system, records) -> SimulationResult:
             if f.motor_torques is not None:
                 per.append((f.motor_angles, f.motor_rates, f.motor_accelerations, f.motor_torques))
             else:  # a joint-output controller: the motor torques that deliver its τ_Θ
-                per.append(motor_terms(model, a, b, f.theta_ddot, f.wrenches[:, 3:], ti))
+                per.append(system.motors(model, a, b, f.theta_ddot, f.wrenches[:, 3:], ti))
         motors = [np.array([p[i] for p in per]) for i in range(4)]
     refs = [s["reference"] for s in samples]
     tracking = None

@@ -209,7 +209,9 @@ def schema_markdown() -> str:
     rows = ["| key | default | unit | meaning | source |", "|---|---|---|---|---|"]
     for section, schema in SCHEMA.items():
         for name, key in schema.items():
-            if key.kind == "table":  # one row per key of the inline table
+            if key.kind == "table":  # the table, then one row per key of it
+                rows.append(f"| `{section}.{name}` | `{_inline(resolve_config({})[section][name])}` |  | {key.doc}. "
+                            f"| {key.source} |")
                 for sub, k in key.schema.items():
                     d = "computed" if callable(k.default) else f"`{_toml_value(k.default)}`"
                     rows.append(f"| `{section}.{name}.{sub}` | {d} | {k.unit} | {k.doc}. | {k.source} |")

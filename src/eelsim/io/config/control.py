@@ -32,6 +32,8 @@ def _gain(name):
 
 _TORQUE = dict(low=0.0, high=1e6, why="no motor of a 2 m robot gives a million N m")
 _GAIN = dict(low=0.0, high=1e9, why="beyond it the explicit RK4 diverges at any time step")
+_BIAS = "a yaw bias beyond 1 rad drives the default legs out of their workspace at once"
+_STEER = "a steering gain beyond 10³ saturates the turn offset at any heading error"
 
 CONTROL: dict[str, Key] = {
     "type": Key("string", "none", "driver: none (the prescribed gait, the paper's problem), pd (joint PD tracking "
@@ -46,27 +48,30 @@ CONTROL: dict[str, Key] = {
     "kd": Key("motors", _gain("kd"), "K_d (pd, cpg: N m s/rad; computed_torque: 1/s), as kp; default pd/cpg 0.5, "
               "computed_torque 20", **_GAIN),
     "turn_offset": Key("number", 0.0, "δ, yaw bias added to every module's reference, ramped with the gait's ramp "
-                       "(> 0 turns clockwise seen from +z)", "rad", low=-1.0, high=1.0,
+                       "(> 0 turns clockwise seen from +z)", "rad", low=-1.0, high=1.0, why=_BIAS,
                        source="assumed: no turn"),
     "coupling": Key("number", float(_arg(CPG, "coupling")), "cpg: w, coupling weight towards the phase lags",
-                    "rad/s", low=0.0, high=1e4, source="assumed: locks the chain in ≈1 s"),
+                    "rad/s", low=0.0, high=1e4, why="beyond it the phase dynamics are too stiff for any time step",
+                    source="assumed: locks the chain in ≈1 s"),
     "convergence": Key("number", float(_arg(CPG, "convergence")), "cpg: a, amplitude convergence rate", "1/s",
-                       low=0.0, strict=True, high=1e3, source="assumed: 98 % of the amplitude in ≈2 s"),
+                       low=0.0, strict=True, high=1e3, why="beyond it the amplitude dynamics are too stiff for any "
+                       "time step", source="assumed: 98 % of the amplitude in ≈2 s"),
     "steer": Key("string", "none", "steering: none, heading (hold control.heading) or waypoint (reach "
                  "control.waypoint), by a PID on the mean heading acting on the turn offset",
                  choices=("none", "heading", "waypoint"), source="assumed: no steering"),
     "heading": Key("number", math.pi, "target heading of the nose in x_w–y_w, from +x_w (the robot starts at π)",
-                   "rad", low=-10.0, high=10.0, source="assumed: straight on"),
+                   "rad", low=-10.0, high=10.0, why="a heading is an angle: ±10 rad covers every direction",
+                   source="assumed: straight on"),
     "waypoint": Key("numbers", [0.0, 0.0], "target point [x, y] in the x_w–y_w plane", "m", low=-1e6, high=1e6,
-                    source="assumed: the origin"),
+                    why="a thousand kilometres is beyond any swim", source="assumed: the origin"),
     "heading_kp": Key("number", float(_arg(Heading, "kp")), "steering PID K_p", "rad/rad", low=0.0, high=1e3,
-                      source="assumed: measured to settle a 45° error (docs/control.md §4)"),
+                      why=_STEER, source="assumed: measured to settle a 45° error (docs/control.md §4)"),
     "heading_ki": Key("number", float(_arg(Heading, "ki")), "steering PID K_i", "1/s", low=0.0, high=1e3,
-                      source="assumed: removes the steady heading error"),
+                      why=_STEER, source="assumed: removes the steady heading error"),
     "heading_kd": Key("number", float(_arg(Heading, "kd")), "steering PID K_d", "s", low=0.0, high=1e3,
-                      source="assumed: damps the heading"),
+                      why=_STEER, source="assumed: damps the heading"),
     "max_offset": Key("number", float(_arg(Heading, "max_offset")), "steering: |δ| limit", "rad", low=0.0, high=1.0,
-                      source="assumed: keeps the default gait in the legs' workspace"),
+                      why=_BIAS, source="assumed: keeps the default gait in the legs' workspace"),
     "torque_limit": Key("numbers", 0.0, "|Γ| limit of each motor (τ_Θ of each joint with output = joint): a number or "
                         "[motor 1, motor 2, motor 3]; 0: none", "N m", **_TORQUE, source="assumed: no limit"),
     "speed_limit": Key("numbers", 0.0, "no-load speed of each motor (Θ̇ with output = joint), the DC envelope's "

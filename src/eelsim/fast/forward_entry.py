@@ -1,0 +1,148 @@
+"""Python entry points of the compiled forward dynamics, and the compiled pieces of a torque-driven swim.
+
+:func:`forward_dynamics` has the signature, result and errors of
+:func:`eelsim.dynamics.forward.forward_dynamics`; :data:`TORQUE_BACKEND` hands the compiled forward
+dynamics, legs, inverse dynamics, motor terms and head-state rate to the RK4 loop of
+:func:`eelsim.sim.torque.simulate_torque` (the loop and the controllers stay in Python).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..dynamics.forward import articulated_body as reference_articulated_body
+from ..dynamics.forward import forward_arguments
+from ..dynamics.passes import inverse_dynamics as reference_inverse_dynamics
+from ..dynamics.passes import motor_terms as reference_motor_terms
+from ..dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
+from ..mechanism.actuation import JointActuation, joint_actuation
+from ..mechanism.geometry import geometry_arrays
+from . import forward as _fwd
+from . import kernels as _k
+from . import loop as _loop
+from . import motors as _motors
+from .arrays import c_array as _c
+from .arrays import packed_model as _packed_model
+
+__all__ = ["forward_dynamics", "compiled_forward", "compiled_actuation", "TORQUE_BACKEND"]
+
+
+def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_torques=None, time=None,
+                     check=True) -> ForwardDynamicsResult:
+    """:func:`eelsim.dynamics.forward.forward_dynamics` by the compiled articulated-body passes (same
+    arguments, same result to rounding; errors re-raised by the reference at the failing state).
+
+    The compiled entry checks shapes and finiteness itself; only a refused call runs the readable
+    checks, to raise their error."""
+    pk = _packed_model(model)
+    if tau is not None and motor_torques is not None or (motor_torques is not None and not pk.has_legs):
+        forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, check)  # raises
+    try:
+        return compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time, bool(check))
+    except _BadInput:
+        args = forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, check)  # raises, or
+        return compiled_forward(model, pk, *args, time, bool(check))  # arrays of another type, converted
+
+
+class _BadInput(Exception):
+    pass
+
+
+_ZEROS: dict = {}  # zero (n, 3) arrays by n (the kernel never writes its inputs)
+
+
+def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time=None, check=False):
+    """The compiled forward dynamics (``tau``, ``motor_torques``: (n, 3) or None; both may be given); a
+    failure (singularity, workspace) re-runs the reference to raise. Raises _BadInput for arguments the
+    kernel refuses (shapes, non-finite with ``check``, or not float64 C arrays)."""
+    n = pk.n
+    z = _ZEROS.get(n)
+    if z is None:
+        z = _ZEROS[n] = np.zeros((n, 3))
+    motors = motor_torques is not None
+    flat = np.empty(39 * n + 18)  # forward_layout(n)
+    kernel = _FWD or _kernel_fwd()
+    try:
+        if kernel is None:  # the first call in this process: compile (or load) on float64 C arrays only
+            st = _fwd.forward_entry(pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot),
+                                    _c(z if tau is None else tau), _c(motor_torques if motors else z),
+                                    int(motors) | (2 if check else 0), flat)
+            _kernel_fwd()
+        else:
+            st = kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, z if tau is None else tau,
+                        motor_torques if motors else z, int(motors) | (2 if check else 0), flat)
+    except TypeError:  # arrays of another type: converted by the caller
+        raise _BadInput from None
+    if st == 3:
+        raise _BadInput
+    if st != 0:  # the reference raises the exact error (or, at a rounding threshold, returns its values)
+        return reference_articulated_body(model, np.asarray(head_twist, dtype=float), np.asarray(theta, dtype=float),
+                                          np.asarray(theta_dot, dtype=float), tau, motor_torques, time=time)
+    return ForwardDynamicsResult(flat, n, None if tau is None else np.array(tau, dtype=float),
+                                 np.array(motor_torques, dtype=float) if motors else None, "fast")
+
+
+def compiled_actuation(model, theta, theta_dot, time=None) -> JointActuation:
+    """:func:`eelsim.mechanism.actuation.joint_actuation` by the compiled motor kernel (the torque loop's
+    legs); a failure re-runs the reference to raise its WorkspaceError or SingularityError."""
+    pk = _packed_model(model)
+    n = pk.n
+    th, thd = _c(theta), _c(theta_dot)
+    q, qd, qdd0, g0, H = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
+    if _fwd.motor_jacobian(pk.buf, pk.hdr, th, thd, q, qd, qdd0, H, g0, np.empty((4, n, 3))) != 0:
+        return joint_actuation(model.modules, th, thd, time=time)
+    Ia = geometry_arrays(model.modules, n).Ia
+    return JointActuation(q, qd, H, qdd0, np.einsum("kji,kj,kjl->kil", H, Ia, H), np.einsum("kji,kj->ki", H, Ia * qdd0),
+                          g0 - Ia * qdd0, Ia)
+
+
+_FWD = None  # forward_entry once compiled for float64 C arrays
+
+
+def _kernel_fwd():
+    """forward_entry once compiled for float64 C arrays (then other types raise TypeError), else None."""
+    global _FWD
+    if _FWD is None:
+        k = _fwd.forward_entry
+        if not k.signatures:
+            return None
+        k.disable_compile()
+        _FWD = k
+    return _FWD
+
+
+def _torque_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation):
+    return compiled_forward(model, model.cache["fast"], head_twist, theta, theta_dot, tau, motor_torques, time)
+
+
+def _torque_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motors):
+    """The compiled inverse dynamics (for ComputedTorque); a failing state re-runs the reference to raise."""
+    pk = model.cache["fast"]
+    w = np.empty(pk.work_size)
+    st = _k.inverse_dynamics_entry(pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot), _c(theta_ddot), w,
+                                   False, bool(motors))
+    if st != 0:
+        return reference_inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=False,
+                                          motors=motors)
+    return InverseDynamicsResult(w, pk.n, bool(motors) and pk.has_legs, "fast", pk.work_rows)
+
+
+def _torque_motors(model, theta, theta_dot, theta_ddot, moments, time):
+    pk = model.cache["fast"]
+    n = pk.n
+    out = [np.empty((n, 3)) for _ in range(4)]
+    if _motors.motor_terms(pk.buf, pk.hdr, _c(theta), _c(theta_dot), _c(theta_ddot), _c(moments), *out) != 0:
+        return reference_motor_terms(model, theta, theta_dot, theta_ddot, moments, time)  # raises
+    return tuple(out)
+
+
+def _torque_rate(head, head_acceleration):
+    dy = np.empty(13)
+    _loop.head_rates(head, head_acceleration, dy)
+    return dy
+
+
+TORQUE_BACKEND = dict(forward=_torque_forward, actuation=compiled_actuation, inverse=_torque_inverse,
+                      motors=_torque_motors, rate=_torque_rate, backend="fast")
+"""The compiled forward dynamics and legs for :func:`eelsim.sim.torque.simulate_torque` (the RK4 loop
+and the controllers stay in Python: a torque-driven step costs ≈30× a prescribed one)."""
