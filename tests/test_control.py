@@ -157,13 +157,20 @@ def test_bad_arguments_are_refused(fluid_model, legged_model):
 
 def test_fast_and_reference_torque_swims_agree(legged_model):
     act = Actuators(torque_limit=0.05, speed_limit=3.0, passive=Passive(modules=[12], stiffness=0.5, damping=0.05))
-    for ctrl in (PD(GAIT, kp=5.0, kd=0.5, output="motor"), ComputedTorque(GAIT, output="motor")):
+    from eelsim.control import TurnBias
+    from eelsim.fast.torque_run import supported
+
+    ctrls = (PD(GAIT, kp=5.0, kd=0.5, output="motor"), ComputedTorque(GAIT, output="motor"), PD(GAIT),
+             ComputedTorque(TurnBias(GAIT, 0.05, start=0.1, ramp_time=0.1)))
+    assert all(supported(c) for c in ctrls)  # all four run in the compiled loop
+    for ctrl in ctrls:
         fast = eelsim.simulate(legged_model, ctrl, 0.3, 5e-3, actuators=act, backend="fast")
         ref = eelsim.simulate(legged_model, ctrl, 0.3, 5e-3, actuators=act, backend="reference")
         assert fast.info["backend"] == "fast" and ref.info["backend"] == "reference"
-        for name in ("head_position", "theta", "theta_ddot", "motor_torques", "applied_torques", "wrenches"):
+        for name in ("head_position", "theta", "theta_ddot", "motor_torques", "motor_accelerations", "applied_torques",
+                     "commanded_torques", "wrenches", "fluid_wrenches", "tracking_error"):
             a, b = getattr(fast, name), getattr(ref, name)
-            assert np.max(np.abs(a - b)) <= 1e-12 * max(np.max(np.abs(b)), 1e-3), (type(ctrl).__name__, name)
+            assert np.max(np.abs(a - b)) <= 1e-11 * max(np.max(np.abs(b)), 1e-3), (type(ctrl).__name__, name)
 
 
 def _state(model, controller, heading=np.pi, position=(0.0, 0.0)):

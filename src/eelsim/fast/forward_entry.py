@@ -142,7 +142,13 @@ def _torque_rate(head, head_acceleration):
     return dy
 
 
+def _torque_loop(system, plan, y, tick):
+    from .torque_run import compiled_loop
+
+    return compiled_loop(system, plan, y, tick)
+
+
 TORQUE_BACKEND = dict(forward=_torque_forward, actuation=compiled_actuation, inverse=_torque_inverse,
-                      motors=_torque_motors, rate=_torque_rate, backend="fast")
+                      motors=_torque_motors, rate=_torque_rate, backend="fast", loop=_torque_loop)
 """The compiled forward dynamics and legs for :func:`eelsim.sim.torque.simulate_torque` (the RK4 loop
 and the controllers stay in Python: a torque-driven step costs ≈30× a prescribed one)."""

@@ -15,8 +15,8 @@ from ..core.spatial import cross
 from ..errors import SimulationDivergedError
 
 __all__ = ["POSITION", "ORIENTATION", "VELOCITY", "ANGULAR_VELOCITY", "TWIST", "STATE_SIZE", "I_POSITION",
-           "I_ORIENTATION", "I_VELOCITY", "I_ANGULAR_VELOCITY", "MAX_SPEED", "rest_state", "state_rate",
-           "check_state", "state_names"]
+           "I_ORIENTATION", "I_VELOCITY", "I_ANGULAR_VELOCITY", "MAX_SPEED", "MAX_JOINT_RATE", "rest_state",
+           "state_rate", "check_state", "state_names"]
 
 # offsets of the state's parts (the compiled loop uses these integers)
 I_POSITION, I_ORIENTATION, I_VELOCITY, I_ANGULAR_VELOCITY, STATE_SIZE = 0, 3, 7, 10, 13
@@ -27,6 +27,7 @@ ANGULAR_VELOCITY = slice(I_ANGULAR_VELOCITY, STATE_SIZE)  # ω, in Σ_0
 TWIST = slice(I_VELOCITY, STATE_SIZE)  # ν = ^0V_0 = [v; ω]
 
 MAX_SPEED = 1e3  # a head speed above this [m/s] or spin above this [rad/s] is taken as divergence
+MAX_JOINT_RATE = 1e3  # a joint rate above this [rad/s] is taken as divergence (torque-driven swims)
 
 
 def state_names() -> list[str]:

@@ -29,11 +29,9 @@ from .options import check_model, plan_run
 from .progress import progress_callback
 from .resources import sample_bytes
 from .results import SimulationResult
-from .state import ORIENTATION, POSITION, STATE_SIZE, TWIST, check_state, state_rate
+from .state import MAX_JOINT_RATE, ORIENTATION, POSITION, STATE_SIZE, TWIST, check_state, state_rate
 
 __all__ = ["TorqueSystem", "simulate_torque", "MAX_JOINT_RATE"]
-
-MAX_JOINT_RATE = 1e3  # a joint rate above this [rad/s] is taken as divergence
 
 
 def reference_actuation(model, theta, theta_dot, time):
@@ -59,7 +57,9 @@ class TorqueSystem:
     ``forward(model, ν, Θ, Θ̇, τ, Γ, t, actuation)``, ``actuation(model, Θ, Θ̇, t)``,
     ``inverse(model, ν, Θ, Θ̇, Θ̈, t, motors)``, ``motors(model, Θ, Θ̇, Θ̈, n, t)`` (q, q̇, q̈, Γ) and
     ``rate(head, V̇_0)`` are the backend's forward dynamics, legs, inverse dynamics, motor terms and
-    head-state rate (the reference's by default; :mod:`eelsim.fast` passes its compiled ones).
+    head-state rate (the reference's by default; :mod:`eelsim.fast` passes its compiled ones);
+    ``loop(system, plan, y, tick)``, when given, runs the whole RK4 loop (compiled, for the built-in
+    controllers it supports) and returns the samples, or None to fall back to the Python loop.
     """
 
     model: object
@@ -73,10 +73,11 @@ class TorqueSystem:
     motors: object = reference_motors
     rate: object = state_rate
     backend: str = "reference"
+    loop: object = None
 
     @classmethod
     def build(cls, model, controller, actuators=None, *, forward=reference_forward, actuation=reference_actuation,
-              inverse=reference_inverse, motors=reference_motors, rate=state_rate, backend="reference"):
+              inverse=reference_inverse, motors=reference_motors, rate=state_rate, backend="reference", loop=None):
         check_model(model)
         if actuators is None:
             actuators = Actuators()
@@ -88,7 +89,8 @@ class TorqueSystem:
         if actuators.passive is not None:
             actuators.passive.mask(model.n_modules)  # refuses a module that does not exist
         m = int(controller.state_size(model))
-        return cls(model, controller, actuators, model.n_modules, m, forward, actuation, inverse, motors, rate, backend)
+        return cls(model, controller, actuators, model.n_modules, m, forward, actuation, inverse, motors, rate, backend,
+                   loop)
 
     @property
     def size(self) -> int:
@@ -207,7 +209,9 @@ def simulate_torque(model, controller, duration=20.0, dt=5e-3, *, record_every=1
     y = system.initial(t_start, initial_state, initial_theta, initial_theta_dot)
     bar, tick = progress_callback(progress, plan.nsteps * plan.dt)
     try:
-        records = _rk4(system, plan, y, tick)
+        records = None if system.loop is None else system.loop(system, plan, y, tick)
+        if records is None:  # not supported, or a failure the Python loop raises exactly
+            records = _rk4(system, plan, y, tick)
     finally:
         if bar is not None:
             bar.close()

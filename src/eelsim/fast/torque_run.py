@@ -1,0 +1,92 @@
+"""The Python side of the compiled torque-driven loop (:mod:`eelsim.fast.torque_loop`): which
+controllers it runs, their packing, the chunks (for the progress bar) and the samples in the form
+:func:`eelsim.sim.torque.simulate_torque` assembles."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..control.base import gains
+from ..control.tracking import PD, ComputedTorque, TurnBias
+from ..dynamics.results import ForwardDynamicsResult, forward_layout
+from ..robot.gait import JointMotion
+from . import torque_loop as _tl
+from .layout import gait_supported, pack_gait
+
+__all__ = ["compiled_loop", "supported"]
+
+
+def _parts(controller):
+    """(law, gait, turn (offset, start, ramp)) of a supported controller, else None."""
+    if type(controller) is PD:
+        law = _tl.PD_LAW
+    elif type(controller) is ComputedTorque and controller.model is None:
+        law = _tl.COMPUTED_TORQUE
+    else:
+        return None
+    gait, turn = controller.gait, (0.0, 0.0, 0.0)
+    if type(gait) is TurnBias:
+        gait, turn = gait.gait, (gait.offset, gait.start, gait.ramp_time)
+    return (law, gait, turn) if gait_supported(gait) else None
+
+
+def supported(controller) -> bool:
+    """Whether the compiled loop runs ``controller`` (PD or ComputedTorque tracking a packed gait)."""
+    return _parts(controller) is not None
+
+
+def compiled_loop(system, plan, y, tick):
+    """The samples of the RK4 run of ``plan`` (as :func:`eelsim.sim.torque._rk4` returns them), or None
+    when the controller is not supported or the run fails (the Python loop then re-runs it and raises
+    the exact error)."""
+    parts = _parts(system.controller)
+    if parts is None or system.m != 0:
+        return None
+    law, gait, turn = parts
+    model, n, act = system.model, system.n, system.actuators
+    pk = model.cache["fast"]
+    waves, amps = pack_gait(gait, model)
+    ctl = np.zeros(13)
+    ctl[0], ctl[1] = law, 1.0 if system.controller.output == "motor" else 0.0
+    if act.torque_limit is not None:
+        ctl[2], ctl[4:7] = 1.0, act.torque_limit
+    if act.speed_limit is not None:
+        ctl[3], ctl[7:10] = 1.0, act.speed_limit
+    ctl[10:13] = turn
+    kp, kd = (gains(f"{type(system.controller).__name__}.{k}", getattr(system.controller, k), n) for k in ("kp", "kd"))
+    passive = np.zeros(n, dtype=np.bool_) if act.passive is None else act.passive.mask(n)
+    K = np.zeros(3) if act.passive is None else np.asarray(act.passive.stiffness, dtype=float)
+    C = np.zeros(3) if act.passive is None else np.asarray(act.passive.damping, dtype=float)
+    N = len(plan.records)
+    out_t, out_y = np.empty(N), np.empty((N, len(y)))
+    out_cmd, out_app, out_ref = np.empty((N, n, 3)), np.empty((N, n, 3)), np.empty((N, n, 3))
+    out_fwd = np.empty((N, forward_layout(n)[1]))
+    out_gam = np.full((N, n, 3), np.nan)
+    y = np.array(y, dtype=float)
+    total = plan.nsteps
+    chunk = total if tick is None else max(1, total // 100)
+    a, r0, fail = 0, 0, np.zeros(1, dtype=np.int64)
+    while True:
+        b = min(a + chunk, total)
+        last = b == total
+        rec = plan.records[(plan.records >= a) & ((plan.records <= b) if last else (plan.records < b))] - a
+        sl = slice(r0, r0 + len(rec))
+        st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, kp, kd, passive, K, C, y, plan.t0, plan.dt,
+                            plan.start_step + a, b - a, rec, out_t[sl], out_y[sl], out_cmd[sl], out_app[sl],
+                            out_ref[sl], out_fwd[sl], out_gam[sl], fail)
+        if st != 0:
+            return None
+        r0 += len(rec)
+        if tick is not None and b > a:
+            tick(plan.dt * (b - a))
+        if last:
+            break
+        a = b
+    legs = bool(model.modules)
+    out = []
+    z = np.zeros((n, 3))
+    for r in range(N):  # with legs, the samples carry their motor terms (assembled as the Python loop's)
+        fwd = ForwardDynamicsResult(out_fwd[r], n, None, out_gam[r] if legs else None, "fast")
+        out.append((float(out_t[r]), out_y[r], dict(fwd=fwd, commanded=out_cmd[r], applied=out_app[r],
+                                                     reference=JointMotion(out_ref[r], z, z))))
+    return out
