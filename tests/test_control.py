@@ -230,7 +230,7 @@ def test_heading_pid_steers_towards_the_target(fluid_model):
     c0 = h.initial_controller_state(fluid_model, 0.0, np.array([0, 0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0]))
     assert c0[0] == c0[1] == pytest.approx(np.pi)  # the filter starts at the initial heading
     # heading error −0.2 (target to the right): a positive turn offset (which turns clockwise, measured)
-    assert h.turn_offset(_state(fluid_model, c0)) == pytest.approx(0.3 * 0.2)
+    assert h.turn_offset(_state(fluid_model, c0)) == pytest.approx(0.15 * 0.2)
     assert Heading(PD(GAIT), heading=np.pi + 1.0).turn_offset(_state(fluid_model, c0)) == -0.1  # clipped
     w = Heading(PD(GAIT), waypoint=(-10.0, -10.0))
     assert w.target(_state(fluid_model, c0)) == pytest.approx(-3 * np.pi / 4)
@@ -246,3 +246,19 @@ def test_positive_turn_offset_turns_clockwise():
     m0 = GAIT.evaluate(5.0, model)
     m1 = TurnBias(GAIT, 0.05).evaluate(5.0, model)
     np.testing.assert_allclose(m1.theta[:, 2] - m0.theta[:, 2], np.full(12, 0.05), rtol=0, atol=1e-15)
+
+
+def test_heading_controller_recovers_a_45_degree_error(legged_model):
+    # the default gains: the period-averaged heading within 2° of the target from 12 s on (measured
+    # 7.0 s, overshoot 2.6°; docs/control.md §4)
+    from eelsim.control import Heading, nose_heading
+
+    target = np.pi - np.radians(45.0)
+    r = eelsim.simulate(legged_model, Heading(PD(GAIT), heading=target), 24.0, 5e-3, record_every=10)
+    psi = np.unwrap([nose_heading(q) for q in r.head_orientation])
+    w = int(round(3.0 / (r.time[1] - r.time[0])))  # one gait period
+    mean = np.convolve(psi, np.ones(w) / w, mode="valid")
+    t_mid = r.time[w // 2:w // 2 + len(mean)]
+    err = np.degrees(np.abs(mean - target))
+    bf.report("heading 45° step: max error of the period mean after 12 s [deg]", float(err[t_mid >= 12.0].max()))
+    assert err[t_mid >= 12.0].max() < 2.0 and abs(np.degrees(psi[0] - target) - 45.0) < 1e-9

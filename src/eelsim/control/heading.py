@@ -40,13 +40,16 @@ class Heading(Controller):
     heading : target heading [rad] of the nose in x_w–y_w, from +x_w (default π: the paper's robot starts
               swimming towards −x_w), or
     waypoint : (x, y) [m] in the x_w–y_w plane (then the target is the bearing of the waypoint).
-    kp [rad/rad], ki [rad/(rad s)], kd [rad s/rad] : PID gains ≥ 0.
+    kp [rad/rad], ki [rad/(rad s)], kd [rad s/rad] : PID gains ≥ 0. The defaults (0.15, 0, 0) settle a
+        45° step in 7 s with 2.6° overshoot (examples/torque_studies.py, table 4): the filtered heading
+        still carries a residue of the gait's oscillation, which a derivative term amplifies
+        (kd = 0.5 swings δ end to end every period and slows the swim from 0.25 to 0.03 m/s).
     max_offset : |δ| limit [rad] (default 0.1: keeps the default gait inside the workspace).
     period : the gait period T [s] of the yaw filter (default 3, the paper's).
     """
 
-    def __init__(self, inner: Controller, *, heading: float | None = None, waypoint=None, kp: float = 0.3,
-                 ki: float = 0.02, kd: float = 0.5, max_offset: float = 0.1, period: float = 3.0):
+    def __init__(self, inner: Controller, *, heading: float | None = None, waypoint=None, kp: float = 0.15,
+                 ki: float = 0.0, kd: float = 0.0, max_offset: float = 0.1, period: float = 3.0):
         if not isinstance(inner, Controller):
             raise TypeError(f"Heading.inner: expected a Controller (PD, ComputedTorque, CPG), got "
                             f"{type(inner).__name__}")

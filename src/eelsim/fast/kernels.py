@@ -42,7 +42,7 @@ from .rotations import cos_sin, rpy_matrix
 
 __all__ = ["Work", "Extra", "new_work", "work_groups", "work_views", "extra_views", "passes", "joint_stage",
            "joint_terms", "velocity_stage", "twists_biases", "composite_stage", "transport_acceleration",
-           "check_inputs", "head_acceleration_entry", "inverse_dynamics_entry"]
+           "check_inputs", "generalized_force", "head_acceleration_entry", "inverse_dynamics_entry"]
 
 Work = namedtuple("Work", PASS_FIELDS)
 """The work arrays of the three passes, by name (views of one flat buffer)."""
@@ -307,6 +307,17 @@ def _forward_wrenches(buf, hdr, R, gam, Jc, betac, acc, f):
                        + Jc[k, i, 3] * acc[k, 3] + Jc[k, i, 4] * acc[k, 4] + Jc[k, i, 5] * acc[k, 5]) + betac[k, i]
 
 
+@njit(**INLINE)
+def generalized_force(th, f, j, out):
+    """out (3,) = τ_Θ = ^kΩ^T ^kn_k of module j + 1 from its wrench row f[j] (^kΩ of eq. 12)."""
+    cp, sp = math.cos(th[j, 1]), math.sin(th[j, 1])
+    cs, ss = math.cos(th[j, 2]), math.sin(th[j, 2])
+    n0, n1, n2 = f[j, 3], f[j, 4], f[j, 5]
+    out[0] = (cp * cs * n0 + -cp * ss * n1) + sp * n2
+    out[1] = (ss * n0 + cs * n1) + 0.0 * n2
+    out[2] = (0.0 * n0 + 0.0 * n1) + 1.0 * n2
+
+
 @njit(**JIT)
 def check_inputs(n, nu, th, thd, thdd, finite):
     """0 when the shapes are (6,), (n, 3) ×3 (and, with ``finite``, every value is finite), else 1."""
@@ -376,13 +387,7 @@ def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, flat, check, motors):
             # −R p̂ = [0, −d R[:, 2], d R[:, 1]]
             T[j, i, 4] = -(R[j, i, 2] * d)
             T[j, i, 5] = R[j, i, 1] * d
-        # τ_Θ = ^kΩ^T ^kn_k, ^kΩ of eq. (12)
-        cp, sp = math.cos(th[j, 1]), math.sin(th[j, 1])
-        cs, ss = math.cos(th[j, 2]), math.sin(th[j, 2])
-        n0, n1, n2 = f[j, 3], f[j, 4], f[j, 5]
-        tau[j, 0] = (cp * cs * n0 + -cp * ss * n1) + sp * n2
-        tau[j, 1] = (ss * n0 + cs * n1) + 0.0 * n2
-        tau[j, 2] = (0.0 * n0 + 0.0 * n1) + 1.0 * n2
+        generalized_force(th, f, j, tau[j])
     if st == 0 and motors and hdr[H_LEGS] != 0:
         code = motor_terms(buf, hdr, th, thd, thdd, f[:, 3:], ex.motor_angles, ex.motor_rates,
                            ex.motor_accelerations, ex.motor_torques)

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..sim.state import I_ANGULAR_VELOCITY, I_ORIENTATION, I_VELOCITY, MAX_SPEED, STATE_SIZE
-from .cache import JIT
+from .cache import INLINE, JIT
 from .fluid import fluid_full
 from .kernels import joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
 from .layout import H_D, H_LEGS, H_N, H_X
@@ -26,7 +26,7 @@ from .motors import motor_terms
 from .rotations import quat_matrix
 
 __all__ = ["Records", "allocate", "gait_eval", "run", "run_batch", "complete_records", "tail_speeds", "stage", "record",
-           "check_state", "head_rates"]
+           "check_state", "head_rates", "rk4_update"]
 
 Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", "theta_dot", "theta_ddot", "wrenches",
                                  "fluid_wrenches", "body_twists", "body_positions", "body_rotations", "motor_angles",
@@ -251,13 +251,19 @@ def run(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_
         for m in range(STATE_SIZE):
             yt[m] = y[m] + dt * k3[m]
         tj = _stage_at(buf, hdr, waves, amps, X, t0 + (i + 1) * dt, tj, yt, th, thd, thdd, wk, R0, k4, False)
-        for m in range(STATE_SIZE):
-            y[m] = y[m] + h6 * (((k1[m] + 2 * k2[m]) + 2 * k3[m]) + k4[m])
-        o = I_ORIENTATION
-        nq = math.sqrt(y[o] * y[o] + y[o + 1] * y[o + 1] + y[o + 2] * y[o + 2] + y[o + 3] * y[o + 3])
-        for m in range(o, o + 4):
-            y[m] = y[m] / nq
+        rk4_update(y, k1, k2, k3, k4, h6)
     return 0
+
+
+@njit(**INLINE)
+def rk4_update(y, k1, k2, k3, k4, h6):
+    """y += h6 (k1 + 2 k2 + 2 k3 + k4), then the quaternion back on the unit sphere."""
+    for m in range(y.shape[0]):
+        y[m] = y[m] + h6 * (((k1[m] + 2 * k2[m]) + 2 * k3[m]) + k4[m])
+    o = I_ORIENTATION
+    nq = math.sqrt(y[o] * y[o] + y[o + 1] * y[o + 1] + y[o + 2] * y[o + 2] + y[o + 3] * y[o + 3])
+    for m in range(o, o + 4):
+        y[m] = y[m] / nq
 
 
 @njit(**JIT)

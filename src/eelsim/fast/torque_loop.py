@@ -17,13 +17,13 @@ import math
 import numpy as np
 from numba import njit
 
-from ..sim.state import I_ORIENTATION, MAX_JOINT_RATE, STATE_SIZE
+from ..sim.state import MAX_JOINT_RATE, STATE_SIZE
 from .cache import JIT
 from .fluid import fluid_full
 from .forward import _inv3, articulated, joint_space_motors, motor_jacobian
-from .kernels import joint_stage, new_work, velocity_stage, work_views
+from .kernels import generalized_force, joint_stage, new_work, velocity_stage, work_views
 from .layout import H_LEGS, H_N, H_X
-from .loop import _ramp, check_state, gait_eval, head_rates
+from .loop import _ramp, check_state, gait_eval, head_rates, rk4_update
 from .motors import motor_terms
 
 __all__ = ["run_torque", "PD_LAW", "COMPUTED_TORQUE"]
@@ -101,12 +101,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w):
                 return 10 + code
         else:
             for j in range(n):
-                cp, sp = math.cos(th[j, 1]), math.sin(th[j, 1])
-                cs, ss = math.cos(th[j, 2]), math.sin(th[j, 2])
-                n0, n1, n2 = f[j, 3], f[j, 4], f[j, 5]
-                cmd[j, 0] = (cp * cs * n0 + -cp * ss * n1) + sp * n2
-                cmd[j, 1] = (ss * n0 + cs * n1) + 0.0 * n2
-                cmd[j, 2] = (0.0 * n0 + 0.0 * n1) + 1.0 * n2
+                generalized_force(th, f, j, cmd[j])
     elif motor:  # PD through the legs' statics: Γ = H^{−T} τ
         for j in range(n):
             hi = _inv3((H[j, 0, 0], H[j, 0, 1], H[j, 0, 2], H[j, 1, 0], H[j, 1, 1], H[j, 1, 2], H[j, 2, 0], H[j, 2, 1],
@@ -203,12 +198,7 @@ def run_torque(buf, hdr, waves, amps, ctl, kp, kd, passive, K, C, y, t0, dt, s0,
         if st != 0:
             fail[0] = i
             return 20 + st
-        for m in range(size):
-            y[m] = y[m] + h6 * (((k1[m] + 2 * k2[m]) + 2 * k3[m]) + k4[m])
-        o = I_ORIENTATION
-        nq = math.sqrt(y[o] * y[o] + y[o + 1] * y[o + 1] + y[o + 2] * y[o + 2] + y[o + 3] * y[o + 3])
-        for m in range(o, o + 4):
-            y[m] = y[m] / nq
+        rk4_update(y, k1, k2, k3, k4, h6)
     return 0
 
 
@@ -236,13 +226,8 @@ def _record(buf, hdr, r, t, y, w, motor, out_t, out_y, out_cmd, out_app, out_ref
                 o[c + 6 * n + 3 * j + i] = qdd0[j, i] + (H[j, i, 0] * thdd[j, 0] + H[j, i, 1] * thdd[j, 1]
                                                          + H[j, i, 2] * thdd[j, 2])
                 out_gam[r, j, i] = app[j, i]
-        cp, sp = math.cos(th[j, 1]), math.sin(th[j, 1])
-        cs, ss = math.cos(th[j, 2]), math.sin(th[j, 2])
         f = wk.wrenches
-        n0, n1, n2 = f[j, 3], f[j, 4], f[j, 5]
-        o[g + 3 * j] = (cp * cs * n0 + -cp * ss * n1) + sp * n2
-        o[g + 3 * j + 1] = (ss * n0 + cs * n1) + 0.0 * n2
-        o[g + 3 * j + 2] = (0.0 * n0 + 0.0 * n1) + 1.0 * n2
+        generalized_force(th, f, j, o[g + 3 * j:g + 3 * j + 3])
         for i in range(6):
             o[b + 6 * j + i] = f[j, i]
     if not motor and hdr[H_LEGS] != 0:  # the motor terms of the joint motion and moments (as reference_motors)
