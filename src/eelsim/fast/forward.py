@@ -27,12 +27,12 @@ from .kernels import (
     _cholesky,
     _cholesky_solve,
     joint_terms,
-    new_work,
     transport_acceleration,
     twists_biases,
+    work_groups,
     work_views,
 )
-from .layout import H_D, H_JT, H_LEG, H_N, LEG_WIDTH
+from .layout import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_WIDTH
 from .motors import motor_terms
 
 __all__ = ["forward_entry", "articulated", "joint_space_motors", "motor_jacobian"]
@@ -57,7 +57,7 @@ def _omega(th):
 
 
 @njit(**JIT)
-def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u, thdd, Oi):
+def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small):
     """V̇_0 (into wk.body_accelerations[0]), V̇_k, Θ̈ (n, 3) and f_k (wk.wrenches) under the net joint
     forces ``tau`` (n, 3), with the rotors' ``Mr`` (n, 3, 3) when ``rotors``. Returns 0, 1 when the
     head's articulated inertia is not positive definite, 2 at an RPY singularity (|cos φ| < 1e-3)."""
@@ -70,7 +70,13 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
     joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot)  # ẇ at Θ̈ = 0: γ_k = c_k
     twists_biases(buf, hdr, nu, wk)
     beta = wk.betac
-    D, Mw, BD, X, y = np.empty((3, 3)), np.zeros((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(6)
+    # 3×3 scratch and the 6-vector p^a, carved from ``small`` (42,): no allocation per call
+    D, Mw, BD, X = (small[0:9].reshape((3, 3)), small[9:18].reshape((3, 3)), small[18:27].reshape((3, 3)),
+                    small[27:36].reshape((3, 3)))
+    y = small[36:42]
+    for a in range(3):
+        for b in range(3):
+            Mw[a, b] = 0.0
     for j in range(n):
         if abs(math.cos(th[j, 1])) < 1e-3:
             return 2
@@ -287,8 +293,26 @@ def forward_entry(buf, hdr, nu, th, thd, tau_in, gamma, flags, out):
     if out.shape[0] != 39 * n + 18 or not _inputs_ok(n, nu, th, thd, tau_in, gamma, check):
         return 3
     thdd, acc_out, f_out, q, qd, qdd, V_out, fluid_out, gen_out = _carve(out, n)
-    wk = work_views(new_work(hdr), hdr)
-    tau = np.empty((n, 3))
+    r = H_ROWS
+    ws = 6 * hdr[r] + 3 * hdr[r + 1] + 9 * hdr[r + 2] + 36 * hdr[r + 3]
+    flat = np.empty(ws + 78 * (n + 1) + 24 * n + 42)  # one allocation for all the scratch
+    wk = work_views(work_groups(flat[:ws], hdr), hdr)
+    o = ws
+    IA = flat[o:o + 36 * (n + 1)].reshape((n + 1, 6, 6))
+    o += 36 * (n + 1)
+    Pa = flat[o:o + 36 * (n + 1)].reshape((n + 1, 6, 6))
+    o += 36 * (n + 1)
+    pA = flat[o:o + 6 * (n + 1)].reshape((n + 1, 6))
+    o += 6 * (n + 1)
+    Dinv = flat[o:o + 9 * n].reshape((n, 3, 3))
+    o += 9 * n
+    u = flat[o:o + 3 * n].reshape((n, 3))
+    o += 3 * n
+    Oi = flat[o:o + 9 * n].reshape((n, 9))
+    o += 9 * n
+    tau = flat[o:o + 3 * n].reshape((n, 3))
+    o += 3 * n
+    small = flat[o:o + 42]
     for j in range(n):
         for i in range(3):
             tau[j, i] = tau_in[j, i]
@@ -299,9 +323,7 @@ def forward_entry(buf, hdr, nu, th, thd, tau_in, gamma, flags, out):
         code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H, scratch)
         if code != 0:
             return 10 + code
-    IA, Pa = np.empty((n + 1, 6, 6)), np.empty((n + 1, 6, 6))
-    pA, Dinv, u, Oi = np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 9))
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd, Oi)
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, fluid_out)
     for k in range(n + 1):
         for i in range(6):

@@ -72,7 +72,7 @@ def _limit(cmd, speed, ctl, passive, out):
 def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. Returns 0 or a failure code."""
     (thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, Pa, pA, Dinv, u, thdd, Oi, acc_cmd,
-     wk, wk2) = w
+     wk, wk2, small) = w
     n = hdr[H_N]
     th = y[_S:_S + 3 * n].reshape((n, 3))
     thd = y[_S + 3 * n:_S + 6 * n].reshape((n, 3))
@@ -122,7 +122,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w):
         code = joint_space_motors(buf, hdr, th, thd, app, tau, Mr, q, qd, qdd0, H, scratch)
         if code != 0:
             return 10 + code
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, Pa, pA, Dinv, u, thdd, Oi)
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small)
     if st != 0:
         return st
     head_rates(y, wk.body_accelerations[0], dy)
@@ -163,7 +163,7 @@ def run_torque(buf, hdr, waves, amps, ctl, kp, kd, passive, K, C, y, t0, dt, s0,
          np.empty((n, 3)), np.zeros((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
          np.empty((n, 3, 3)), np.empty((5, n, 3)), np.empty((n + 1, 6, 6)), np.empty((n + 1, 6, 6)),
          np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)),
-         np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr))
+         np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr), np.empty(42))
     k1, k2, k3, k4, yt = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
     h2, h6 = dt / 2, dt / 6
     r = 0
