@@ -35,7 +35,7 @@ from .kernels import (
 from .layout import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_WIDTH
 from .motors import motor_terms
 
-__all__ = ["forward_entry", "articulated", "joint_space_motors", "motor_jacobian"]
+__all__ = ["forward_entry", "articulated", "joint_space_motors", "motor_jacobian", "reflect_motors"]
 
 
 @njit(**INLINE)
@@ -224,6 +224,14 @@ def joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H, scratc
     code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, scratch)
     if code != 0:
         return code
+    reflect_motors(buf, hdr, gamma, g0, H, tau, Mr)
+    return 0
+
+
+@njit(**JIT)
+def reflect_motors(buf, hdr, gamma, g0, H, tau, Mr):
+    """tau += H^T (Γ − Γ⁰) and M_r = H^T I_a H, from H and Γ⁰ = I_a q̈⁰ + friction of :func:`motor_jacobian`."""
+    n = hdr[H_N]
     ol = hdr[H_LEG]
     for j in range(n):
         row = ol + LEG_WIDTH * j
@@ -237,7 +245,6 @@ def joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H, scratc
                 for i in range(3):
                     s += H[j, i, a] * buf[row + 17 + i] * H[j, i, b]
                 Mr[j, a, b] = s
-    return 0
 
 
 @njit(**INLINE)

@@ -20,7 +20,7 @@ from numba import njit
 from ..sim.state import MAX_JOINT_RATE, STATE_SIZE
 from .cache import JIT
 from .fluid import fluid_full
-from .forward import _inv3, articulated, joint_space_motors, motor_jacobian
+from .forward import _inv3, articulated, motor_jacobian, reflect_motors
 from .kernels import generalized_force, joint_stage, new_work, velocity_stage, work_views
 from .layout import H_LEGS, H_N, H_X
 from .loop import _ramp, check_state, gait_eval, head_rates, rk4_update
@@ -118,10 +118,8 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w):
             tau[j, i] = -(K[i] * th[j, i] + C[i] * thd[j, i]) if passive[j] else 0.0
             if not motor:
                 tau[j, i] += app[j, i]
-    if motor:
-        code = joint_space_motors(buf, hdr, th, thd, app, tau, Mr, q, qd, qdd0, H, scratch)
-        if code != 0:
-            return 10 + code
+    if motor:  # H and Γ⁰ from the start of the stage (the state has not changed since)
+        reflect_motors(buf, hdr, app, scratch[4], H, tau, Mr)
     st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small)
     if st != 0:
         return st
