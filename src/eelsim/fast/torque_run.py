@@ -8,8 +8,8 @@ import numpy as np
 
 from ..control.base import gains
 from ..control.tracking import PD, ComputedTorque, TurnBias
-from ..dynamics.results import ForwardDynamicsResult, forward_layout
-from ..robot.gait import JointMotion
+from ..dynamics.results import forward_layout
+from ..sim.torque import assemble
 from . import torque_loop as _tl
 from .layout import gait_supported, pack_gait
 
@@ -36,9 +36,8 @@ def supported(controller) -> bool:
 
 
 def compiled_loop(system, plan, y, tick):
-    """The samples of the RK4 run of ``plan`` (as :func:`eelsim.sim.torque._rk4` returns them), or None
-    when the controller is not supported or the run fails (the Python loop then re-runs it and raises
-    the exact error)."""
+    """The SimulationResult of the RK4 run of ``plan``, or None when the controller is not supported or
+    the run fails (the Python loop then re-runs it and raises the exact error)."""
     parts = _parts(system.controller)
     if parts is None or system.m != 0:
         return None
@@ -82,11 +81,14 @@ def compiled_loop(system, plan, y, tick):
         if last:
             break
         a = b
-    legs = bool(model.modules)
-    out = []
-    z = np.zeros((n, 3))
-    for r in range(N):  # with legs, the samples carry their motor terms (assembled as the Python loop's)
-        fwd = ForwardDynamicsResult(out_fwd[r], n, None, out_gam[r] if legs else None, "fast")
-        out.append((float(out_t[r]), out_y[r], dict(fwd=fwd, commanded=out_cmd[r], applied=out_app[r],
-                                                     reference=JointMotion(out_ref[r], z, z))))
-    return out
+    layout = forward_layout(n)[0]
+    fields = {}
+    for name, (o, rows, cols) in layout.items():  # the forward dynamics' series: views of the samples
+        fields[name] = out_fwd[:, o:o + rows * cols].reshape(N, rows, cols)
+    fields["head_acceleration"] = fields["body_accelerations"][:, 0]
+    if model.modules:
+        fields["motor_torques"] = out_gam
+    else:
+        for name in ("motor_angles", "motor_rates", "motor_accelerations"):
+            del fields[name]
+    return assemble(model, out_t, out_y, fields, out_cmd, out_app, out_ref)

@@ -31,7 +31,7 @@ from .resources import sample_bytes
 from .results import SimulationResult
 from .state import MAX_JOINT_RATE, ORIENTATION, POSITION, STATE_SIZE, TWIST, check_state, state_rate
 
-__all__ = ["TorqueSystem", "simulate_torque", "MAX_JOINT_RATE"]
+__all__ = ["TorqueSystem", "simulate_torque", "assemble", "MAX_JOINT_RATE"]
 
 
 def reference_actuation(model, theta, theta_dot, time):
@@ -59,7 +59,8 @@ class TorqueSystem:
     ``rate(head, V̇_0)`` are the backend's forward dynamics, legs, inverse dynamics, motor terms and
     head-state rate (the reference's by default; :mod:`eelsim.fast` passes its compiled ones);
     ``loop(system, plan, y, tick)``, when given, runs the whole RK4 loop (compiled, for the built-in
-    controllers it supports) and returns the samples, or None to fall back to the Python loop.
+    controllers it supports) and returns the SimulationResult (:func:`assemble`), or None to fall back
+    to the Python loop.
     """
 
     model: object
@@ -209,13 +210,12 @@ def simulate_torque(model, controller, duration=20.0, dt=5e-3, *, record_every=1
     y = system.initial(t_start, initial_state, initial_theta, initial_theta_dot)
     bar, tick = progress_callback(progress, plan.nsteps * plan.dt)
     try:
-        records = None if system.loop is None else system.loop(system, plan, y, tick)
-        if records is None:  # not supported, or a failure the Python loop raises exactly
-            records = _rk4(system, plan, y, tick)
+        result = None if system.loop is None else system.loop(system, plan, y, tick)
+        if result is None:  # not supported, or a failure the Python loop raises exactly
+            result = _assemble(system, _rk4(system, plan, y, tick))
     finally:
         if bar is not None:
             bar.close()
-    result = _assemble(system, records)
     result.info.update(method="rk4", dt=plan.dt, backend=system.backend, record_every=plan.record_every,
                        model_fingerprint=model.fingerprint, driver="controller", controller=repr(controller),
                        control_output=controller.output, controller_state_size=m)
@@ -249,32 +249,43 @@ def _assemble(system, records) -> SimulationResult:
     model, n = system.model, system.n
     t = np.array([r[0] for r in records])
     Y = np.array([r[1] for r in records])
-    head, th, thd = Y[:, :STATE_SIZE], Y[:, STATE_SIZE:STATE_SIZE + 3 * n], Y[:, STATE_SIZE + 3 * n:STATE_SIZE + 6 * n]
-    th, thd = th.reshape(-1, n, 3), thd.reshape(-1, n, 3)
+    th, thd = Y[:, STATE_SIZE:STATE_SIZE + 3 * n].reshape(-1, n, 3), Y[:, STATE_SIZE + 3 * n:STATE_SIZE + 6 * n]
     samples = [r[2] for r in records]
     fwd = [s["fwd"] for s in samples]
-    Rw, pw = body_poses(model.joint_offsets, th, quat_to_matrix(head[:, ORIENTATION]), head[:, POSITION])
-    motors = [None] * 4
+    stack = lambda name: np.array([getattr(f, name) for f in fwd])  # noqa: E731
+    fields = {name: stack(name) for name in ("head_acceleration", "theta_ddot", "wrenches", "fluid_wrenches",
+                                             "body_twists", "generalized_forces")}
     if model.modules:
         per = []
-        for ti, a, b, f in zip(t, th, thd, fwd, strict=True):
+        for ti, a, b, f in zip(t, th, thd.reshape(-1, n, 3), fwd, strict=True):
             if f.motor_torques is not None:
                 per.append((f.motor_angles, f.motor_rates, f.motor_accelerations, f.motor_torques))
             else:  # a joint-output controller: the motor torques that deliver its τ_Θ
                 per.append(system.motors(model, a, b, f.theta_ddot, f.wrenches[:, 3:], ti))
-        motors = [np.array([p[i] for p in per]) for i in range(4)]
+        for i, name in enumerate(("motor_angles", "motor_rates", "motor_accelerations", "motor_torques")):
+            fields[name] = np.array([p[i] for p in per])
     refs = [s["reference"] for s in samples]
-    tracking = None
-    if refs[0] is not None:
-        tracking = np.array([r.theta for r in refs]) - th
-    stack = lambda name: np.array([getattr(f, name) for f in fwd])  # noqa: E731
+    reference = None if refs[0] is None else np.array([r.theta for r in refs])
+    return assemble(model, t, Y, fields, np.array([s["commanded"] for s in samples]),
+                    np.array([s["applied"] for s in samples]), reference)
+
+
+def assemble(model, t, Y, fields, commanded, applied, reference=None) -> SimulationResult:
+    """The SimulationResult of N samples: times t (N,), states Y (N, 13 + 6n + m), the forward dynamics'
+    series ``fields`` (head_acceleration, theta_ddot, wrenches, fluid_wrenches, body_twists,
+    generalized_forces and, with legs, the motor series), the commanded and applied torques (N, n, 3)
+    and the reference Θ (N, n, 3) or None."""
+    n = model.n_modules
+    head = Y[:, :STATE_SIZE]
+    th = Y[:, STATE_SIZE:STATE_SIZE + 3 * n].reshape(-1, n, 3)
+    thd = Y[:, STATE_SIZE + 3 * n:STATE_SIZE + 6 * n].reshape(-1, n, 3)
+    Rw, pw = body_poses(model.joint_offsets, th, quat_to_matrix(head[:, ORIENTATION]), head[:, POSITION])
     return SimulationResult(
         time=t, head_position=head[:, POSITION], head_orientation=head[:, ORIENTATION], head_twist=head[:, TWIST],
-        head_acceleration=stack("head_acceleration"), theta=th, theta_dot=thd, theta_ddot=stack("theta_ddot"),
-        wrenches=stack("wrenches"), fluid_wrenches=stack("fluid_wrenches"), body_twists=stack("body_twists"),
-        body_positions=pw, body_rotations=Rw, motor_angles=motors[0], motor_rates=motors[1],
-        motor_accelerations=motors[2], motor_torques=motors[3], joint_torques=stack("generalized_forces"),
-        commanded_torques=np.array([s["commanded"] for s in samples]),
-        applied_torques=np.array([s["applied"] for s in samples]), tracking_error=tracking,
-        controller_state=Y[:, STATE_SIZE + 6 * n:])
-
+        head_acceleration=fields["head_acceleration"], theta=th, theta_dot=thd, theta_ddot=fields["theta_ddot"],
+        wrenches=fields["wrenches"], fluid_wrenches=fields["fluid_wrenches"], body_twists=fields["body_twists"],
+        body_positions=pw, body_rotations=Rw, motor_angles=fields.get("motor_angles"),
+        motor_rates=fields.get("motor_rates"), motor_accelerations=fields.get("motor_accelerations"),
+        motor_torques=fields.get("motor_torques"), joint_torques=fields["generalized_forces"],
+        commanded_torques=commanded, applied_torques=applied,
+        tracking_error=None if reference is None else reference - th, controller_state=Y[:, STATE_SIZE + 6 * n:])
