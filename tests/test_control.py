@@ -262,3 +262,46 @@ def test_heading_controller_recovers_a_45_degree_error(legged_model):
     err = np.degrees(np.abs(mean - target))
     bf.report("heading 45° step: max error of the period mean after 12 s [deg]", float(err[t_mid >= 12.0].max()))
     assert err[t_mid >= 12.0].max() < 2.0 and abs(np.degrees(psi[0] - target) - 45.0) < 1e-9
+
+
+def test_review_regressions(legged_model, tmp_path):
+    # non-C arrays from a controller; the legs checked at unrecorded steps; gains set after construction;
+    # initial Θ with chunks; read-only state views; custom outputs
+    from eelsim.io import simulate_in_chunks
+
+    class Fortran(Controller):
+        output = "motor"
+
+        def torques(self, t, state):
+            return np.asfortranarray(-0.1 * state.theta_dot)
+
+    assert np.isfinite(eelsim.simulate(legged_model, Fortran(), 0.05, 5e-3).head_position).all()
+    pitch = ComputedTorque(eelsim.TravellingWave(amplitude=0.42, axis="pitch"))
+    for every in (1, 10000):
+        with pytest.raises(eelsim.WorkspaceError, match="module 12"):
+            eelsim.simulate(legged_model, pitch, 2.8, 5e-3, record_every=every)
+    pd = PD(GAIT, kp=20.0)
+    pd.kp = 5.0
+    a = eelsim.simulate(legged_model, pd, 0.5, 5e-3)
+    b = eelsim.simulate(legged_model, pd, 0.5, 5e-3, backend="reference")
+    c = eelsim.simulate(legged_model, PD(GAIT, kp=5.0), 0.5, 5e-3, backend="reference")
+    np.testing.assert_allclose(a.theta, b.theta, rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(b.theta, c.theta)
+    th0 = np.full((12, 3), 0.01)
+    whole = eelsim.simulate(legged_model, PD(GAIT), 0.2, 5e-3, initial_theta=th0)
+    parts = simulate_in_chunks(legged_model, PD(GAIT), 0.2, 5e-3, tmp_path / "ck", chunk=0.05, initial_theta=th0)
+    np.testing.assert_array_equal(parts.theta, whole.theta)
+
+    class Writes(Controller):
+        def torques(self, t, state):
+            state.theta[:] = 0.0
+            return np.zeros((12, 3))
+
+    with pytest.raises(ValueError, match="read-only"):
+        eelsim.simulate(legged_model, Writes(), 0.01, 5e-3)
+
+    class Motors(Zero):
+        output = "motors"
+
+    with pytest.raises(ValueError, match="Motors.output: expected 'joint' or 'motor', got 'motors'"):
+        eelsim.simulate(legged_model, Motors(), 0.01, 5e-3)

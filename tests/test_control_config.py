@@ -38,6 +38,9 @@ def _error(tmp_path, text) -> ConfigError:
     ("[control]\ntype = \"pd\"\n[simulation]\nmethod = \"RK45\"\n", "simulation.method", ['"rk4" only']),
     ("[control]\nwaypoint = [1.0]\n", "control.waypoint", ["[x, y]"]),
     ("[control]\nsteer = \"left\"\n", "control.steer", ['"left"', "heading"]),
+    ("[control]\ntorque_limit = [0.0, 0.0, 0.0]\n", "control.torque_limit", ["0 (no limit) or 3 values > 0"]),
+    ("[control]\ntype = \"pd\"\nkp = [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]]\n", "control.kp",
+     ["robot.n_modules = 12", "a list of 2"]),
 ])
 def test_control_keys_are_refused_with_their_path(tmp_path, text, key, shows):
     err = _error(tmp_path, text)

@@ -102,8 +102,10 @@ class Actuators:
         # the DC envelope: driving torque (Γ q̇ > 0) falls linearly to 0 at the speed limit
         drive = np.clip(1.0 - np.abs(speed) / self.speed_limit, 0.0, 1.0)
         finite = np.isfinite(hi)
-        top = np.where(speed > 0, np.where(finite, hi * drive, np.where(drive > 0, np.inf, 0.0)), hi)
-        bottom = np.where(speed < 0, np.where(finite, hi * drive, np.where(drive > 0, np.inf, 0.0)), hi)
+        with np.errstate(invalid="ignore"):  # inf × 0 where unlimited and at the speed limit: chosen below
+            cut = np.where(finite, hi * drive, np.where(drive > 0, np.inf, 0.0))
+        top = np.where(speed > 0, cut, hi)
+        bottom = np.where(speed < 0, cut, hi)
         return np.clip(out, -bottom, top)
 
     def passive_torques(self, theta, theta_dot):

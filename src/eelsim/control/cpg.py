@@ -23,7 +23,7 @@ import numpy as np
 from ..core.validation import real_array, real_number
 from ..robot.gait import AXES, JointMotion, TravellingWave
 from .base import Controller
-from .tracking import Gains, _output, pd_law, to_output
+from .tracking import Gains, _output, _Tuned, pd_law, to_output
 
 __all__ = ["CPG", "CPGDrive"]
 
@@ -67,14 +67,15 @@ def _per(a, size, name):
     return a
 
 
-class CPG(Controller):
+class CPG(_Tuned, Controller):
     """Coupled phase oscillators producing the setpoints, tracked by a joint PD (see the module docstring).
 
     Parameters
     ----------
     drive : CPGDrive (frequency, amplitude, phase_lag, offset).
     coupling : w [rad/s per rad of amplitude] (default 10): the pull towards the phase lags.
-    convergence : a [1/s] of the amplitude dynamics (default 4: r reaches 98 % of R in ≈2 s from rest).
+    convergence : a [1/s] of the amplitude dynamics (default 4: a double pole at −a/2, so r reaches 91 % of
+                  R at 2 s and 98 % at 2.9 s from rest).
     kp, kd : the PD gains (as :class:`eelsim.control.PD`).
     axis : "yaw" (default), "pitch" or "roll": the axis the setpoints drive.
     output : "joint" or "motor" (as PD).
@@ -93,7 +94,6 @@ class CPG(Controller):
         if axis not in AXES:
             raise ValueError(f"CPG.axis: expected one of {list(AXES)}, got {axis!r}")
         self.axis, self.output = axis, _output("CPG", output)
-        self.kp, self.kd = kp, kd
         self.gains = Gains("CPG", kp, kd)
 
     @classmethod

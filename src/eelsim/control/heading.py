@@ -10,7 +10,7 @@ would need a delay line, which an ODE state cannot hold. With e = wrap(ψ_target
 with the integral frozen while δ saturates (anti-windup). The target is a fixed heading, or the
 bearing of a waypoint in the x_w–y_w plane. The minus sign is measured: a positive δ (every module's
 yaw biased to +z) turns the robot clockwise seen from +z_w (the paper's gait with δ = +0.05 rad turns
-its heading by −185° in 30 s), so a heading error e > 0 (target to the left) needs δ < 0.
+its heading by −178° in 30 s), so a heading error e > 0 (target to the left) needs δ < 0.
 """
 
 from __future__ import annotations

@@ -37,6 +37,26 @@ def _output(name, output):
     return output
 
 
+class _Tuned:
+    """``kp`` and ``kd`` as properties over one :class:`Gains` (so both backends read the same values)."""
+
+    @property
+    def kp(self):
+        return self.gains.kp
+
+    @kp.setter
+    def kp(self, value):
+        self.gains = Gains(type(self).__name__, value, self.gains.kd)
+
+    @property
+    def kd(self):
+        return self.gains.kd
+
+    @kd.setter
+    def kd(self, value):
+        self.gains = Gains(type(self).__name__, self.gains.kp, value)
+
+
 class Gains:
     """K_p, K_d of a controller, validated once and broadcast to (n, 3) per model size."""
 
@@ -78,7 +98,7 @@ def offset_reference(ref: JointMotion, offset: float) -> JointMotion:
     return JointMotion(th, ref.theta_dot, ref.theta_ddot)
 
 
-class PD(Controller):
+class PD(_Tuned, Controller):
     """Joint PD tracking without a model: τ_Θ = K_p (Θ_ref − Θ) + K_d (Θ̇_ref − Θ̇).
 
     Parameters
@@ -90,7 +110,7 @@ class PD(Controller):
 
     def __init__(self, gait, kp=20.0, kd=0.5, *, output: str = "joint"):
         self.gait = _law("PD", gait)
-        self.kp, self.kd, self.output = kp, kd, _output("PD", output)
+        self.output = _output("PD", output)
         self.gains = Gains("PD", kp, kd)
 
     def reference(self, t, state, model):
@@ -105,7 +125,7 @@ class PD(Controller):
         return f"PD(kp={self.kp!r}, kd={self.kd!r}, output={self.output!r})"
 
 
-class ComputedTorque(Controller):
+class ComputedTorque(_Tuned, Controller):
     """Inverse-dynamics feedforward plus PD: Θ̈_cmd = Θ̈_ref + K_p (Θ_ref − Θ) + K_d (Θ̇_ref − Θ̇), and the
     torques the model needs for Θ̈_cmd at the current state (free head included).
 
@@ -120,7 +140,10 @@ class ComputedTorque(Controller):
 
     def __init__(self, gait, kp=100.0, kd=20.0, *, output: str = "joint", model=None):
         self.gait = _law("ComputedTorque", gait)
-        self.kp, self.kd, self.output, self.model = kp, kd, _output("ComputedTorque", output), model
+        self.output = _output("ComputedTorque", output)
+        if model is not None and not (hasattr(model, "n_modules") and hasattr(model, "inertia_total")):
+            raise TypeError(f"ComputedTorque.model: expected an EelModel or None, got {type(model).__name__}")
+        self.model = model
         self.gains = Gains("ComputedTorque", kp, kd)
 
     def reference(self, t, state, model):
@@ -130,6 +153,8 @@ class ComputedTorque(Controller):
     def torques(self, t, state):
         model = state.model if self.model is None else self.model
         n = model.n_modules
+        if n != state.model.n_modules:
+            raise ValueError(f"ComputedTorque.model: {n} modules, the simulated robot has {state.model.n_modules}")
         ref = self.reference(t, state, model)
         kp, kd = self.gains(n)
         acc = ref.theta_ddot + pd_law(kp, kd, ref, state)
@@ -150,7 +175,7 @@ class TurnBias:
     """A motion law plus a yaw bias δ(t) = offset · f(t) on every module (f: the quintic ramp over
     ``ramp_time`` starting at ``start``), with analytic rates. A gait: usable prescribed or tracked.
 
-    offset [rad] (positive turns left, towards +y_w, for a head swimming along +x_w);
+    offset [rad] (positive turns the robot clockwise seen from +z_w; docs/control.md §2);
     start, ramp_time [s] (default: from t = 0 over 4 s, the paper's ramp).
     """
 

@@ -40,8 +40,9 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
     try:
         return compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time, bool(check))
     except _BadInput:
-        args = forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, check)  # raises, or
-        return compiled_forward(model, pk, *args, time, bool(check))  # arrays of another type, converted
+        forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, check)  # raises the error
+        raise RuntimeError("internal: the compiled forward dynamics refused arguments the reference accepts") \
+            from None
 
 
 class _BadInput(Exception):
@@ -61,18 +62,24 @@ def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques
         z = _ZEROS[n] = np.zeros((n, 3))
     motors = motor_torques is not None
     flat = np.empty(39 * n + 18)  # forward_layout(n)
+    args = (head_twist, theta, theta_dot, z if tau is None else tau, motor_torques if motors else z)
+    flags = int(motors) | (2 if check else 0)
     kernel = _FWD or _kernel_fwd()
-    try:
-        if kernel is None:  # the first call in this process: compile (or load) on float64 C arrays only
-            st = _fwd.forward_entry(pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot),
-                                    _c(z if tau is None else tau), _c(motor_torques if motors else z),
-                                    int(motors) | (2 if check else 0), flat)
-            _kernel_fwd()
-        else:
-            st = kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, z if tau is None else tau,
-                        motor_torques if motors else z, int(motors) | (2 if check else 0), flat)
-    except TypeError:  # arrays of another type: converted by the caller
-        raise _BadInput from None
+    st = None
+    if kernel is not None:
+        try:
+            st = kernel(pk.buf, pk.hdr, *args, flags, flat)
+        except TypeError:  # not float64 C-contiguous writable arrays (Fortran order, read-only, lists, …)
+            st = None
+    if st is None:  # converted once (the first call in this process compiles on these canonical types)
+        try:
+            conv = tuple(_c(a) for a in args)
+        except (TypeError, ValueError):  # not numbers: the caller's checks say which
+            raise _BadInput from None
+        if conv[0].ndim != 1 or any(a.ndim != 2 for a in conv[1:]):  # never compile another specialisation
+            raise _BadInput
+        st = (_FWD or _fwd.forward_entry)(pk.buf, pk.hdr, *conv, flags, flat)
+        _kernel_fwd()
     if st == 3:
         raise _BadInput
     if st != 0:  # the reference raises the exact error (or, at a rounding threshold, returns its values)

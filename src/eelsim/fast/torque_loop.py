@@ -26,7 +26,7 @@ from .layout import H_LEGS, H_N, H_X
 from .loop import _ramp, check_state, gait_eval, head_rates, rk4_update
 from .motors import motor_terms
 
-__all__ = ["run_torque", "PD_LAW", "COMPUTED_TORQUE"]
+__all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE"]
 
 PD_LAW, COMPUTED_TORQUE = 0, 1
 # ctl (float64): [law, motor output, has torque limit, has speed limit, Γmax (3), q̇max (3),
@@ -69,7 +69,7 @@ def _limit(cmd, speed, ctl, passive, out):
 
 
 @njit(**JIT)
-def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w):
+def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, first=False):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. Returns 0 or a failure code."""
     (thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, Pa, pA, Dinv, u, thdd, Oi, acc_cmd,
      wk, wk2, small) = w
@@ -79,10 +79,17 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w):
     nu = y[7:13]
     _reference(waves, amps, X, ctl, t, thr, thdr, thddr)
     motor = ctl[1] != 0.0
-    legs = motor or ctl[3] != 0.0
-    if legs:  # q, q̇, q̈⁰ and H at this state (also refuses a pose the legs cannot reach)
+    if motor:  # q, q̇, q̈⁰ and H at this state (also refuses a pose the legs cannot reach)
         g0 = scratch[4]
         code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, scratch)
+        if code != 0:
+            return 10 + code
+    elif first and hdr[H_LEGS] != 0:  # as the Python loop: the legs must reach Θ at every step
+        zero = acc_cmd  # zeroed just below anyway: Θ̈ = 0 and n = 0 for the reach check
+        for j in range(n):
+            for i in range(3):
+                zero[j, i] = 0.0
+        code = motor_terms(buf, hdr, th, thd, zero, zero, scratch[0], scratch[1], scratch[2], scratch[4])
         if code != 0:
             return 10 + code
     for j in range(n):
@@ -131,6 +138,13 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w):
     return 0
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def step_time(t0, k, dt):
+    """t0 + k dt rounded as CPython computes it (no fused multiply-add: the fast-math kernels would
+    contract it, and a step-like law then switches one step apart from the Python loop)."""
+    return t0 + k * dt
+
+
 @njit(**JIT)
 def _check(y, n):
     """0, or 1 (non-finite), 2 (head speed), 3 (joint rate): as sim.torque.TorqueSystem.check."""
@@ -166,12 +180,12 @@ def run_torque(buf, hdr, waves, amps, ctl, kp, kd, passive, K, C, y, t0, dt, s0,
     h2, h6 = dt / 2, dt / 6
     r = 0
     for i in range(nsteps + 1):
-        t = t0 + (s0 + i) * dt
+        t = step_time(t0, s0 + i, dt)
         st = _check(y, n)
         if st != 0:
             fail[0] = i
             return st
-        st = _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, k1, w)
+        st = _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, k1, w, True)
         if st != 0:
             fail[0] = i
             return 20 + st
@@ -192,7 +206,8 @@ def run_torque(buf, hdr, waves, amps, ctl, kp, kd, passive, K, C, y, t0, dt, s0,
         st = st or _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t + dt / 2, yt, k3, w)
         for m in range(size):
             yt[m] = y[m] + dt * k3[m]
-        st = st or _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t0 + (s0 + i + 1) * dt, yt, k4, w)
+        st = st or _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, step_time(t0, s0 + i + 1, dt), yt,
+                          k4, w)
         if st != 0:
             fail[0] = i
             return 20 + st

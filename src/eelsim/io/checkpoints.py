@@ -390,6 +390,9 @@ def _run_locked(model, gait, path, identity, plan, per, duration, resume, progre
                     warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
             done += m
             state = part.final_state
+            # the whole torque-driven state now holds Θ, Θ̇: the initial ones were for the first chunk
+            simulate_kwargs.pop("initial_theta", None)
+            simulate_kwargs.pop("initial_theta_dot", None)
             fp = part.info.get("model_fingerprint")
             if fp and ck.meta.get("model_fingerprint") != fp:
                 ck.meta["model_fingerprint"] = fp

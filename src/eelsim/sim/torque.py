@@ -84,6 +84,9 @@ class TorqueSystem:
             actuators = Actuators()
         if not isinstance(actuators, Actuators):
             raise TypeError(f"actuators: expected an eelsim.control.Actuators, got {type(actuators).__name__}")
+        if getattr(controller, "output", None) not in ("joint", "motor"):
+            raise ValueError(f"{type(controller).__name__}.output: expected 'joint' or 'motor', got "
+                             f"{getattr(controller, 'output', None)!r}")
         if controller.output == "motor" and not model.modules:
             raise ValueError(f"{type(controller).__name__}: output 'motor' needs the legs' geometry "
                              "(robot.leg_length); use output='joint'")
@@ -98,8 +101,12 @@ class TorqueSystem:
         return STATE_SIZE + 6 * self.n + self.m
 
     def split(self, y):
+        """Read-only views (head, Θ, Θ̇, controller) of y: a controller cannot write the integrator's state."""
         n, s = self.n, STATE_SIZE
-        return y[:s], y[s:s + 3 * n].reshape(n, 3), y[s + 3 * n:s + 6 * n].reshape(n, 3), y[s + 6 * n:]
+        parts = y[:s], y[s:s + 3 * n].reshape(n, 3), y[s + 3 * n:s + 6 * n].reshape(n, 3), y[s + 6 * n:]
+        for p in parts:
+            p.flags.writeable = False
+        return parts
 
     def control_state(self, y) -> ControlState:
         head, th, thd, c = self.split(y)

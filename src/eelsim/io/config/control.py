@@ -48,14 +48,14 @@ CONTROL: dict[str, Key] = {
     "kd": Key("motors", _gain("kd"), "K_d (pd, cpg: N m s/rad; computed_torque: 1/s), as kp; default pd/cpg 0.5, "
               "computed_torque 20", **_GAIN),
     "turn_offset": Key("number", 0.0, "δ, yaw bias added to every module's reference, ramped with the gait's ramp "
-                       "(> 0 turns clockwise seen from +z)", "rad", low=-1.0, high=1.0, why=_BIAS,
-                       source="assumed: no turn"),
+                       "(cpg: the drive's offset); > 0 turns clockwise seen from +z", "rad", low=-1.0, high=1.0,
+                       why=_BIAS, source="assumed: no turn"),
     "coupling": Key("number", float(_arg(CPG, "coupling")), "cpg: w, coupling weight towards the phase lags",
                     "rad/s", low=0.0, high=1e4, why="beyond it the phase dynamics are too stiff for any time step",
                     source="assumed: locks the chain in ≈1 s"),
     "convergence": Key("number", float(_arg(CPG, "convergence")), "cpg: a, amplitude convergence rate", "1/s",
                        low=0.0, strict=True, high=1e3, why="beyond it the amplitude dynamics are too stiff for any "
-                       "time step", source="assumed: 98 % of the amplitude in ≈2 s"),
+                       "time step", source="assumed: 91 % of the amplitude at 2 s, 98 % at 2.9 s"),
     "steer": Key("string", "none", "steering: none, heading (hold control.heading) or waypoint (reach "
                  "control.waypoint), by a PID on the mean heading acting on the turn offset",
                  choices=("none", "heading", "waypoint"), source="assumed: no steering"),
@@ -98,9 +98,14 @@ def check_control(cfg):
     c, n = cfg["control"], cfg["robot"]["n_modules"]
     for name in ("torque_limit", "speed_limit"):
         _three(f"control.{name}", c[name])
-        if isinstance(c[name], list) and 0.0 in c[name] and any(c[name]):
+        if isinstance(c[name], list) and 0.0 in c[name]:
             raise ConfigError(f"control.{name}: expected 0 (no limit) or 3 values > 0, got {c[name]!r}",
                               key=f"control.{name}", value=c[name])
+    for name in ("kp", "kd"):
+        v = c[name]
+        if isinstance(v, list) and v and isinstance(v[0], list) and len(v) != n:
+            raise ConfigError(f"control.{name}: expected a number, [θ, φ, ψ] or one 3-vector per module "
+                              f"(robot.n_modules = {n}), got a list of {len(v)}", key=f"control.{name}", value=v)
     for name in ("stiffness", "damping"):
         _three(f"control.passive.{name}", c["passive"][name])
     mods = c["passive"]["modules"]
