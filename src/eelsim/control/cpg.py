@@ -119,8 +119,9 @@ class CPG(_Tuned, Controller):
         y[1:n] = -np.cumsum(lags)
         return y
 
-    def _parts(self, state, n):
-        c = state.controller
+    @staticmethod
+    def _parts(c, n):
+        """φ, r, ṙ (n,) of the internal state c (3n,)."""
         return c[:n], c[n:2 * n], c[2 * n:]
 
     def phase_rates(self, phi, r, n):
@@ -135,15 +136,14 @@ class CPG(_Tuned, Controller):
 
     def controller_rate(self, t, state):
         n = state.model.n_modules
-        phi, r, rd = self._parts(state, n)
+        phi, r, rd = self._parts(state.controller, n)
         a = self.convergence
         R = self.drive.amplitudes(n)
         return np.concatenate([self.phase_rates(phi, r, n), rd, a * (a / 4 * (R - r) - rd)])
 
     def reference(self, t, state, model):
         n = model.n_modules
-        c = self.initial_controller_state(model, t) if state is None else state.controller
-        phi, r, rd = c[:n], c[n:2 * n], c[2 * n:]
+        phi, r, rd = self._parts(self.initial_controller_state(model, t) if state is None else state.controller, n)
         dphi = self.phase_rates(phi, r, n)
         out = [np.zeros((n, 3)) for _ in range(3)]
         ax = AXES[self.axis]

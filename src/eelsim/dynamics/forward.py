@@ -107,20 +107,20 @@ def _check_pitch(theta, time):
 
 
 def joint_forces(model, theta, theta_dot, tau=None, motor_torques=None, *, time=None, actuation=None):
-    """The net generalized force on each joint and the rotors' inertia and bias: (τ, M_r, b_r, actuation).
+    """The net generalized force on each joint and the legs' actuation: (τ, actuation or None).
 
     ``tau``: τ_Θ directly (no rotors, no friction); ``motor_torques``: Γ through the legs,
-    τ = H^T (Γ − friction) − b_r with M_r on the joint (``actuation`` the :class:`JointActuation`).
+    τ = H^T (Γ − friction) − b_r, with M_r = ``actuation.rotor_inertia`` on the joint (a :class:`JointActuation`).
     Both may be given (a passive spring on the joints beside the motors); neither is zero torque.
     ``actuation``: the JointActuation at (Θ, Θ̇) when the caller has it already.
     """
     n = model.n_modules
     total = np.zeros((n, 3)) if tau is None else np.array(tau, dtype=float)
     if motor_torques is None:
-        return total, None, None, None
+        return total, None
     act = joint_actuation(model.modules, theta, theta_dot, time=time) if actuation is None else actuation
     total += act.joint_torques(motor_torques) - act.rotor_bias
-    return total, act.rotor_inertia, act.rotor_bias, act
+    return total, act
 
 
 def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_torques=None, time=None,
@@ -167,7 +167,8 @@ def articulated_body(model, head_twist, theta, theta_dot, tau=None, motor_torque
     (``actuation`` as :func:`joint_forces`)."""
     _check_pitch(theta, time)
     kin, beta, fe = forward_velocities(model, head_twist, theta, theta_dot, np.zeros_like(theta))
-    total, Mr, _, act = joint_forces(model, theta, theta_dot, tau, motor_torques, time=time, actuation=actuation)
+    total, act = joint_forces(model, theta, theta_dot, tau, motor_torques, time=time, actuation=actuation)
+    Mr = None if act is None else act.rotor_inertia
     Om = omega_rpy_child(theta)
     Om_inv = np.linalg.inv(Om)
     moments = np.einsum("kji,kj->ki", Om_inv, total)  # n_k = Ω^{−T} τ_Θk

@@ -74,7 +74,23 @@ def groups(buffer, rows) -> tuple:
     return tuple(out)
 
 
-class InverseDynamicsResult:
+class _JointViews:
+    """The properties both results derive from their views (``_view(name)``)."""
+
+    __slots__ = ()
+
+    @property
+    def head_acceleration(self) -> np.ndarray:
+        """(6,) ^0V̇_0 = [v̇_0; ω̇_0], classical (absolute acceleration of O_0), in Σ_0 (eq. 26)."""
+        return self._view("body_accelerations")[0]
+
+    @property
+    def joint_moments(self) -> np.ndarray:
+        """(n, 3) ^kn_k, the moment part of f_k (= ^ka_k^T ^kf_k)."""
+        return self._view("wrenches")[:, 3:]
+
+
+class InverseDynamicsResult(_JointViews):
     """Everything the three passes compute at one instant (see the module docstring for the fields).
 
     Also: ``head_acceleration`` (6,) = ``body_accelerations[0]``, the classical [v̇_0; ω̇_0] of eq.
@@ -115,16 +131,6 @@ class InverseDynamicsResult:
             g, start, count = result_layout(self.n_modules)[0][name]
             v = self._views[name] = self._group(g)[start:start + count]
         return v
-
-    @property
-    def head_acceleration(self) -> np.ndarray:
-        """(6,) ^0V̇_0 = [v̇_0; ω̇_0], classical (absolute acceleration of O_0), in Σ_0 (eq. 26)."""
-        return self._view("body_accelerations")[0]
-
-    @property
-    def joint_moments(self) -> np.ndarray:
-        """(n, 3) ^kn_k, the moment part of f_k (= ^ka_k^T ^kf_k)."""
-        return self._view("wrenches")[:, 3:]
 
     @property
     def kinematics(self) -> BodyKinematics:
@@ -168,7 +174,7 @@ def forward_layout(n: int):
     return out, o
 
 
-class ForwardDynamicsResult:
+class ForwardDynamicsResult(_JointViews):
     """The forward dynamics at one instant (:func:`eelsim.forward_dynamics`); n modules, b = n+1 bodies.
 
     Fields (views of one flat buffer, made when read; both backends fill the same layout,
@@ -207,16 +213,6 @@ class ForwardDynamicsResult:
             o, r, c = forward_layout(self.n_modules)[0][name]
             v = self._views[name] = self.buffer[o:o + r * c].reshape(r, c)
         return v
-
-    @property
-    def head_acceleration(self) -> np.ndarray:
-        """(6,) [v̇_0; ω̇_0], classical, in Σ_0."""
-        return self._view("body_accelerations")[0]
-
-    @property
-    def joint_moments(self) -> np.ndarray:
-        """(n, 3) ^kn_k, the moment part of f_k."""
-        return self._view("wrenches")[:, 3:]
 
     def __repr__(self) -> str:
         how = "motor torques" if self.motor_torques is not None else "joint torques"

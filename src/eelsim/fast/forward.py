@@ -26,11 +26,13 @@ from .inertia import set_transformed_inertia
 from .kernels import (
     _cholesky,
     _cholesky_solve,
+    generalized_force,
     joint_terms,
     transport_acceleration,
     twists_biases,
     work_groups,
     work_views,
+    wrench_to_parent,
 )
 from .layout import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_WIDTH
 from .motors import motor_terms
@@ -153,14 +155,9 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
         for i in range(6):
             for m in range(6):
                 IA[j, i, m] = Pa[j, i, m]
-        f0 = R[j, 0, 0] * y[0] + R[j, 1, 0] * y[1] + R[j, 2, 0] * y[2]
-        f1 = R[j, 0, 1] * y[0] + R[j, 1, 1] * y[1] + R[j, 2, 1] * y[2]
-        f2 = R[j, 0, 2] * y[0] + R[j, 1, 2] * y[1] + R[j, 2, 2] * y[2]
-        m0 = R[j, 0, 0] * y[3] + R[j, 1, 0] * y[4] + R[j, 2, 0] * y[5]
-        m1 = R[j, 0, 1] * y[3] + R[j, 1, 1] * y[4] + R[j, 2, 1] * y[5]
-        m2 = R[j, 0, 2] * y[3] + R[j, 1, 2] * y[4] + R[j, 2, 2] * y[5]
-        pA[j, 0], pA[j, 1], pA[j, 2] = beta[j, 0] + f0, beta[j, 1] + f1, beta[j, 2] + f2
-        pA[j, 3], pA[j, 4], pA[j, 5] = beta[j, 3] + m0, beta[j, 4] + (m1 - dk * f2), beta[j, 5] + (m2 + dk * f1)
+        w = wrench_to_parent(R, j, dk, y[0], y[1], y[2], y[3], y[4], y[5])
+        for i in range(6):
+            pA[j, i] = beta[j, i] + w[i]
     # step iii: the head (f_0 = 0), then each joint
     L = wk.L
     _cholesky(IA, L)
@@ -339,10 +336,7 @@ def forward_entry(buf, hdr, nu, th, thd, tau_in, gamma, flags, out):
     for j in range(n):
         for i in range(6):
             f_out[j, i] = wk.wrenches[j, i]
-        om = _omega(th[j])
-        n0, n1, n2 = f_out[j, 3], f_out[j, 4], f_out[j, 5]
-        for i in range(3):
-            gen_out[j, i] = (om[i] * n0 + om[3 + i] * n1) + om[6 + i] * n2
+        generalized_force(th, f_out, j, gen_out[j])
         if use_motors:
             for i in range(3):
                 qdd[j, i] = qdd0[j, i] + H[j, i, 0] * thdd[j, 0] + H[j, i, 1] * thdd[j, 1] + H[j, i, 2] * thdd[j, 2]

@@ -42,7 +42,7 @@ from .rotations import cos_sin, rpy_matrix
 
 __all__ = ["Work", "Extra", "new_work", "work_groups", "work_views", "extra_views", "passes", "joint_stage",
            "joint_terms", "velocity_stage", "twists_biases", "composite_stage", "transport_acceleration",
-           "check_inputs", "generalized_force", "head_acceleration_entry", "inverse_dynamics_entry"]
+           "wrench_to_parent", "check_inputs", "generalized_force", "head_acceleration_entry", "inverse_dynamics_entry"]
 
 Work = namedtuple("Work", PASS_FIELDS)
 """The work arrays of the three passes, by name (views of one flat buffer)."""
@@ -224,23 +224,27 @@ def composite_stage(buf, hdr, wk, full):
         y0, y1, y2, y3, y4, y5 = (_row_dot(Jc, k, 0, gam, j) + betac[k, 0], _row_dot(Jc, k, 1, gam, j) + betac[k, 1],
                                   _row_dot(Jc, k, 2, gam, j) + betac[k, 2], _row_dot(Jc, k, 3, gam, j) + betac[k, 3],
                                   _row_dot(Jc, k, 4, gam, j) + betac[k, 4], _row_dot(Jc, k, 5, gam, j) + betac[k, 5])
-        f0 = R[j, 0, 0] * y0 + R[j, 1, 0] * y1 + R[j, 2, 0] * y2
-        f1 = R[j, 0, 1] * y0 + R[j, 1, 1] * y1 + R[j, 2, 1] * y2
-        f2 = R[j, 0, 2] * y0 + R[j, 1, 2] * y1 + R[j, 2, 2] * y2
-        n0 = R[j, 0, 0] * y3 + R[j, 1, 0] * y4 + R[j, 2, 0] * y5
-        n1 = R[j, 0, 1] * y3 + R[j, 1, 1] * y4 + R[j, 2, 1] * y5
-        n2 = R[j, 0, 2] * y3 + R[j, 1, 2] * y4 + R[j, 2, 2] * y5
-        betac[j, 0] += f0
-        betac[j, 1] += f1
-        betac[j, 2] += f2
-        betac[j, 3] += n0
-        betac[j, 4] += n1 - dk * f2
-        betac[j, 5] += n2 + dk * f1
+        w = wrench_to_parent(R, j, dk, y0, y1, y2, y3, y4, y5)
+        for i in range(6):
+            betac[j, i] += w[i]
     # (26): V̇_0 = −(J^c_0)^{-1} β^c_0 (f_0 = 0), with the Cholesky factor of joint_stage
     _cholesky_solve(Lc, betac, acc)
     if full:
         _forward_wrenches(buf, hdr, R, gam, Jc, betac, acc, f)
     return 0 if Lc[0, 0] == Lc[0, 0] else 1
+
+
+@njit(**INLINE)
+def wrench_to_parent(R, j, dk, y0, y1, y2, y3, y4, y5):
+    """^kT_{k−1}ᵀ y for a wrench y at O_k in Σ_k: [Rᵀ y_f; p̂ (Rᵀ y_f) + Rᵀ y_m] at O_{k−1} in Σ_{k−1},
+    R = R[j] = ^kR_{k−1}, p = [d_k, 0, 0]; a 6-tuple."""
+    f0 = R[j, 0, 0] * y0 + R[j, 1, 0] * y1 + R[j, 2, 0] * y2
+    f1 = R[j, 0, 1] * y0 + R[j, 1, 1] * y1 + R[j, 2, 1] * y2
+    f2 = R[j, 0, 2] * y0 + R[j, 1, 2] * y1 + R[j, 2, 2] * y2
+    n0 = R[j, 0, 0] * y3 + R[j, 1, 0] * y4 + R[j, 2, 0] * y5
+    n1 = R[j, 0, 1] * y3 + R[j, 1, 1] * y4 + R[j, 2, 1] * y5
+    n2 = R[j, 0, 2] * y3 + R[j, 1, 2] * y4 + R[j, 2, 2] * y5
+    return f0, f1, f2, n0, n1 - dk * f2, n2 + dk * f1
 
 
 @njit(**INLINE)

@@ -108,10 +108,6 @@ class TorqueSystem:
             p.flags.writeable = False
         return parts
 
-    def control_state(self, y) -> ControlState:
-        head, th, thd, c = self.split(y)
-        return ControlState(self.model, head[POSITION], head[ORIENTATION], head[TWIST], th, thd, c)
-
     def evaluate(self, t, y, record=False, legs_check=False):
         """ẏ at (t, y); with ``record`` also the sample's quantities (a dict). ``legs_check``: evaluate the
         legs even for a joint-output controller (raises WorkspaceError when a leg cannot reach Θ)."""
@@ -152,9 +148,9 @@ class TorqueSystem:
 
     def check(self, t, y):
         """SimulationDivergedError if the head or the joints blow up (time and quantity named)."""
-        head, th, thd, _ = self.split(y)
+        head, th, thd, c = self.split(y)
         check_state(t, head)
-        for name, a in (("theta", th), ("theta_dot", thd), ("controller_state", self.split(y)[3])):
+        for name, a in (("theta", th), ("theta_dot", thd), ("controller_state", c)):
             if not np.all(np.isfinite(a)):
                 raise SimulationDivergedError(f"simulation diverged at t = {t:.6g} s: {name} is not finite",
                                               time=t, quantity=name)
