@@ -105,10 +105,13 @@ def test_limits_and_passive_modules(legged_model):
     assert np.all(np.abs(r.applied_torques) <= 0.05 + 1e-15)
     np.testing.assert_array_equal(r.applied_torques, r.motor_torques)
     assert np.all(r.applied_torques[:, 10:] == 0.0) and np.any(r.commanded_torques[:, 10:] != 0.0)
-    # the passive modules' joints carry the spring and damper only
-    th, thd = r.theta[:, 10:], r.theta_dot[:, 10:]
     assert r.joint_torques.shape == (len(r.time), n, 3)
-    assert np.isfinite(th).all() and np.isfinite(thd).all()
+    # with a joint-output controller the passive joints carry the spring and damper only: τ_Θ = −KΘ − CΘ̇
+    p = eelsim.simulate(legged_model, PD(GAIT, kp=5.0, kd=0.5), 0.5, 5e-3,
+                        actuators=Actuators(passive=Passive(modules=[11, 12], stiffness=0.5, damping=0.05)))
+    spring = -(0.5 * p.theta[:, 10:] + 0.05 * p.theta_dot[:, 10:])
+    np.testing.assert_allclose(p.joint_torques[:, 10:], spring, rtol=0, atol=1e-10 * np.abs(spring).max())
+    assert np.abs(spring).max() > 1e-3 and np.all(p.applied_torques[:, 10:] == 0.0)
     # a driving torque is cut to zero at the speed limit
     cut = act.apply(np.full((n, 3), 0.04), np.full((n, 3), 2.5))
     assert np.all(cut[:10, :2] == 0.0) and np.allclose(cut[:10, 2], 0.05 * (1 - 2.5 / 3.0))
