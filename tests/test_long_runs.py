@@ -298,13 +298,17 @@ def test_sigkill_at_a_random_instant_leaves_no_orphan_after_the_next_run(tmp_pat
         time.sleep(rng.uniform(0.0, 0.3))  # somewhere inside the next chunk or its writes
         proc.kill()
         proc.communicate()  # closes its pipes
-    # the next run in that folder continues and cleans up whatever the kills left
-    proc = _start(out, "--resume", "--duration", "30")
-    proc.communicate(timeout=300)
-    assert proc.returncode == 0
+    # the next run in that folder continues and cleans up whatever the kills left; it runs to 30 s, or
+    # past the checkpoint when the killed runs got further (a 5 s chunk takes ≈0.1 s on an idle machine,
+    # so the kills' sleeps of up to 0.3 s can land beyond 30 s)
+    reached = eio.Checkpoint.open(out / "checkpoint").steps * 1e-3
+    duration = max(30, 5 * (int(reached // 5) + 2))
+    proc = _start(out, "--resume", "--duration", str(duration))
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr
     assert _temporaries(out) == [] and not (out / "checkpoint").exists()
     data = eio.load_arrays(out / "results.npz", mmap=True)
-    assert data["time"].shape == (6001,) and data["time"][-1] == 30.0
+    assert data["time"].shape == (200 * duration + 1,) and data["time"][-1] == float(duration)
 
 
 # --- small ones -----------------------------------------------------------------------------------
