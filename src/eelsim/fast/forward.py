@@ -155,9 +155,9 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
         for i in range(6):
             for m in range(6):
                 IA[j, i, m] = Pa[j, i, m]
-        w = wrench_to_parent(R, j, dk, y[0], y[1], y[2], y[3], y[4], y[5])
-        for i in range(6):
-            pA[j, i] = beta[j, i] + w[i]
+        w0, w1, w2, w3, w4, w5 = wrench_to_parent(R, j, dk, y[0], y[1], y[2], y[3], y[4], y[5])
+        pA[j, 0], pA[j, 1], pA[j, 2] = beta[j, 0] + w0, beta[j, 1] + w1, beta[j, 2] + w2
+        pA[j, 3], pA[j, 4], pA[j, 5] = beta[j, 3] + w3, beta[j, 4] + w4, beta[j, 5] + w5
     # step iii: the head (f_0 = 0), then each joint
     L = wk.L
     _cholesky(IA, L)

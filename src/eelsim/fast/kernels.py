@@ -224,9 +224,13 @@ def composite_stage(buf, hdr, wk, full):
         y0, y1, y2, y3, y4, y5 = (_row_dot(Jc, k, 0, gam, j) + betac[k, 0], _row_dot(Jc, k, 1, gam, j) + betac[k, 1],
                                   _row_dot(Jc, k, 2, gam, j) + betac[k, 2], _row_dot(Jc, k, 3, gam, j) + betac[k, 3],
                                   _row_dot(Jc, k, 4, gam, j) + betac[k, 4], _row_dot(Jc, k, 5, gam, j) + betac[k, 5])
-        w = wrench_to_parent(R, j, dk, y0, y1, y2, y3, y4, y5)
-        for i in range(6):
-            betac[j, i] += w[i]
+        w0, w1, w2, w3, w4, w5 = wrench_to_parent(R, j, dk, y0, y1, y2, y3, y4, y5)  # unpacked: no tuple indexing
+        betac[j, 0] += w0
+        betac[j, 1] += w1
+        betac[j, 2] += w2
+        betac[j, 3] += w3
+        betac[j, 4] += w4
+        betac[j, 5] += w5
     # (26): V̇_0 = −(J^c_0)^{-1} β^c_0 (f_0 = 0), with the Cholesky factor of joint_stage
     _cholesky_solve(Lc, betac, acc)
     if full:
