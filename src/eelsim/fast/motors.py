@@ -185,5 +185,6 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
 @njit(**INLINE)
 def _motor_torque(row, i, g, x, xdd):
     """((J⁻ᵀn)_i + I_a q̈) + F_v q̇ + F_s tanh(q̇/ε) (the regularised sign of eelsim.mechanism.friction)."""
-    sgn = math.tanh(x / COULOMB_VELOCITY)
-    return ((g + row[17 + i] * xdd) + row[20 + i] * x) + row[23 + i] * sgn
+    fs = row[23 + i]
+    sgn = math.tanh(x / COULOMB_VELOCITY) if fs != 0.0 else 0.0  # tanh costs ≈20 ns; F_s = 0 by default
+    return ((g + row[17 + i] * xdd) + row[20 + i] * x) + fs * sgn
