@@ -18,7 +18,7 @@ Layers, lowest first; a module imports only from its own layer and those below
 7. ``api``                     one name per algorithm, with the backend switch
 8. ``analysis``                energy books, swim metrics, studies
 9. ``io``, ``envs``            files: results, checkpoints, configs, figures; the Gymnasium environment
-10. ``export``, ``cli``        Pinocchio and MuJoCo models, the command line
+10. ``export``, ``sweep``, ``cli``  Pinocchio and MuJoCo models, gait sweeps and optimisation, the command line
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The ``eelsim`` command line: ``simulate``, ``check-gait``, ``plot``, ``config``, ``compare-fluids``, ``export``.
+"""The ``eelsim`` command line: ``simulate``, ``check-gait``, ``plot``, ``config``, ``compare-fluids``, ``export``,
+``sweep``, ``optimize`` (the last two in :mod:`eelsim.sweep.commands`).
 
 Every failure reaches the user as one line on stderr, ``eelsim: error: …``, and an exit status:
 2 for a usage or config error, 1 for a runtime failure (simulation, files, a gait that leaves the
@@ -112,6 +113,9 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("config", help="print a config as TOML (default: the paper preset, commented)",
                        description="Print the paper preset (to start a config from), or the resolved CONFIG.")
     c.add_argument("config", nargs="?", metavar="CONFIG", help="TOML file to validate and print resolved")
+    from .sweep.commands import add_parsers
+
+    add_parsers(sub)
     return p
 
 
@@ -327,15 +331,17 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
     _setup_logging(debug)
+    from .sweep.commands import optimize_command, sweep_command
+
     commands = {"simulate": _simulate, "check-gait": _check, "plot": _plot, "config": _config,
-                "compare-fluids": _compare_fluids, "export": _export}
+                "compare-fluids": _compare_fluids, "export": _export, "sweep": sweep_command,
+                "optimize": optimize_command}
     args = None
     try:
         args = build_parser().parse_args(argv)
         args.argv = [a for a in argv if a != "--debug"]
         if args.command is None:
-            raise _UsageError("no command given: expected one of simulate, check-gait, plot, config, compare-fluids, "
-                              "export (see 'eelsim --help')")
+            raise _UsageError(f"no command given: expected one of {', '.join(commands)} (see 'eelsim --help')")
         return commands[args.command](args)
     except (_UsageError, ConfigError) as exc:
         status = EXIT_USAGE

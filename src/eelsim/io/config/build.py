@@ -24,7 +24,7 @@ from .values import bounds, hint
 
 __all__ = ["PRESETS", "load_config", "load_preset", "preset_text", "model_from_config", "gait_from_config",
            "driver_from_config",
-           "gait_period", "sim_options", "dump_toml", "schema_markdown"]
+           "gait_period", "sim_options", "run_parts", "dump_toml", "schema_markdown"]
 
 # preset name → its header lines; the body is generated from SCHEMA
 PRESETS = {"paper": (
@@ -113,7 +113,10 @@ def _fluid(cfg):
 
 def model_from_config(cfg: dict):
     """The :class:`eelsim.EelModel` of a (raw or resolved) config."""
-    cfg = resolve_config(cfg)
+    return _model(resolve_config(cfg))
+
+
+def _model(cfg: dict):
     r = cfg["robot"]
     nb = r["n_modules"] + 1
     lengths = np.broadcast_to(np.asarray(r["length"], dtype=float), (nb,)).copy()
@@ -132,7 +135,11 @@ GAIT_TYPES: dict[str, Callable[[dict], object]] = {
 
 def gait_from_config(cfg: dict):
     """The motion law: one :class:`TravellingWave`, or a :class:`GaitSum` of ``[[gait.waves]]``."""
-    g = resolve_config(cfg)["gait"]
+    return _gait(resolve_config(cfg))
+
+
+def _gait(cfg: dict):
+    g = cfg["gait"]
     if not g["waves"]:
         return GAIT_TYPES[g["type"]](g)
     return GaitSum(tuple(GAIT_TYPES[w["type"]](w) for w in g["waves"]))
@@ -147,17 +154,35 @@ def driver_from_config(cfg: dict, model=None, gait=None):
 
 def gait_period(cfg: dict) -> float:
     """The period used by the swim summary: the longest period of the waves [s]."""
-    g = resolve_config(cfg)["gait"]
+    return _period(resolve_config(cfg))
+
+
+def _period(cfg: dict) -> float:
+    g = cfg["gait"]
     return max([g["period"]] if not g["waves"] else [w["period"] for w in g["waves"]])
 
 
 def sim_options(cfg: dict) -> dict:
     """Keyword arguments of :func:`eelsim.simulate`: duration, dt, method, record_every, rtol, atol
     (``record_every = 0`` resolved to :func:`eelsim.sim.options.default_record_every` of dt)."""
-    opts = dict(resolve_config(cfg)["simulation"])
+    return _options(resolve_config(cfg))
+
+
+def _options(cfg: dict) -> dict:
+    opts = dict(cfg["simulation"])
     if opts["record_every"] == 0:
         opts["record_every"] = default_record_every(opts["dt"])
     return opts
+
+
+def run_parts(cfg: dict, model=None) -> tuple:
+    """(model, gait, driver, actuators, sim_options, gait_period) of a config, resolved once (what
+    the functions above give one by one; ``model``: reuse an equal model already built)."""
+    cfg = resolve_config(cfg)
+    model = _model(cfg) if model is None else model
+    gait = _gait(cfg)
+    driver, actuators = controller_from_config(cfg, model, gait)
+    return model, gait, driver, actuators, _options(cfg), _period(cfg)
 
 
 # --- writing --------------------------------------------------------------------------------

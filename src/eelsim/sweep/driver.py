@@ -1,0 +1,187 @@
+"""``eelsim sweep``: every run of a sweep file, durable and resumable (docs/sweeps.md).
+
+In order, and nothing written before step 3:
+
+1. the sweep file is read and every run's config resolved (:mod:`eelsim.sweep.spec`): a bad file is
+   refused in one line naming the key, before any warning;
+2. warnings about what the table will mean (the Morison fluid's net motor work);
+3. the output directory: a directory holding another study is refused unless ``resume`` (continue
+   it, the same sweep file only, unless ``force``) or ``force`` (start over);
+4. the runs the database does not hold, in tasks of a few runs, on the executor; each finished
+   task's rows are committed at once, with a progress bar of runs done, failed and the time left;
+5. ``results.csv`` (and ``.parquet``) exported from the database, then the figures.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import ConfigError, EelsimWarning
+from ..io.atomic import remove_orphans
+from .evaluate import evaluate_runs, row_of_error
+from .execute import make_executor
+from .spec import Run, SweepSpec, expand, load_sweep
+from .store import CSV, DATABASE, PARQUET, RunStore
+
+__all__ = ["run_sweep", "SweepOutcome", "morison_warning", "prepare_directory", "run_tasks", "MAX_TASK"]
+
+log = logging.getLogger("eelsim")
+MAX_TASK = 8  # runs per task: bounds what a killed driver loses and a batch's memory
+STUDY_FILES = (DATABASE, DATABASE + "-wal", DATABASE + "-shm", CSV, PARQUET)
+
+
+@dataclass
+class SweepOutcome:
+    """What :func:`run_sweep` did: the rows (sorted by the swept keys), files written, the counts."""
+
+    rows: list
+    files: dict
+    ran: int
+    failed: int
+    elapsed: float
+    executor: str
+
+
+def morison_warning(cfgs, what: str = "reported") -> None:
+    """Warn once when a cost of transport is computed under the paper's Morison fluid."""
+    if any(c["fluid"]["model"] == "morison" for c in cfgs):
+        warnings.warn(f"cost of transport {what} under the Morison fluid (the paper's): its added mass is not "
+                      "conservative, so the net motor work can be negative (energy from nowhere) and the cost "
+                      "of transport understates the true cost (docs/fluid_models.md); compare with "
+                      "fluid.model = \"kirchhoff\"", EelsimWarning, stacklevel=2)
+
+
+def prepare_directory(out: Path, digest: str, keys, *, resume: bool, force: bool, kind: str) -> RunStore:
+    """The study directory's database (step 3 of the module docstring)."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out: {out} is a file; expected a directory", key="--out", value=str(out))
+    held = [n for n in STUDY_FILES if (out / n).exists()] if out.is_dir() else []
+    if held and not (resume or force):
+        raise ConfigError(f"--out: {out} holds another study ({', '.join(held)}); pass --resume to continue it, "
+                          "--force to start over, or choose another --out", key="--out", value=str(out))
+    if held and force and not resume:
+        for n in STUDY_FILES:
+            (out / n).unlink(missing_ok=True)
+    if resume and not (out / DATABASE).exists():
+        raise ConfigError(f"--resume: {out} holds no {DATABASE} to continue", key="--out", value=str(out))
+    out.mkdir(parents=True, exist_ok=True)
+    remove_orphans(out)
+    store = RunStore(out, keys, kind=kind)
+    old = store.meta("digest")
+    if old is not None and old != digest:
+        if not force:
+            store.close()
+            raise ConfigError(f"--resume: the {kind} file changed since the {kind} in {out} started; pass --force "
+                              "to continue with the new file (runs already done are kept), or restore it",
+                              key="--resume")
+    store.set_meta(digest=digest, keys=list(keys), kind=kind)
+    return store
+
+
+def _tasks(runs: list[Run], workers: int) -> list[list]:
+    """Tasks of ≤ MAX_TASK runs, grouped by what batches together, ≈4 per worker."""
+    size = max(1, min(MAX_TASK, math.ceil(len(runs) / (4 * max(1, workers)))))
+    by = {}
+    for r in runs:
+        by.setdefault(_group(r.config), []).append(r)
+    out = []
+    for members in by.values():
+        out += [[(r.run_id, r.values, r.config) for r in members[i:i + size]] for i in range(0, len(members), size)]
+    return out
+
+
+def _group(cfg):
+    s = cfg["simulation"]
+    return cfg["robot"]["n_modules"], s["duration"], s["dt"], s["record_every"], cfg["control"]["type"]
+
+
+def _warm_up(task):
+    """Compile (or load) the fast path here before the workers fork: a short version of one run."""
+    run_id, values, cfg = task[0]
+    short = {**cfg, "simulation": {**cfg["simulation"], "duration": min(cfg["simulation"]["duration"],
+                                                                        20 * cfg["simulation"]["dt"])}}
+    try:
+        evaluate_runs([(run_id, values, short)])
+    except Exception:  # noqa: BLE001 — the real run reports it
+        pass
+
+
+def run_tasks(store: RunStore, pending: list[Run], workers, scheduler, progress, total: int, done: int,
+              on_rows=None) -> tuple[int, int, str]:
+    """Run ``pending`` and commit each task's rows; returns (runs, failed, executor name)."""
+    if not pending:
+        return 0, 0, "none"
+    n = workers or os.cpu_count() or 1
+    tasks = _tasks(pending, n)
+    if scheduler is None and n > 1:
+        _warm_up(tasks[0])
+    executor = make_executor(workers, scheduler)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=total, initial=done, unit="run", desc="sweep", dynamic_ncols=True)
+    ran = failed = 0
+    try:
+        for i, rows in executor.map(tasks):
+            if rows is None:  # its worker was lost more often than the retries allow
+                rows = [row_of_error(rid, vals, RuntimeError("worker lost (killed or out of memory) on every try"))
+                        for rid, vals, _ in tasks[i]]
+            store.add(rows)
+            ran += len(rows)
+            failed += sum(r["status"] != "ok" for r in rows)
+            if on_rows is not None:
+                on_rows(rows)
+            if bar is not None:
+                bar.update(len(rows))
+                bar.set_postfix(failed=failed, refresh=False)
+    finally:
+        if bar is not None:
+            bar.close()
+        executor.close()
+    return ran, failed, executor.name
+
+
+def run_sweep(spec: SweepSpec | str | Path, out, *, workers: int | None = None, scheduler: str | None = None,
+              resume: bool = False, force: bool = False, progress: bool = True, figures: bool = True) -> SweepOutcome:
+    """Run a sweep into ``out`` (the steps of the module docstring); returns its :class:`SweepOutcome`.
+
+    Parameters
+    ----------
+    spec : SweepSpec or path of a sweep file.
+    out : the study directory (``runs.sqlite``, ``results.csv``, figures).
+    workers : processes of the local pool (default: every core; 1: this process), or Dask workers of
+        ``scheduler="local"``.
+    scheduler : None (local pool), "local" (a Dask LocalCluster) or a Dask scheduler address.
+    resume, force : continue the study in ``out`` / start over (see :func:`prepare_directory`).
+    """
+    start = time.perf_counter()
+    if not isinstance(spec, SweepSpec):
+        spec = load_sweep(spec)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ConfigError(f"--workers: expected an integer ≥ 1, got {workers!r}", key="--workers", value=workers)
+    runs = expand(spec)
+    out = Path(out)
+    keys = [p.key for p in spec.parameters]
+    store = prepare_directory(out, spec.digest, keys, resume=resume, force=force, kind="sweep")
+    morison_warning([r.config for r in runs])
+    try:
+        have = store.done()
+        pending = [r for r in runs if r.run_id not in have]
+        ran, failed, name = run_tasks(store, pending, workers, scheduler, progress, len(runs), len(runs) - len(pending))
+        rows = store.rows({r.run_id for r in runs})
+        files = {DATABASE: store.path, **store.export(out, rows)}
+    finally:
+        store.close()
+    if figures:
+        from .figures import sweep_figures
+
+        files.update(sweep_figures(rows, spec, out))
+    return SweepOutcome(rows, files, ran, failed, time.perf_counter() - start, name)

@@ -1,0 +1,168 @@
+"""One task of a sweep: a few runs in, their table rows out (what a pool or Dask worker executes).
+
+For each run, in order: its model, gait and driver from the resolved config; the workspace margin
+along the gait (a run below 1 fails here, with the pre-check's error); the swim; the metrics
+(:mod:`eelsim.sweep.metrics`). Runs of one task that the compiled batch can take (prescribed gaits on
+the fast path, RK4, the same number of modules, duration and step) swim in one
+:func:`eelsim.simulate_batch` call; a batch that fails is swum again run by run, so one diverging run
+fails alone. A row's numbers do not depend on how the runs were grouped: every member of a batch is
+the swim :func:`eelsim.simulate` computes for it, bit for bit.
+
+A failed run (workspace, singularity, divergence, any eelsim error) gives a row with
+``status = "failed"`` and its error in one line; it never stops the task.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+from ..errors import EelsimError
+from ..io.config import build as C
+from .metrics import failed_metrics, run_metrics, workspace_margin
+
+__all__ = ["evaluate_runs", "row_of_error", "Task"]
+
+# models are immutable and cost ≈7 ms to build: one per distinct robot in a worker process
+_MODELS: dict[str, object] = {}
+_MODEL_CACHE = 64
+_NOT_MODEL = ("gait", "simulation", "control", "output")
+
+Task = list  # of (run_id, values: dict, config: dict)
+
+
+def _model(cfg):
+    key = json.dumps({k: v for k, v in cfg.items() if k not in _NOT_MODEL}, sort_keys=True)
+    m = _MODELS.get(key)
+    if m is None:
+        if len(_MODELS) >= _MODEL_CACHE:
+            _MODELS.clear()
+        m = _MODELS[key] = C.model_from_config(cfg)
+    return m
+
+
+def _search(model):
+    """The compiled margin search of ``model`` when the fast path runs it (cached on the model), else None."""
+    if not model.modules:
+        return None
+    from ..api import _fast_entry, backend_for
+
+    try:
+        if backend_for(model, "auto") != "fast":
+            return None
+    except ValueError:
+        return None
+    s = model.cache.get("sweep_search")
+    if s is None:
+        s = model.cache["sweep_search"] = _fast_entry().workspace_search(model)
+    return s
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return f"{type(exc).__name__}: {text}"[:500]
+
+
+def row_of_error(run_id, values, exc, margin=None, wall_time=None) -> dict:
+    """The row of a run that failed with ``exc``."""
+    row = {"run_id": run_id, **values, "status": "failed", "error": _one_line(exc), **failed_metrics(margin)}
+    row["wall_time"] = wall_time
+    return row
+
+
+def _ok(run_id, values, metrics) -> dict:
+    return {"run_id": run_id, **values, "status": "ok", "error": None, **metrics}
+
+
+class _Prepared:
+    """A run ready to swim: its model, driver, actuators and options."""
+
+    def __init__(self, run_id, values, cfg):
+        self.run_id, self.values, self.cfg = run_id, values, cfg
+        self.start = time.perf_counter()
+        self.model, self.gait, self.driver, self.actuators, self.opts, self.period = C.run_parts(cfg, _model(cfg))
+        self.margin = None
+
+    def batchable(self) -> bool:
+        from ..fast.layout import gait_supported, unsupported_reason
+
+        return (self.actuators is None and self.driver is self.gait and self.opts["method"] == "rk4"
+                and unsupported_reason(self.model) is None and gait_supported(self.gait))
+
+    def group(self):
+        o = self.opts
+        return self.model.n_modules, o["duration"], o["dt"], o["record_every"]
+
+    def check(self):
+        """The margin; raises the simulator's error if a module leaves its workspace."""
+        from ..robot.gait_check import require_inside
+
+        self.margin = workspace_margin(self.model, self.gait, self.opts["duration"], search=_search(self.model))
+        if self.margin is not None and self.margin < 1:
+            from ..api import workspace_report
+
+            require_inside(workspace_report(self.model, self.gait, self.opts["duration"]))
+
+    def swim(self):
+        from ..api import simulate
+
+        o = dict(self.opts)
+        duration, dt = o.pop("duration"), o.pop("dt")
+        return simulate(self.model, self.driver, duration, dt, check_workspace=False, actuators=self.actuators, **o)
+
+    def row(self, result) -> dict:
+        return _ok(self.run_id, self.values, run_metrics(result, self.model, self.period, self.margin,
+                                                         time.perf_counter() - self.start))
+
+    def failed(self, exc) -> dict:
+        return row_of_error(self.run_id, self.values, exc, self.margin, time.perf_counter() - self.start)
+
+
+def _batch(members: list[_Prepared]) -> list[dict]:
+    from ..api import simulate_batch
+
+    p = members[0]
+    start = time.perf_counter()
+    try:
+        results = simulate_batch([m.model for m in members], [m.gait for m in members], p.opts["duration"],
+                                 p.opts["dt"], record_every=p.opts["record_every"], full=True, threads=1,
+                                 check_workspace=False)
+    except EelsimError:
+        return [_single(m) for m in members]  # find which run failed, and why
+    share = (time.perf_counter() - start) / len(members)
+    return [_row_timed(m, r, share) for m, r in zip(members, results, strict=True)]
+
+
+def _row_timed(m: _Prepared, result, share: float) -> dict:
+    m.start = time.perf_counter() - share - m.own
+    return m.row(result)
+
+
+def _single(m: _Prepared) -> dict:
+    try:
+        return m.row(m.swim())
+    except EelsimError as exc:
+        return m.failed(exc)
+
+
+def evaluate_runs(task: Task) -> list[dict]:
+    """The rows of the runs of ``task`` (a list of (run_id, values, config)), in its order."""
+    rows: dict[str, dict] = {}
+    groups: dict[tuple, list[_Prepared]] = {}
+    for run_id, values, cfg in task:
+        t0, m = time.perf_counter(), None
+        try:
+            m = _Prepared(run_id, values, cfg)
+            m.check()
+        except EelsimError as exc:
+            rows[run_id] = row_of_error(run_id, values, exc, getattr(m, "margin", None), time.perf_counter() - t0)
+            continue
+        m.own = time.perf_counter() - m.start  # preparation and margin, before the swim
+        if m.batchable():
+            groups.setdefault(m.group(), []).append(m)
+        else:
+            rows[run_id] = _single(m)
+    for members in groups.values():
+        for row in (_batch(members) if len(members) > 1 else [_single(m) for m in members]):
+            rows[row["run_id"]] = row
+    return [rows[run_id] for run_id, _, _ in task]

@@ -1,0 +1,180 @@
+"""Where a sweep's tasks run: this process, a local pool of processes, or a Dask cluster.
+
+Every executor takes tasks (lists of runs) and yields ``(task index, rows)`` as tasks finish, in any
+order; the driver commits each task's rows as they arrive. The rows are the same whichever executor
+ran them (:mod:`eelsim.sweep.evaluate` is deterministic and independent of the grouping).
+
+* ``InProcess``: one worker, no pool (``--workers 1``).
+* ``LocalPool``: a ``concurrent.futures`` process pool over the cores, each worker on one numba
+  thread. Workers are forked on Linux once the parent has loaded the compiled fast path (numba's
+  fork-safe threading layer is selected on import, see :func:`eelsim.simulate_batch`), so they start
+  in milliseconds; elsewhere they are spawned. Workers ignore SIGINT: Ctrl-C reaches the driver,
+  which stops them. A worker that dies (killed, out of memory) breaks the pool: it is restarted and
+  the unfinished tasks are submitted again, at most :data:`RETRIES` times per task.
+* ``DaskExecutor``: ``dask.distributed`` (extra ``dask``), at a scheduler address or on a
+  ``LocalCluster`` it starts (``"local"``). The scheduler reschedules the tasks of a lost worker;
+  ``retries`` covers the rest.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+import sys
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+
+from .evaluate import evaluate_runs
+
+__all__ = ["InProcess", "LocalPool", "DaskExecutor", "make_executor", "RETRIES"]
+
+RETRIES = 2
+
+
+def _worker_init():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C and stops the pool
+    try:
+        import numba
+
+        numba.set_num_threads(1)  # the pool is the parallelism
+    except (ImportError, ValueError):
+        pass
+
+
+def _run_task(task):
+    return evaluate_runs(task)  # looked up when called: a forked worker sees the parent's module as it was
+
+
+class InProcess:
+    """Run the tasks here, one after the other."""
+
+    workers = 1
+    name = "in-process"
+
+    def map(self, tasks):
+        for i, task in enumerate(tasks):
+            yield i, evaluate_runs(task)
+
+    def close(self):
+        pass
+
+
+class LocalPool:
+    """A process pool over ``workers`` cores (see the module docstring)."""
+
+    name = "local pool"
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.pool = None
+
+    def _context(self):
+        if sys.platform.startswith("linux") and "eelsim.fast.loop" in sys.modules:
+            return mp.get_context("fork")
+        return mp.get_context("spawn")
+
+    def _start(self):
+        self.pool = ProcessPoolExecutor(self.workers, mp_context=self._context(), initializer=_worker_init)
+
+    def map(self, tasks):
+        tries = dict.fromkeys(range(len(tasks)), 0)
+        pending = list(range(len(tasks)))
+        while pending:
+            self._start()
+            futures = {self.pool.submit(_run_task, tasks[i]): i for i in pending}
+            broken = False
+            while futures:
+                done, _ = wait(futures, return_when=FIRST_COMPLETED)
+                for f in done:
+                    i = futures.pop(f)
+                    try:
+                        rows = f.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        continue
+                    pending.remove(i)
+                    yield i, rows
+                if broken:
+                    break
+            if broken:
+                self.pool.shutdown(wait=False, cancel_futures=True)
+                for i in pending:
+                    tries[i] += 1
+                lost = [i for i in pending if tries[i] > RETRIES]
+                for i in lost:
+                    pending.remove(i)
+                    yield i, None  # the driver records these runs as failed: worker lost
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def close(self):
+        if self.pool is not None:
+            _terminate(self.pool)
+            self.pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _terminate(pool):
+    """Stop the workers now (an interrupted sweep does not wait for their runs)."""
+    for p in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            os.kill(p.pid, signal.SIGTERM)
+        except (OSError, AttributeError):
+            pass
+
+
+class DaskExecutor:
+    """Tasks on a ``dask.distributed`` cluster: ``address`` "tcp://HOST:PORT", or "local" for a LocalCluster."""
+
+    name = "dask"
+
+    def __init__(self, address: str, workers: int):
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise ImportError("--scheduler needs dask.distributed: pip install 'eelsim[dask]'") from None
+        self.cluster = None
+        if address == "local":
+            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, host="127.0.0.1")
+            self.client = Client(self.cluster)
+        else:
+            self.client = Client(address, timeout=30)
+        self.workers = max(1, sum(w["nthreads"] for w in self.client.scheduler_info()["workers"].values()))
+        self.name = f"dask at {self.client.scheduler.address}"
+
+    def map(self, tasks):
+        from dask.distributed import as_completed
+
+        futures = {self.client.submit(_dask_task, t, pure=False, retries=RETRIES): i for i, t in enumerate(tasks)}
+        for f in as_completed(futures):
+            i = futures[f]
+            try:
+                yield i, f.result()
+            except Exception:  # noqa: BLE001 — a task that kept failing (e.g. workers killed past the retries)
+                yield i, None
+        self.futures = futures
+
+    def close(self):
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def _dask_task(task):
+    try:
+        import numba
+
+        numba.set_num_threads(1)
+    except (ImportError, ValueError):
+        pass
+    return evaluate_runs(task)
+
+
+def make_executor(workers: int | None, scheduler: str | None):
+    """The executor of ``--workers`` / ``--scheduler`` (default: a local pool over every core)."""
+    if scheduler is not None:
+        return DaskExecutor(scheduler, workers or os.cpu_count() or 1)
+    workers = workers or os.cpu_count() or 1
+    return InProcess() if workers == 1 else LocalPool(workers)

@@ -1,0 +1,282 @@
+"""``eelsim optimize``: the fastest or cheapest gait within limits, by CMA-ES (docs/sweeps.md).
+
+An optimisation file (TOML)::
+
+    base = "robot.toml"          # optional, as in a sweep file; duration, dt, record_every too
+    objective = "speed"          # maximised; or "cost_of_transport", minimised
+    budget = 200                 # evaluations (runs)
+    popsize = 8                  # optional: candidates per generation (default CMA-ES's 4 + 3 ln d)
+    sigma0 = 0.3                 # initial step, a fraction of each parameter's range
+    seed = 1
+    [[parameters]]
+    key = "gait.wavelength"
+    bounds = [1.0, 3.0]
+    [[constraints]]
+    key = "peak_motor_torque"    # a metric column
+    op = "<="
+    value = 3.0
+
+CMA-ES (the ``cma`` package, ask/tell) searches x ∈ [0, 1]^d, mapped linearly onto the bounds, from
+the centre. Each generation's candidates are runs like a sweep's: evaluated in parallel by the same
+executors and committed to the same database (``runs.sqlite``). The fitness CMA-ES minimises is
+−speed or the cost of transport, plus :data:`PENALTY` × (1 + Σ relative violations) when a
+constraint is violated (so any feasible candidate ranks above every infeasible one), and
+:data:`FAILED` for a failed run. An interrupted optimisation resumes by replaying the seeded
+ask/tell from the database: every candidate already run is read back, exactly, instead of run again.
+
+Writes ``history.csv`` (one row per evaluation), ``best.toml`` (the best feasible gait as a
+ready-to-run config, written with ``tomli-w``) and ``convergence.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..io.atomic import write_atomic, write_text
+from ..io.config.build import _read
+from ..io.config.values import hint, show
+from .driver import morison_warning, prepare_directory, run_tasks
+from .metrics import METRIC_COLUMNS
+from .spec import SIMULATION_KEYS, Run, SweepSpec, _resolve, config_key, nested, parse_sweep, run_id
+
+__all__ = ["OptSpec", "load_optimization", "parse_optimization", "run_optimize", "OptOutcome", "PENALTY", "FAILED"]
+
+PENALTY = 100.0
+FAILED = 1e4
+OBJECTIVES = {"speed": -1.0, "cost_of_transport": 1.0}  # the sign CMA-ES minimises
+TOP = ("base", *SIMULATION_KEYS, "objective", "budget", "popsize", "sigma0", "seed", "parameters", "constraints")
+MAX_BUDGET = 100_000
+HISTORY, BEST, CONVERGENCE = "history.csv", "best.toml", "convergence.png"
+
+
+@dataclass(frozen=True)
+class OptSpec:
+    sweep: SweepSpec  # base, simulation overrides and the parameters (as ranges)
+    objective: str
+    budget: int
+    popsize: int | None
+    sigma0: float
+    seed: int
+    constraints: tuple  # (key, op, value)
+    digest: str
+
+    @property
+    def keys(self):
+        return [p.key for p in self.sweep.parameters]
+
+
+def _int(where, v, lo, hi):
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise ConfigError(f"{where}: expected an integer in [{lo}, {hi}], got {show(v)}", key=where, value=v)
+    return v
+
+
+def parse_optimization(raw: dict, *, label: str = "optimize", root: Path | None = None) -> OptSpec:
+    """An :class:`OptSpec` of an optimisation file's table (see the module docstring)."""
+    for name in raw:
+        if name not in TOP:
+            raise ConfigError(f"{label}: {name}: unknown top-level key; expected one of {list(TOP)}{hint(name, TOP)}",
+                              key=name)
+    objective = raw.get("objective", "speed")
+    if objective not in OBJECTIVES:
+        raise ConfigError(f"objective: expected one of {list(OBJECTIVES)}, got {show(objective)}", key="objective")
+    budget = _int("budget", raw.get("budget", 100), 1, MAX_BUDGET)
+    popsize = None if raw.get("popsize") is None else _int("popsize", raw["popsize"], 2, 10_000)
+    seed = _int("seed", raw.get("seed", 0), 0, 2**31 - 2)
+    sigma0 = raw.get("sigma0", 0.3)
+    if isinstance(sigma0, bool) or not isinstance(sigma0, (int, float)) or not 0 < sigma0 <= 1:
+        raise ConfigError(f"sigma0: expected a fraction of the ranges in (0, 1], got {show(sigma0)}", key="sigma0")
+    entries = raw.get("parameters")
+    if not isinstance(entries, list) or not entries:
+        raise ConfigError(f"{label}: parameters: expected at least one [[parameters]] table with key and bounds",
+                          key="parameters")
+    params = []
+    for i, e in enumerate(entries):
+        where = f"parameters[{i}]"
+        if not isinstance(e, dict) or set(e) - {"key", "bounds"} or "key" not in e or "bounds" not in e:
+            raise ConfigError(f"{where}: expected a table with exactly key and bounds = [min, max], got {show(e)}",
+                              key=where)
+        key = config_key(e["key"], f"{where}.key")
+        if key.kind not in ("number", "numbers"):
+            raise ConfigError(f"{where} ({e['key']}): CMA-ES varies real numbers; {e['key']} is a {key.kind} key "
+                              "(sweep it instead)", key=e["key"])
+        params.append({"key": e["key"], "range": e["bounds"]})
+    sweep_raw = {k: raw[k] for k in ("base", *SIMULATION_KEYS) if k in raw}
+    try:
+        sweep = parse_sweep({**sweep_raw, "parameters": params, "sample": {"n": 1}}, label=label, root=root)
+    except ConfigError as exc:  # a sweep's "range" is an optimisation's "bounds"
+        raise ConfigError(str(exc).replace(".range", ".bounds"), key=exc.key, value=exc.value) from None
+    cons = []
+    for i, c in enumerate(raw.get("constraints", [])):
+        where = f"constraints[{i}]"
+        if not isinstance(c, dict) or set(c) != {"key", "op", "value"}:
+            raise ConfigError(f"{where}: expected a table with key, op and value, got {show(c)}", key=where)
+        if c["key"] not in METRIC_COLUMNS or c["key"] in ("settled", "wall_time"):
+            raise ConfigError(f"{where}.key: expected a metric column, got {show(c['key'])}"
+                              f"{hint(str(c['key']), METRIC_COLUMNS)}", key=f"{where}.key")
+        if c["op"] not in ("<=", ">="):
+            raise ConfigError(f"{where}.op: expected \"<=\" or \">=\", got {show(c['op'])}", key=f"{where}.op")
+        v = c["value"]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ConfigError(f"{where}.value: expected a finite number, got {show(v)}", key=f"{where}.value")
+        cons.append((c["key"], c["op"], float(v)))
+    digest = f"{sweep.digest}-{objective}-{budget}-{popsize}-{sigma0!r}-{seed}-{cons}"
+    return OptSpec(sweep, objective, budget, popsize, float(sigma0), seed, tuple(cons), digest)
+
+
+def load_optimization(path) -> OptSpec:
+    """Read and check an optimisation file; ConfigError names the key."""
+    path = Path(path)
+    return parse_optimization(_read(path, str(path)), label=str(path), root=path.parent)
+
+
+def fitness(row: dict, spec: OptSpec) -> float:
+    """What CMA-ES minimises for one run (see the module docstring)."""
+    value = row.get(spec.objective)
+    if row["status"] != "ok" or value is None:
+        return FAILED
+    f = OBJECTIVES[spec.objective] * value
+    violation = 0.0
+    for key, op, limit in spec.constraints:
+        v = row.get(key)
+        if v is None:
+            return FAILED
+        excess = (v - limit) if op == "<=" else (limit - v)
+        if excess > 0:
+            violation += excess / max(abs(limit), 1e-12)
+    return f + (PENALTY * (1.0 + violation) if violation > 0 else 0.0)
+
+
+def _candidate(spec: OptSpec, x) -> Run:
+    values = {p.key: float(p.low + (p.high - p.low) * float(np.clip(xi, 0.0, 1.0)))
+              for p, xi in zip(spec.sweep.parameters, x, strict=True)}
+    cfg = _resolve(spec.sweep, values, ", ".join(f"{k} = {v!r}" for k, v in values.items()))
+    return Run(run_id(cfg), values, cfg)
+
+
+@dataclass
+class OptOutcome:
+    best: dict | None
+    history: list
+    files: dict
+    evaluations: int
+    ran: int
+    elapsed: float
+
+
+def run_optimize(spec, out, *, workers=None, scheduler=None, resume=False, force=False, progress=True) -> OptOutcome:
+    """Run an optimisation into ``out`` (see the module docstring); returns its :class:`OptOutcome`."""
+    try:
+        import cma
+    except ImportError:
+        raise ImportError("eelsim optimize needs cma and tomli-w: pip install 'eelsim[sweep]'") from None
+    start = time.perf_counter()
+    if not isinstance(spec, OptSpec):
+        spec = load_optimization(spec)
+    out = Path(out)
+    d = len(spec.keys)
+    opts = {"seed": spec.seed + 1,  # cma takes seed 0 as "from the clock"
+            "bounds": [[0.0] * d, [1.0] * d], "verbose": -9, "maxfevals": spec.budget}
+    if spec.popsize:
+        opts["popsize"] = spec.popsize
+    first = _candidate(spec, [0.5] * d)
+    store = prepare_directory(out, spec.digest, spec.keys, resume=resume, force=force, kind="optimization")
+    morison_warning([first.config], "optimised" if spec.objective == "cost_of_transport" else "reported")
+    es = cma.CMAEvolutionStrategy([0.5] * d, spec.sigma0, opts)
+    history, ran = [], 0
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=spec.budget, unit="run", desc="optimize", dynamic_ncols=True)
+    try:
+        generation = 0
+        while len(history) < spec.budget and not es.stop():
+            X = es.ask()
+            whole = len(X)
+            X = X[:spec.budget - len(history)]  # the last generation may be cut by the budget
+            cands = [_candidate(spec, x) for x in X]
+            have = store.done()
+            missing = list({c.run_id: c for c in cands if c.run_id not in have}.values())
+            ran += run_tasks(store, missing, workers, scheduler, False, len(missing), 0)[0]
+            rows = {r["run_id"]: r for r in store.rows({c.run_id for c in cands})}
+            f = [fitness(rows[c.run_id], spec) for c in cands]
+            if len(X) == whole:
+                es.tell(X, f)
+            for c, fi in zip(cands, f, strict=True):
+                history.append({"evaluation": len(history) + 1, "generation": generation, **rows[c.run_id],
+                                "fitness": fi})
+            generation += 1
+            if bar is not None:
+                bar.update(len(cands))
+    finally:
+        if bar is not None:
+            bar.close()
+        store.close()
+    feasible = [h for h in history if h["fitness"] < PENALTY / 2]
+    best = min(feasible, key=lambda h: h["fitness"]) if feasible else None
+    files = _write_outputs(out, spec, history, best)
+    return OptOutcome(best, history, files, len(history), ran, time.perf_counter() - start)
+
+
+def _write_outputs(out: Path, spec: OptSpec, history, best) -> dict:
+    cols = ["evaluation", "generation", "run_id", *spec.keys, "status", "fitness", *METRIC_COLUMNS, "error"]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for h in history:
+        w.writerow(["" if h.get(c) is None else (repr(h[c]) if isinstance(h[c], float) else h[c]) for c in cols])
+    files = {HISTORY: write_text(out / HISTORY, buf.getvalue())}
+    if best is not None:
+        import tomli_w
+
+        raw = dict(spec.sweep.base)
+        over = {"simulation": dict(spec.sweep.simulation)}
+        for k in spec.keys:
+            over = _merge(over, nested(k, best[k]))
+        cfg = _merge(raw, over)
+        head = (f"# best gait found by eelsim optimize ({spec.objective}, {len(history)} evaluations): "
+                f"speed {best['speed']!r} m/s, cost of transport {best['cost_of_transport']!r} J/(kg m)\n")
+        files[BEST] = write_text(out / BEST, head + tomli_w.dumps(cfg))
+    files.update(_convergence(out, spec, history))
+    return files
+
+
+def _merge(a, b):
+    o = dict(a)
+    for k, v in b.items():
+        o[k] = _merge(o[k], v) if isinstance(v, dict) and isinstance(o.get(k), dict) else v
+    return o
+
+
+def _convergence(out, spec, history) -> dict:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    sign = OBJECTIVES[spec.objective]
+    fig = Figure(figsize=(6.4, 3.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ev = np.array([h["evaluation"] for h in history])
+    obj = np.array([h[spec.objective] if h["fitness"] < PENALTY / 2 else np.nan for h in history], dtype=float)
+    bad = np.isnan(obj)
+    ax.plot(ev[~bad], obj[~bad], ".", c="C0", ms=5, label="feasible evaluation")
+    if (~bad).any():
+        best = np.fmax.accumulate(np.where(bad, -np.inf, obj)) if sign < 0 else \
+            np.fmin.accumulate(np.where(bad, np.inf, obj))
+        ax.step(ev, np.where(np.isfinite(best), best, np.nan), where="post", c="C3", label="best so far")
+    ax.set_xlabel("evaluation")
+    ax.set_ylabel(spec.objective.replace("_", " ") + (" [m/s]" if spec.objective == "speed" else " [J/(kg m)]"))
+    ax.set_title(f"CMA-ES: {int(bad.sum())} of {len(history)} evaluations infeasible or failed")
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=2, frameon=False, fontsize=8)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return write_atomic(out, {CONVERGENCE: lambda fh: fh.write(buf.getvalue())})

@@ -1,0 +1,158 @@
+"""The durable record of a sweep: ``DIR/runs.sqlite``, and the tables exported from it.
+
+``runs.sqlite`` (SQLite, WAL journal, ``synchronous = FULL``) holds a table ``runs`` with one row per
+finished run, ok or failed: ``run_id`` (the hash of its resolved config, the primary key), one
+column per swept key named by its dotted path, then ``status``, ``error`` and the metric columns of
+:mod:`eelsim.sweep.metrics`. Only the sweep's driver writes it, one transaction per finished task (a
+few runs), so a killed driver loses at most the runs in flight, and a resumed sweep runs only the
+ids it does not find. A second table ``sweep`` (key, value) records what the rows belong to: the
+sweep file's digest, the swept keys, the kind of study. Floats are stored as IEEE doubles, exactly.
+
+``results.csv`` (and ``results.parquet`` when pyarrow is installed) are written from the database
+atomically (temporary file + rename), sorted by the swept keys; floats in the CSV are ``repr``-exact.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import sqlite3
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..io.atomic import write_atomic, write_text
+from .metrics import METRIC_COLUMNS
+
+__all__ = ["RunStore", "DATABASE", "CSV", "PARQUET", "columns_of"]
+
+DATABASE = "runs.sqlite"
+CSV = "results.csv"
+PARQUET = "results.parquet"
+
+
+def columns_of(keys) -> list[str]:
+    """The columns of the runs table for the swept ``keys``."""
+    return ["run_id", *keys, "status", "error", *METRIC_COLUMNS]
+
+
+def _q(name: str) -> str:
+    return '"' + name.replace('"', '""') + '"'
+
+
+class RunStore:
+    """The runs database of a study directory (see the module docstring)."""
+
+    def __init__(self, directory, keys, *, kind: str = "sweep"):
+        self.path = Path(directory) / DATABASE
+        self.keys = list(keys)
+        self.columns = columns_of(self.keys)
+        self.kind = kind
+        self.db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=FULL")
+        cols = ", ".join(f"{_q(c)}{' TEXT PRIMARY KEY' if c == 'run_id' else ''}" for c in self.columns)
+        self.db.execute(f"CREATE TABLE IF NOT EXISTS runs ({cols})")
+        self.db.execute("CREATE TABLE IF NOT EXISTS sweep (key TEXT PRIMARY KEY, value TEXT)")
+        have = [r[1] for r in self.db.execute("PRAGMA table_info(runs)")]
+        if have != self.columns:
+            self.db.close()
+            raise ConfigError(f"--resume: {self.path} has the columns of another study ({', '.join(have[1:4])}, …); "
+                              "pass --force to start over, or choose another --out", key="--out")
+
+    # --- metadata ---------------------------------------------------------------------------
+    def meta(self, key: str):
+        row = self.db.execute("SELECT value FROM sweep WHERE key = ?", (key,)).fetchone()
+        return None if row is None else json.loads(row[0])
+
+    def set_meta(self, **values) -> None:
+        with self.db:
+            self.db.execute("BEGIN")
+            for k, v in values.items():
+                self.db.execute("INSERT OR REPLACE INTO sweep VALUES (?, ?)", (k, json.dumps(v)))
+
+    # --- rows -------------------------------------------------------------------------------
+    def done(self) -> set[str]:
+        """The ids of the runs recorded."""
+        return {r[0] for r in self.db.execute("SELECT run_id FROM runs")}
+
+    def add(self, rows) -> None:
+        """Commit finished runs in one transaction (a run already recorded keeps its first row)."""
+        marks = ", ".join("?" * len(self.columns))
+        with self.db:
+            self.db.execute("BEGIN IMMEDIATE")
+            self.db.executemany(f"INSERT OR IGNORE INTO runs VALUES ({marks})",
+                                [tuple(_sql(row.get(c)) for c in self.columns) for row in rows])
+
+    def rows(self, ids=None) -> list[dict]:
+        """Recorded rows (of ``ids`` only, when given) sorted by the swept keys, then run_id."""
+        cur = self.db.execute(f"SELECT {', '.join(map(_q, self.columns))} FROM runs")
+        out = [dict(zip(self.columns, r, strict=True)) for r in cur]
+        if ids is not None:
+            ids = set(ids)
+            out = [r for r in out if r["run_id"] in ids]
+        for r in out:
+            r["settled"] = None if r["settled"] is None else bool(r["settled"])
+        return sorted(out, key=lambda r: (*(_order(r[k]) for k in self.keys), r["run_id"]))
+
+    def close(self) -> None:
+        self.db.close()
+
+    # --- exports ----------------------------------------------------------------------------
+    def export(self, directory, rows) -> dict[str, Path]:
+        """``results.csv`` (and ``results.parquet`` with pyarrow) of ``rows``, atomically."""
+        directory = Path(directory)
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(self.columns)
+        for r in rows:
+            w.writerow([_text(r[c]) for c in self.columns])
+        files = {CSV: write_text(directory / CSV, buf.getvalue())}
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            return files
+        table = pa.Table.from_pylist([{c: r[c] for c in self.columns} for r in rows],
+                                     schema=_arrow_schema(pa, self.columns, rows))
+        files.update(write_atomic(directory, {PARQUET: lambda fh: pq.write_table(table, fh)}))
+        return files
+
+
+def _sql(v):
+    if isinstance(v, bool):
+        return int(v)
+    if hasattr(v, "item"):  # numpy scalars
+        return v.item()
+    return v
+
+
+def _order(v):
+    return (0, v, "") if isinstance(v, (int, float)) and not isinstance(v, bool) else (1, 0, str(v))
+
+
+def _text(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)  # shortest string that reads back as the same double
+    return str(v)
+
+
+def _arrow_schema(pa, columns, rows):
+    fields = []
+    for c in columns:
+        vals = [r[c] for r in rows if r[c] is not None]
+        if c == "settled":
+            t = pa.bool_()
+        elif vals and all(isinstance(v, int) and not isinstance(v, bool) for v in vals) and c != "wall_time":
+            t = pa.int64()
+        elif vals and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals) or \
+                c in METRIC_COLUMNS:
+            t = pa.float64()
+        else:
+            t = pa.string()
+        fields.append(pa.field(c, t))
+    return pa.schema(fields)
