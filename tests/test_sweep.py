@@ -5,6 +5,7 @@ Runs are short (2–4 s of swim at dt = 10 ms) so that a sweep of a dozen takes 
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import os
@@ -28,6 +29,12 @@ from eelsim.sweep.store import DATABASE
 SHORT = {"duration": 3.0, "dt": 0.01}
 GRID = {**SHORT, "parameters": [{"key": "gait.wavelength", "range": [1.5, 2.5], "num": 3},
                                 {"key": "gait.period", "values": [2.0, 3.0]}]}
+
+
+def _count(path) -> int:
+    """Rows in the runs table, read-only (a plain connect would create an empty database)."""
+    with contextlib.closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=1)) as db:
+        return db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
 
 
 def _quiet(fn, *a, **k):
@@ -236,7 +243,7 @@ def test_sigkill_of_the_driver_then_resume_loses_nothing(tmp_path):
     seen = 0
     while time.time() < deadline and p.poll() is None:
         try:
-            seen = sqlite3.connect(out / DATABASE, timeout=1).execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+            seen = _count(out / DATABASE)
         except sqlite3.Error:
             seen = 0
         if seen >= 4:
