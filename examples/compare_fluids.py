@@ -2,7 +2,7 @@
 
     python examples/compare_fluids.py [--duration 60] [--dt 0.005] [--no-drag] [--workers 2] [--out DIR]
 
-Prints one table (speed, head lateral amplitude, mean motor power, cost of transport, and the power
+Prints one table (speed, head lateral amplitude, mean motor power, net cost of transport, and the power
 bookkeeping over the last gait period) and writes DIR/compare_fluids.{csv,json,png} atomically
 (default DIR: eelsim-out). The three 60 s swims take a few seconds on the compiled fast path.
 """

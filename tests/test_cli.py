@@ -261,7 +261,7 @@ def test_compare_fluids_writes_table_and_figure(tmp_path, capsys):
     assert main(["compare-fluids", "--models", "morison", "kirchhoff", "--duration", "6", "--dt", "0.02",
                  "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "morison" in text and "kirchhoff" in text and "cost_of_transport" in text
+    assert "morison" in text and "kirchhoff" in text and "net_cost_of_transport" in text
     assert sorted(p.name for p in out.iterdir()) == ["compare_fluids.csv", "compare_fluids.json", "compare_fluids.png"]
     rows = json.loads((out / "compare_fluids.json").read_text())["rows"]
     assert [r["model"] for r in rows] == ["morison", "kirchhoff"]

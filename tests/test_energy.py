@@ -126,8 +126,8 @@ def test_compare_fluids_table_and_files(tmp_path):
     assert [r["model"] for r in comp.rows] == ["morison", "kirchhoff", "lighthill"]
     for r in comp.rows:
         assert len(r["period_speed"]) == 2 and r["settled_speed"] > 0 and r["lateral_amplitude"] > 0
-        assert np.isfinite(r["cost_of_transport"])
-    assert "cost_of_transport" in comp.table()
+        assert np.isfinite(r["net_cost_of_transport"])
+    assert "net_cost_of_transport" in comp.table()
     paths = write_comparison(comp, tmp_path)
     assert json.loads(paths["json"].read_text())["rows"][1]["model"] == "kirchhoff"
     assert paths["png"].stat().st_size > 1000 and paths["csv"].read_text().count("\n") == 4

@@ -27,6 +27,9 @@ def _run(out, **kw):
         return O.run_optimize(O.parse_optimization(RAW), out, workers=1, progress=False, **kw)
 
 
+W = {"key": "gait.wavelength", "bounds": [1.0, 2.5]}
+
+
 def _strip(history):
     return [{k: v for k, v in h.items() if k != "wall_time"} for h in history]
 
@@ -35,14 +38,15 @@ def _strip(history):
     ({"objective": "fastest"}, ["objective", "speed"]),
     ({"budget": 0}, ["budget"]),
     ({"sigma0": 1.5}, ["sigma0"]),
-    ({"parameters": [{"key": "gait.period", "bounds": [4.0, 1.5]}]}, ["gait.period", "bounds", "reversed"]),
-    ({"parameters": [{"key": "gait.perod", "bounds": [1.0, 2.0]}]}, ["parameters[0].key", "gait.period"]),
-    ({"parameters": [{"key": "robot.n_modules", "bounds": [4, 12]}]}, ["robot.n_modules", "integer"]),
-    ({"parameters": [{"key": "gait.period", "bounds": [-1.0, 2.0]}]}, ["gait.period", "-1.0"]),
+    ({"parameters": [{"key": "gait.period", "bounds": [4.0, 1.5]}, W]}, ["gait.period", "bounds", "reversed"]),
+    ({"parameters": [{"key": "gait.perod", "bounds": [1.0, 2.0]}, W]}, ["parameters[0].key", "gait.period"]),
+    ({"parameters": [{"key": "robot.n_modules", "bounds": [4, 12]}, W]}, ["robot.n_modules", "integer"]),
+    ({"parameters": [{"key": "gait.period", "bounds": [-1.0, 2.0]}, W]}, ["gait.period", "-1.0"]),
     ({"constraints": [{"key": "peak_torque", "op": "<=", "value": 3.0}]}, ["constraints[0].key", "peak_motor_torque"]),
     ({"constraints": [{"key": "peak_motor_torque", "op": "<", "value": 3.0}]}, ["constraints[0].op"]),
     ({"constraints": [{"key": "peak_motor_torque", "op": "<=", "value": "3"}]}, ["constraints[0].value"]),
     ({"popsize": 1}, ["popsize"]),
+    ({"parameters": [{"key": "gait.period", "bounds": [1.5, 4.0]}]}, ["parameters", "at least two"]),
     ({"budjet": 3}, ["budjet", "budget"]),
 ])
 def test_bad_optimisation_file_is_refused_in_one_line(change, words):

@@ -45,9 +45,14 @@ COMMANDS = [line.strip() for block in SHELL for line in block.splitlines()
             if line.strip() and not line.strip().startswith(EXEMPT)]
 
 
+# a ```toml block whose first line is "# NAME.toml" is a file the commands read: written before they run
+FILES = dict(re.findall(r"```toml\n# (\S+\.toml)\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S))
+
+
 def test_the_readme_has_its_commands():
     assert {c.split()[1] for c in COMMANDS} == {"check-gait", "simulate", "plot", "config", "compare-fluids",
-                                                "export"}
+                                                "export", "sweep", "optimize"}
+    assert set(FILES) == {"sweep.toml", "opt.toml"}
 
 
 def test_readme_commands_run_in_order(tmp_path, monkeypatch, capsys):
@@ -56,6 +61,8 @@ def test_readme_commands_run_in_order(tmp_path, monkeypatch, capsys):
     from eelsim.cli import main
 
     monkeypatch.chdir(tmp_path)
+    for name, text in FILES.items():
+        Path(name).write_text(text, encoding="utf-8")
     for line in COMMANDS:
         words = shlex.split(line)
         assert words[0] == "eelsim", line
@@ -68,3 +75,5 @@ def test_readme_commands_run_in_order(tmp_path, monkeypatch, capsys):
             Path(target).write_text(capsys.readouterr().out, encoding="utf-8")
     assert (tmp_path / "swim" / "results.npz").is_file() and (tmp_path / "eel.xml").is_file()
     assert len(list((tmp_path / "swim" / "figures").glob("*.png"))) == 7
+    assert (tmp_path / "study" / "results.csv").read_text().count("\n") == 7  # header + 6 runs
+    assert (tmp_path / "best-swim" / "results.npz").is_file()

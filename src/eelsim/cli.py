@@ -87,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     f = sub.add_parser("compare-fluids", help="swim the paper's gait with each fluid model and compare",
                        description="Swim the paper's robot and gait with each fluid model; print one table (speed "
-                                   "per period, settled speed, lateral head amplitude, mean motor power, cost of "
+                                   "per period, settled speed, lateral head amplitude, mean motor power, net cost of "
                                    "transport, power bookkeeping) and write compare_fluids.{csv,json,png} "
                                    "into --out. The three 60 s swims take a few seconds.")
     f.add_argument("config", nargs="?", metavar="CONFIG",

@@ -27,7 +27,7 @@ log = logging.getLogger(__name__)
 # columns of the table, with their units
 COLUMNS = {
     "model": "", "drag": "", "settled_speed": "m/s", "speed_change": "", "lateral_amplitude": "m",
-    "mean_motor_power": "W", "cost_of_transport": "J/(kg m)", "energy_per_metre": "J/m", "drag_power": "W",
+    "mean_motor_power": "W", "net_cost_of_transport": "J/(kg m)", "energy_per_metre": "J/m", "drag_power": "W",
     "wake_power": "W", "imbalance_power": "W", "kinetic_rate": "W",
 }
 
@@ -47,7 +47,7 @@ def swim_metrics(model, result, gait, budget=None) -> dict:
     ``lateral_amplitude``: half the peak-to-peak excursion of the nose O_0 across the last period's
     mean direction [m]; over the last period, the means of the motor power (Γ·q̇, or τ_Θ·Θ̇ without
     legs), drag, wake and imbalance powers and of d(KE_body + KE_fluid)/dt [W];
-    ``cost_of_transport`` = mean motor power / (total mass × settled speed) [J/(kg m)] and
+    ``net_cost_of_transport`` = mean net motor power / (total mass × settled speed) [J/(kg m)] and
     ``energy_per_metre`` = mean motor power / settled speed [J/m]; per-period mean motor and drag
     powers ``period_motor_power``, ``period_drag_power`` (K,).
     """
@@ -76,7 +76,7 @@ def swim_metrics(model, result, gait, budget=None) -> dict:
         "period_drag_power": per(b.drag_work), "settled_speed": U,
         "speed_change": float(abs(speed[-1] - speed[-2]) / max(speed[-1], 1e-300)),
         "lateral_amplitude": float(0.5 * (lateral.max() - lateral.min())), "mean_motor_power": P,
-        "cost_of_transport": P / (model.total_mass * U) if U > 0 else math.nan,
+        "net_cost_of_transport": P / (model.total_mass * U) if U > 0 else math.nan,
         "energy_per_metre": P / U if U > 0 else math.nan, "drag_power": float(per(b.drag_work)[-1]),
         "wake_power": float(per(b.wake_work)[-1]), "imbalance_power": float(per(b.imbalance_work)[-1]),
         "kinetic_rate": float((E[i1] - E[i0]) / T),

@@ -11,7 +11,7 @@ import signal
 import sys
 import warnings
 
-from ..errors import ConfigError, Interrupted
+from ..errors import ConfigError, EelsimWarning, Interrupted
 
 __all__ = ["add_parsers", "sweep_command", "optimize_command"]
 
@@ -50,7 +50,9 @@ class _Stop:
     printed as one line, ``eelsim: warning: …``."""
 
     def __enter__(self):
-        self.show = warnings.showwarning
+        self.warnings = warnings.catch_warnings()
+        self.warnings.__enter__()
+        warnings.simplefilter("default", EelsimWarning)  # eelsim's own warnings are part of the output
         warnings.showwarning = lambda message, *a, **k: print(f"eelsim: warning: {message}", file=sys.stderr)
         self.old = signal.getsignal(signal.SIGTERM)
         try:
@@ -63,7 +65,7 @@ class _Stop:
         raise Interrupted(signal.Signals(signum).name)
 
     def __exit__(self, *exc):
-        warnings.showwarning = self.show
+        self.warnings.__exit__(*exc)
         if self.old is not None:
             signal.signal(signal.SIGTERM, self.old)
 

@@ -3,7 +3,8 @@
 ``maps.png``: two heat maps over the keys of ``[plot]`` (default the first two swept keys). On a grid
 each cell is a run (several swept keys beyond the two: the best run of the cell, highest speed or
 lowest cost); cells where every run failed are hatched; the optimum is marked with a star. Sampled
-sweeps are drawn as coloured points, failed runs as crosses. ``parameters.png``: the speed of every
+sweeps are drawn as coloured points, failed runs as crosses; runs that did not settle (speed still
+changing by more than 0.1 % per period) are ringed. ``parameters.png``: the speed of every
 run against each swept key, failed runs as crosses on the axis. Drawn on Agg figures (no display),
 written atomically.
 """
@@ -79,6 +80,11 @@ def _map(ax, rows, x, y, metric):
         if good:
             best = _BEST[metric](good, key=lambda r: r[metric])
             ax.plot(best[x], best[y], marker="*", ms=16, mfc="red", mec="white", ls="none", label="optimum")
+    loose = [r for r in rows if r["status"] == "ok" and r.get("settled") is False]
+    if loose:  # a speed still changing by > 0.1 % per period: the run was too short to settle
+        ax.scatter([r[x] for r in loose], [r[y] for r in loose], marker="o", s=22, facecolors="none",
+                   edgecolors="white", linewidths=1.0)
+        ax.plot([], [], "o", mfc="none", mec="0.3", label="not settled")  # the legend's entry: visible on white
     if mesh is not None:
         ax.figure.colorbar(mesh, ax=ax, label=_LABEL[metric])
     ax.set_xlabel(x)

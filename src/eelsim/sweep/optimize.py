@@ -98,6 +98,9 @@ def parse_optimization(raw: dict, *, label: str = "optimize", root: Path | None 
     if not isinstance(entries, list) or not entries:
         raise ConfigError(f"{label}: parameters: expected at least one [[parameters]] table with key and bounds",
                           key="parameters")
+    if len(entries) < 2:  # the cma package does not run in one dimension
+        raise ConfigError(f"{label}: parameters: CMA-ES needs at least two parameters, got {len(entries)}; sweep a "
+                          "single key with eelsim sweep", key="parameters")
     params = []
     for i, e in enumerate(entries):
         where = f"parameters[{i}]"
