@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from .analysis.energy import energy_budget
 from .analysis.metrics import swim_summary
-from .api import forward_dynamics, head_acceleration, inverse_dynamics, simulate, simulate_batch
+from .api import forward_dynamics, head_acceleration, inverse_dynamics, mass_matrix, simulate, simulate_batch
 from .dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
 from .errors import (
     ConfigError,
@@ -48,7 +48,8 @@ __all__ = [
     "__version__", "build_model", "check_gait", "ConfigError", "EelModel", "EelsimError", "EelsimWarning",
     "energy_budget", "FLUID_MODELS", "forward_dynamics", "ForwardDynamicsResult", "FluidModel", "FluidTerms",
     "FunctionGait", "GaitSum", "head_acceleration",
-    "inverse_dynamics", "InverseDynamicsResult", "JointMotion", "Kirchhoff", "Lighthill", "ModuleGeometry",
+    "inverse_dynamics", "InverseDynamicsResult", "JointMotion", "Kirchhoff", "Lighthill", "mass_matrix",
+    "ModuleGeometry",
     "module_geometries", "Morison", "paper_model", "SampledGait", "simulate", "simulate_batch",
     "SimulationDivergedError", "SimulationResult", "SingularityError", "swim_summary", "TravellingWave",
     "WorkspaceError",

@@ -13,7 +13,9 @@ import warnings
 
 import numpy as np
 
+from .core.validation import finite_array
 from .dynamics import forward as _ref_forward
+from .dynamics import mass_matrix as _ref_mass
 from .dynamics import passes as _ref_dynamics
 from .dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
 from .errors import EelsimWarning
@@ -22,8 +24,8 @@ from .sim.options import check_model
 from .sim.results import SimulationResult
 from .sim.tail import check_tail_speed
 
-__all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "forward_dynamics", "simulate", "simulate_batch",
-           "backend_for",
+__all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "forward_dynamics", "mass_matrix", "simulate",
+           "simulate_batch", "backend_for",
            "workspace_report"]
 
 BACKENDS = ("auto", "fast", "reference")
@@ -191,6 +193,36 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
         impl = _fast_entry()
     return impl.forward_dynamics(model, head_twist, theta, theta_dot, tau, motor_torques=motor_torques, time=time,
                                  check=check)
+
+
+def mass_matrix(model, theta) -> np.ndarray:
+    """The joint-space mass matrix M(Θ) of the free-floating eel, with the fluid's added inertia.
+
+    In the generalized velocity u = [ν; Θ̇_1; …; Θ̇_n], ν = ^0V_0 = [v_0; ω_0] of the head in Σ_0 and
+    Θ̇ flattened row by row (θ̇_1, φ̇_1, ψ̇_1, θ̇_2, …), ½ uᵀ M u = ½ Σ_k V_kᵀ (J_k + J^a_k) V_k is the
+    kinetic energy of the bodies and, when ``model.fluid`` is not None, of the fluid's added mass
+    (the J^a_k of :func:`inverse_dynamics` and :func:`forward_dynamics`; eq. 18, 38;
+    docs/model.md §19). No rotor inertia. The composite-rigid-body algorithm, O(n²), on the reference
+    path (:mod:`eelsim.dynamics.mass_matrix`); it depends on Θ only.
+
+    Parameters
+    ----------
+    model : EelModel
+    theta : (n, 3)  Θ_k of every module (columns θ, φ, ψ; row k−1 = module k) [rad].
+
+    Returns
+    -------
+    (6 + 3n, 6 + 3n)  symmetric; positive definite except at an RPY singularity cos φ_k = 0, where
+    ^kΩ (eq. 12) and so M lose rank. At zero velocity M [V̇_0; Θ̈] = [0; τ_Θ] (the head is free).
+
+    Raises
+    ------
+    TypeError    ``model`` is not an EelModel.
+    ValueError   ``theta`` of the wrong shape or with non-finite values.
+    """
+    check_model(model)
+    theta = finite_array("theta", theta, (model.n_modules, 3), " (columns θ, φ, ψ; row k−1 = module k)")
+    return _ref_mass.mass_matrix(model, theta)
 
 
 def _fast_forward(model, backend) -> bool:

@@ -1,5 +1,7 @@
 """Layer 3, the reference dynamics: the recursive kinematics (2)–(8) and the three passes of
-section IV.B and the forward dynamics (articulated bodies), readable beside the paper (docs/model.md §5–§8).
+section IV.B and the forward dynamics (articulated bodies), readable beside the paper (docs/model.md §5–§8),
+and the joint-space mass matrix (composite bodies, :mod:`eelsim.dynamics.mass_matrix`, docs/model.md §19; not
+re-exported here, so that the name stays the module's).
 
 Imports core, mechanism, fluid and robot only.
 """
