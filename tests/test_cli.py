@@ -272,3 +272,42 @@ def test_compare_fluids_rejects_an_unknown_model(capsys):
     assert main(["compare-fluids", "--models", "foo"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unknown fluid model 'foo'" in err[0]
+
+
+# --- export ---------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("args, fmt", [
+    (["--format", "urdf", "--out", "eel.urdf"], "urdf"),
+    (["--out", "eel.urdf"], "urdf"),  # the format from the suffix
+    (["--out", "eel.xml"], "mjcf"),
+    (["--format", "mjcf", "--out", "eel.txt"], "mjcf"),  # an explicit format wins over any suffix
+    (["--mjcf", "eel.xml", "--mujoco-fluid"], "mjcf"),  # the alias of --format mjcf --out FILE
+])
+def test_export_writes_either_format(tmp_path, small_cfg, capsys, args, fmt):
+    from eelsim import export
+
+    args = [str(tmp_path / a) if a.startswith("eel.") else a for a in args]
+    assert main(["export", str(small_cfg), *args]) == 0
+    path = Path(args[-1] if args[-1] != "--mujoco-fluid" else args[-2])
+    assert capsys.readouterr().out == f"wrote {fmt.upper()}: {path}\n"
+    model = C.model_from_config(C.load_config(small_cfg))
+    expect = export.to_urdf(model) if fmt == "urdf" else \
+        export.to_mjcf(model, fluid="--mujoco-fluid" in args, timestep=0.0078125)
+    assert path.read_text() == expect
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["small.toml", path.name])  # no temporary left
+
+
+@pytest.mark.parametrize("argv, start", [
+    (["export", "--format", "sdf", "--out", "{out}"], "argument --format: invalid choice: 'sdf'"),
+    (["export", "--out", "{dir}/eel.txt"], "--format: expected one of mjcf, urdf; it cannot be told from --out"),
+    (["export"], "--out: expected the file to write"),
+    (["export", "--mjcf", "{out}", "--out", "{out}"], "--mjcf: an alias of --format mjcf --out FILE, so it excludes"),
+    (["export", "--mjcf", "{out}", "--format", "urdf"], "--format: 'urdf' contradicts --mjcf"),
+    (["export", "--out", "{dir}/eel.urdf", "--mujoco-fluid"], "--mujoco-fluid: only for --format mjcf"),
+])
+def test_export_usage_errors_exit_2_naming_the_argument(tmp_path, capsys, argv, start):
+    subst = {"{out}": str(tmp_path / "eel.xml")}
+    argv = [subst.get(a, a.replace("{dir}", str(tmp_path))) for a in argv]
+    assert main(argv) == 2
+    _single_error_line(capsys.readouterr().err, start)
+    assert list(tmp_path.iterdir()) == []  # nothing written

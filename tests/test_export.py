@@ -220,7 +220,7 @@ def test_cli_export_writes_a_loadable_mjcf(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, status, start", [
     (["export", "{bad}", "--mjcf", "{out}"], 2, "fluid.C2: expected a finite number ≥ 0 and ≤ 1000, got -1.0"),
-    (["export"], 2, "the following arguments are required: --mjcf"),
+    (["export"], 2, "--out: expected the file to write, e.g. --format urdf --out eel.urdf (or --mjcf FILE"),
     (["export", "--mjcf", "{nodir}"], 1, ""),
 ])
 def test_cli_export_errors_are_one_line(tmp_path, capsys, argv, status, start):

@@ -99,15 +99,20 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--workers", type=int, default=1, metavar="N", help="models swum in parallel (processes)")
     f.add_argument("--out", default="eelsim-out", metavar="DIR", help="output directory (eelsim-out)")
 
-    e = sub.add_parser("export", help="write the robot of a config as a MuJoCo MJCF file",
-                       description="Write the rigid robot of CONFIG (default: the paper preset) as MuJoCo MJCF: "
-                                   "a free head, three hinges per module, exact masses and inertias, no gravity, "
-                                   "time step simulation.dt (see eelsim.export.to_mjcf). The legs and the "
-                                   "config's fluid model are not exported.")
+    e = sub.add_parser("export", help="write the robot of a config as MuJoCo MJCF or URDF",
+                       description="Write the rigid robot of CONFIG (default: the paper preset) as MuJoCo MJCF (a "
+                                   "free head, three hinges per module, time step simulation.dt; see "
+                                   "eelsim.export.to_mjcf) or URDF (the head as root link, three revolute joints and "
+                                   "two massless links per module; see eelsim.export.to_urdf): exact masses and "
+                                   "inertias, no gravity. The legs and the config's fluid model are not exported. "
+                                   "--format defaults from --out's suffix (.urdf: urdf; .xml, .mjcf: mjcf); "
+                                   "--mjcf FILE is the alias of --format mjcf --out FILE.")
     e.add_argument("config", nargs="?", metavar="CONFIG", help="TOML config file (default: the paper preset)")
-    e.add_argument("--mjcf", required=True, metavar="FILE", help="MJCF file to write (atomically)")
+    e.add_argument("--format", choices=EXPORT_FORMATS, help="file format (default: from the suffix of --out)")
+    e.add_argument("--out", metavar="FILE", help="file to write (atomically)")
+    e.add_argument("--mjcf", metavar="FILE", help="MJCF file to write: the same as --format mjcf --out FILE")
     e.add_argument("--mujoco-fluid", action="store_true",
-                   help="add MuJoCo's own ellipsoid fluid model (not the paper's Morison strips)")
+                   help="MJCF only: add MuJoCo's own ellipsoid fluid model (not the paper's Morison strips)")
 
     c = sub.add_parser("config", help="print a config as TOML (default: the paper preset, commented)",
                        description="Print the paper preset (to start a config from), or the resolved CONFIG.")
@@ -285,14 +290,43 @@ def _compare_fluids(args) -> int:
     return 0
 
 
+EXPORT_FORMATS = ("mjcf", "urdf")
+EXPORT_SUFFIXES = {".urdf": "urdf", ".xml": "mjcf", ".mjcf": "mjcf"}  # export --out FILE → --format
+
+
+def _export_target(args):
+    """(format, path) of ``eelsim export`` from --format, --out and the --mjcf alias; _UsageError otherwise."""
+    if args.mjcf is not None:
+        if args.out is not None:
+            raise _UsageError(f"--mjcf: an alias of --format mjcf --out FILE, so it excludes --out; got --mjcf "
+                              f"{args.mjcf!r} and --out {args.out!r}")
+        if args.format not in (None, "mjcf"):
+            raise _UsageError(f"--format: {args.format!r} contradicts --mjcf (an alias of --format mjcf --out FILE)")
+        return "mjcf", args.mjcf
+    if args.out is None:
+        raise _UsageError("--out: expected the file to write, e.g. --format urdf --out eel.urdf "
+                          "(or --mjcf FILE for MJCF)")
+    fmt = args.format or EXPORT_SUFFIXES.get(Path(args.out).suffix.lower())
+    if fmt is None:
+        raise _UsageError(f"--format: expected one of {', '.join(EXPORT_FORMATS)}; it cannot be told from --out "
+                          f"{args.out!r} (suffixes: {', '.join(sorted(EXPORT_SUFFIXES))})")
+    return fmt, args.out
+
+
 def _export(args) -> int:
-    from .export import write_mjcf
+    from .export import write_mjcf, write_urdf
     from .io import config as C
 
+    fmt, out = _export_target(args)
+    if args.mujoco_fluid and fmt != "mjcf":
+        raise _UsageError(f"--mujoco-fluid: only for --format mjcf (MuJoCo's fluid model), got --format {fmt}")
     cfg = C.load_config(args.config)
-    path = write_mjcf(C.model_from_config(cfg), args.mjcf, fluid=args.mujoco_fluid,
-                      timestep=cfg["simulation"]["dt"])
-    print(f"wrote MJCF: {path}")
+    model = C.model_from_config(cfg)
+    if fmt == "urdf":
+        path = write_urdf(model, out)
+    else:
+        path = write_mjcf(model, out, fluid=args.mujoco_fluid, timestep=cfg["simulation"]["dt"])
+    print(f"wrote {fmt.upper()}: {path}")
     return 0
 
 
