@@ -18,14 +18,14 @@ Layers, lowest first; a module imports only from its own layer and those below
 7. ``api``                     one name per algorithm, with the backend switch
 8. ``analysis``                energy books, swim metrics, studies
 9. ``io``, ``envs``            files: results, checkpoints, configs, figures; the Gymnasium environment
-10. ``export``, ``sweep``, ``cli``  Pinocchio and MuJoCo models, gait sweeps and optimisation, the command line
+10. ``export``, ``sweep``, ``cli``  Pinocchio, MJCF and URDF models, gait sweeps and optimisation, the command line
 """
 
 from __future__ import annotations
 
 from .analysis.energy import energy_budget
 from .analysis.metrics import swim_summary
-from .api import forward_dynamics, head_acceleration, inverse_dynamics, simulate, simulate_batch
+from .api import forward_dynamics, head_acceleration, inverse_dynamics, mass_matrix, simulate, simulate_batch
 from .dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
 from .errors import (
     ConfigError,
@@ -48,7 +48,8 @@ __all__ = [
     "__version__", "build_model", "check_gait", "ConfigError", "EelModel", "EelsimError", "EelsimWarning",
     "energy_budget", "FLUID_MODELS", "forward_dynamics", "ForwardDynamicsResult", "FluidModel", "FluidTerms",
     "FunctionGait", "GaitSum", "head_acceleration",
-    "inverse_dynamics", "InverseDynamicsResult", "JointMotion", "Kirchhoff", "Lighthill", "ModuleGeometry",
+    "inverse_dynamics", "InverseDynamicsResult", "JointMotion", "Kirchhoff", "Lighthill", "mass_matrix",
+    "ModuleGeometry",
     "module_geometries", "Morison", "paper_model", "SampledGait", "simulate", "simulate_batch",
     "SimulationDivergedError", "SimulationResult", "SingularityError", "swim_summary", "TravellingWave",
     "WorkspaceError",
