@@ -234,6 +234,29 @@ def _sweep_file(tmp_path, n=24):
     return f
 
 
+def _children(pid):
+    """The pids of the processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as fh:
+                    if int(fh.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        out.append(int(d))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_sigkill_of_the_driver_then_resume_loses_nothing(tmp_path):
     f = _sweep_file(tmp_path)
     out = tmp_path / "out"
@@ -249,8 +272,14 @@ def test_sigkill_of_the_driver_then_resume_loses_nothing(tmp_path):
         if seen >= 4:
             break
         time.sleep(0.02)
+    workers = _children(p.pid)
     os.kill(p.pid, 9)
     p.wait()
+    assert workers, "the pool's workers were not found"
+    deadline = time.time() + 5  # they die with the driver (the kernel's parent-death signal: at once)
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.05)
+    assert not any(_alive(w) for w in workers), "pool workers outlived the killed driver"
     done = sqlite3.connect(out / DATABASE).execute("SELECT COUNT(*) FROM runs").fetchone()[0]
     assert 4 <= done <= 24
     r = subprocess.run(cmd + ["--resume"], capture_output=True, text=True)

@@ -9,7 +9,8 @@ ran them (:mod:`eelsim.sweep.evaluate` is deterministic and independent of the g
   thread. Workers are forked on Linux once the parent has loaded the compiled fast path (numba's
   fork-safe threading layer is selected on import, see :func:`eelsim.simulate_batch`), so they start
   in milliseconds; elsewhere they are spawned. Workers ignore SIGINT: Ctrl-C reaches the driver,
-  which stops them. A worker that dies (killed, out of memory) breaks the pool: it is restarted and
+  which stops them; they die with the driver (SIGKILL included). A worker that dies (killed, out of
+  memory) breaks the pool: it is restarted and
   the unfinished tasks are submitted again, at most :data:`RETRIES` times per task.
 * ``DaskExecutor``: ``dask.distributed`` (extra ``dask``), at a scheduler address or on a
   ``LocalCluster`` it starts (``"local"``). The scheduler reschedules the tasks of a lost worker;
@@ -22,6 +23,8 @@ import multiprocessing as mp
 import os
 import signal
 import sys
+import threading
+import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
@@ -32,7 +35,29 @@ __all__ = ["InProcess", "LocalPool", "DaskExecutor", "make_executor", "RETRIES"]
 RETRIES = 2
 
 
-def _worker_init():
+def _die_with(parent: int):
+    """Workers die with the driver: at once on Linux (the kernel's parent-death signal), else within
+    a second (a thread watching the parent's pid)."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the driver died before the signal was armed
+        os._exit(1)
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="eelsim-driver-watch").start()
+
+
+def _worker_init(parent: int):
+    _die_with(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C and stops the pool
     try:
         import numba
@@ -75,7 +100,8 @@ class LocalPool:
         return mp.get_context("spawn")
 
     def _start(self):
-        self.pool = ProcessPoolExecutor(self.workers, mp_context=self._context(), initializer=_worker_init)
+        self.pool = ProcessPoolExecutor(self.workers, mp_context=self._context(), initializer=_worker_init,
+                                        initargs=(os.getpid(),))
 
     def map(self, tasks):
         tries = dict.fromkeys(range(len(tasks)), 0)
