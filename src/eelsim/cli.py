@@ -1,4 +1,5 @@
-"""The ``eelsim`` command line: ``simulate``, ``check-gait``, ``plot``, ``config``, ``compare-fluids``, ``export``.
+"""The ``eelsim`` command line: ``simulate``, ``check-gait``, ``plot``, ``animate``, ``view``, ``config``,
+``compare-fluids``, ``export``.
 
 Every failure reaches the user as one line on stderr, ``eelsim: error: …``, and an exit status:
 2 for a usage or config error, 1 for a runtime failure (simulation, files, a gait that leaves the
@@ -83,6 +84,28 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="DIR", help="figure directory (default: the results file's directory)")
     r.add_argument("--snapshots", type=int, default=6, metavar="K", help="body outlines in snapshots.png (6)")
     r.add_argument("--dpi", type=int, default=120, help="figure resolution (120)")
+
+    a = sub.add_parser("animate", help="write an animation (GIF or MP4) of a results.npz",
+                       description="Animate a swim written by 'eelsim simulate': the body with its elliptic sections "
+                                   "in a 3-D view beside a top and a side view, the head's path and the time. "
+                                   "A .gif (Pillow) or an .mp4 (needs imageio-ffmpeg: pip install 'eelsim[video]').")
+    a.add_argument("results", metavar="RESULTS.npz")
+    a.add_argument("--out", required=True, metavar="FILE", help="animation to write: .gif or .mp4 (atomically)")
+    a.add_argument("--frames", type=int, default=200, metavar="N", help="at most N frames (200)")
+    a.add_argument("--max-mb", type=float, default=10.0, metavar="M",
+                   help="size cap [MB]: lower resolution, then fewer frames, to fit (10)")
+    a.add_argument("--fps", type=float, metavar="F", help="frames per second (default: real time, 2 to 30)")
+    a.add_argument("--force", action="store_true", help="replace --out if it exists")
+    a.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    v = sub.add_parser("view", help="write an interactive 3-D viewer (one HTML page) of a results.npz",
+                       description="Write a self-contained HTML page (plotly.js inside, no network needed) that "
+                                   "plays the swim in 3-D: orbit and zoom, a time slider, play and pause. "
+                                   "Needs plotly: pip install 'eelsim[view]'.")
+    v.add_argument("results", metavar="RESULTS.npz")
+    v.add_argument("--out", required=True, metavar="FILE", help="HTML page to write (atomically)")
+    v.add_argument("--frames", type=int, default=100, metavar="N", help="at most N frames on the slider (100)")
+    v.add_argument("--force", action="store_true", help="replace --out if it exists")
 
     f = sub.add_parser("compare-fluids", help="swim the paper's gait with each fluid model and compare",
                        description="Swim the paper's robot and gait with each fluid model; print one table (speed "
@@ -241,6 +264,41 @@ def _plot(args) -> int:
     return 0
 
 
+def _new_output(args, suffixes):
+    """--out: one of ``suffixes``, and not an existing file unless --force (as simulate's --out)."""
+    out = Path(args.out)
+    if out.suffix.lower() not in suffixes:
+        raise _UsageError(f"--out: expected a file name ending in {' or '.join(suffixes)}, got {args.out!r}")
+    if out.is_dir():
+        raise _UsageError(f"--out: {out} is a directory; expected a file name")
+    if out.exists() and not args.force:
+        raise _UsageError(f"--out: {out} exists; pass --force to replace it")
+    if args.frames < 2:
+        raise _UsageError(f"--frames: expected an integer ≥ 2, got {args.frames}")
+    return out
+
+
+def _animate(args) -> int:
+    from .io.animate import animate
+
+    out = _new_output(args, (".gif", ".mp4"))
+    if not 0 < args.max_mb < float("inf"):
+        raise _UsageError(f"--max-mb: expected a finite number of megabytes > 0, got {args.max_mb}")
+    if args.fps is not None and not 0 < args.fps <= 100:
+        raise _UsageError(f"--fps: expected a number of frames per second in (0, 100], got {args.fps}")
+    path = animate(args.results, out, frames=args.frames, max_mb=args.max_mb, fps=args.fps, progress=not args.quiet)
+    print(f"wrote animation: {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    return 0
+
+
+def _view(args) -> int:
+    from .io.view import view
+
+    path = view(args.results, _new_output(args, (".html", ".htm")), frames=args.frames)
+    print(f"wrote viewer: {path} ({path.stat().st_size / 1e6:.2f} MB; open it in a browser)")
+    return 0
+
+
 def _config(args) -> int:
     from .io import config as C
 
@@ -327,15 +385,15 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
     _setup_logging(debug)
-    commands = {"simulate": _simulate, "check-gait": _check, "plot": _plot, "config": _config,
-                "compare-fluids": _compare_fluids, "export": _export}
+    commands = {"simulate": _simulate, "check-gait": _check, "plot": _plot, "animate": _animate, "view": _view,
+                "config": _config, "compare-fluids": _compare_fluids, "export": _export}
     args = None
     try:
         args = build_parser().parse_args(argv)
         args.argv = [a for a in argv if a != "--debug"]
         if args.command is None:
-            raise _UsageError("no command given: expected one of simulate, check-gait, plot, config, compare-fluids, "
-                              "export (see 'eelsim --help')")
+            raise _UsageError("no command given: expected one of simulate, check-gait, plot, animate, view, config, "
+                              "compare-fluids, export (see 'eelsim --help')")
         return commands[args.command](args)
     except (_UsageError, ConfigError) as exc:
         status = EXIT_USAGE
