@@ -136,3 +136,11 @@ def test_the_animation_places_the_body_from_the_recorded_kinematics(results):
     R, p = mesh.poses(len(d["time"]) - 1)
     np.testing.assert_allclose(p, d["body_positions"][-1], atol=1e-13)
     np.testing.assert_allclose(R, d["body_rotations"][-1], atol=1e-13)
+
+
+def test_save_frame_writes_one_frame_as_png(results, tmp_path):
+    from eelsim.io.animate import save_frame
+
+    out = save_frame(results, tmp_path / "f.png", time=0.25, dpi=40)
+    with Image.open(out) as im:
+        assert im.format == "PNG" and im.size == (400, 224)  # 10 × 5.6 in at 40 dpi

@@ -26,7 +26,7 @@ from ..errors import EelsimError
 from .atomic import temp_name, write_bytes
 from .figures.body import body_mesh
 
-__all__ = ["animate", "MissingExtraError", "FORMATS", "MAX_FRAMES", "MAX_MB", "MIN_DPI"]
+__all__ = ["animate", "save_frame", "MissingExtraError", "FORMATS", "MAX_FRAMES", "MAX_MB", "MIN_DPI"]
 
 FORMATS = (".gif", ".mp4")
 MAX_FRAMES = 200  # default caps: frames and file size
@@ -270,6 +270,21 @@ def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, f
         return write_bytes(path, data)
     os.replace(data, path)
     return path
+
+
+def save_frame(results, out, *, time: float | None = None, dpi: int = 100) -> Path:
+    """Write one frame of the animation, at the recorded sample nearest ``time`` (default: the last),
+    as a PNG (atomically)."""
+    from .results import load_arrays
+
+    d = load_arrays(results, mmap=True) if not isinstance(results, dict) else results
+    t = np.asarray(d["time"])
+    i = t.size - 1 if time is None else int(np.argmin(np.abs(t - time)))
+    scene = _Scene(d, np.array([i]), dpi)
+    scene.draw(0)
+    buf = _io.BytesIO()
+    scene.fig.savefig(buf, format="png", dpi=dpi)
+    return write_bytes(out, buf.getvalue())
 
 
 def _pop(tmp: Path) -> int:
