@@ -51,7 +51,7 @@ FILES = dict(re.findall(r"```toml\n# (\S+\.toml)\n(.*?)```", README.read_text(en
 
 def test_the_readme_has_its_commands():
     assert {c.split()[1] for c in COMMANDS} == {"check-gait", "simulate", "plot", "config", "compare-fluids",
-                                                "export", "sweep", "optimize"}
+                                                "export", "sweep", "optimize", "animate", "view"}
     assert set(FILES) == {"sweep.toml", "opt.toml"}
 
 
@@ -77,3 +77,4 @@ def test_readme_commands_run_in_order(tmp_path, monkeypatch, capsys):
     assert len(list((tmp_path / "swim" / "figures").glob("*.png"))) == 7
     assert (tmp_path / "study" / "results.csv").read_text().count("\n") == 7  # header + 6 runs
     assert (tmp_path / "best-swim" / "results.npz").is_file()
+    assert (tmp_path / "swim.gif").stat().st_size > 0 and "<script src" not in (tmp_path / "swim.html").read_text()
