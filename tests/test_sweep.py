@@ -305,3 +305,11 @@ def test_cli_sweep_prints_the_fastest_and_writes_the_files(tmp_path):
     assert "eelsim: warning: cost of transport reported under the Morison fluid" in r.stderr
     with open(tmp_path / "o" / "results.csv", newline="") as fh:
         assert math.isfinite(float(next(csv.DictReader(fh))["speed"]))
+
+
+def test_a_sweep_that_would_not_fit_in_memory_is_refused_before_anything_runs(tmp_path):
+    spec = parse_sweep({"duration": 3000.0, "dt": 0.001, "record_every": 1,
+                        "parameters": [{"key": "gait.period", "values": [2.0, 3.0]}]})
+    with pytest.raises(ConfigError, match="simulation.record_every: .* more than the .* use fewer --workers"):
+        run_sweep(spec, tmp_path / "o", workers=2, progress=False)
+    assert not (tmp_path / "o").exists()

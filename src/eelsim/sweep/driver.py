@@ -102,6 +102,29 @@ def _group(cfg):
     return cfg["robot"]["n_modules"], s["duration"], s["dt"], s["record_every"], cfg["control"]["type"]
 
 
+def check_memory_fits(runs: list[Run], workers: int) -> None:
+    """Refuse, before anything runs, a sweep whose tasks would not fit in memory: ``workers`` tasks at
+    once, each holding the full results of up to :data:`MAX_TASK` runs (the metrics read every sample)."""
+    from ..errors import ResourceError
+    from ..sim.options import check_memory, default_record_every, sample_count
+    from ..sim.resources import sample_bytes
+
+    worst = {}
+    for r in runs:
+        s, n = r.config["simulation"], r.config["robot"]["n_modules"]
+        every = s["record_every"] or default_record_every(s["dt"])
+        samples = sample_count(int(round(s["duration"] / s["dt"])), every)
+        need = samples * sample_bytes(n, bool(r.config["modules"]["legs"]))
+        if need > worst.get("need", -1):
+            worst = {"need": need, "samples": samples, "per": need // max(samples, 1)}
+    copies = min(MAX_TASK, len(runs)) * max(1, min(workers, len(runs)))
+    try:
+        check_memory(worst["samples"], worst["per"], copies=copies, key="simulation.record_every",
+                     hint="record fewer samples (record_every), shorten the runs (duration) or use fewer --workers")
+    except ResourceError as exc:
+        raise ConfigError(f"{exc} ({copies} runs in memory at once)", key=exc.key) from None
+
+
 def _warm_up(task):
     """Compile (or load) the fast path here before the workers fork: a short version of one run."""
     run_id, values, cfg = task[0]
@@ -168,6 +191,7 @@ def run_sweep(spec: SweepSpec | str | Path, out, *, workers: int | None = None, 
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"--workers: expected an integer ≥ 1, got {workers!r}", key="--workers", value=workers)
     runs = expand(spec)
+    check_memory_fits(runs, workers or os.cpu_count() or 1)
     out = Path(out)
     keys = [p.key for p in spec.parameters]
     store = prepare_directory(out, spec.digest, keys, resume=resume, force=force, kind="sweep")

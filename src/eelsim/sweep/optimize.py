@@ -33,6 +33,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,7 +44,7 @@ from ..errors import ConfigError
 from ..io.atomic import write_atomic, write_text
 from ..io.config.build import _read
 from ..io.config.values import hint, show
-from .driver import morison_warning, prepare_directory, run_tasks
+from .driver import check_memory_fits, morison_warning, prepare_directory, run_tasks
 from .metrics import METRIC_COLUMNS
 from .spec import SIMULATION_KEYS, Run, SweepSpec, _resolve, config_key, nested, parse_sweep, run_id
 
@@ -191,6 +192,7 @@ def run_optimize(spec, out, *, workers=None, scheduler=None, resume=False, force
     if spec.popsize:
         opts["popsize"] = spec.popsize
     first = _candidate(spec, [0.5] * d)
+    check_memory_fits([first], workers or os.cpu_count() or 1)
     store = prepare_directory(out, spec.digest, spec.keys, resume=resume, force=force, kind="optimization")
     morison_warning([first.config], "optimised" if spec.objective == "cost_of_transport" else "reported")
     es = cma.CMAEvolutionStrategy([0.5] * d, spec.sigma0, opts)
