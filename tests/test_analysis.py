@@ -185,3 +185,93 @@ def test_workspace_margin_series_is_per_sample_margin_subsampled():
     np.testing.assert_allclose(m[1:, 1] * t[[3, 6, 9]], np.pi / 4, rtol=2e-3)
     with pytest.raises(ValueError, match=r"theta: expected shape \(10, 2, 3\)"):
         workspace_margin_series(geos, t, theta[:, :1])
+
+
+# --- 3-D metrics: attitude, depth, turn (docs/model.md §16) --------------------------------------
+
+def _posed(t, p, roll, pitch, yaw):
+    from scipy.spatial.transform import Rotation
+
+    q = Rotation.from_euler("ZYX", np.column_stack([yaw, pitch, roll])).as_quat()  # scalar-last, Rz Ry Rx
+    return {"time": t, "head_position": p, "head_orientation": q}
+
+
+def test_head_angles_are_the_zyx_angles_and_yaw_is_unwrapped():
+    # roll, pitch, yaw recovered from scipy's quaternions to 1e-12 rad; yaw 3.5 turns without a jump
+    from eelsim.analysis.metrics import head_angles
+
+    t = np.linspace(0.0, 10.0, 2001)
+    roll, pitch, yaw = 2.5 * np.sin(t), 1.2 * np.sin(0.7 * t), 2.2 * t - 1.0
+    ang = head_angles(_posed(t, np.zeros((t.size, 3)), roll, pitch, yaw)["head_orientation"])
+    assert np.max(np.abs(ang - np.column_stack([roll, pitch, yaw]))) < 1e-12
+
+
+def test_attitude_ranges_and_rolled_over():
+    t = np.linspace(0.0, 10.0, 2001)
+    s = swim_summary(_posed(t, np.zeros((t.size, 3)), 1.4 * np.sin(t), 0.1 * np.cos(t), 0.3 + 0 * t), 2.0)
+    np.testing.assert_allclose(s["head_roll_range"], [-1.4, 1.4], atol=1e-5)  # sampled extremes of sin
+    np.testing.assert_allclose(s["head_pitch_range"], [-0.1, 0.1], atol=1e-6)
+    np.testing.assert_allclose(s["head_yaw_range"], [0.3, 0.3], atol=1e-12)
+    assert s["rolled_over"] is False and s["max_abs_roll"] == pytest.approx(1.4, abs=1e-5)
+    s = swim_summary(_posed(t, np.zeros((t.size, 3)), 1.6 * np.sin(t), 0 * t, 0 * t), 2.0)
+    assert s["rolled_over"] is True  # |roll| > 90° at some sample
+    assert "rolled_over" not in swim_summary({"time": t, "head_position": np.zeros((t.size, 3))}, 2.0)
+
+
+def test_depth_change_and_dive_rate_of_a_steady_dive_with_heave():
+    # z = −0.1 t + 0.05 sin(2πt/T): Δz = z(10) − z(0) exactly; the period mean removes the heave, so the
+    # dive rate is −0.1 m/s and the period-averaged change over the 4 periods between the first and last is −0.8 m
+    # (trapezoid on 2001 samples of a whole-period sine: 1e-12)
+    T, t = 2.0, np.linspace(0.0, 10.0, 2001)
+    z = -0.1 * t + 0.05 * np.sin(2 * np.pi * t / T)
+    s = swim_summary(_result(t, np.column_stack([-0.4 * t, 0 * t, z])), T)
+    assert s["depth_change"] == pytest.approx(z[-1] - z[0], abs=1e-15)
+    assert s["dive_rate"] == pytest.approx(-0.1, abs=1e-12)
+    assert s["period_depth_change"] == pytest.approx(-0.8, abs=1e-12)
+    short = swim_summary(_result(t[:300], np.column_stack([t[:300], 0 * t[:300], z[:300]])), T)
+    assert math.isnan(short["dive_rate"]) and short["depth_change"] == pytest.approx(z[299], abs=1e-15)
+
+
+def test_turn_radius_of_a_circle_with_sway():
+    # a head circling (R = 2.5 m, centre (1, −3)) clockwise with a radial sway at the gait period: the
+    # per-phase fit finds the centre to 1e-9 m and the mean radius (R, the sway averages out) to 1e-9 m
+    # (samples every T/64, on the fit's phases: no interpolation error)
+    from eelsim.analysis.metrics import fit_turn
+
+    T, W, R, c = 2.0, 0.15, 2.5, np.array([1.0, -3.0])
+    t = np.linspace(0.0, 30.0, 961)
+    r = R + 0.2 * np.sin(2 * np.pi * t / T)
+    p = np.column_stack([c[0] + r * np.cos(-W * t), c[1] + r * np.sin(-W * t), 0 * t])
+    fit = fit_turn(t, p, 24.0, 30.0, T)
+    assert np.max(np.abs(fit["centre"] - c)) < 1e-9 and fit["direction"] == "clockwise"
+    s = swim_summary(_result(t, p), T)
+    assert s["turn_radius"] == pytest.approx(R, abs=1e-9) and s["turn_direction"] == "clockwise"
+    assert s["turn_rate"] == pytest.approx(-W, abs=1e-9) and s["turn_window"] == 3 * T
+    mirrored = swim_summary(_result(t, p * [1, -1, 1]), T)
+    assert mirrored["turn_direction"] == "counterclockwise" and mirrored["turn_rate"] == pytest.approx(W, abs=1e-9)
+
+
+def test_circle_fit_is_exact_and_straight_is_inf():
+    from eelsim.analysis.metrics import fit_circle, fit_turn
+
+    th = np.linspace(0.3, 1.0, 50)  # a short arc of a large circle: still exact (1e-9 relative)
+    centre, radius = fit_circle([40.0, -7.0] + 123.0 * np.column_stack([np.cos(th), np.sin(th)]))
+    assert np.max(np.abs(centre - [40.0, -7.0])) < 1e-7 and radius == pytest.approx(123.0, rel=1e-9)
+    t = np.linspace(0.0, 12.0, 1201)
+    line = np.column_stack([0.4 * t, 0.03 * np.sin(np.pi * t), 0 * t])  # straight with sway: inf, "straight"
+    s = swim_summary(_result(t, line), 2.0)
+    assert s["turn_radius"] == math.inf and s["turn_direction"] == "straight"
+    # at 1 m/s on a circle of radius R the head turns 6 s / R over the 6 s window: straight below 0.01 rad
+    arc = {R: fit_turn(t, np.column_stack([R * np.sin(t / R), R * (1 - np.cos(t / R)), 0 * t]), 6.0, 12.0, 2.0)
+           for R in (400.0, 1000.0)}
+    assert arc[400.0]["radius"] == pytest.approx(400.0, rel=1e-9) and arc[400.0]["direction"] == "counterclockwise"
+    assert arc[1000.0]["radius"] == math.inf and arc[1000.0]["direction"] == "straight"
+    short = swim_summary(_result(t[:500], line[:500]), 2.0)  # under 3 periods: no fit
+    assert math.isnan(short["turn_radius"]) and short["turn_direction"] is None
+
+
+def test_format_summary_shows_3d_metrics_in_degrees():
+    t = np.linspace(0.0, 10.0, 2001)
+    lines = format_summary(swim_summary(_posed(t, np.zeros((t.size, 3)), 0.5 * np.sin(t), 0 * t, 0 * t), 2.0))
+    assert any(line.startswith("head roll range") and "[-28.65, 28.65] deg" in line for line in lines)
+    assert any(line.startswith("rolled over") and line.endswith("no") for line in lines)

@@ -307,3 +307,45 @@ def test_other_strip_models_take_the_same_keys(tmp_path):
         cfg = _load(tmp_path, f'[fluid]\nmodel = "{name}"\nC2 = 2.0\npoints = 5\n')
         fluid = C.model_from_config(cfg).fluid
         assert type(fluid) is cls and fluid.C2 == 2.0 and fluid.points == 5
+
+
+def test_manoeuvres_and_asymmetry_build_their_laws(tmp_path):
+    # [[gait.manoeuvres]] entries are JointOffsets summed with the wave (ramp_time from [gait] unless set);
+    # asymmetry ≠ 0 makes the wave an AsymmetricWave; the angles equal the laws built by hand, bit for bit
+    from eelsim.robot.manoeuvres import AsymmetricWave, JointOffset
+
+    cfg = _load(tmp_path, "[robot]\nn_modules = 4\n[gait]\nramp_time = 2.0\nasymmetry = 0.3\n"
+                          "[[gait.manoeuvres]]\noffset = 0.1\nstart = 5.0\nstop = 12.0\n"
+                          "[[gait.manoeuvres]]\naxis = \"pitch\"\noffset = -0.05\nstart = 20.0\nramp_time = 1.0\n"
+                          "modules = [1, 2]\n")
+    law = C.gait_from_config(cfg)
+    want = eelsim.GaitSum((AsymmetricWave(ramp_time=2.0, asymmetry=0.3),
+                           JointOffset("yaw", 0.1, start=5.0, ramp_time=2.0, stop=12.0),
+                           JointOffset("pitch", -0.05, modules=(1, 2), start=20.0, ramp_time=1.0)))
+    assert law == want
+    assert C.resolve_config(cfg) == cfg and C.resolve_config(tomllib.loads(C.dump_toml(cfg))) == cfg
+    assert type(C.gait_from_config(C.load_config(None))) is eelsim.TravellingWave  # unchanged: compiled
+
+
+def test_manoeuvre_module_bound_is_the_schema_bound():
+    from eelsim.io.config.manoeuvres import MAX_MODULE
+    from eelsim.io.config.schema import MAX_MODULES
+
+    assert MAX_MODULE == MAX_MODULES
+
+
+@pytest.mark.parametrize(("text", "key", "shows"), [
+    ("[[gait.manoeuvres]]\noffset = 7.0\n", "gait.manoeuvres[0].offset", ["7.0", "≤ 6.28319 [rad]"]),
+    ("[[gait.manoeuvres]]\naxis = \"yw\"\n", "gait.manoeuvres[0].axis", ['did you mean "yaw"']),
+    ("[[gait.manoeuvres]]\nstart = -1.0\n", "gait.manoeuvres[0].start", ["-1.0", "≥ 0"]),
+    ("[[gait.manoeuvres]]\nstart = 3.0\nramp_time = 2.0\nstop = 4.0\n", "gait.manoeuvres[0].stop",
+     ["≥ start + ramp_time = 5 s", "4.0"]),
+    ("[[gait.manoeuvres]]\nmodules = [13]\n", "gait.manoeuvres[0].modules", ["1..robot.n_modules = 12", "13"]),
+    ("[[gait.manoeuvres]]\nmodules = [0]\n", "gait.manoeuvres[0].modules[0]", ["≥ 1", "0"]),
+    ("[[gait.manoeuvres]]\nofset = 0.1\n", "gait.manoeuvres[0].ofset", ['did you mean "offset"']),
+    ("[gait]\nasymmetry = 1.5\n", "gait.asymmetry", ["1.5", "≥ -1 and ≤ 1"]),
+])
+def test_bad_manoeuvre_names_key_value_and_rule(tmp_path, text, key, shows):
+    err = _error(tmp_path, text)
+    assert str(err).startswith(key + ":") and err.key == key, str(err)
+    assert all(s in str(err) for s in shows), str(err)

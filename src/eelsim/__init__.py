@@ -39,17 +39,20 @@ from .fluid import FLUID_MODELS, FluidModel, FluidTerms, Kirchhoff, Lighthill, M
 from .mechanism import ModuleGeometry, module_geometries
 from .robot.gait import FunctionGait, GaitSum, JointMotion, SampledGait, TravellingWave
 from .robot.gait_check import check_gait
+from .robot.manoeuvres import AsymmetricWave, JointOffset, Sequence
 from .robot.model import EelModel, build_model
 from .robot.paper import paper_model
 from .sim.results import SimulationResult
 from .version import __version__
 
 __all__ = [
-    "__version__", "build_model", "check_gait", "ConfigError", "EelModel", "EelsimError", "EelsimWarning",
+    "__version__", "AsymmetricWave", "build_model", "check_gait",
+    "ConfigError", "EelModel", "EelsimError", "EelsimWarning",
     "energy_budget", "FLUID_MODELS", "forward_dynamics", "ForwardDynamicsResult", "FluidModel", "FluidTerms",
     "FunctionGait", "GaitSum", "head_acceleration",
-    "inverse_dynamics", "InverseDynamicsResult", "JointMotion", "Kirchhoff", "Lighthill", "ModuleGeometry",
-    "module_geometries", "Morison", "paper_model", "SampledGait", "simulate", "simulate_batch",
+    "inverse_dynamics", "InverseDynamicsResult", "JointMotion", "JointOffset", "Kirchhoff", "Lighthill",
+    "ModuleGeometry",
+    "module_geometries", "Morison", "paper_model", "SampledGait", "Sequence", "simulate", "simulate_batch",
     "SimulationDivergedError", "SimulationResult", "SingularityError", "swim_summary", "TravellingWave",
     "WorkspaceError",
 ]

@@ -13,6 +13,10 @@ largest torques; summary.json holds every per-module array.
 
 "Mean speed" is the mean velocity magnitude: the head displacement over one gait period divided
 by the period, not the mean of |v(t)|, so the lateral sway does not count as progress.
+
+3-D metrics (docs/model.md §16): the head's roll, pitch and yaw (:func:`head_angles`), its depth
+change and dive rate, and the turn radius fitted to the head path over the last periods
+(:func:`fit_turn`).
 """
 
 from __future__ import annotations
@@ -25,10 +29,13 @@ import numpy as np
 from ..core.rotations import quat_to_matrix
 
 __all__ = ["swim_summary", "format_summary", "motor_table", "workspace_margin_series", "METRICS", "METRIC_INFO",
-           "SETTLED_TOLERANCE", "MOTOR_TABLE_ROWS"]
+           "SETTLED_TOLERANCE", "MOTOR_TABLE_ROWS", "head_angles", "fit_circle", "fit_turn", "TURN_PERIODS",
+           "STRAIGHT_ANGLE"]
 
 SETTLED_TOLERANCE = 1e-3  # relative change of the per-period mean speed below which the swim is settled
 MOTOR_TABLE_ROWS = 4  # modules shown in the printed motor table (those with the largest peak torque)
+TURN_PERIODS = 3  # the turn is fitted over the last 3 gait periods (NaN when the run is shorter)
+STRAIGHT_ANGLE = 0.01  # [rad] a fitted arc turning less than this over its window is straight (R = inf)
 
 _Z = np.array([0.0, 0.0, 1.0])
 
@@ -106,6 +113,112 @@ def _orientation_metrics(s: _Series, period: float) -> dict:
     return {"final_nose_direction": -x0}
 
 
+def head_angles(quaternions) -> np.ndarray:
+    """Roll, pitch, yaw (N, 3) [rad] of the head frame in Σ_w: the Z-Y-X Tait–Bryan angles of
+    ^wR_0 = Rz(yaw) Ry(pitch) Rx(roll), from scalar-last quaternions (N, 4); yaw unwrapped in time.
+
+    roll ∈ (−π, π] about x_0, pitch ∈ [−π/2, π/2], yaw about z_w (0: x_0 along +x_w).
+    """
+    R = quat_to_matrix(np.asarray(quaternions, dtype=float))
+    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    pitch = np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0))
+    yaw = np.unwrap(np.arctan2(R[..., 1, 0], R[..., 0, 0]))
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def fit_circle(xy, groups=None) -> tuple[np.ndarray, float]:
+    """Least-squares circles with one common centre through points (N, 2): (centre (2,), radius).
+
+    The algebraic (Kåsa) fit, min Σ (x² + y² + D x + E y + F_g)², with one F_g per group of points
+    (``groups`` (N,) integer labels; default: one group, one circle), solved on centred and scaled
+    points, so it is exact for points on concentric circles. The radius returned is the mean distance
+    of the points from the centre; inf (and a NaN centre) when the points are collinear.
+    """
+    xy = np.asarray(xy, dtype=float)
+    g = np.zeros(len(xy), dtype=int) if groups is None else np.unique(groups, return_inverse=True)[1]
+    mean = xy.mean(axis=0)
+    scale = float(np.sqrt(((xy - mean) ** 2).sum(axis=1).mean())) if len(xy) else 0.0
+    if len(xy) < g.max(initial=0) + 3 or not scale > 0:
+        return np.full(2, math.nan), math.inf
+    u = (xy - mean) / scale
+    A = np.column_stack([u, np.eye(g.max() + 1)[g]])
+    sol, _, rank, _ = np.linalg.lstsq(A, -(u**2).sum(axis=1), rcond=None)
+    c = -sol[:2] / 2
+    if rank < A.shape[1] or not np.all(np.isfinite(c)) or c @ c > 1e12:  # collinear: the centre runs off
+        return np.full(2, math.nan), math.inf
+    centre = mean + scale * c
+    return centre, float(np.linalg.norm(xy - centre, axis=1).mean())
+
+
+def fit_turn(time, position, t_start: float, t_end: float, period: float, phases: int = 64) -> dict:
+    """The turn of the head path in the x_w–y_w plane over [t_start, t_end], K ≥ 3 whole periods T
+    inside the recorded times.
+
+    A settled turn is periodic up to a rotation about a vertical axis: the head positions one
+    period apart, p(τ + jT), lie on a circle about that axis for every phase τ. So the head path is
+    sampled (linear interpolation) at ``phases`` phases τ_i = iT/M of the first period and at
+    τ_i + jT, j < K, and :func:`fit_circle` fits one centre and one circle per phase: the lateral sway
+    does not bias the centre (a circle fitted to the raw path over a short arc does). The radius is
+    the mean distance of those points from the centre (the head's mean turning radius).
+
+    Returns ``radius`` [m] (inf when straight, NaN under 3 periods), ``centre`` (2,) [m], ``swept``
+    the signed angle the head turns about the centre over the window [rad] (> 0: counterclockwise
+    seen from +z_w) and ``direction`` "counterclockwise" | "clockwise" | "straight" (None under 3
+    periods). Straight: the head turns by less than :data:`STRAIGHT_ANGLE` (0.01 rad) about the fitted
+    centre over the window (so R > 100 × the arc length), or the points are collinear.
+    """
+    t, p = np.asarray(time, dtype=float), np.asarray(position, dtype=float)
+    k = int((t_end - t_start) / period + 1e-9)
+    if k < 3 or t_start < t[0] - 1e-9 * period or t_end > t[-1] + 1e-9 * period:  # the data must cover the window
+        return {"radius": math.nan, "centre": np.full(2, math.nan), "swept": math.nan, "direction": None}
+    tau = t_start + np.arange(phases) * (period / phases)
+    ts = (tau[None, :] + period * np.arange(k)[:, None]).ravel()
+    xy = np.column_stack([np.interp(ts, t, p[:, 0]), np.interp(ts, t, p[:, 1])])
+    centre, radius = fit_circle(xy, np.tile(np.arange(phases), k))
+    swept = 0.0
+    if math.isfinite(radius):
+        sel = (t >= t_start - 1e-9 * period) & (t <= t_end + 1e-9 * period)
+        d = p[sel, :2] - centre
+        ang = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+        swept = float(ang[-1] - ang[0])
+    if abs(swept) < STRAIGHT_ANGLE:
+        return {"radius": math.inf, "centre": np.full(2, math.nan), "swept": swept, "direction": "straight"}
+    return {"radius": radius, "centre": centre, "swept": swept,
+            "direction": "counterclockwise" if swept > 0 else "clockwise"}
+
+
+def _period_mean(s: _Series, axis: int, t0: float, period: float) -> float:
+    """Time average of a head coordinate over [t0, t0 + T] (trapezoid on the samples, ends interpolated)."""
+    inner = (s.t > t0) & (s.t < t0 + period)
+    t = np.concatenate([[t0], s.t[inner], [t0 + period]])
+    y = np.concatenate([[s.position_at(t0)[axis]], s.p[inner, axis], [s.position_at(t0 + period)[axis]]])
+    return float(_integral(t, y)) / period
+
+
+def _attitude_metrics(s: _Series, period: float) -> dict:
+    z = s.p[:, 2]
+    out = {"depth_change": float(z[-1] - z[0])}
+    n_periods = int((s.t[-1] - s.t[0]) / period + 1e-9)
+    if n_periods >= 2:
+        t_last = s.t[-1] - period
+        last, prev = _period_mean(s, 2, t_last, period), _period_mean(s, 2, t_last - period, period)
+        out.update(period_depth_change=last - _period_mean(s, 2, s.t[0], period), dive_rate=(last - prev) / period)
+    else:
+        out.update(period_depth_change=math.nan, dive_rate=math.nan)
+    q = s.get("head_orientation")
+    if q is not None:
+        ang = head_angles(q)
+        for j, name in enumerate(("roll", "pitch", "yaw")):
+            out[f"head_{name}_range"] = np.array([ang[:, j].min(), ang[:, j].max()])
+        out["max_abs_roll"] = float(np.abs(ang[:, 0]).max())
+        out["rolled_over"] = bool(out["max_abs_roll"] > math.pi / 2)
+    span = TURN_PERIODS * period
+    turn = fit_turn(s.t, s.p, s.t[-1] - span, s.t[-1], period)
+    out.update(turn_radius=turn["radius"], turn_centre=turn["centre"], turn_direction=turn["direction"],
+               turn_rate=turn["swept"] / span, turn_window=span)
+    return out
+
+
 def _integral(t, y):
     """∫ y dt over the run by the trapezoid rule on the samples, along axis 0 (any trailing shape)."""
     return np.tensordot(np.diff(t), 0.5 * (y[1:] + y[:-1]), axes=(0, 0))
@@ -140,7 +253,7 @@ def _motor_metrics(s: _Series, period: float) -> dict:
 
 
 METRICS: list[Callable[[_Series, float], dict]] = [_kinematic_metrics, _moment_metrics, _orientation_metrics,
-                                                   _motor_metrics]
+                                                   _attitude_metrics, _motor_metrics]
 
 # key → (label, unit, format, display scale); keys missing here are not printed by format_summary
 METRIC_INFO: dict[str, tuple[str, str, str, float]] = {
@@ -154,6 +267,15 @@ METRIC_INFO: dict[str, tuple[str, str, str, float]] = {
     "vertical_amplitude": ("vertical head amplitude (half peak-to-peak)", "m", ".4f", 1.0),
     "speed_change": ("speed change between the last two periods", "%", ".3f", 100.0),
     "settled": ("settled (speed change < 0.1 %)", "", "", 1),
+    "depth_change": ("depth change z(end) − z(0) of the head (z_w up)", "m", ".4f", 1.0),
+    "dive_rate": ("dive rate: change of the period-averaged z over the last period / T", "m/s", ".4g", 1.0),
+    "head_roll_range": ("head roll range [min, max] (Z-Y-X angles)", "deg", ".2f", 180 / math.pi),
+    "head_pitch_range": ("head pitch range [min, max]", "deg", ".2f", 180 / math.pi),
+    "head_yaw_range": ("head yaw range [min, max] (unwrapped)", "deg", ".2f", 180 / math.pi),
+    "rolled_over": ("rolled over (|roll| > 90° at some time)", "", "", 1),
+    "turn_radius": ("turn radius (circle fitted to the head path of the last 3 periods; n/a: straight)", "m", ".4g",
+                    1.0),
+    "turn_direction": ("turn direction seen from +z_w", "", "s", 1),
     "peak_joint_moment": ("peak joint moment max |n_k|", "N m", ".4g", 1.0),
     "peak_joint_moment_module": ("  at module", "", "d", 1),
     "peak_joint_moment_time": ("  at time", "s", ".3f", 1.0),
@@ -198,6 +320,15 @@ def swim_summary(result, period: float) -> dict:
         |n_k| [N m] with ``_module`` (k, 1-based) and ``_time`` [s]; previous_speed over the
         period before; speed_change = |v_last − v_prev| / v_last; settled = speed_change < 0.1 %
         (None when the run is shorter than two periods); final_nose_direction (3,).
+
+        3-D (docs/model.md §16): depth_change = z(t_end) − z(0) of the head [m] (z_w up);
+        period_depth_change = z̄(last period) − z̄(first period) and dive_rate = (z̄(last) − z̄(previous
+        period)) / T [m/s], z̄ the time average over a period (NaN under two periods);
+        head_roll_range, head_pitch_range, head_yaw_range (2,) [min, max] of :func:`head_angles`
+        [rad]; max_abs_roll [rad]; rolled_over = |roll| > π/2 at some sample; turn_radius [m]
+        (inf when straight), turn_centre (2,), turn_direction, turn_rate = swept angle / window
+        [rad/s] (> 0 counterclockwise) of :func:`fit_turn` over the last ``turn_window`` = 3T [s]
+        (NaN and None when the run is shorter).
 
         With motor series (motor_torques, motor_rates (N, n, 3)), over the whole run:
         motor_peak_torque (n, 3) max_t |Γ| [N m]; motor_rms_torque (n, 3) √(∫ Γ² dt / duration)

@@ -16,6 +16,7 @@ import numpy as np
 from ...errors import ConfigError
 from ...fluid import FLUID_MODELS
 from ...robot.gait import GaitSum, TravellingWave
+from ...robot.manoeuvres import AsymmetricWave, JointOffset
 from ...robot.model import build_model
 from ...sim.options import default_record_every
 from .control import controller_from_config
@@ -125,17 +126,27 @@ def model_from_config(cfg: dict):
         raise ConfigError(f"robot: {exc}", key="robot") from exc
 
 
-GAIT_TYPES: dict[str, Callable[[dict], object]] = {
-    "travelling_wave": lambda w: TravellingWave(**{k: w[k] for k in WAVE if k != "type"}),
-}
+def _wave(w):
+    """A TravellingWave (compiled on the fast path), or an AsymmetricWave when asymmetry ≠ 0."""
+    kw = {k: w[k] for k in WAVE if k not in ("type", "asymmetry")}
+    return TravellingWave(**kw) if w["asymmetry"] == 0.0 else AsymmetricWave(**kw, asymmetry=w["asymmetry"])
+
+
+GAIT_TYPES: dict[str, Callable[[dict], object]] = {"travelling_wave": _wave}
+
+
+def _offset(m):
+    return JointOffset(m["axis"], m["offset"], modules=tuple(m["modules"]) or None, start=m["start"],
+                       ramp_time=m["ramp_time"], stop=m["stop"] or None)
 
 
 def gait_from_config(cfg: dict):
-    """The motion law: one :class:`TravellingWave`, or a :class:`GaitSum` of ``[[gait.waves]]``."""
+    """The motion law: one :class:`TravellingWave`, or a :class:`GaitSum` of ``[[gait.waves]]``, plus
+    one :class:`~eelsim.robot.manoeuvres.JointOffset` per ``[[gait.manoeuvres]]``."""
     g = resolve_config(cfg)["gait"]
-    if not g["waves"]:
-        return GAIT_TYPES[g["type"]](g)
-    return GaitSum(tuple(GAIT_TYPES[w["type"]](w) for w in g["waves"]))
+    waves = [GAIT_TYPES[g["type"]](g)] if not g["waves"] else [GAIT_TYPES[w["type"]](w) for w in g["waves"]]
+    laws = waves + [_offset(m) for m in g["manoeuvres"]]
+    return laws[0] if len(laws) == 1 and not g["waves"] else GaitSum(tuple(laws))
 
 
 def driver_from_config(cfg: dict, model=None, gait=None):
@@ -216,9 +227,15 @@ def schema_markdown() -> str:
                     d = "computed" if callable(k.default) else f"`{_toml_value(k.default)}`"
                     rows.append(f"| `{section}.{name}.{sub}` | {d} | {k.unit} | {k.doc}. | {k.source} |")
                 continue
-            default = "computed" if callable(key.default) else f"`{_toml_value(key.default)}`"
-            allowed = f" One of {', '.join(map(str, key.choices))}." if key.choices else ""
-            if key.low is not None or key.high is not None:  # the range, and why it stops where it does
-                allowed += f" Allowed: {bounds(key).strip()}{f' ({key.why})' if key.why else ''}."
-            rows.append(f"| `{section}.{name}` | {default} | {key.unit} | {key.doc}.{allowed} | {key.source} |")
+            rows.append(_row(f"{section}.{name}", key))
+            if key.kind == "tables" and name == "manoeuvres":  # its keys have their own defaults and ranges
+                rows += [_row(f"{section}.{name}[i].{sub}", k) for sub, k in key.schema.items()]
     return "\n".join(rows)
+
+
+def _row(path, key) -> str:
+    default = "computed" if callable(key.default) else f"`{_toml_value(key.default)}`"
+    allowed = f" One of {', '.join(map(str, key.choices))}." if key.choices else ""
+    if key.low is not None or key.high is not None:  # the range, and why it stops where it does
+        allowed += f" Allowed: {bounds(key).strip()}{f' ({key.why})' if key.why else ''}."
+    return f"| `{path}` | {default} | {key.unit} | {key.doc}.{allowed} | {key.source} |"

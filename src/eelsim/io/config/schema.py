@@ -2,9 +2,9 @@
 
 This is the one place where loose input enters eelsim. A config file has the sections ``[robot]``,
 ``[modules]`` (the legs of the parallel modules), ``[fluid]``, ``[gait]`` (with optional
-``[[gait.waves]]``), ``[simulation]``, ``[output]`` and ``[control]`` (:mod:`.control`); every key has
-a default, so an empty file is the paper's example. The defaults are read from the classes they
-configure (:data:`eelsim.robot.paper.PAPER`, :class:`~eelsim.mechanism.ModuleGeometry`,
+``[[gait.waves]]`` and ``[[gait.manoeuvres]]``), ``[simulation]``, ``[output]`` and ``[control]``
+(:mod:`.control`); every key has a default, so an empty file is the paper's example. The defaults
+are read from the classes they configure (:data:`eelsim.robot.paper.PAPER`, :class:`~eelsim.mechanism.ModuleGeometry`,
 :class:`~eelsim.fluid.StripFluid`, :class:`~eelsim.TravellingWave`, :func:`eelsim.simulate`), never
 repeated; each key says where its value comes from (``paper: …`` or ``assumed: …``), which the generated preset shows.
 
@@ -32,6 +32,7 @@ from ...robot.paper import PAPER
 from ...sim.options import INTEGRATORS
 from ...sim.resources import MAX_STEPS
 from .control import CONTROL, check_control
+from .manoeuvres import MANOEUVRE, check_manoeuvres
 from .values import Key, per_module, section, show, unknown
 
 __all__ = ["SCHEMA", "CHECKS", "MOVED", "SECTION_NOTES", "resolve_config", "module_geometries", "is_list_per_module"]
@@ -96,7 +97,12 @@ WAVE = {
                 choices=("yaw", "pitch", "roll"),
                 source=f"{_PAPER_VI} (planar motion: theta_k = phi_k = 0, psi_k from eq. 42)"),
     "phase": _wave_key("phase", "phase added inside the sine", f"{_PAPER_VI} (eq. 41 has no phase)"),
+    "asymmetry": Key("number", 0.0, "κ of the asymmetric wave Q = f A e^{αs}(sin a + κ sin² a): half-strokes A(1 ± κ) "
+                     "(0: the paper's wave; ≠ 0 runs on the fast path's Python-gait loop)", low=-1.0, high=1.0,
+                     why="beyond ±1 both half-strokes bend one way",
+                     source="assumed: the paper's wave is symmetric (docs/model.md §16)"),
 }
+
 
 _SQRT2 = math.sqrt(2.0)
 
@@ -222,7 +228,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                     source="paper: section V (drag and added mass)"),
     },
     "gait": {**WAVE, "waves": Key("tables", [], "superposed waves; each omitted key is taken from [gait]",
-                                  schema=_WAVE_ENTRY)},
+                                  schema=_WAVE_ENTRY),
+             "manoeuvres": Key("tables", [], "joint offsets added to the waves, each ramped in at start (and out at "
+                               "stop): turns, dives, rolls, timed one after another", schema=MANOEUVRE)},
     "simulation": {
         "duration": _pos("simulated time", _arg(simulate, "duration"), "s", "assumed: the paper does not state the "
                          "span of Fig. 5-6; 20 s = ramp + 5 periods"),
@@ -349,7 +357,7 @@ def _check_envelope(cfg):
 
 
 CHECKS: list[Callable[[dict], None]] = [_check_per_body, _check_modules, _check_geometry, _check_fluid, _check_time,
-                                        _check_envelope, check_control]
+                                        _check_envelope, check_manoeuvres, check_control]
 
 
 _GEOMETRY_KEYS = ("rod_length", "crank_length", "pivot1", "pivot2", "platform_point1", "platform_point2",
