@@ -187,7 +187,7 @@ def test_workspace_margin_series_is_per_sample_margin_subsampled():
         workspace_margin_series(geos, t, theta[:, :1])
 
 
-# --- 3-D metrics: attitude, depth, turn (docs/model.md §16) --------------------------------------
+# --- 3-D metrics: attitude, depth, turn (docs/model.md §19) --------------------------------------
 
 def _posed(t, p, roll, pitch, yaw):
     from scipy.spatial.transform import Rotation
@@ -275,3 +275,16 @@ def test_format_summary_shows_3d_metrics_in_degrees():
     lines = format_summary(swim_summary(_posed(t, np.zeros((t.size, 3)), 0.5 * np.sin(t), 0 * t, 0 * t), 2.0))
     assert any(line.startswith("head roll range") and "[-28.65, 28.65] deg" in line for line in lines)
     assert any(line.startswith("rolled over") and line.endswith("no") for line in lines)
+
+
+def test_3d_metrics_reach_summary_json_as_valid_json():
+    # summary.json is written by eelsim.io.atomic.json_text: the straight swim's inf radius and NaN centre
+    # become null, the ranges lists, the flags booleans
+    import json
+
+    from eelsim.io.atomic import json_text
+
+    t = np.linspace(0.0, 12.0, 1201)
+    d = json.loads(json_text(swim_summary(_result(t, np.column_stack([-0.4 * t, 0 * t, 0 * t])), 2.0)))
+    assert d["turn_radius"] is None and d["turn_centre"] == [None, None] and d["turn_direction"] == "straight"
+    assert d["head_roll_range"] == [0.0, 0.0] and d["rolled_over"] is False and d["depth_change"] == 0.0

@@ -344,6 +344,8 @@ def test_manoeuvre_module_bound_is_the_schema_bound():
     ("[[gait.manoeuvres]]\nmodules = [0]\n", "gait.manoeuvres[0].modules[0]", ["≥ 1", "0"]),
     ("[[gait.manoeuvres]]\nofset = 0.1\n", "gait.manoeuvres[0].ofset", ['did you mean "offset"']),
     ("[gait]\nasymmetry = 1.5\n", "gait.asymmetry", ["1.5", "≥ -1 and ≤ 1"]),
+    ("[gait]\nasymmetry = 0.2\n[control]\ntype = \"cpg\"\n", "gait.asymmetry", ["symmetric travelling wave"]),
+    ("[[gait.manoeuvres]]\noffset = 0.1\n[control]\ntype = \"cpg\"\n", "gait.manoeuvres", ["control.turn_offset"]),
 ])
 def test_bad_manoeuvre_names_key_value_and_rule(tmp_path, text, key, shows):
     err = _error(tmp_path, text)

@@ -1,4 +1,4 @@
-"""3-D motion laws (eelsim.robot.manoeuvres, docs/model.md §16): derivatives, identities with the
+"""3-D motion laws (eelsim.robot.manoeuvres, docs/model.md §19): derivatives, identities with the
 travelling wave and TurnBias, the workspace check, and what the swims must show: turning follows
 the bias sign with a constant radius, monotone in the bias; a pitch offset dives monotonically; a
 planar law keeps z = 0 exactly; in vacuum every law keeps the momentum zero and the centre of mass fixed."""

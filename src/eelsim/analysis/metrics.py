@@ -14,7 +14,7 @@ largest torques; summary.json holds every per-module array.
 "Mean speed" is the mean velocity magnitude: the head displacement over one gait period divided
 by the period, not the mean of |v(t)|, so the lateral sway does not count as progress.
 
-3-D metrics (docs/model.md §16): the head's roll, pitch and yaw (:func:`head_angles`), its depth
+3-D metrics (docs/model.md §19): the head's roll, pitch and yaw (:func:`head_angles`), its depth
 change and dive rate, and the turn radius fitted to the head path over the last periods
 (:func:`fit_turn`).
 """
@@ -321,7 +321,7 @@ def swim_summary(result, period: float) -> dict:
         period before; speed_change = |v_last − v_prev| / v_last; settled = speed_change < 0.1 %
         (None when the run is shorter than two periods); final_nose_direction (3,).
 
-        3-D (docs/model.md §16): depth_change = z(t_end) − z(0) of the head [m] (z_w up);
+        3-D (docs/model.md §19): depth_change = z(t_end) − z(0) of the head [m] (z_w up);
         period_depth_change = z̄(last period) − z̄(first period) and dive_rate = (z̄(last) − z̄(previous
         period)) / T [m/s], z̄ the time average over a period (NaN under two periods);
         head_roll_range, head_pitch_range, head_yaw_range (2,) [min, max] of :func:`head_angles`

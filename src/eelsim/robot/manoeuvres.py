@@ -1,4 +1,4 @@
-"""3-D manoeuvres: joint offsets (turn, dive, roll), an asymmetric wave and timed sequences (docs/model.md §16).
+"""3-D manoeuvres: joint offsets (turn, dive, roll), an asymmetric wave and timed sequences (docs/model.md §19).
 
 Each law has ``evaluate(t, model) -> JointMotion`` with analytic Θ̇, Θ̈ and a vectorised
 ``angles(times, model)``, and composes with the travelling wave by :class:`~eelsim.GaitSum`:
@@ -13,10 +13,11 @@ Each law has ``evaluate(t, model) -> JointMotion`` with analytic Θ̇, Θ̈ and 
 A pitch or roll *wave* is :class:`~eelsim.TravellingWave` with ``axis="pitch"`` or ``"roll"``.
 Signs (measured by simulation, tests/test_manoeuvres.py): a positive yaw offset turns the robot
 clockwise seen from +z_w (as :class:`eelsim.control.TurnBias`, which adds the same offset to
-every module), a positive pitch offset makes it climb (+z_w).
+every module, bit for bit), a positive pitch offset makes it dive (towards −z_w).
 
 The compiled fast path evaluates only :class:`~eelsim.TravellingWave` and sums of them inside its
-loop; these laws run on its Python-gait loop (the compiled step around ``evaluate`` in Python).
+loop; these laws run on its Python-gait loop (the compiled RK4 stage around ``evaluate`` in
+Python: 6–15× the compiled loop's time for the paper's robot, still ≈35× faster than the reference).
 """
 
 from __future__ import annotations

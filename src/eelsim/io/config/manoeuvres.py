@@ -1,7 +1,7 @@
 """The ``[[gait.manoeuvres]]`` keys: joint offsets added to the waves (:class:`eelsim.JointOffset`).
 
 Each entry ramps an offset on one angle of chosen (or all) modules in at ``start`` and, when
-``stop`` is set, out again (docs/model.md §16); entries one after another make a timed sequence of
+``stop`` is set, out again (docs/model.md §19); entries one after another make a timed sequence of
 turns, dives and rolls with C² transitions.
 """
 
@@ -37,8 +37,15 @@ MANOEUVRE = {
 
 
 def check_manoeuvres(cfg):
-    """Each [[gait.manoeuvres]] ramps out after it has ramped in, on modules the robot has."""
-    n = cfg["robot"]["n_modules"]
+    """Each [[gait.manoeuvres]] ramps out after it has ramped in, on modules the robot has; the CPG
+    (control.type = "cpg") locks to one symmetric travelling wave, so it takes neither."""
+    n, g = cfg["robot"]["n_modules"], cfg["gait"]
+    if cfg["control"]["type"] == "cpg":
+        for key, value in (("manoeuvres", g["manoeuvres"]), ("asymmetry", g["asymmetry"])):
+            if value:
+                raise ConfigError(f'gait.{key}: control.type = "cpg" locks to one symmetric travelling wave; remove '
+                                  f"gait.{key} (control.turn_offset turns the CPG's drive)", key=f"gait.{key}",
+                                  value=value)
     for i, m in enumerate(cfg["gait"]["manoeuvres"]):
         path = f"gait.manoeuvres[{i}]"
         if m["stop"] != 0.0 and m["stop"] < m["start"] + m["ramp_time"]:

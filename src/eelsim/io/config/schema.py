@@ -100,7 +100,7 @@ WAVE = {
     "asymmetry": Key("number", 0.0, "κ of the asymmetric wave Q = f A e^{αs}(sin a + κ sin² a): half-strokes A(1 ± κ) "
                      "(0: the paper's wave; ≠ 0 runs on the fast path's Python-gait loop)", low=-1.0, high=1.0,
                      why="beyond ±1 both half-strokes bend one way",
-                     source="assumed: the paper's wave is symmetric (docs/model.md §16)"),
+                     source="assumed: the paper's wave is symmetric (docs/model.md §19)"),
 }
 
 
