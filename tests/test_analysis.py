@@ -229,7 +229,7 @@ def test_depth_change_and_dive_rate_of_a_steady_dive_with_heave():
     assert s["dive_rate"] == pytest.approx(-0.1, abs=1e-12)
     assert s["period_depth_change"] == pytest.approx(-0.8, abs=1e-12)
     short = swim_summary(_result(t[:300], np.column_stack([t[:300], 0 * t[:300], z[:300]])), T)
-    assert math.isnan(short["dive_rate"]) and short["depth_change"] == pytest.approx(z[299], abs=1e-15)
+    assert short["dive_rate"] is None and short["depth_change"] == pytest.approx(z[299], abs=1e-15)
 
 
 def test_turn_radius_of_a_circle_with_sway():
@@ -267,7 +267,7 @@ def test_circle_fit_is_exact_and_straight_is_inf():
     assert arc[400.0]["radius"] == pytest.approx(400.0, rel=1e-9) and arc[400.0]["direction"] == "counterclockwise"
     assert arc[1000.0]["radius"] == math.inf and arc[1000.0]["direction"] == "straight"
     short = swim_summary(_result(t[:500], line[:500]), 2.0)  # under 3 periods: no fit
-    assert math.isnan(short["turn_radius"]) and short["turn_direction"] is None
+    assert short["turn_radius"] is None and short["turn_direction"] is None and short["turn_rate"] is None
 
 
 def test_format_summary_shows_3d_metrics_in_degrees():

@@ -203,8 +203,8 @@ def _attitude_metrics(s: _Series, period: float) -> dict:
         t_last = s.t[-1] - period
         last, prev = _period_mean(s, 2, t_last, period), _period_mean(s, 2, t_last - period, period)
         out.update(period_depth_change=last - _period_mean(s, 2, s.t[0], period), dive_rate=(last - prev) / period)
-    else:
-        out.update(period_depth_change=math.nan, dive_rate=math.nan)
+    else:  # None, not NaN, for "cannot tell" (as settled): it compares equal and prints n/a
+        out.update(period_depth_change=None, dive_rate=None)
     q = s.get("head_orientation")
     if q is not None:
         ang = head_angles(q)
@@ -214,8 +214,11 @@ def _attitude_metrics(s: _Series, period: float) -> dict:
         out["rolled_over"] = bool(out["max_abs_roll"] > math.pi / 2)
     span = TURN_PERIODS * period
     turn = fit_turn(s.t, s.p, s.t[-1] - span, s.t[-1], period)
-    out.update(turn_radius=turn["radius"], turn_centre=turn["centre"], turn_direction=turn["direction"],
-               turn_rate=turn["swept"] / span, turn_window=span)
+    if turn["direction"] is None:  # under 3 periods
+        out.update(turn_radius=None, turn_centre=None, turn_direction=None, turn_rate=None, turn_window=span)
+    else:
+        out.update(turn_radius=turn["radius"], turn_centre=turn["centre"], turn_direction=turn["direction"],
+                   turn_rate=turn["swept"] / span, turn_window=span)
     return out
 
 
@@ -323,12 +326,12 @@ def swim_summary(result, period: float) -> dict:
 
         3-D (docs/model.md §19): depth_change = z(t_end) − z(0) of the head [m] (z_w up);
         period_depth_change = z̄(last period) − z̄(first period) and dive_rate = (z̄(last) − z̄(previous
-        period)) / T [m/s], z̄ the time average over a period (NaN under two periods);
+        period)) / T [m/s], z̄ the time average over a period (None under two periods);
         head_roll_range, head_pitch_range, head_yaw_range (2,) [min, max] of :func:`head_angles`
         [rad]; max_abs_roll [rad]; rolled_over = |roll| > π/2 at some sample; turn_radius [m]
         (inf when straight), turn_centre (2,), turn_direction, turn_rate = swept angle / window
         [rad/s] (> 0 counterclockwise) of :func:`fit_turn` over the last ``turn_window`` = 3T [s]
-        (NaN and None when the run is shorter).
+        (None when the run is shorter).
 
         With motor series (motor_torques, motor_rates (N, n, 3)), over the whole run:
         motor_peak_torque (n, 3) max_t |Γ| [N m]; motor_rms_torque (n, 3) √(∫ Γ² dt / duration)

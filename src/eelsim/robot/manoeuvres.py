@@ -52,7 +52,9 @@ def ramp_series(t, t_f):
 
 
 def _axis(where, axis):
-    if not isinstance(axis, str) or axis not in AXES:
+    if not isinstance(axis, str):  # as TravellingWave: TypeError for a non-string, ValueError for another name
+        raise TypeError(f"{where}.axis: expected one of {list(AXES)}, got {axis!r}")
+    if axis not in AXES:
         raise ValueError(f"{where}.axis: expected one of {list(AXES)}, got {axis!r}")
     return AXES[axis]
 
@@ -67,7 +69,8 @@ class JointOffset:
     Parameters
     ----------
     axis : "yaw" (ψ: turn), "pitch" (φ: dive or climb) or "roll" (θ).
-    offset : δ [rad], within ±2π (the workspace check refuses what the legs cannot reach).
+    offset : δ [rad], within ±2π (the workspace check refuses what the legs cannot reach); on yaw,
+             > 0 turns clockwise seen from +z_w; on pitch, > 0 dives.
     modules : module numbers k (1-based) to offset; None (default): all.
     start [s] ≥ 0; ramp_time [s] ≥ 0 (0: a step, an impulsive start); stop [s] ≥ start + ramp_time or None.
     """
