@@ -46,6 +46,10 @@ def _strip(history):
     ({"constraints": [{"key": "peak_motor_torque", "op": "<", "value": 3.0}]}, ["constraints[0].op"]),
     ({"constraints": [{"key": "peak_motor_torque", "op": "<=", "value": "3"}]}, ["constraints[0].value"]),
     ({"popsize": 1}, ["popsize"]),
+    ({"constraints": 5}, ["constraints", "[[constraints]]"]),
+    ({"constraints": [{"key": "peak_motor_torque", "op": "<=", "value": 3.0, "units": "N m"}]},
+     ["constraints[0].units", "unknown key"]),
+    ({"constraints": [{"key": "peak_motor_torque", "op": "<="}]}, ["constraints[0].value", "missing"]),
     ({"parameters": [{"key": "gait.period", "bounds": [1.5, 4.0]}]}, ["parameters", "at least two"]),
     ({"budjet": 3}, ["budjet", "budget"]),
 ])
@@ -67,6 +71,11 @@ def test_fitness_ranks_every_feasible_run_above_every_infeasible_one():
     assert O.fitness(slow_feasible, spec) < O.fitness(fast_but_strong, spec) < O.fitness(failed, spec)
     worse = {**fast_but_strong, "peak_motor_torque": 4.0}
     assert O.fitness(fast_but_strong, spec) < O.fitness(worse, spec)  # the penalty grows with the violation
+    cot = O.parse_optimization({**RAW, "objective": "cost_of_transport"})
+    costly = {"status": "ok", "cost_of_transport": 150.0, "peak_motor_torque": 1.0, "speed": 0.1}
+    cheap_but_strong = {"status": "ok", "cost_of_transport": 10.0, "peak_motor_torque": 2.5, "speed": 0.1}
+    assert O.fitness(costly, cot) == 150.0 < O.fitness(cheap_but_strong, cot)  # feasibility first
+    assert O.violation(costly, cot) == 0 and O.violation(cheap_but_strong, cot) == pytest.approx(0.25)
 
 
 @pytest.fixture(scope="module")
@@ -79,6 +88,7 @@ def test_the_best_run_is_feasible_and_best_toml_reproduces_it(optimised):
     out, res = optimised
     assert res.evaluations == 12 == res.ran
     feasible = [h for h in res.history if h["status"] == "ok" and h["peak_motor_torque"] <= 2.0]
+    assert [h["feasible"] for h in res.history] == [h in feasible for h in res.history]
     assert res.best["speed"] == max(h["speed"] for h in feasible)
     cfg = C.load_config(out / "best.toml")
     assert run_id(cfg) == res.best["run_id"]  # the file resolves to exactly the best run's config

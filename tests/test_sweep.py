@@ -212,10 +212,10 @@ def test_a_lost_pool_worker_is_retried(tmp_path, grid_sweep, monkeypatch):
     import eelsim.sweep.execute as X
 
     marker = tmp_path / "killed"
-    real = X.evaluate_runs
+    real, parent = X.evaluate_runs, os.getpid()
 
     def dying(task):
-        if not marker.exists():
+        if os.getpid() != parent and not marker.exists():  # in a worker (the driver warms up with a run)
             marker.write_text("x")
             os._exit(9)
         return real(task)
@@ -312,4 +312,95 @@ def test_a_sweep_that_would_not_fit_in_memory_is_refused_before_anything_runs(tm
                         "parameters": [{"key": "gait.period", "values": [2.0, 3.0]}]})
     with pytest.raises(ConfigError, match="simulation.record_every: .* more than the .* use fewer --workers"):
         run_sweep(spec, tmp_path / "o", workers=2, progress=False)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_run_that_kills_its_worker_fails_alone_and_is_retried_on_resume(tmp_path, grid_sweep, monkeypatch):
+    """A run whose worker dies on every try (a segfault, the OOM killer) is recorded as WorkerLost; the
+    other runs of its task and of the sweep are not touched, and --resume runs it again."""
+    _, ref = grid_sweep
+    import eelsim.sweep.execute as X
+
+    bad = ref.rows[2]["run_id"]
+    real, parent = X.evaluate_runs, os.getpid()
+
+    def dying(task):
+        if os.getpid() != parent and any(rid == bad for rid, _, _ in task):
+            os._exit(9)
+        return real(task)
+
+    monkeypatch.setattr(X, "evaluate_runs", dying)
+    import eelsim.fast.loop  # noqa: F401 — loaded, so the lanes fork and the patch reaches the workers
+
+    res = _quiet(run_sweep, parse_sweep(GRID), tmp_path, workers=2, progress=False, figures=False)
+    lost = [r for r in res.rows if r["status"] == "failed"]
+    assert [r["run_id"] for r in lost] == [bad] and lost[0]["error"].startswith("WorkerLost: ")
+    good = [r for r in res.rows if r["run_id"] != bad]
+    assert _table(good) == _table([r for r in ref.rows if r["run_id"] != bad])
+    monkeypatch.setattr(X, "evaluate_runs", real)
+    again = _quiet(run_sweep, parse_sweep(GRID), tmp_path, resume=True, workers=1, progress=False, figures=False)
+    assert again.ran == 1 and _table(again.rows) == _table(ref.rows)
+
+
+def test_an_unexpected_exception_in_one_run_is_its_row(tmp_path, monkeypatch):
+    import eelsim.sweep.evaluate as E
+
+    real = E.run_metrics
+
+    def broken(result, model, period, margin, wall):
+        if period == 3.0:
+            raise ZeroDivisionError("a bug in one run")
+        return real(result, model, period, margin, wall)
+
+    monkeypatch.setattr(E, "run_metrics", broken)
+    res = _quiet(run_sweep, parse_sweep(GRID), tmp_path, workers=1, progress=False, figures=False)
+    assert [r["status"] for r in res.rows] == ["ok", "failed"] * 3
+    assert res.rows[1]["error"] == "ZeroDivisionError: a bug in one run"
+
+
+def test_vector_keys_are_swept_and_stored_as_json(tmp_path):
+    spec = parse_sweep({**SHORT, "parameters": [{"key": "modules.rotor_inertia",
+                                                 "values": [[1e-6, 1e-6, 2e-6], 0.0]}]})
+    res = _quiet(run_sweep, spec, tmp_path, workers=1, progress=False, figures=False)
+    assert [r["modules.rotor_inertia"] for r in res.rows] == [0.0, "[1e-06, 1e-06, 2e-06]"]  # numbers first
+    assert all(r["status"] == "ok" for r in res.rows)
+
+
+def test_the_work_window_is_one_period_whatever_the_record_rate(tmp_path):
+    """T = 2.0 s, dt = 0.01: with record_every = 7 the last period starts between samples."""
+    rows = []
+    for every in (1, 7):
+        spec = parse_sweep({**SHORT, "duration": 4.0, "record_every": every,
+                            "parameters": [{"key": "gait.period", "values": [2.0]}]})
+        rows.append(_quiet(run_sweep, spec, tmp_path / str(every), workers=1, progress=False, figures=False).rows[0])
+    # trapezoids over 7 × coarser samples, and the position interpolated linearly between samples 0.07 s
+    # apart: they agree to that quadrature error (measured 2.9e-5 and 2.1e-4), no more. Integrating from
+    # the first sample of the window instead lost up to 31 % of a period's work (record_every = 33)
+    assert rows[1]["positive_motor_work"] == pytest.approx(rows[0]["positive_motor_work"], rel=1e-4)
+    assert rows[1]["speed"] == pytest.approx(rows[0]["speed"], rel=1e-3)
+
+
+def test_equal_values_written_differently_are_one_sweep(tmp_path):
+    a = parse_sweep({**SHORT, "parameters": [{"key": "gait.period", "values": [2, 3]}]})
+    b = parse_sweep({**SHORT, "parameters": [{"key": "gait.period", "values": [2.0, 3.0]}]})
+    assert [r.run_id for r in expand(a)] == [r.run_id for r in expand(b)]
+    _quiet(run_sweep, a, tmp_path, workers=1, progress=False, figures=False)
+    res = _quiet(run_sweep, b, tmp_path, resume=True, workers=1, progress=False, figures=False)
+    assert res.ran == 0 and all(isinstance(r["gait.period"], float) for r in res.rows)
+
+
+def test_reordered_parameters_resume_the_same_sweep(tmp_path):
+    _quiet(run_sweep, parse_sweep(GRID), tmp_path, workers=1, progress=False, figures=False)
+    flipped = {**GRID, "parameters": GRID["parameters"][::-1]}
+    with pytest.raises(ConfigError, match="changed since it started"):  # other keys order: other columns order
+        run_sweep(parse_sweep(flipped), tmp_path, resume=True, workers=1, progress=False)
+    res = _quiet(run_sweep, parse_sweep(flipped), tmp_path, resume=True, force=True, workers=1, progress=False,
+                 figures=False)
+    assert res.ran == 0 and len(res.rows) == 6
+
+
+def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path):
+    pytest.importorskip("dask.distributed")
+    with pytest.raises(ConfigError, match="--scheduler: cannot reach a Dask scheduler at 'tcp://127.0.0.1:1'"):
+        run_sweep(parse_sweep(GRID), tmp_path / "o", scheduler="tcp://127.0.0.1:1", progress=False)
     assert not (tmp_path / "o").exists()

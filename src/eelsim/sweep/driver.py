@@ -14,6 +14,8 @@ In order, and nothing written before step 3:
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import math
 import os
@@ -24,16 +26,27 @@ from pathlib import Path
 
 from ..errors import ConfigError, EelsimWarning
 from ..io.atomic import remove_orphans
-from .evaluate import evaluate_runs, row_of_error
+from .evaluate import WorkerLost, row_of_error
 from .execute import make_executor
 from .spec import Run, SweepSpec, expand, load_sweep
 from .store import CSV, DATABASE, PARQUET, RunStore
 
-__all__ = ["run_sweep", "SweepOutcome", "morison_warning", "prepare_directory", "run_tasks", "MAX_TASK"]
+__all__ = ["run_sweep", "SweepOutcome", "morison_warning", "prepare_directory", "run_tasks", "MAX_TASK",
+           "study_digest", "check_memory_fits", "booleans_of"]
 
 log = logging.getLogger("eelsim")
 MAX_TASK = 8  # runs per task: bounds what a killed driver loses and a batch's memory
-STUDY_FILES = (DATABASE, DATABASE + "-wal", DATABASE + "-shm", CSV, PARQUET)
+# what a study writes into its directory (--force deletes exactly these, never anything else)
+STUDY_FILES = (DATABASE, DATABASE + "-wal", DATABASE + "-shm", CSV, PARQUET, "maps.png", "parameters.png",
+               "history.csv", "best.toml", "convergence.png")
+
+
+def study_digest(run_ids, keys, **more) -> str:
+    """What a resumed study must equal: its runs (ids of resolved configs), swept keys, eelsim's version."""
+    from ..version import __version__
+
+    text = json.dumps({"runs": sorted(run_ids), "keys": list(keys), "version": __version__, **more}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 @dataclass
@@ -57,7 +70,8 @@ def morison_warning(cfgs, what: str = "reported") -> None:
                       "fluid.model = \"kirchhoff\"", EelsimWarning, stacklevel=2)
 
 
-def prepare_directory(out: Path, digest: str, keys, *, resume: bool, force: bool, kind: str) -> RunStore:
+def prepare_directory(out: Path, digest: str, keys, *, resume: bool, force: bool, kind: str,
+                      booleans=()) -> RunStore:
     """The study directory's database (step 3 of the module docstring)."""
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -73,14 +87,16 @@ def prepare_directory(out: Path, digest: str, keys, *, resume: bool, force: bool
         raise ConfigError(f"--resume: {out} holds no {DATABASE} to continue", key="--out", value=str(out))
     out.mkdir(parents=True, exist_ok=True)
     remove_orphans(out)
-    store = RunStore(out, keys, kind=kind)
-    old = store.meta("digest")
-    if old is not None and old != digest:
-        if not force:
-            store.close()
-            raise ConfigError(f"--resume: the {kind} file changed since the {kind} in {out} started; pass --force "
-                              "to continue with the new file (runs already done are kept), or restore it",
-                              key="--resume")
+    store = RunStore(out, keys, kind=kind, booleans=booleans)
+    was, old = store.meta("kind"), store.meta("digest")
+    if was is not None and was != kind:
+        store.close()
+        raise ConfigError(f"--resume: {out} holds an {was}, not an {kind}; choose another --out", key="--out")
+    if old is not None and old != digest and not force:
+        store.close()
+        raise ConfigError(f"--resume: the {kind} changed since it started in {out} (its runs, its keys or "
+                          "eelsim's version); --resume --force continues with the new one (the runs already done "
+                          "are kept), or restore the file", key="--resume")
     store.set_meta(digest=digest, keys=list(keys), kind=kind)
     return store
 
@@ -125,51 +141,38 @@ def check_memory_fits(runs: list[Run], workers: int) -> None:
         raise ConfigError(f"{exc} ({copies} runs in memory at once)", key=exc.key) from None
 
 
-def _warm_up(task):
-    """Compile (or load) the fast path here before the workers fork: a short version of one run."""
-    run_id, values, cfg = task[0]
-    short = {**cfg, "simulation": {**cfg["simulation"], "duration": min(cfg["simulation"]["duration"],
-                                                                        20 * cfg["simulation"]["dt"])}}
-    try:
-        evaluate_runs([(run_id, values, short)])
-    except Exception:  # noqa: BLE001 — the real run reports it
-        pass
-
-
-def run_tasks(store: RunStore, pending: list[Run], workers, scheduler, progress, total: int, done: int,
-              on_rows=None) -> tuple[int, int, str]:
-    """Run ``pending`` and commit each task's rows; returns (runs, failed, executor name)."""
+def run_tasks(store: RunStore, pending: list[Run], executor, progress, total: int, done: int,
+              desc: str = "sweep") -> tuple[int, int]:
+    """Run ``pending`` on ``executor`` and commit each task's rows; returns (runs, failed)."""
     if not pending:
-        return 0, 0, "none"
-    n = workers or os.cpu_count() or 1
-    tasks = _tasks(pending, n)
-    if scheduler is None and n > 1:
-        _warm_up(tasks[0])
-    executor = make_executor(workers, scheduler)
+        return 0, 0
+    tasks = _tasks(pending, executor.workers)
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=total, initial=done, unit="run", desc="sweep", dynamic_ncols=True)
+        bar = tqdm(total=total, initial=done, unit="run", desc=desc, dynamic_ncols=True)
     ran = failed = 0
     try:
         for i, rows in executor.map(tasks):
             if rows is None:  # its worker was lost more often than the retries allow
-                rows = [row_of_error(rid, vals, RuntimeError("worker lost (killed or out of memory) on every try"))
+                rows = [row_of_error(rid, vals, WorkerLost("worker lost (killed or out of memory) on every try"))
                         for rid, vals, _ in tasks[i]]
             store.add(rows)
             ran += len(rows)
             failed += sum(r["status"] != "ok" for r in rows)
-            if on_rows is not None:
-                on_rows(rows)
             if bar is not None:
                 bar.update(len(rows))
                 bar.set_postfix(failed=failed, refresh=False)
     finally:
         if bar is not None:
             bar.close()
-        executor.close()
-    return ran, failed, executor.name
+    return ran, failed
+
+
+def booleans_of(spec) -> list[str]:
+    """The swept keys of boolean kind (SQLite stores them as 0/1)."""
+    return [p.key for p in spec.parameters if p.kind == "boolean"]
 
 
 def run_sweep(spec: SweepSpec | str | Path, out, *, workers: int | None = None, scheduler: str | None = None,
@@ -194,16 +197,23 @@ def run_sweep(spec: SweepSpec | str | Path, out, *, workers: int | None = None, 
     check_memory_fits(runs, workers or os.cpu_count() or 1)
     out = Path(out)
     keys = [p.key for p in spec.parameters]
-    store = prepare_directory(out, spec.digest, keys, resume=resume, force=force, kind="sweep")
-    morison_warning([r.config for r in runs])
+    digest = study_digest([r.run_id for r in runs], keys)
+    executor = make_executor(workers, scheduler)  # a Dask cluster is reached before anything is written
     try:
-        have = store.done()
-        pending = [r for r in runs if r.run_id not in have]
-        ran, failed, name = run_tasks(store, pending, workers, scheduler, progress, len(runs), len(runs) - len(pending))
-        rows = store.rows({r.run_id for r in runs})
-        files = {DATABASE: store.path, **store.export(out, rows)}
+        store = prepare_directory(out, digest, keys, resume=resume, force=force, kind="sweep",
+                                  booleans=booleans_of(spec))
+        morison_warning([r.config for r in runs])
+        try:
+            have = store.done()
+            pending = [r for r in runs if r.run_id not in have]
+            ran, failed = run_tasks(store, pending, executor, progress, len(runs), len(runs) - len(pending))
+            rows = store.rows({r.run_id for r in runs})
+            files = {DATABASE: store.path, **store.export(out, rows)}
+        finally:
+            store.close()
     finally:
-        store.close()
+        executor.close()
+    name = executor.name if ran else "none"
     if figures:
         from .figures import sweep_figures
 

@@ -8,8 +8,8 @@ the fast path, RK4, the same number of modules, duration and step) swim in one
 fails alone. A row's numbers do not depend on how the runs were grouped: every member of a batch is
 the swim :func:`eelsim.simulate` computes for it, bit for bit.
 
-A failed run (workspace, singularity, divergence, any eelsim error) gives a row with
-``status = "failed"`` and its error in one line; it never stops the task.
+A failed run (workspace, singularity, divergence, any exception) gives a row with
+``status = "failed"`` and its error in one line (the exception's class first); it never stops the task.
 """
 
 from __future__ import annotations
@@ -17,11 +17,10 @@ from __future__ import annotations
 import json
 import time
 
-from ..errors import EelsimError
 from ..io.config import build as C
 from .metrics import failed_metrics, run_metrics, workspace_margin
 
-__all__ = ["evaluate_runs", "row_of_error", "Task"]
+__all__ = ["evaluate_runs", "row_of_error", "Task", "WorkerLost", "LOST"]
 
 # models are immutable and cost ≈7 ms to build: one per distinct robot in a worker process
 _MODELS: dict[str, object] = {}
@@ -29,6 +28,14 @@ _MODEL_CACHE = 64
 _NOT_MODEL = ("gait", "simulation", "control", "output")
 
 Task = list  # of (run_id, values: dict, config: dict)
+
+
+class WorkerLost(RuntimeError):
+    """The process running a run died (killed, out of memory) on every try: not the run's own failure,
+    so a resumed study runs it again."""
+
+
+LOST = "WorkerLost"  # the error column of such a row starts with it
 
 
 def _model(cfg):
@@ -63,15 +70,20 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}"[:500]
 
 
+def _cells(values: dict) -> dict:
+    """Swept values as table cells: a list or table value (a vector key) as its JSON text."""
+    return {k: json.dumps(v) if isinstance(v, (list, dict)) else v for k, v in values.items()}
+
+
 def row_of_error(run_id, values, exc, margin=None, wall_time=None) -> dict:
     """The row of a run that failed with ``exc``."""
-    row = {"run_id": run_id, **values, "status": "failed", "error": _one_line(exc), **failed_metrics(margin)}
+    row = {"run_id": run_id, **_cells(values), "status": "failed", "error": _one_line(exc), **failed_metrics(margin)}
     row["wall_time"] = wall_time
     return row
 
 
 def _ok(run_id, values, metrics) -> dict:
-    return {"run_id": run_id, **values, "status": "ok", "error": None, **metrics}
+    return {"run_id": run_id, **_cells(values), "status": "ok", "error": None, **metrics}
 
 
 class _Prepared:
@@ -127,21 +139,24 @@ def _batch(members: list[_Prepared]) -> list[dict]:
         results = simulate_batch([m.model for m in members], [m.gait for m in members], p.opts["duration"],
                                  p.opts["dt"], record_every=p.opts["record_every"], full=True, threads=1,
                                  check_workspace=False)
-    except EelsimError:
-        return [_single(m) for m in members]  # find which run failed, and why
+    except Exception:  # noqa: BLE001 — find which run failed, and why
+        return [_single(m) for m in members]
     share = (time.perf_counter() - start) / len(members)
     return [_row_timed(m, r, share) for m, r in zip(members, results, strict=True)]
 
 
 def _row_timed(m: _Prepared, result, share: float) -> dict:
     m.start = time.perf_counter() - share - m.own
-    return m.row(result)
+    try:
+        return m.row(result)
+    except Exception as exc:  # noqa: BLE001 — as in _single
+        return m.failed(exc)
 
 
 def _single(m: _Prepared) -> dict:
     try:
         return m.row(m.swim())
-    except EelsimError as exc:
+    except Exception as exc:  # noqa: BLE001 — any failure of one run is its row, never the sweep's end
         return m.failed(exc)
 
 
@@ -154,7 +169,7 @@ def evaluate_runs(task: Task) -> list[dict]:
         try:
             m = _Prepared(run_id, values, cfg)
             m.check()
-        except EelsimError as exc:
+        except Exception as exc:  # noqa: BLE001 — as in _single
             rows[run_id] = row_of_error(run_id, values, exc, getattr(m, "margin", None), time.perf_counter() - t0)
             continue
         m.own = time.perf_counter() - m.start  # preparation and margin, before the swim

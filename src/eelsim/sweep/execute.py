@@ -10,8 +10,8 @@ ran them (:mod:`eelsim.sweep.evaluate` is deterministic and independent of the g
   fork-safe threading layer is selected on import, see :func:`eelsim.simulate_batch`), so they start
   in milliseconds; elsewhere they are spawned. Workers ignore SIGINT: Ctrl-C reaches the driver,
   which stops them; they die with the driver (SIGKILL included). A worker that dies (killed, out of
-  memory) breaks the pool: it is restarted and
-  the unfinished tasks are submitted again, at most :data:`RETRIES` times per task.
+  memory) is replaced; its task is split into single runs and retried, and a run that kills its worker
+  more than :data:`RETRIES` times is recorded as failed (WorkerLost), retried again on ``--resume``.
 * ``DaskExecutor``: ``dask.distributed`` (extra ``dask``), at a scheduler address or on a
   ``LocalCluster`` it starts (``"local"``). The scheduler reschedules the tasks of a lost worker;
   ``retries`` covers the rest.
@@ -25,14 +25,17 @@ import signal
 import sys
 import threading
 import time
+from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
-from .evaluate import evaluate_runs
+from ..errors import ConfigError
+from .evaluate import WorkerLost, evaluate_runs, row_of_error
 
 __all__ = ["InProcess", "LocalPool", "DaskExecutor", "make_executor", "RETRIES"]
 
 RETRIES = 2
+CONNECT_TIMEOUT = 10  # [s] to reach a Dask scheduler
 
 
 def _die_with(parent: int):
@@ -86,57 +89,83 @@ class InProcess:
 
 
 class LocalPool:
-    """A process pool over ``workers`` cores (see the module docstring)."""
+    """``workers`` lanes, each a one-process pool (see the module docstring).
+
+    One process per lane, so a worker that dies names exactly the task it was running: that task is
+    split into single runs and retried, and a run that kills its worker more than :data:`RETRIES`
+    times is recorded as failed (:class:`WorkerLost`), without touching the other runs.
+    """
 
     name = "local pool"
 
     def __init__(self, workers: int):
         self.workers = workers
-        self.pool = None
+        self.lanes: list = []
+        self.warmed = False
 
     def _context(self):
         if sys.platform.startswith("linux") and "eelsim.fast.loop" in sys.modules:
             return mp.get_context("fork")
         return mp.get_context("spawn")
 
-    def _start(self):
-        self.pool = ProcessPoolExecutor(self.workers, mp_context=self._context(), initializer=_worker_init,
-                                        initargs=(os.getpid(),))
+    def _pool(self):
+        return ProcessPoolExecutor(1, mp_context=self._context(), initializer=_worker_init, initargs=(os.getpid(),))
+
+    def _warm_up(self, task):
+        """Load (or compile) the fast path here before the workers fork: a few steps of one run."""
+        if self.warmed:
+            return
+        self.warmed = True
+        run_id, values, cfg = task[0]
+        sim = cfg["simulation"]
+        short = {**cfg, "simulation": {**sim, "duration": min(sim["duration"], 20 * sim["dt"])}}
+        try:
+            evaluate_runs([(run_id, values, short)])
+        except Exception:  # noqa: BLE001 — the real run reports it
+            pass
 
     def map(self, tasks):
-        tries = dict.fromkeys(range(len(tasks)), 0)
-        pending = list(range(len(tasks)))
-        while pending:
-            self._start()
-            futures = {self.pool.submit(_run_task, tasks[i]): i for i in pending}
-            broken = False
-            while futures:
-                done, _ = wait(futures, return_when=FIRST_COMPLETED)
-                for f in done:
-                    i = futures.pop(f)
-                    try:
-                        rows = f.result()
-                    except BrokenProcessPool:
-                        broken = True
+        self._warm_up(tasks[0])
+        # work items: (task index, positions of its runs, tries); a task's rows are yielded once all are in
+        todo = deque((i, tuple(range(len(t))), 0) for i, t in enumerate(tasks))
+        rows: dict[int, dict[int, dict]] = {i: {} for i in range(len(tasks))}
+        self.lanes = [self._pool() for _ in range(min(self.workers, len(tasks)))]
+        busy: dict = {}  # future → (lane, item)
+        while todo or busy:
+            for lane in range(len(self.lanes)):
+                if todo and lane not in {v[0] for v in busy.values()}:
+                    item = todo.popleft()
+                    runs = [tasks[item[0]][k] for k in item[1]]
+                    busy[self.lanes[lane].submit(_run_task, runs)] = (lane, item)
+            done, _ = wait(busy, return_when=FIRST_COMPLETED)
+            for f in done:
+                lane, (i, pos, tries) = busy.pop(f)
+                try:
+                    got = f.result()
+                except BrokenProcessPool:  # this lane's worker died running this item
+                    self.lanes[lane].shutdown(wait=False, cancel_futures=True)
+                    self.lanes[lane] = self._pool()
+                    if len(pos) > 1:  # which run? each alone
+                        todo.extendleft((i, (k,), tries) for k in reversed(pos))
+                    elif tries < RETRIES:
+                        todo.appendleft((i, pos, tries + 1))
+                    else:
+                        rid, values, _ = tasks[i][pos[0]]
+                        got = [row_of_error(rid, values, WorkerLost(f"worker lost (killed or out of memory) on "
+                                                                    f"{RETRIES + 1} tries"))]
+                    if len(pos) > 1 or tries < RETRIES:
                         continue
-                    pending.remove(i)
-                    yield i, rows
-                if broken:
-                    break
-            if broken:
-                self.pool.shutdown(wait=False, cancel_futures=True)
-                for i in pending:
-                    tries[i] += 1
-                lost = [i for i in pending if tries[i] > RETRIES]
-                for i in lost:
-                    pending.remove(i)
-                    yield i, None  # the driver records these runs as failed: worker lost
-            self.pool.shutdown(wait=True, cancel_futures=True)
+                rows[i].update(zip(pos, got, strict=True))
+                if len(rows[i]) == len(tasks[i]):
+                    yield i, [rows[i][k] for k in range(len(tasks[i]))]
+                    del rows[i]
+        self.close()
 
     def close(self):
-        if self.pool is not None:
-            _terminate(self.pool)
-            self.pool.shutdown(wait=False, cancel_futures=True)
+        for pool in self.lanes:
+            _terminate(pool)
+            pool.shutdown(wait=False, cancel_futures=True)
+        self.lanes = []
 
 
 def _terminate(pool):
@@ -159,12 +188,19 @@ class DaskExecutor:
         except ImportError:
             raise ImportError("--scheduler needs dask.distributed: pip install 'eelsim[dask]'") from None
         self.cluster = None
-        if address == "local":
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=None, host="127.0.0.1")
-            self.client = Client(self.cluster)
-        else:
-            self.client = Client(address, timeout=30)
+        try:
+            if address == "local":
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, host="127.0.0.1")
+                self.client = Client(self.cluster)
+            else:
+                self.client = Client(address, timeout=CONNECT_TIMEOUT)
+        except (OSError, ValueError, TimeoutError) as exc:
+            if self.cluster is not None:
+                self.cluster.close()
+            text = " ".join(str(exc).split()) or type(exc).__name__
+            raise ConfigError(f"--scheduler: cannot reach a Dask scheduler at {address!r}: {text}"[:400],
+                              key="--scheduler", value=address) from None
         self.workers = max(1, sum(w["nthreads"] for w in self.client.scheduler_info()["workers"].values()))
         self.name = f"dask at {self.client.scheduler.address}"
 

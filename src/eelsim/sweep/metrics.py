@@ -12,7 +12,8 @@ Every metric of a run, in SI units (docs/sweeps.md has the table):
 * ``peak_motor_torque``, ``rms_motor_torque`` [N m]: max over the run of |Γ|, and the largest RMS of
   one motor over the run (a motor's thermal rating);
 * ``net_motor_work`` = ∫ Σ Γ·q̇ dt and ``positive_motor_work`` = ∫ Σ max(Γ·q̇, 0) dt [J] over the last
-  full period (the one of ``speed``), trapezoids over the recorded samples;
+  full period (the one of ``speed``), trapezoids over the recorded samples and, from t_end − T to the
+  first sample, over the power interpolated linearly at t_end − T;
 * ``cost_of_transport`` = positive_motor_work / (total mass × distance over that period) [J/(kg m)];
 * ``min_workspace_margin``: the smallest amplitude scale at which a module leaves its workspace along
   the gait, capped at :data:`MARGIN_CAP` (≥ 1: the gait is feasible; the run fails below 1);
@@ -45,14 +46,20 @@ def failed_metrics(margin=None) -> dict:
 
 
 def _window(t, period):
-    """Indices of the samples of the last full period and its start time (the whole run if shorter)."""
+    """Index of the first sample of the last full period, the one before it, and the period's start."""
     t0 = max(t[-1] - period, t[0])
     i0 = int(np.searchsorted(t, t0 - 1e-9 * period))
-    return slice(i0, t.size), t0
+    return i0, max(i0 - 1, 0), t0
 
 
-def _trapezoid(t, y):
-    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t))) if t.size > 1 else 0.0
+def _integral(t, y, i0, t0):
+    """∫ y dt from t0 to the end: trapezoids over the samples from i0, and over [t0, t_i0] with y
+    interpolated linearly at t0 (so the window is a whole period whatever the record rate)."""
+    tt, yy = t[i0:], y[i0:]
+    if i0 > 0 and tt[0] > t0:
+        w = (t0 - t[i0 - 1]) / (t[i0] - t[i0 - 1])
+        tt, yy = np.concatenate([[t0], tt]), np.concatenate([[(1 - w) * y[i0 - 1] + w * y[i0]], yy])
+    return float(np.sum(0.5 * (yy[1:] + yy[:-1]) * np.diff(tt))) if tt.size > 1 else 0.0
 
 
 def _drift(p, t, period):
@@ -64,7 +71,8 @@ def _drift(p, t, period):
     if min(np.linalg.norm(x) for x in d) == 0:
         return None
     a = math.atan2(d[1][1], d[1][0]) - math.atan2(d[0][1], d[0][0])
-    return float((a + math.pi) % (2 * math.pi) - math.pi) if a != math.pi else math.pi
+    w = (a + math.pi) % (2 * math.pi) - math.pi  # in [−π, π)
+    return float(math.pi if w == -math.pi else w)  # in (−π, π]
 
 
 def run_metrics(result, model, period: float, margin: float | None, wall_time: float) -> dict:
@@ -80,10 +88,10 @@ def run_metrics(result, model, period: float, margin: float | None, wall_time: f
     G, qd = getattr(result, "motor_torques", None), getattr(result, "motor_rates", None)
     if G is not None and qd is not None and np.size(G):
         G, qd = np.asarray(G, dtype=float), np.asarray(qd, dtype=float)
-        span, t0 = _window(t, period)
-        power = np.einsum("nki,nki->nk", G[span], qd[span])  # (N, n) per module, Σ over its 3 motors
-        net = _trapezoid(t[span], power.sum(axis=1))
-        pos = _trapezoid(t[span], np.maximum(np.einsum("nki,nki->nki", G[span], qd[span]), 0).sum(axis=(1, 2)))
+        i0, before, t0 = _window(t, period)
+        P = np.einsum("nki,nki->nki", G[before:], qd[before:])  # each motor's power, from the sample before t0
+        net = _integral(t[before:], P.sum(axis=(1, 2)), i0 - before, t0)
+        pos = _integral(t[before:], np.maximum(P, 0).sum(axis=(1, 2)), i0 - before, t0)
         distance = float(np.linalg.norm(p[-1] - np.array([np.interp(t0, t, p[:, i]) for i in range(3)])))
         dur = float(t[-1] - t[0])
         rms = np.sqrt(np.sum(0.5 * (G[1:] ** 2 + G[:-1] ** 2) * np.diff(t)[:, None, None], axis=0) / dur) \

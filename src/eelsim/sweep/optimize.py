@@ -19,9 +19,11 @@ An optimisation file (TOML)::
 CMA-ES (the ``cma`` package, ask/tell) searches x ∈ [0, 1]^d, mapped linearly onto the bounds, from
 the centre. Each generation's candidates are runs like a sweep's: evaluated in parallel by the same
 executors and committed to the same database (``runs.sqlite``). The fitness CMA-ES minimises is
-−speed or the cost of transport, plus :data:`PENALTY` × (1 + Σ relative violations) when a
-constraint is violated (so any feasible candidate ranks above every infeasible one), and
-:data:`FAILED` for a failed run. An interrupted optimisation resumes by replaying the seeded
+−speed or the cost of transport for a feasible run (ok and within every constraint),
+:data:`PENALTY` × (1 + Σ relative violations) for an infeasible one (so every feasible candidate
+ranks above every infeasible one, and a smaller violation above a larger), and :data:`FAILED` for a
+failed run. The budget may be raised on ``--resume`` (the replay continues where it stopped). An
+interrupted optimisation resumes by replaying the seeded
 ask/tell from the database: every candidate already run is read back, exactly, instead of run again.
 
 Writes ``history.csv`` (one row per evaluation), ``best.toml`` (the best feasible gait as a
@@ -44,14 +46,15 @@ from ..errors import ConfigError
 from ..io.atomic import write_atomic, write_text
 from ..io.config.build import _read
 from ..io.config.values import hint, show
-from .driver import check_memory_fits, morison_warning, prepare_directory, run_tasks
+from .driver import booleans_of, check_memory_fits, morison_warning, prepare_directory, run_tasks, study_digest
+from .execute import make_executor
 from .metrics import METRIC_COLUMNS
 from .spec import SIMULATION_KEYS, Run, SweepSpec, _resolve, config_key, nested, parse_sweep, run_id
 
 __all__ = ["OptSpec", "load_optimization", "parse_optimization", "run_optimize", "OptOutcome", "PENALTY", "FAILED"]
 
-PENALTY = 100.0
-FAILED = 1e4
+PENALTY = 1e6  # above any objective value (speeds and costs of transport are O(1))
+FAILED = 1e9
 OBJECTIVES = {"speed": -1.0, "cost_of_transport": 1.0}  # the sign CMA-ES minimises
 TOP = ("base", *SIMULATION_KEYS, "objective", "budget", "popsize", "sigma0", "seed", "parameters", "constraints")
 MAX_BUDGET = 100_000
@@ -110,7 +113,7 @@ def parse_optimization(raw: dict, *, label: str = "optimize", root: Path | None 
                               key=where)
         key = config_key(e["key"], f"{where}.key")
         if key.kind not in ("number", "numbers"):
-            raise ConfigError(f"{where} ({e['key']}): CMA-ES varies real numbers; {e['key']} is a {key.kind} key "
+            raise ConfigError(f"{where} ({e['key']}): CMA-ES varies real numbers; {e['key']} is of kind {key.kind} "
                               "(sweep it instead)", key=e["key"])
         params.append({"key": e["key"], "range": e["bounds"]})
     sweep_raw = {k: raw[k] for k in ("base", *SIMULATION_KEYS) if k in raw}
@@ -119,10 +122,19 @@ def parse_optimization(raw: dict, *, label: str = "optimize", root: Path | None 
     except ConfigError as exc:  # a sweep's "range" is an optimisation's "bounds"
         raise ConfigError(str(exc).replace(".range", ".bounds"), key=exc.key, value=exc.value) from None
     cons = []
-    for i, c in enumerate(raw.get("constraints", [])):
+    entries = raw.get("constraints", [])
+    if not isinstance(entries, list):
+        raise ConfigError(f"constraints: expected [[constraints]] tables (key, op, value), got {show(entries)}",
+                          key="constraints")
+    for i, c in enumerate(entries):
         where = f"constraints[{i}]"
-        if not isinstance(c, dict) or set(c) != {"key", "op", "value"}:
+        if not isinstance(c, dict):
             raise ConfigError(f"{where}: expected a table with key, op and value, got {show(c)}", key=where)
+        for name in sorted(set(c) - {"key", "op", "value"}):
+            raise ConfigError(f"{where}.{name}: unknown key; expected key, op and value", key=f"{where}.{name}")
+        for name in ("key", "op", "value"):
+            if name not in c:
+                raise ConfigError(f"{where}.{name}: missing", key=f"{where}.{name}")
         if c["key"] not in METRIC_COLUMNS or c["key"] in ("settled", "wall_time"):
             raise ConfigError(f"{where}.key: expected a metric column, got {show(c['key'])}"
                               f"{hint(str(c['key']), METRIC_COLUMNS)}", key=f"{where}.key")
@@ -132,7 +144,10 @@ def parse_optimization(raw: dict, *, label: str = "optimize", root: Path | None 
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise ConfigError(f"{where}.value: expected a finite number, got {show(v)}", key=f"{where}.value")
         cons.append((c["key"], c["op"], float(v)))
-    digest = f"{sweep.digest}-{objective}-{budget}-{popsize}-{sigma0!r}-{seed}-{cons}"
+    centre = run_id(_resolve(sweep, {p.key: (p.low + p.high) / 2 for p in sweep.parameters}, "the bounds' centre"))
+    digest = study_digest([centre], [p.key for p in sweep.parameters], objective=objective, popsize=popsize,
+                          sigma0=float(sigma0), seed=seed, constraints=cons,
+                          bounds=[[p.low, p.high] for p in sweep.parameters])  # not the budget: it may grow
     return OptSpec(sweep, objective, budget, popsize, float(sigma0), seed, tuple(cons), digest)
 
 
@@ -142,21 +157,27 @@ def load_optimization(path) -> OptSpec:
     return parse_optimization(_read(path, str(path)), label=str(path), root=path.parent)
 
 
-def fitness(row: dict, spec: OptSpec) -> float:
-    """What CMA-ES minimises for one run (see the module docstring)."""
-    value = row.get(spec.objective)
-    if row["status"] != "ok" or value is None:
-        return FAILED
-    f = OBJECTIVES[spec.objective] * value
-    violation = 0.0
+def violation(row: dict, spec: OptSpec) -> float | None:
+    """Σ of the constraints' relative violations (0: feasible), None for a failed run or a missing value."""
+    if row["status"] != "ok" or row.get(spec.objective) is None:
+        return None
+    total = 0.0
     for key, op, limit in spec.constraints:
         v = row.get(key)
         if v is None:
-            return FAILED
+            return None
         excess = (v - limit) if op == "<=" else (limit - v)
         if excess > 0:
-            violation += excess / max(abs(limit), 1e-12)
-    return f + (PENALTY * (1.0 + violation) if violation > 0 else 0.0)
+            total += excess / max(abs(limit), 1e-12)
+    return total
+
+
+def fitness(row: dict, spec: OptSpec) -> float:
+    """What CMA-ES minimises for one run (see the module docstring)."""
+    v = violation(row, spec)
+    if v is None:
+        return FAILED
+    return PENALTY * (1.0 + v) if v > 0 else OBJECTIVES[spec.objective] * row[spec.objective]
 
 
 def _candidate(spec: OptSpec, x) -> Run:
@@ -187,15 +208,23 @@ def run_optimize(spec, out, *, workers=None, scheduler=None, resume=False, force
         spec = load_optimization(spec)
     out = Path(out)
     d = len(spec.keys)
+    rng = np.random.default_rng(spec.seed)  # CMA-ES's own draws: nothing else in the process can shift them
     opts = {"seed": spec.seed + 1,  # cma takes seed 0 as "from the clock"
+            "randn": lambda lam, n: rng.standard_normal((lam, n)),
             "bounds": [[0.0] * d, [1.0] * d], "verbose": -9, "maxfevals": spec.budget}
     if spec.popsize:
         opts["popsize"] = spec.popsize
-    first = _candidate(spec, [0.5] * d)
-    check_memory_fits([first], workers or os.cpu_count() or 1)
-    store = prepare_directory(out, spec.digest, spec.keys, resume=resume, force=force, kind="optimization")
-    morison_warning([first.config], "optimised" if spec.objective == "cost_of_transport" else "reported")
     es = cma.CMAEvolutionStrategy([0.5] * d, spec.sigma0, opts)
+    first = _candidate(spec, [0.5] * d)
+    check_memory_fits([first] * es.popsize, workers or os.cpu_count() or 1)
+    executor = make_executor(workers, scheduler)  # once for every generation
+    try:
+        store = prepare_directory(out, spec.digest, spec.keys, resume=resume, force=force, kind="optimization",
+                                  booleans=booleans_of(spec.sweep))
+    except BaseException:
+        executor.close()
+        raise
+    morison_warning([first.config], "optimised" if spec.objective == "cost_of_transport" else "reported")
     history, ran = [], 0
     bar = None
     if progress:
@@ -211,14 +240,14 @@ def run_optimize(spec, out, *, workers=None, scheduler=None, resume=False, force
             cands = [_candidate(spec, x) for x in X]
             have = store.done()
             missing = list({c.run_id: c for c in cands if c.run_id not in have}.values())
-            ran += run_tasks(store, missing, workers, scheduler, False, len(missing), 0)[0]
+            ran += run_tasks(store, missing, executor, False, len(missing), 0)[0]
             rows = {r["run_id"]: r for r in store.rows({c.run_id for c in cands})}
             f = [fitness(rows[c.run_id], spec) for c in cands]
             if len(X) == whole:
                 es.tell(X, f)
             for c, fi in zip(cands, f, strict=True):
                 history.append({"evaluation": len(history) + 1, "generation": generation, **rows[c.run_id],
-                                "fitness": fi})
+                                "feasible": violation(rows[c.run_id], spec) == 0, "fitness": fi})
             generation += 1
             if bar is not None:
                 bar.update(len(cands))
@@ -226,14 +255,16 @@ def run_optimize(spec, out, *, workers=None, scheduler=None, resume=False, force
         if bar is not None:
             bar.close()
         store.close()
-    feasible = [h for h in history if h["fitness"] < PENALTY / 2]
+        executor.close()
+    feasible = [h for h in history if h["feasible"]]
     best = min(feasible, key=lambda h: h["fitness"]) if feasible else None
     files = _write_outputs(out, spec, history, best)
     return OptOutcome(best, history, files, len(history), ran, time.perf_counter() - start)
 
 
 def _write_outputs(out: Path, spec: OptSpec, history, best) -> dict:
-    cols = ["evaluation", "generation", "run_id", *spec.keys, "status", "fitness", *METRIC_COLUMNS, "error"]
+    cols = ["evaluation", "generation", "run_id", *spec.keys, "status", "feasible", "fitness", *METRIC_COLUMNS,
+            "error"]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
@@ -271,7 +302,7 @@ def _convergence(out, spec, history) -> dict:
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     ev = np.array([h["evaluation"] for h in history])
-    obj = np.array([h[spec.objective] if h["fitness"] < PENALTY / 2 else np.nan for h in history], dtype=float)
+    obj = np.array([h[spec.objective] if h["feasible"] else np.nan for h in history], dtype=float)
     bad = np.isnan(obj)
     ax.plot(ev[~bad], obj[~bad], ".", c="C0", ms=5, label="feasible evaluation")
     if (~bad).any():

@@ -40,7 +40,7 @@ from ..io.config.values import hint, show
 __all__ = ["Parameter", "Run", "SweepSpec", "load_sweep", "parse_sweep", "expand", "run_id", "config_key",
            "MAX_RUNS", "PAPER_TOTAL_LENGTH"]
 
-MAX_RUNS = 1_000_000  # a sweep's runs are resolved in memory up front (≈3 kB each)
+MAX_RUNS = 1_000_000  # a sweep's runs are resolved in memory up front (≈3 kB and ≈0.3 ms each)
 MAX_SAMPLES = 100_000
 MAX_VALUES = 10_000  # per parameter
 PAPER_TOTAL_LENGTH = 2.08  # [m] the paper's robot (section VI): kept when robot.n_modules is swept
@@ -100,8 +100,14 @@ def config_key(path: str, where: str):
             raise ConfigError(f"{where}: unknown config key {path!r}{hint(path, known)}", key=where, value=path)
         key = schema[name]
         schema = key.schema if key.kind == "table" else None
-    if key.kind in ("table", "tables"):
+    if key.kind == "table":
         raise ConfigError(f"{where}: {path!r} is a table; sweep one of its keys ({path}.KEY)", key=where, value=path)
+    if key.kind == "tables":
+        raise ConfigError(f"{where}: {path!r} is an array of tables, which cannot be swept; sweep the [{parts[0]}] "
+                          "keys its entries inherit, or write one base config per variant", key=where, value=path)
+    if parts[0] == "output":
+        raise ConfigError(f"{where}: {path!r} does not change a run (the sweep writes its own outputs); expected a "
+                          f"key of {[s for s in SCHEMA if s != 'output']}", key=where, value=path)
     return key
 
 
@@ -148,8 +154,13 @@ def _parameter(i, entry, sampled) -> Parameter:
             raise ConfigError(f"{where}.values: expected a non-empty list of values, got {show(vals)}", key=path)
         if len(vals) > MAX_VALUES:
             raise ConfigError(f"{where}.values: {len(vals)} values, at most {MAX_VALUES}", key=path)
-        if key.kind in NUMERIC:
+        # 1 and 1.0 are one value of a real key: one run id, one column type
+        if key.kind in ("number", "integer"):
             vals = [_number(f"{where}.values[{j}]", v, integer) for j, v in enumerate(vals)]
+            vals = vals if integer else [float(v) for v in vals]
+        elif key.kind in NUMERIC:  # a number, or a list of them (checked by the config)
+            vals = [v if isinstance(v, list) else float(_number(f"{where}.values[{j}]", v)) for j, v in
+                    enumerate(vals)]
         dup = [v for j, v in enumerate(vals) if v in vals[:j]]
         if dup:
             raise ConfigError(f"{where}.values: {show(dup[0])} appears twice (every run must differ)", key=path)
@@ -201,6 +212,8 @@ def _sample(raw, label) -> dict | None:
     if method not in ("lhs", "random"):
         raise ConfigError(f"sample.method: expected \"lhs\" or \"random\", got {show(method)}", key="sample.method")
     n, seed = raw.get("n"), raw.get("seed", 0)
+    if n is None:
+        raise ConfigError("sample.n: missing: the number of points to draw over the ranges", key="sample.n")
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_SAMPLES:
         raise ConfigError(f"sample.n: expected an integer in [1, {MAX_SAMPLES}], got {show(n)}", key="sample.n")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
@@ -265,6 +278,8 @@ def _plot(raw, params) -> tuple:
                 raise ConfigError(f"plot.{axis}: {show(raw[axis])} is not a swept key; expected one of {keys}"
                                   f"{hint(str(raw[axis]), keys)}", key=f"plot.{axis}")
             out.append(raw[axis])
+    if len(out) == 2 and out[0] == out[1]:
+        raise ConfigError(f"plot: x and y are both {out[0]!r}; expected two different swept keys", key="plot")
     return tuple(out) or tuple(keys[:2])
 
 
@@ -275,7 +290,9 @@ def load_sweep(path) -> SweepSpec:
 
 
 def _cast(p: Parameter, v):
-    return int(round(v)) if p.kind == "integer" else (float(v) if p.kind in NUMERIC else v)
+    if isinstance(v, list) or p.kind not in NUMERIC:
+        return v
+    return int(round(v)) if p.kind == "integer" else float(v)
 
 
 def _overrides(spec: SweepSpec, values: dict) -> dict:

@@ -18,10 +18,12 @@ import csv
 import io
 import json
 import sqlite3
+import time
 from pathlib import Path
 
 from ..errors import ConfigError
 from ..io.atomic import write_atomic, write_text
+from .evaluate import LOST
 from .metrics import METRIC_COLUMNS
 
 __all__ = ["RunStore", "DATABASE", "CSV", "PARQUET", "columns_of"]
@@ -29,6 +31,8 @@ __all__ = ["RunStore", "DATABASE", "CSV", "PARQUET", "columns_of"]
 DATABASE = "runs.sqlite"
 CSV = "results.csv"
 PARQUET = "results.parquet"
+LOCK_TIMEOUT = 30.0  # [s] SQLite's busy wait per attempt
+LOCK_TRIES = 10
 
 
 def columns_of(keys) -> list[str]:
@@ -43,22 +47,24 @@ def _q(name: str) -> str:
 class RunStore:
     """The runs database of a study directory (see the module docstring)."""
 
-    def __init__(self, directory, keys, *, kind: str = "sweep"):
+    def __init__(self, directory, keys, *, kind: str = "sweep", booleans=()):
         self.path = Path(directory) / DATABASE
         self.keys = list(keys)
         self.columns = columns_of(self.keys)
+        self.booleans = {"settled", *booleans}  # SQLite stores booleans as 0/1: read back as bools
         self.kind = kind
-        self.db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+        self.db = sqlite3.connect(self.path, timeout=LOCK_TIMEOUT, isolation_level=None)
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=FULL")
         cols = ", ".join(f"{_q(c)}{' TEXT PRIMARY KEY' if c == 'run_id' else ''}" for c in self.columns)
         self.db.execute(f"CREATE TABLE IF NOT EXISTS runs ({cols})")
         self.db.execute("CREATE TABLE IF NOT EXISTS sweep (key TEXT PRIMARY KEY, value TEXT)")
         have = [r[1] for r in self.db.execute("PRAGMA table_info(runs)")]
-        if have != self.columns:
+        if set(have) != set(self.columns):  # the order does not matter: columns are named in every statement
             self.db.close()
-            raise ConfigError(f"--resume: {self.path} has the columns of another study ({', '.join(have[1:4])}, …); "
-                              "pass --force to start over, or choose another --out", key="--out")
+            old = ", ".join(have[1:len(have) - len(METRIC_COLUMNS) - 2])
+            raise ConfigError(f"--resume: {self.path} holds a study of other keys ({old}); --force without "
+                              "--resume starts over, or choose another --out", key="--out")
 
     # --- metadata ---------------------------------------------------------------------------
     def meta(self, key: str):
@@ -73,16 +79,32 @@ class RunStore:
 
     # --- rows -------------------------------------------------------------------------------
     def done(self) -> set[str]:
-        """The ids of the runs recorded."""
-        return {r[0] for r in self.db.execute("SELECT run_id FROM runs")}
+        """The ids of the runs recorded (but those whose worker was lost: a resumed study runs them again)."""
+        return {r[0] for r in self.db.execute("SELECT run_id FROM runs WHERE error IS NULL OR error NOT LIKE ?",
+                                              (LOST + "%",))}
 
     def add(self, rows) -> None:
-        """Commit finished runs in one transaction (a run already recorded keeps its first row)."""
-        marks = ", ".join("?" * len(self.columns))
-        with self.db:
-            self.db.execute("BEGIN IMMEDIATE")
-            self.db.executemany(f"INSERT OR IGNORE INTO runs VALUES ({marks})",
-                                [tuple(_sql(row.get(c)) for c in self.columns) for row in rows])
+        """Commit finished runs in one transaction. A run already recorded keeps its first row, unless
+        that row says its worker was lost. A locked database is retried for ≈LOCK_TRIES × 30 s."""
+        names = ", ".join(map(_q, self.columns))
+        update = ", ".join(f"{_q(c)} = excluded.{_q(c)}" for c in self.columns[1:])
+        sql = (f"INSERT INTO runs ({names}) VALUES ({', '.join('?' * len(self.columns))}) ON CONFLICT(run_id) "
+               f"DO UPDATE SET {update} WHERE runs.error LIKE '{LOST}%'")
+        values = [tuple(_sql(row.get(c)) for c in self.columns) for row in rows]
+        for attempt in range(LOCK_TRIES):
+            try:
+                with self.db:
+                    self.db.execute("BEGIN IMMEDIATE")
+                    self.db.executemany(sql, values)
+                return
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) and "busy" not in str(exc):
+                    raise OSError(f"{self.path}: {exc}") from None
+                if attempt == LOCK_TRIES - 1:
+                    raise OSError(f"{self.path}: the database stayed locked by another process for "
+                                  f"{LOCK_TRIES * LOCK_TIMEOUT:.0f} s; the runs of this task were not recorded "
+                                  "(resume to run them)") from None
+                time.sleep(1.0)
 
     def rows(self, ids=None) -> list[dict]:
         """Recorded rows (of ``ids`` only, when given) sorted by the swept keys, then run_id."""
@@ -92,7 +114,8 @@ class RunStore:
             ids = set(ids)
             out = [r for r in out if r["run_id"] in ids]
         for r in out:
-            r["settled"] = None if r["settled"] is None else bool(r["settled"])
+            for c in self.booleans & set(r):
+                r[c] = None if r[c] is None else bool(r[c])
         return sorted(out, key=lambda r: (*(_order(r[k]) for k in self.keys), r["run_id"]))
 
     def close(self) -> None:
@@ -113,8 +136,10 @@ class RunStore:
             import pyarrow.parquet as pq
         except ImportError:
             return files
-        table = pa.Table.from_pylist([{c: r[c] for c in self.columns} for r in rows],
-                                     schema=_arrow_schema(pa, self.columns, rows))
+        schema = _arrow_schema(pa, self.columns, rows)
+        text = {f.name for f in schema if f.type == pa.string()}  # mixed columns (0.0 and "[…]"): as in the CSV
+        table = pa.Table.from_pylist([{c: (_text(r[c]) if c in text and r[c] is not None else r[c])
+                                       for c in self.columns} for r in rows], schema=schema)
         files.update(write_atomic(directory, {PARQUET: lambda fh: pq.write_table(table, fh)}))
         return files
 

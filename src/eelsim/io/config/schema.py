@@ -17,6 +17,7 @@ in :mod:`eelsim.io.config.build`. Keys that moved are listed in :data:`MOVED`. E
 from __future__ import annotations
 
 import inspect
+import json
 import math
 import re
 from collections.abc import Callable
@@ -386,11 +387,24 @@ def _geometry_error(exc: ValueError, row: dict, k: int) -> ConfigError:
     return ConfigError(f"{path}: module {k + 1}: {text}", key=path, value=row[name][1] if name in row else None)
 
 
+_GEOMETRIES: dict[str, tuple] = {}  # ModuleGeometry is immutable: one per distinct [modules] (a sweep resolves
+_GEOMETRIES_MAX = 256                 # thousands of configs that share it)
+
+
 def module_geometries(cfg) -> tuple:
     """One ModuleGeometry per module from [modules], or () when the legs are not modelled."""
     m, n = cfg["modules"], cfg["robot"]["n_modules"]
     if not m["legs"]:
         return ()
+    key = json.dumps([m, n], sort_keys=True, default=str)
+    if key not in _GEOMETRIES:
+        if len(_GEOMETRIES) >= _GEOMETRIES_MAX:
+            _GEOMETRIES.clear()
+        _GEOMETRIES[key] = _build_geometries(m, n)
+    return _GEOMETRIES[key]
+
+
+def _build_geometries(m, n) -> tuple:
     out = []
     for k, row in enumerate(_module_rows(m, n)):
         kw = {name: tuple(v) if isinstance(v, list) else v for name, (_, v) in row.items()}
