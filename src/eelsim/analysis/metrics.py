@@ -141,10 +141,14 @@ def fit_circle(xy, groups=None) -> tuple[np.ndarray, float]:
     if len(xy) < g.max(initial=0) + 3 or not scale > 0:
         return np.full(2, math.nan), math.inf
     u = (xy - mean) / scale
-    A = np.column_stack([u, np.eye(g.max() + 1)[g]])
-    sol, _, rank, _ = np.linalg.lstsq(A, -(u**2).sum(axis=1), rcond=None)
+    # F_g enters only its own group's rows: eliminated exactly by subtracting each group's mean, which
+    # leaves a 2-unknown problem (a dense N × (2 + groups) solve cost 2–20 ms a swim in OpenBLAS)
+    counts = np.bincount(g)
+    demean = lambda v: v - (np.bincount(g, weights=v) / counts)[g]  # noqa: E731
+    A = np.column_stack([demean(u[:, 0]), demean(u[:, 1])])
+    sol, _, rank, _ = np.linalg.lstsq(A, -demean((u**2).sum(axis=1)), rcond=None)
     c = -sol[:2] / 2
-    if rank < A.shape[1] or not np.all(np.isfinite(c)) or c @ c > 1e12:  # collinear: the centre runs off
+    if rank < 2 or not np.all(np.isfinite(c)) or c @ c > 1e12:  # collinear: the centre runs off
         return np.full(2, math.nan), math.inf
     centre = mean + scale * c
     return centre, float(np.linalg.norm(xy - centre, axis=1).mean())
