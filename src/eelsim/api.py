@@ -82,7 +82,7 @@ def _fast_reason(model):
 
 
 def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=None, check=True, motors=True,
-                     backend: str = "auto") -> InverseDynamicsResult:
+                     head_orientation=None, backend: str = "auto") -> InverseDynamicsResult:
     """Head acceleration, joint wrenches and motor torques of a free-floating hybrid eel.
 
     Parameters
@@ -93,6 +93,9 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     time : float, optional  only used to name the instant in a workspace/singularity error.
     check : bool         validate finiteness (False: non-finite values propagate; shapes are always checked).
     motors : bool        compute the leg quantities (q, q̇, q̈, Γ) when the model has leg geometry.
+    head_orientation : (4,), optional  the head's attitude Σ_w ← Σ_0, a quaternion (x, y, z, w)
+                         (default: the identity); gravity needs it (docs/model.md §17). With ``check``
+                         it must be finite with |‖q‖ − 1| ≤ 1e-6, and is then normalised.
     backend : "auto" | "fast" | "reference"  see :mod:`eelsim.api`.
 
     Returns
@@ -101,23 +104,23 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
 
     Raises
     ------
-    ValueError   wrong shapes or non-finite values; an unknown backend.
+    ValueError   wrong shapes or non-finite values (a head_orientation off the unit sphere); an unknown backend.
     WorkspaceError, SingularityError   a leg cannot reach the pose, or a module is singular.
 
     References
     ----------
-    Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8.
+    Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8, §17.
     """
     if backend == "auto" and _fast is not None and "fast" in getattr(model, "cache", ()):
         return _fast.inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=check,
-                                      motors=motors)
+                                      motors=motors, head_orientation=head_orientation)
     impl = _fast_entry() if backend_for(model, backend) == "fast" else _ref_dynamics
     return impl.inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=check,
-                                 motors=motors)
+                                 motors=motors, head_orientation=head_orientation)
 
 
 def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=True, out=None,
-                      backend: str = "auto") -> np.ndarray:
+                      head_orientation=None, backend: str = "auto") -> np.ndarray:
     """Head acceleration V̇_0 of eq. (26) alone (steps i–ii; no joint wrenches, no motor terms).
 
     Parameters: as :func:`inverse_dynamics`; ``out`` (6,) float64, written in place and returned.
@@ -127,9 +130,9 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
     (6,)  [v̇_0; ω̇_0], classical (absolute acceleration of O_0), in Σ_0; equal to
     ``inverse_dynamics(...).head_acceleration``.
     """
-    if backend == "auto" and _fast is not None:
+    if backend == "auto" and _fast is not None and head_orientation is None:
         pk = getattr(model, "cache", _NO_CACHE).get("fast")
-        if pk is not None:
+        if pk is not None and not pk.gravity:
             kernel = _fast.compiled_head_acceleration()
             if kernel is not None and out is None:  # the per-call path: straight to the compiled entry
                 out = np.empty(6)
@@ -141,11 +144,12 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
                 out = None
             return _fast.head_acceleration_packed(pk, head_twist, theta, theta_dot, theta_ddot, bool(check), out)
     impl = _fast_entry() if backend_for(model, backend) == "fast" else _ref_dynamics
-    return impl.head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, check=check, out=out)
+    return impl.head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, check=check, out=out,
+                                  head_orientation=head_orientation)
 
 
 def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_torques=None, time=None,
-                     check=True, backend: str = "auto") -> ForwardDynamicsResult:
+                     check=True, head_orientation=None, backend: str = "auto") -> ForwardDynamicsResult:
     """Head acceleration and Θ̈ of a free-floating hybrid eel under joint or motor torques, in O(n).
 
     The articulated-body algorithm (Featherstone's ABA with 3-dof spherical joints) with the fluid's
@@ -166,6 +170,7 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
                          ``tau`` and ``motor_torques``; neither is zero torque.
     time : float, optional  only used to name the instant in an error.
     check : bool         validate shapes and finiteness.
+    head_orientation : (4,), optional  the head quaternion (x, y, z, w), as :func:`inverse_dynamics`'s.
     backend : "auto" | "fast" | "reference"  see :mod:`eelsim.api`.
 
     Returns
@@ -182,7 +187,7 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
     """
     if backend == "auto" and _fast is not None and "fast" in getattr(model, "cache", _NO_CACHE):
         return _fast.forward_dynamics(model, head_twist, theta, theta_dot, tau, motor_torques=motor_torques, time=time,
-                                      check=check)
+                                      check=check, head_orientation=head_orientation)
     check_model(model)
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
@@ -190,7 +195,7 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
     if backend != "reference" and _fast_forward(model, backend):
         impl = _fast_entry()
     return impl.forward_dynamics(model, head_twist, theta, theta_dot, tau, motor_torques=motor_torques, time=time,
-                                 check=check)
+                                 check=check, head_orientation=head_orientation)
 
 
 def _fast_forward(model, backend) -> bool:

@@ -32,6 +32,7 @@ from ..core.validation import finite_array
 from ..errors import SingularityError
 from ..mechanism.actuation import joint_actuation
 from ..mechanism.geometry import SINGULAR_TOL
+from .gravity import head_orientation_arg
 from .passes import forward_velocities
 from .results import ForwardDynamicsResult
 
@@ -124,7 +125,7 @@ def joint_forces(model, theta, theta_dot, tau=None, motor_torques=None, *, time=
 
 
 def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_torques=None, time=None,
-                     check=True) -> ForwardDynamicsResult:
+                     check=True, head_orientation=None) -> ForwardDynamicsResult:
     """Head acceleration, Θ̈ and joint wrenches under joint forces τ_Θ or motor torques Γ (reference).
 
     Parameters and results: see :func:`eelsim.forward_dynamics`. Exactly one of ``tau`` and
@@ -132,7 +133,8 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
     """
     head_twist, theta, theta_dot, tau, motor_torques = forward_arguments(model, head_twist, theta, theta_dot, tau,
                                                                          motor_torques, check)
-    return articulated_body(model, head_twist, theta, theta_dot, tau, motor_torques, time=time)
+    q = head_orientation_arg(head_orientation, check)
+    return articulated_body(model, head_twist, theta, theta_dot, tau, motor_torques, time=time, head_orientation=q)
 
 
 def _shaped(name, value, shape):
@@ -162,11 +164,11 @@ def forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, c
 
 
 def articulated_body(model, head_twist, theta, theta_dot, tau=None, motor_torques=None, *, time=None,
-                     actuation=None):
+                     actuation=None, head_orientation=None):
     """:func:`forward_dynamics` without argument checks; ``tau`` and ``motor_torques`` may both be given
-    (``actuation`` as :func:`joint_forces`)."""
+    (``actuation`` as :func:`joint_forces`; ``head_orientation`` the head quaternion, gravity's, §17)."""
     _check_pitch(theta, time)
-    kin, beta, fe = forward_velocities(model, head_twist, theta, theta_dot, np.zeros_like(theta))
+    kin, beta, fe = forward_velocities(model, head_twist, theta, theta_dot, np.zeros_like(theta), head_orientation)
     total, act = joint_forces(model, theta, theta_dot, tau, motor_torques, time=time, actuation=actuation)
     Mr = None if act is None else act.rotor_inertia
     Om = omega_rpy_child(theta)

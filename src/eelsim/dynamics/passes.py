@@ -19,6 +19,7 @@ from ..core.rotations import omega_rpy_child
 from ..core.spatial import inertial_bias
 from ..core.validation import check_joint_arrays, check_out, joint_arrays
 from ..mechanism import legs
+from .gravity import gravity_wrenches, head_orientation_arg
 from .kinematics import BodyKinematics, accelerations, forward_kinematics
 from .results import InverseDynamicsResult
 
@@ -26,8 +27,10 @@ __all__ = ["inverse_dynamics", "head_acceleration", "forward_velocities", "backw
            "motor_terms"]
 
 
-def forward_velocities(model, head_twist, theta, theta_dot, theta_ddot):
-    """Step i: kinematics (2)–(8) and β_k = f'_ek + [ω×(ω×MS); ω×(Iω)] (20), (37).
+def forward_velocities(model, head_twist, theta, theta_dot, theta_ddot, head_orientation=None):
+    """Step i: kinematics (2)–(8) and β_k = f'_ek + [ω×(ω×MS); ω×(Iω)] (20), (37), minus the
+    gravity–buoyancy wrench F_gk when the model has gravity (docs/model.md §17; at g = 0 that code
+    does not run). ``head_orientation``: the head quaternion (x, y, z, w) (None: the identity).
 
     Returns ``(kin, beta, f_fluid_velocity)`` with ``beta`` and ``f_fluid_velocity`` (n+1, 6).
     """
@@ -35,6 +38,8 @@ def forward_velocities(model, head_twist, theta, theta_dot, theta_ddot):
     terms = model.fluid_terms
     fe = np.zeros(kin.twist.shape) if terms is None else terms.velocity_wrench(kin.twist)
     beta = fe + inertial_bias(kin.twist[:, 3:], model.first_moment, model.inertia)
+    if model.gravity != 0.0:
+        beta -= gravity_wrenches(model, kin.R_child_parent, head_orientation_arg(head_orientation, False))
     return kin, beta, fe
 
 
@@ -75,7 +80,7 @@ def motor_terms(model, theta, theta_dot, theta_ddot, moments, time=None):
 
 
 def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=None, check=True,
-                     motors=True) -> InverseDynamicsResult:
+                     motors=True, head_orientation=None) -> InverseDynamicsResult:
     """Head acceleration, joint wrenches and motor torques of a free-floating hybrid eel.
 
     Parameters
@@ -86,6 +91,9 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     time : float, optional  only used to name the instant in a workspace/singularity error.
     check : bool         validate finiteness and types (the simulator skips it; shapes are always checked).
     motors : bool        compute the leg quantities (q, q̇, q̈, Γ) when the model has leg geometry.
+    head_orientation : (4,), optional  the head's attitude, a quaternion (x, y, z, w) Σ_w ← Σ_0
+                         (default: the identity); gravity needs it (docs/model.md §17). With
+                         ``check`` its norm must be 1 within 1e-6 (it is then normalised).
 
     Returns
     -------
@@ -98,14 +106,15 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
 
     References
     ----------
-    Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8.
+    Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8, §17.
     """
     n = model.n_modules
     if check:
         head_twist, theta, theta_dot, theta_ddot = check_joint_arrays(n, head_twist, theta, theta_dot, theta_ddot)
     else:
         head_twist, theta, theta_dot, theta_ddot = joint_arrays(n, head_twist, theta, theta_dot, theta_ddot)
-    kin, beta, fe = forward_velocities(model, head_twist, theta, theta_dot, theta_ddot)
+    q = head_orientation_arg(head_orientation, check)
+    kin, beta, fe = forward_velocities(model, head_twist, theta, theta_dot, theta_ddot, q)
     Jc, betac, head_acc = backward_composite(model, kin, beta)
     acc, f = forward_wrenches(kin, Jc, betac, head_acc)
     fluid_full = fe
@@ -121,7 +130,8 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
         **dict(zip(("motor_angles", "motor_rates", "motor_accelerations", "motor_torques"), mot, strict=True)))
 
 
-def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=True, out=None) -> np.ndarray:
+def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=True, out=None,
+                      head_orientation=None) -> np.ndarray:
     """Head acceleration V̇_0 of eq. (26) by steps i–ii (no joint wrenches, no motor terms).
 
     Parameters: as :func:`inverse_dynamics`; ``out`` (6,) float64, written in place and returned.
@@ -137,7 +147,8 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
         head_twist, theta, theta_dot, theta_ddot = check_joint_arrays(n, head_twist, theta, theta_dot, theta_ddot)
     else:
         head_twist, theta, theta_dot, theta_ddot = joint_arrays(n, head_twist, theta, theta_dot, theta_ddot)
-    kin, beta, _ = forward_velocities(model, head_twist, theta, theta_dot, theta_ddot)
+    q = head_orientation_arg(head_orientation, check)
+    kin, beta, _ = forward_velocities(model, head_twist, theta, theta_dot, theta_ddot, q)
     acc = backward_composite(model, kin, beta)[2]
     if out is None:
         return acc

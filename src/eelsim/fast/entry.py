@@ -13,6 +13,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from ..core.validation import check_joint_arrays, check_out, joint_arrays
+from ..dynamics.gravity import head_orientation_arg
 from ..dynamics.passes import motor_terms as reference_motor_terms
 from ..dynamics.results import InverseDynamicsResult
 from ..errors import SimulationDivergedError
@@ -69,9 +70,25 @@ def _call(name, pk, args, extra, check):
     return getattr(_k, name)(pk.buf, pk.hdr, *_inputs(pk.n, args, check), *extra)
 
 
-def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=True, out=None) -> np.ndarray:
+def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=True, out=None,
+                      head_orientation=None) -> np.ndarray:
     """:func:`eelsim.dynamics.passes.head_acceleration` by the compiled passes (same arguments, same result)."""
-    return head_acceleration_packed(_packed_model(model), head_twist, theta, theta_dot, theta_ddot, bool(check), out)
+    if head_orientation is None:
+        return head_acceleration_packed(_packed_model(model), head_twist, theta, theta_dot, theta_ddot, bool(check),
+                                        out)
+    pk = _packed_model(model)
+    quat = _c(head_orientation_arg(head_orientation, check))
+    if out is not None:
+        check_out(out)
+    res = np.empty(6)
+    args = (head_twist, theta, theta_dot, theta_ddot)
+    st = _call("head_acceleration_oriented_entry", pk, args, (quat, res), check)
+    if st == 2 or (st == 3 and check):
+        _inputs(pk.n, args, check)  # raises the reference's error
+    if out is None:
+        return res
+    out[:] = res
+    return out
 
 
 _HA = None  # the compiled head-acceleration entry, once compiled for float64 C arrays
@@ -110,13 +127,14 @@ def compiled_head_acceleration():
 
 
 def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=None, check=True,
-                     motors=True) -> InverseDynamicsResult:
+                     motors=True, head_orientation=None) -> InverseDynamicsResult:
     """:func:`eelsim.dynamics.passes.inverse_dynamics` by the compiled passes (same arguments, same result)."""
     pk = _packed_model(model)
     w = np.empty(pk.work_size)
     args = (head_twist, theta, theta_dot, theta_ddot)
     check, motors = bool(check), bool(motors)
-    st = _call("inverse_dynamics_entry", pk, args, (w, check, motors), check)
+    quat = _k.IDENTITY if head_orientation is None else _c(head_orientation_arg(head_orientation, check))
+    st = _call("inverse_dynamics_entry", pk, args, (quat, w, check, motors), check)
     if st == 2:
         _inputs(pk.n, args, check)  # raises the reference's error
     res = InverseDynamicsResult(w, pk.n, motors and pk.has_legs, "fast", pk.work_rows)

@@ -24,6 +24,7 @@ from .cache import INLINE, JIT
 from .fluid import fluid_full
 from .inertia import set_transformed_inertia
 from .kernels import (
+    IDENTITY,
     _cholesky,
     _cholesky_solve,
     generalized_force,
@@ -37,7 +38,8 @@ from .kernels import (
 from .layout import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_WIDTH
 from .motors import motor_terms
 
-__all__ = ["forward_entry", "articulated", "joint_space_motors", "motor_jacobian", "reflect_motors"]
+__all__ = ["forward_entry", "forward_oriented_entry", "articulated", "joint_space_motors", "motor_jacobian",
+           "reflect_motors"]
 
 
 @njit(**INLINE)
@@ -59,9 +61,10 @@ def _omega(th):
 
 
 @njit(**JIT)
-def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small):
+def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat):
     """V̇_0 (into wk.body_accelerations[0]), V̇_k, Θ̈ (n, 3) and f_k (wk.wrenches) under the net joint
-    forces ``tau`` (n, 3), with the rotors' ``Mr`` (n, 3, 3) when ``rotors``. Returns 0, 1 when the
+    forces ``tau`` (n, 3), with the rotors' ``Mr`` (n, 3, 3) when ``rotors``; ``quat`` (4,) the head
+    quaternion (x, y, z, w), for gravity. Returns 0, 1 when the
     head's articulated inertia is not positive definite, 2 at an RPY singularity (|cos φ| < 1e-3)."""
     n = hdr[H_N]
     od, ojt = hdr[H_D], hdr[H_JT]
@@ -70,7 +73,7 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
         for i in range(3):
             thdd[j, i] = 0.0
     joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot)  # ẇ at Θ̈ = 0: γ_k = c_k
-    twists_biases(buf, hdr, nu, wk)
+    twists_biases(buf, hdr, nu, wk, quat)
     beta = wk.betac
     # 3×3 scratch and the 6-vector p^a, carved from ``small`` (42,): no allocation per call
     D, Mw, BD, X = (small[0:9].reshape((3, 3)), small[9:18].reshape((3, 3)), small[18:27].reshape((3, 3)),
@@ -286,6 +289,21 @@ def _carve(out, n):
 
 @njit(**JIT)
 def forward_entry(buf, hdr, nu, th, thd, tau_in, gamma, flags, out):
+    """:func:`forward_oriented_entry` with the head at the identity attitude."""
+    return _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, IDENTITY, out)
+
+
+@njit(**JIT)
+def forward_oriented_entry(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
+    """:func:`_forward` with the head quaternion ``quat`` (4,) (x, y, z, w), for gravity (a separate
+    entry: one more argument costs every call of the common one its unboxing)."""
+    if quat.shape[0] != 4:
+        return 3
+    return _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out)
+
+
+@njit(**INLINE)
+def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
     """Into the flat ``out`` (the layout of :func:`eelsim.dynamics.results.forward_layout`): Θ̈, V̇ (n+1, 6), f (n, 6),
     q, q̇, q̈ (with motors), the twists V (n+1, 6), the fluid wrenches (n+1, 6) and τ_Θ = Ω^T n_k (n, 3)
     under τ_Θ (``tau_in``) and/or the motor torques ``gamma``. ``flags``: 1 = use the motor torques,
@@ -327,7 +345,7 @@ def forward_entry(buf, hdr, nu, th, thd, tau_in, gamma, flags, out):
         code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H, scratch)
         if code != 0:
             return 10 + code
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small)
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, fluid_out)
     for k in range(n + 1):
         for i in range(6):

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..dynamics.forward import articulated_body as reference_articulated_body
 from ..dynamics.forward import forward_arguments
+from ..dynamics.gravity import head_orientation_arg
 from ..dynamics.passes import inverse_dynamics as reference_inverse_dynamics
 from ..dynamics.passes import motor_terms as reference_motor_terms
 from ..dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
@@ -28,7 +29,7 @@ __all__ = ["forward_dynamics", "compiled_forward", "compiled_actuation", "TORQUE
 
 
 def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_torques=None, time=None,
-                     check=True) -> ForwardDynamicsResult:
+                     check=True, head_orientation=None) -> ForwardDynamicsResult:
     """:func:`eelsim.dynamics.forward.forward_dynamics` by the compiled articulated-body passes (same
     arguments, same result to rounding; errors re-raised by the reference at the failing state).
 
@@ -37,8 +38,9 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
     pk = _packed_model(model)
     if tau is not None and motor_torques is not None or (motor_torques is not None and not pk.has_legs):
         forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, check)  # raises
+    quat = None if head_orientation is None else head_orientation_arg(head_orientation, check)
     try:
-        return compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time, bool(check))
+        return compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time, bool(check), quat)
     except _BadInput:
         forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, check)  # raises the error
         raise RuntimeError("internal: the compiled forward dynamics refused arguments the reference accepts") \
@@ -52,10 +54,11 @@ class _BadInput(Exception):
 _ZEROS: dict = {}  # zero (n, 3) arrays by n (the kernel never writes its inputs)
 
 
-def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time=None, check=False):
-    """The compiled forward dynamics (``tau``, ``motor_torques``: (n, 3) or None; both may be given); a
-    failure (singularity, workspace) re-runs the reference to raise. Raises _BadInput for arguments the
-    kernel refuses (shapes, non-finite with ``check``, or not float64 C arrays)."""
+def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time=None, check=False, quat=None):
+    """The compiled forward dynamics (``tau``, ``motor_torques``: (n, 3) or None; both may be given;
+    ``quat`` the head quaternion (4,) or None for the identity); a failure (singularity, workspace)
+    re-runs the reference to raise. Raises _BadInput for arguments the kernel refuses (shapes,
+    non-finite with ``check``, or not float64 C arrays)."""
     n = pk.n
     z = _ZEROS.get(n)
     if z is None:
@@ -64,6 +67,15 @@ def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques
     flat = np.empty(39 * n + 18)  # forward_layout(n)
     args = (head_twist, theta, theta_dot, z if tau is None else tau, motor_torques if motors else z)
     flags = int(motors) | (2 if check else 0)
+    if quat is not None:  # the attitude's own entry (gravity, docs/model.md §17)
+        try:
+            conv = tuple(_c(a) for a in args)
+        except (TypeError, ValueError):  # not numbers: the caller's checks say which
+            raise _BadInput from None
+        if conv[0].ndim != 1 or any(a.ndim != 2 for a in conv[1:]):
+            raise _BadInput
+        st = _fwd.forward_oriented_entry(pk.buf, pk.hdr, *conv, flags, _c(quat), flat)
+        return _forward_result(model, st, flat, head_twist, theta, theta_dot, tau, motor_torques, time, quat)
     kernel = _FWD or _kernel_fwd()
     st = None
     if kernel is not None:
@@ -80,13 +92,19 @@ def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques
             raise _BadInput
         st = (_FWD or _fwd.forward_entry)(pk.buf, pk.hdr, *conv, flags, flat)
         _kernel_fwd()
+    return _forward_result(model, st, flat, head_twist, theta, theta_dot, tau, motor_torques, time, None)
+
+
+def _forward_result(model, st, flat, head_twist, theta, theta_dot, tau, motor_torques, time, quat):
+    """The ForwardDynamicsResult of the kernel's output ``flat`` and status ``st``."""
     if st == 3:
         raise _BadInput
     if st != 0:  # the reference raises the exact error (or, at a rounding threshold, returns its values)
         return reference_articulated_body(model, np.asarray(head_twist, dtype=float), np.asarray(theta, dtype=float),
-                                          np.asarray(theta_dot, dtype=float), tau, motor_torques, time=time)
-    return ForwardDynamicsResult(flat, n, None if tau is None else np.array(tau, dtype=float),
-                                 np.array(motor_torques, dtype=float) if motors else None, "fast")
+                                          np.asarray(theta_dot, dtype=float), tau, motor_torques, time=time,
+                                          head_orientation=quat)
+    return ForwardDynamicsResult(flat, model.n_modules, None if tau is None else np.array(tau, dtype=float),
+                                 None if motor_torques is None else np.array(motor_torques, dtype=float), "fast")
 
 
 def compiled_actuation(model, theta, theta_dot, time=None) -> JointActuation:
@@ -118,19 +136,22 @@ def _kernel_fwd():
     return _FWD
 
 
-def _torque_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation):
-    return compiled_forward(model, model.cache["fast"], head_twist, theta, theta_dot, tau, motor_torques, time)
+def _torque_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation, head_orientation=None):
+    quat = head_orientation if model.gravity != 0.0 else None  # at g = 0 the attitude is not read
+    return compiled_forward(model, model.cache["fast"], head_twist, theta, theta_dot, tau, motor_torques, time,
+                            quat=quat)
 
 
-def _torque_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motors):
+def _torque_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motors, head_orientation=None):
     """The compiled inverse dynamics (for ComputedTorque); a failing state re-runs the reference to raise."""
     pk = model.cache["fast"]
     w = np.empty(pk.work_size)
-    st = _k.inverse_dynamics_entry(pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot), _c(theta_ddot), w,
+    quat = _k.IDENTITY if head_orientation is None else _c(head_orientation)
+    st = _k.inverse_dynamics_entry(pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot), _c(theta_ddot), quat, w,
                                    False, bool(motors))
     if st != 0:
         return reference_inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=False,
-                                          motors=motors)
+                                          motors=motors, head_orientation=head_orientation)
     return InverseDynamicsResult(w, pk.n, bool(motors) and pk.has_legs, "fast", pk.work_rows)
 
 

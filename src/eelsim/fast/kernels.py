@@ -27,6 +27,8 @@ from .layout import (
     EXTRA_FIELDS,
     H_D,
     H_EXTRA,
+    H_GDATA,
+    H_GRAVITY,
     H_I,
     H_JT,
     H_LEGS,
@@ -42,7 +44,10 @@ from .rotations import cos_sin, rpy_matrix
 
 __all__ = ["Work", "Extra", "new_work", "work_groups", "work_views", "extra_views", "passes", "joint_stage",
            "joint_terms", "velocity_stage", "twists_biases", "composite_stage", "transport_acceleration",
-           "wrench_to_parent", "check_inputs", "generalized_force", "head_acceleration_entry", "inverse_dynamics_entry"]
+           "wrench_to_parent", "gravity_biases", "check_inputs", "generalized_force", "head_acceleration_entry",
+           "head_acceleration_oriented_entry", "inverse_dynamics_entry", "IDENTITY"]
+
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])  # the head quaternion when none is given (a constant in compiled code)
 
 Work = namedtuple("Work", PASS_FIELDS)
 """The work arrays of the three passes, by name (views of one flat buffer)."""
@@ -117,9 +122,9 @@ def joint_terms(th, thd, thdd, R, wr, wdr):
 
 
 @njit(**JIT)
-def passes(buf, hdr, nu, th, thd, thdd, wk, full, same_joints=False):
+def passes(buf, hdr, nu, th, thd, thdd, wk, full, same_joints, quat):
     """Steps i–ii (and iii when ``full``) of section IV.B; the head acceleration lands in
-    wk.body_accelerations[0].
+    wk.body_accelerations[0]. ``quat`` (4,): the head quaternion (x, y, z, w), read only with gravity.
 
     ``same_joints``: Θ, Θ̇, Θ̈ are those of the previous call with this ``wk`` (e.g. RK4 stages 2
     and 3), so everything that depends on them alone is kept: ^kR_{k−1}, w_k, ẇ_k, the composite
@@ -128,7 +133,7 @@ def passes(buf, hdr, nu, th, thd, thdd, wk, full, same_joints=False):
     """
     if not same_joints:
         joint_stage(buf, hdr, th, thd, thdd, wk)
-    return velocity_stage(buf, hdr, nu, wk, full)
+    return velocity_stage(buf, hdr, nu, wk, full, quat)
 
 
 @njit(**INLINE)
@@ -147,15 +152,42 @@ def joint_stage(buf, hdr, th, thd, thdd, wk):
 
 
 @njit(**INLINE)
-def velocity_stage(buf, hdr, nu, wk, full):
+def velocity_stage(buf, hdr, nu, wk, full, quat):
     """The rest of steps i–ii (twists, γ, β, β^c (24), V̇_0 (26)) and step iii when ``full``."""
-    twists_biases(buf, hdr, nu, wk)
+    twists_biases(buf, hdr, nu, wk, quat)
     return composite_stage(buf, hdr, wk, full)
 
 
 @njit(**INLINE)
-def twists_biases(buf, hdr, nu, wk):
-    """Step i: the twists V_k (3), γ_k (5)–(8) and β_k (20), (37) (into wk.betac), from the joint terms in wk."""
+def gravity_biases(buf, hdr, R, betac, quat):
+    """β_k −= F_gk = [Δm_k g_k; ΔMS_k × g_k] (docs/model.md §17): g_0 = R_w0ᵀ [0, 0, −g] from the head
+    quaternion (the last row of its rotation), g_k = ^kR_{k−1} g_{k−1}."""
+    n = hdr[H_N]
+    o = hdr[H_GDATA]  # [g, Δm (n+1), ΔMS (n+1, 3)]
+    g = buf[o]
+    x, y, z, w = quat[0], quat[1], quat[2], quat[3]
+    gx, gy, gz = -g * (2 * (x * z - y * w)), -g * (2 * (y * z + x * w)), -g * (1 - 2 * (x * x + y * y))
+    for k in range(n + 1):
+        if k > 0:
+            j = k - 1
+            gx, gy, gz = (R[j, 0, 0] * gx + R[j, 0, 1] * gy + R[j, 0, 2] * gz,
+                          R[j, 1, 0] * gx + R[j, 1, 1] * gy + R[j, 1, 2] * gz,
+                          R[j, 2, 0] * gx + R[j, 2, 1] * gy + R[j, 2, 2] * gz)
+        dm = buf[o + 1 + k]
+        p = o + 2 + n + 3 * k
+        m0, m1, m2 = buf[p], buf[p + 1], buf[p + 2]
+        betac[k, 0] -= dm * gx
+        betac[k, 1] -= dm * gy
+        betac[k, 2] -= dm * gz
+        betac[k, 3] -= m1 * gz - m2 * gy
+        betac[k, 4] -= m2 * gx - m0 * gz
+        betac[k, 5] -= m0 * gy - m1 * gx
+
+
+@njit(**INLINE)
+def twists_biases(buf, hdr, nu, wk, quat):
+    """Step i: the twists V_k (3), γ_k (5)–(8) and β_k (20), (37) (into wk.betac), from the joint terms in wk;
+    with gravity, minus its wrenches (:func:`gravity_biases`, head quaternion ``quat``)."""
     R, V, gam, wr, wdr = wk.R_child_parent, wk.body_twists, wk.gamma, wk.rel_omega, wk.rel_omega_dot
     betac, fe = wk.betac, wk.fluid_velocity_wrenches
     n = hdr[H_N]
@@ -207,6 +239,8 @@ def twists_biases(buf, hdr, nu, wk):
         betac[k, 3] = fe[k, 3] + (oy * i2 - oz * i1)
         betac[k, 4] = fe[k, 4] + (oz * i0 - ox * i2)
         betac[k, 5] = fe[k, 5] + (ox * i1 - oy * i0)
+    if hdr[H_GRAVITY] != 0:  # at g = 0 nothing of gravity runs
+        gravity_biases(buf, hdr, R, betac, quat)
 
 
 @njit(**INLINE)
@@ -345,20 +379,16 @@ def check_inputs(n, nu, th, thd, thdd, finite):
     return 0
 
 
-@njit(**JIT)
-def head_acceleration_entry(buf, hdr, nu, th, thd, thdd, out):
-    """out (6,) = V̇_0 of eq. (26). Returns 2 for wrong shapes, 3 when the head twist or the result is
-    not finite (a non-finite Θ, Θ̇ or Θ̈ always makes the result so; the caller then checks the
-    inputs), 1 if J^c_0 is not SPD, else 0. Checking the six outputs costs less than checking the
-    9n inputs."""
+@njit(**INLINE)
+def _head_acceleration(buf, hdr, nu, th, thd, thdd, quat, out):
     n = hdr[H_N]
-    if check_inputs(n, nu, th, thd, thdd, False) != 0 or out.shape[0] != 6:
+    if check_inputs(n, nu, th, thd, thdd, False) != 0 or out.shape[0] != 6 or quat.shape[0] != 4:
         return 2
     finite = True
     for i in range(6):  # the head's linear velocity does not reach the result in vacuum: check it here
         finite = finite and math.isfinite(nu[i])
     wk = work_views(new_work(hdr), hdr)
-    st = passes(buf, hdr, nu, th, thd, thdd, wk, False)
+    st = passes(buf, hdr, nu, th, thd, thdd, wk, False, False, quat)
     for i in range(6):
         out[i] = wk.body_accelerations[0, i]
         finite = finite and math.isfinite(out[i])
@@ -366,20 +396,36 @@ def head_acceleration_entry(buf, hdr, nu, th, thd, thdd, out):
 
 
 @njit(**JIT)
-def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, flat, check, motors):
-    """All three passes into the flat work buffer: every field of InverseDynamicsResult.
+def head_acceleration_entry(buf, hdr, nu, th, thd, thdd, out):
+    """out (6,) = V̇_0 of eq. (26), the head at the identity attitude (what gravity sees). Returns 2 for
+    wrong shapes, 3 when the head twist or the result is not finite (a non-finite Θ, Θ̇ or Θ̈ always
+    makes the result so; the caller then checks the inputs), 1 if J^c_0 is not SPD, else 0. Checking
+    the six outputs costs less than checking the 9n inputs."""
+    return _head_acceleration(buf, hdr, nu, th, thd, thdd, IDENTITY, out)
+
+
+@njit(**JIT)
+def head_acceleration_oriented_entry(buf, hdr, nu, th, thd, thdd, quat, out):
+    """:func:`head_acceleration_entry` with the head quaternion ``quat`` (4,) (x, y, z, w), for gravity."""
+    return _head_acceleration(buf, hdr, nu, th, thd, thdd, quat, out)
+
+
+@njit(**JIT)
+def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors):
+    """All three passes into the flat work buffer: every field of InverseDynamicsResult; ``quat`` (4,)
+    the head quaternion (x, y, z, w), which gravity needs.
 
     Returns 2 for bad inputs, 1 if J^c_0 is not SPD, 10 + the motor failure code (motors.py) when a
     module leaves its workspace or is singular, else 0.
     """
     n = hdr[H_N]
     r = H_ROWS
-    if check_inputs(n, nu, th, thd, thdd, check) != 0 or \
+    if check_inputs(n, nu, th, thd, thdd, check) != 0 or quat.shape[0] != 4 or \
             flat.shape[0] != 6 * hdr[r] + 3 * hdr[r + 1] + 9 * hdr[r + 2] + 36 * hdr[r + 3]:
         return 2
     w = work_groups(flat, hdr)
     wk, ex = work_views(w, hdr), extra_views(w, hdr)
-    st = passes(buf, hdr, nu, th, thd, thdd, wk, True)
+    st = passes(buf, hdr, nu, th, thd, thdd, wk, True, False, quat)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, ex.fluid_wrenches)
     R, f, T, P, tau = wk.R_child_parent, wk.wrenches, ex.T, ex.offsets, ex.generalized_forces
     for j in range(n):

@@ -14,7 +14,8 @@ Header ``hdr`` (int64): the slots ``H_*`` below —
   C_ld3 r: contiguous, so the node loop reads them in order), the per-body drag sums (n+1, 2) =
   [Σ weight C_ld1 r, Σ weight C_ad1 r⁴] (the axial force and roll moment are |v_x| v_x and |ω_x| ω_x
   times these), the legs (n, 26) = [L, c, σ_1, σ_2, opposed, A_1, A_2, ^kP_C1, ^kP_C2, I_a, F_v, F_s]
-  and the tail data (5) = [m_a(ℓ_n) diagonal, ℓ_n, i_a(ℓ_n)];
+  and the tail data (5) = [m_a(ℓ_n) diagonal, ℓ_n, i_a(ℓ_n)], the gravity data (1 + 4(n+1)) =
+  [g, Δm_k (n+1), ΔMS_k (n+1, 3)] (docs/model.md §17; ``H_GRAVITY`` is 1 when g ≠ 0);
 * the first row of every field of the work buffers (:data:`WORK_FIELDS`) and the length of each of
   the four buffers: they are those of :class:`~eelsim.dynamics.results.InverseDynamicsResult`
   (rows of 6, 3, 3×3, 6×6 values) followed by the scratch β^c, J^c and the Cholesky factor of J^c_0;
@@ -44,9 +45,9 @@ EXTRA_FIELDS = ("fluid_wrenches", "generalized_forces", "T", "offsets", "motor_a
 WORK_FIELDS = PASS_FIELDS + EXTRA_FIELDS
 
 # header slots
-H_N, H_REACTIVE, H_TAIL, H_LEGS = 0, 1, 2, 3
-H_D, H_MS, H_I, H_JT, H_JA, H_M1, H_M2, H_X, H_NODES, H_DRAG, H_LEG, H_TAILDATA = range(4, 16)
-H_WORK = 16  # hdr[H_WORK + i] = offset of WORK_FIELDS[i] in the work buffer
+H_N, H_REACTIVE, H_TAIL, H_LEGS, H_GRAVITY = 0, 1, 2, 3, 4
+H_D, H_MS, H_I, H_JT, H_JA, H_M1, H_M2, H_X, H_NODES, H_DRAG, H_LEG, H_TAILDATA, H_GDATA = range(5, 18)
+H_WORK = 18  # hdr[H_WORK + i] = offset of WORK_FIELDS[i] in the work buffer
 H_EXTRA = H_WORK + len(PASS_FIELDS)  # the first Extra field
 H_ROWS = H_WORK + len(WORK_FIELDS)  # hdr[H_ROWS + g] = rows of work buffer g (GROUPS order)
 H_NODE_START = H_ROWS + 4
@@ -56,11 +57,11 @@ class PackedModel:
     """A model as (buf float64, hdr int64); ``n`` modules; ``work_rows`` (4,) and ``work_size``: the
     rows of each group of the work buffer and its float64 entries."""
 
-    __slots__ = ("buf", "hdr", "n", "has_legs", "work_rows", "work_size")
+    __slots__ = ("buf", "hdr", "n", "has_legs", "gravity", "work_rows", "work_size")
 
     def __init__(self, buf, hdr):
         self.buf, self.hdr = buf, hdr
-        self.n, self.has_legs = int(hdr[H_N]), bool(hdr[H_LEGS])
+        self.n, self.has_legs, self.gravity = int(hdr[H_N]), bool(hdr[H_LEGS]), bool(hdr[H_GRAVITY])
         self.work_rows = tuple(int(r) for r in hdr[H_ROWS:H_ROWS + 4])
         self.work_size = buffer_size(self.work_rows)
 
@@ -119,15 +120,16 @@ def pack_model(model) -> PackedModel:
             nodes = np.stack([fast.s[keep], fast.weight[keep], fast.c_lin[..., 1][keep], fast.c_lin[..., 2][keep]])
             sums = np.stack([(fast.weight * fast.c_lin[..., 0]).sum(1), (fast.weight * fast.c_roll).sum(1)], 1)
     legs = _leg_rows(model.modules) if model.modules else np.zeros((0, LEG_WIDTH))
+    grav = np.r_[model.gravity, model.net_mass, np.ravel(model.net_first_moment)]
     parts = [model.joint_offsets, model.first_moment, model.inertia, model.inertia_total, Ja, m1, m2,
-             model.joint_positions, nodes, sums, legs, tail]
+             model.joint_positions, nodes, sums, legs, tail, grav]
     offsets = np.cumsum([0] + [p.size for p in parts])
     buf = np.ascontiguousarray(np.concatenate([np.ravel(p) for p in parts]), dtype=np.float64)
     hdr = np.zeros(H_NODE_START + nb + 1, dtype=np.int64)
-    hdr[H_N], hdr[H_LEGS] = n, bool(model.modules)
+    hdr[H_N], hdr[H_LEGS], hdr[H_GRAVITY] = n, bool(model.modules), model.gravity != 0.0
     hdr[H_REACTIVE] = 0 if fast is None else REACTIVE[fast.reactive]
     hdr[H_TAIL] = 0 if fast is None else int(fast.tail)
-    hdr[H_D:H_TAILDATA + 1] = offsets[:-1]
+    hdr[H_D:H_GDATA + 1] = offsets[:-1]
     first, rows, _ = work_layout(n)
     hdr[H_WORK:H_ROWS] = [first[name] for name in WORK_FIELDS]
     hdr[H_ROWS:H_ROWS + 4] = rows

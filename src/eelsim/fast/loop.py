@@ -35,7 +35,7 @@ Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", 
 motor kernel's code of each sample (0 = fine)."""
 
 _TWO_PI = 2 * np.pi
-_V, _W = I_VELOCITY, I_ANGULAR_VELOCITY
+_V, _W, _Q = I_VELOCITY, I_ANGULAR_VELOCITY, I_ORIENTATION
 
 
 @njit(**JIT)
@@ -122,7 +122,7 @@ def head_rates(y, acc6, dy):
 @njit(**JIT)
 def stage(buf, hdr, y, th, thd, thdd, wk, R0, dy, full, same_joints=False):
     """One RK4 stage: the three passes at (y, Θ, Θ̇, Θ̈) and the state rate dy (13,)."""
-    passes(buf, hdr, y[_V:_W + 3], th, thd, thdd, wk, full, same_joints)
+    passes(buf, hdr, y[_V:_W + 3], th, thd, thdd, wk, full, same_joints, y[_Q:_Q + 4])
     _rates(y, wk.body_accelerations, R0, dy)
 
 
@@ -133,7 +133,7 @@ def _stage_at(buf, hdr, waves, amps, X, ts, tj, y, th, thd, thdd, wk, R0, dy, fu
     if ts != tj:
         gait_eval(waves, amps, X, ts, th, thd, thdd)
         joint_stage(buf, hdr, th, thd, thdd, wk)
-    velocity_stage(buf, hdr, y[_V:_W + 3], wk, full)
+    velocity_stage(buf, hdr, y[_V:_W + 3], wk, full, y[_Q:_Q + 4])  # the attitude: gravity's (§17)
     _rates(y, wk.body_accelerations, R0, dy)
     return ts
 

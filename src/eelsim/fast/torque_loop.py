@@ -77,6 +77,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, fi
     th = y[_S:_S + 3 * n].reshape((n, 3))
     thd = y[_S + 3 * n:_S + 6 * n].reshape((n, 3))
     nu = y[7:13]
+    quat = y[3:7]  # the head's attitude, for gravity (docs/model.md §17)
     _reference(waves, amps, X, ctl, t, thr, thdr, thddr)
     motor = ctl[1] != 0.0
     if motor:  # q, q̇, q̈⁰ and H at this state (also refuses a pose the legs cannot reach)
@@ -100,7 +101,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, fi
             for i in range(3):
                 acc_cmd[j, i] += thddr[j, i]
         joint_stage(buf, hdr, th, thd, acc_cmd, wk2)
-        velocity_stage(buf, hdr, nu, wk2, True)
+        velocity_stage(buf, hdr, nu, wk2, True, quat)
         f = wk2.wrenches
         if motor:
             code = motor_terms(buf, hdr, th, thd, acc_cmd, f[:, 3:], scratch[0], scratch[1], scratch[2], cmd)
@@ -127,7 +128,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, fi
                 tau[j, i] += app[j, i]
     if motor:  # H and Γ⁰ from the start of the stage (the state has not changed since)
         reflect_motors(buf, hdr, app, scratch[4], H, tau, Mr)
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small)
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat)
     if st != 0:
         return st
     head_rates(y, wk.body_accelerations[0], dy)

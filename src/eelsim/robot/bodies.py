@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Segment", "BodyGeometry", "body_segments", "quadrature", "mass_properties"]
+__all__ = ["Segment", "BodyGeometry", "Ballast", "body_segments", "quadrature", "mass_properties", "point_mass"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +86,27 @@ def mass_properties(segments, semi_y, semi_z, density):
     I[:, 1, 1] = (mu * (Rs**2 * b**2 / 4 + S**2)).sum(axis=1)
     I[:, 2, 2] = (mu * (Rs**2 * a**2 / 4 + S**2)).sum(axis=1)
     return M, MS, I
+
+
+def point_mass(mass, position):
+    """Mass m, first moment m p (3,) and inertia m (|p|² 1 − p pᵀ) (3, 3) about O_k of a point mass at p."""
+    p = np.asarray(position, dtype=float)
+    return float(mass), mass * p, mass * (np.dot(p, p) * np.eye(3) - np.outer(p, p))
+
+
+@dataclass(frozen=True)
+class Ballast:
+    """A point mass in a body's section (docs/model.md §17).
+
+    body : int        k, 0 (the head) … n.
+    mass : float      m_b [kg], > 0.
+    offset : (y, z)   its position in the body's section through the centre of buoyancy, in Σ_k [m]
+                      (z < 0: below the centroid line, a centre of mass below the centre of buoyancy).
+    """
+
+    body: int
+    mass: float
+    offset: tuple = (0.0, 0.0)
 
 
 @dataclass(frozen=True, eq=False)

@@ -15,10 +15,15 @@ import numpy as np
 
 from ..core import limits as lim
 from ..core.spatial import spatial_inertia
-from ..core.validation import real_array
-from .bodies import BodyGeometry, body_segments, mass_properties
+from ..core.validation import integer, real_array, real_number
+from .bodies import Ballast, BodyGeometry, body_segments, mass_properties, point_mass
 
-__all__ = ["EelModel", "build_model"]
+__all__ = ["EelModel", "build_model", "neutral_density", "MAX_GRAVITY", "MAX_BALLAST"]
+
+MAX_GRAVITY = 1e3  # [m/s²] g; 100 times the Earth's, 40 times Jupiter's surface gravity
+MAX_BALLAST = 1e6  # [kg] a ballast mass; a thousand tonnes is no eel robot's ballast
+_WHY_GRAVITY = "10³ m/s² is 100 times the Earth's gravity and 40 times Jupiter's"
+_WHY_BALLAST = "10⁶ kg is a thousand tonnes, no eel robot's ballast"
 
 
 def _readonly(a):
@@ -62,15 +67,20 @@ class EelModel:
                           O_k = O_{k−1} + d_k x_{k−1}, so ``joint_offsets = lengths[:-1]``.
     semi_y, semi_z : (n+1,)  section semi-axes a (along y_k) and b (along z_k) [m].
     nose_length : float   c, length of the head's half-ellipsoid nose cap [m] (0: flat nose).
-    density : (n+1,)      body density ρ_b [kg/m³].
+    density : (n+1,)      body density ρ_b [kg/m³] (of the body without its ballast).
     fluid : FluidModel | None  the fluid model's parameters (:mod:`eelsim.fluid`), None for vacuum.
     modules : tuple       per-module leg geometry (:class:`eelsim.mechanism.ModuleGeometry`),
                           or () when legs are not modelled.
+    gravity : float       g [m/s²] along −z_w (0: no gravity and no buoyancy, docs/model.md §17).
+    ballast : tuple       :class:`~eelsim.robot.bodies.Ballast` point masses, in the bodies' mass properties.
     bodies : BodyGeometry the body shapes (what the fluid model is bound to).
     mass (n+1,), first_moment (n+1, 3), inertia (n+1, 3, 3), rigid_inertia (n+1, 6, 6):
                           M_k, MS_k, I_k about O_k and J_k of eq. (18), all in Σ_k.
     fluid_terms : FluidTerms | None  the fluid bound to these bodies: J^a_k and f'_ek.
     inertia_total (n+1, 6, 6): J_k + J^a_k (eq. 38).
+    volume (n+1,), buoyancy_centre (n+1, 3): V_k and the centre of buoyancy B_k (on x_k) in Σ_k.
+    net_mass (n+1,), net_first_moment (n+1, 3): Δm_k = (ρ_b − ρ_f) V_k + Σ m_b and
+                          ΔMS_k = (ρ_b − ρ_f) V_k B_k + Σ m_b p_b: weight minus buoyancy (§17).
     """
 
     lengths: np.ndarray
@@ -80,6 +90,8 @@ class EelModel:
     density: np.ndarray
     fluid: object | None = None
     modules: tuple = ()
+    gravity: float = 0.0
+    ballast: tuple = ()
     bodies: BodyGeometry = field(init=False, repr=False)
     mass: np.ndarray = field(init=False, repr=False)
     first_moment: np.ndarray = field(init=False, repr=False)
@@ -87,6 +99,10 @@ class EelModel:
     rigid_inertia: np.ndarray = field(init=False, repr=False)
     fluid_terms: object = field(init=False, repr=False)
     inertia_total: np.ndarray = field(init=False, repr=False)
+    volume: np.ndarray = field(init=False, repr=False)
+    buoyancy_centre: np.ndarray = field(init=False, repr=False)
+    net_mass: np.ndarray = field(init=False, repr=False)
+    net_first_moment: np.ndarray = field(init=False, repr=False)
     cache: dict = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -96,11 +112,23 @@ class EelModel:
         segs = body_segments(self.lengths, self.nose_length)
         bodies = BodyGeometry(self.lengths, self.semi_y, self.semi_z, tuple(tuple(s) for s in segs))
         M, MS, I = mass_properties(segs, self.semi_y, self.semi_z, self.density)
+        V, MSV, _ = mass_properties(segs, self.semi_y, self.semi_z, np.ones(len(self.lengths)))
+        B = MSV / V[:, None]
+        # weight minus buoyancy as (ρ_b − ρ_f) V: exactly zero for a neutral body without ballast (§17)
+        dM, dMS, _ = mass_properties(segs, self.semi_y, self.semi_z, self.density - fluid_density(self.fluid))
+        for b in self.ballast:  # point masses in the section through B_k
+            m, mp, mI = point_mass(b.mass, (B[b.body, 0], *b.offset))
+            M[b.body] += m
+            MS[b.body] += mp
+            I[b.body] += mI
+            dM[b.body] += m
+            dMS[b.body] += mp
         J = spatial_inertia(M, MS, I)
         terms = None if self.fluid is None else self.fluid.bind(bodies)
         Jtot = J if terms is None else J + terms.added_inertia
         for name, val in [("mass", M), ("first_moment", MS), ("inertia", I), ("rigid_inertia", J),
-                          ("inertia_total", Jtot)]:
+                          ("inertia_total", Jtot), ("volume", V), ("buoyancy_centre", B), ("net_mass", dM),
+                          ("net_first_moment", dMS)]:
             set_(self, name, _readonly(val))
         set_(self, "bodies", bodies)
         set_(self, "fluid_terms", terms)
@@ -143,6 +171,8 @@ class EelModel:
             h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
         h.update(repr(self.fluid).encode())
         h.update(repr(tuple(self.modules)).encode())
+        if self.gravity != 0.0 or self.ballast:  # absent at the defaults: today's fingerprints unchanged
+            h.update(repr((float(self.gravity), tuple(self.ballast))).encode())
         return h.hexdigest()[:16]
 
     def with_fluid(self, fluid) -> EelModel:
@@ -152,7 +182,8 @@ class EelModel:
     def replace(self, **changes) -> EelModel:
         """A copy with some description fields changed (derived quantities recomputed)."""
         kw = dict(lengths=self.lengths, semi_y=self.semi_y, semi_z=self.semi_z, nose_length=self.nose_length,
-                  density=self.density, fluid=self.fluid, modules=self.modules)
+                  density=self.density, fluid=self.fluid, modules=self.modules, gravity=self.gravity,
+                  ballast=self.ballast)
         unknown = set(changes) - set(kw)
         if unknown:
             raise TypeError(f"replace: unknown field(s) {sorted(unknown)}; expected some of {sorted(kw)}")
@@ -160,7 +191,59 @@ class EelModel:
         return build_model(kw.pop("lengths"), kw.pop("semi_y"), kw.pop("semi_z"), **kw)
 
 
-def build_model(lengths, semi_y, semi_z, *, nose_length=0.0, density=1000.0, fluid=None, modules=()) -> EelModel:
+def fluid_density(fluid) -> float:
+    """ρ_f of a fluid model [kg/m³]: its ``density``, 0 for vacuum (None) or a model without one (no buoyancy)."""
+    rho = None if fluid is None else getattr(fluid, "density", None)
+    return 0.0 if rho is None else float(rho)
+
+
+def _ballast(ballast, lengths, semi_y, semi_z, segs):
+    """The ballast as a tuple of :class:`Ballast`, each checked: body index, mass, offset inside the section."""
+    if isinstance(ballast, Ballast):
+        ballast = (ballast,)
+    out = []
+    V, MSV, _ = mass_properties(segs, semi_y, semi_z, np.ones(len(lengths)))
+    for i, b in enumerate(ballast):
+        name = f"ballast[{i}]"
+        if not isinstance(b, Ballast):
+            raise TypeError(f"{name}: expected an eelsim.robot.bodies.Ballast(body, mass, offset), got {b!r}")
+        k = integer(f"{name}.body", b.body, low=0, high=len(lengths) - 1)
+        m = real_number(f"{name}.mass", b.mass, low=0.0, strict=True, high=MAX_BALLAST, unit="kg", why=_WHY_BALLAST)
+        off = real_array(f"{name}.offset", b.offset, "two real numbers (y, z) [m]")
+        if off.shape != (2,) or not np.all(np.isfinite(off)):
+            raise ValueError(f"{name}.offset: expected two finite numbers (y, z) [m], got {b.offset!r}")
+        xb = float(MSV[k, 0] / V[k])
+        seg = next(sg for sg in segs[k] if sg.s0 <= xb <= sg.s1)
+        r = float(seg.scale(np.array([xb]))[0])
+        e = (off[0] / (semi_y[k] * r)) ** 2 + (off[1] / (semi_z[k] * r)) ** 2
+        if e > 1.0:
+            raise ValueError(f"{name}.offset: expected a point inside body {k}'s section (semi-axes "
+                             f"{semi_y[k] * r:g} × {semi_z[k] * r:g} m), got {tuple(off.tolist())}")
+        out.append(Ballast(k, m, (float(off[0]), float(off[1]))))
+    return tuple(out)
+
+
+def neutral_density(lengths, semi_y, semi_z, nose_length, fluid_density_, ballast=()) -> np.ndarray:
+    """ρ_b (n+1,) that makes each body's mass with its ballast equal its displaced fluid mass ρ_f V_k
+    (a neutrally buoyant robot, docs/model.md §17): ρ_f − Σ m_b / V_k. Without ballast exactly ρ_f."""
+    lengths = np.asarray(lengths, dtype=float)
+    nb = lengths.size
+    a, b = np.broadcast_to(semi_y, (nb,)).astype(float), np.broadcast_to(semi_z, (nb,)).astype(float)
+    segs = body_segments(lengths, float(nose_length))
+    V = mass_properties(segs, a, b, np.ones(nb))[0]
+    rho = np.full(nb, float(fluid_density_))
+    for bl in _ballast(ballast, lengths, a, b, segs):
+        rho[bl.body] -= bl.mass / V[bl.body]
+    bad = np.flatnonzero(rho <= 0)
+    if bad.size:
+        k = int(bad[0])
+        raise ValueError(f"ballast: the ballast of body {k} weighs more than the fluid it displaces "
+                         f"({float(fluid_density_) * V[k]:.6g} kg), so no body density makes it neutrally buoyant")
+    return rho
+
+
+def build_model(lengths, semi_y, semi_z, *, nose_length=0.0, density=1000.0, fluid=None, modules=(), gravity=0.0,
+                ballast=()) -> EelModel:
     """Validate a robot description and build its :class:`EelModel`.
 
     Parameters
@@ -168,10 +251,14 @@ def build_model(lengths, semi_y, semi_z, *, nose_length=0.0, density=1000.0, flu
     lengths : (n+1,)  body lengths ℓ_0..ℓ_n [m], > 0 (n ≥ 1).
     semi_y, semi_z : float or (n+1,)  section semi-axes a, b [m], > 0.
     nose_length : float  head nose-cap length c, 0 ≤ c ≤ ℓ_0 [m].
-    density : float or (n+1,)  body density [kg/m³], > 0; must equal the fluid density when the
-        fluid model has one (the model has no gravity or buoyancy, so it assumes neutral buoyancy).
+    density : float or (n+1,)  body density [kg/m³], > 0; with ``gravity`` = 0 each body's mass (its
+        ballast included) must equal its displaced fluid mass when the fluid model has a density
+        (without gravity there is no buoyancy, so the robot must be neutrally buoyant:
+        :func:`neutral_density`).
     fluid : a :class:`eelsim.fluid.FluidModel` (e.g. :class:`eelsim.Morison`) or None for vacuum.
     modules : sequence of n :class:`eelsim.mechanism.ModuleGeometry`, or empty.
+    gravity : float  g [m/s²] along −z_w, 0 ≤ g ≤ 1000 (0: off; docs/model.md §17).
+    ballast : sequence of :class:`~eelsim.robot.bodies.Ballast`  point masses in the bodies' sections.
     """
     lengths = _float_array("lengths", lengths)
     if lengths.ndim != 1 or lengths.size < 2:
@@ -188,17 +275,26 @@ def build_model(lengths, semi_y, semi_z, *, nose_length=0.0, density=1000.0, flu
     c = float(c)
     if not math.isfinite(c) or c < 0 or c > lengths[0]:
         raise ValueError(f"nose_length: expected 0 ≤ c ≤ head length {lengths[0]}, got {nose_length!r}")
+    g = real_number("gravity", gravity, low=0.0, high=MAX_GRAVITY, unit="m/s²", why=_WHY_GRAVITY)
+    ballast = _ballast(ballast, lengths, semi_y, semi_z, body_segments(lengths, c))
     if fluid is not None:
         if not callable(getattr(fluid, "bind", None)):
             raise TypeError(f"fluid: expected an eelsim.fluid.FluidModel (e.g. eelsim.Morison()) or None, "
                             f"got {type(fluid).__name__}")
         rho = getattr(fluid, "density", None)
-        if rho is not None and not np.allclose(density, float(rho), rtol=1e-12, atol=0):
+        if ballast and g == 0.0 and rho is not None:
+            neutral = neutral_density(lengths, semi_y, semi_z, c, float(rho), ballast)
+            if not np.allclose(density, neutral, rtol=1e-12, atol=0):
+                raise ValueError(
+                    f"density: with its ballast the robot (density {density.tolist()}) is not neutrally buoyant "
+                    f"(that needs {neutral.tolist()}); without gravity there is no buoyancy, so set gravity > 0 "
+                    "or use eelsim.robot.model.neutral_density")
+        elif g == 0.0 and rho is not None and not np.allclose(density, float(rho), rtol=1e-12, atol=0):
             raise ValueError(
                 f"density: the robot density {density.tolist() if np.ptp(density) else density[0]} differs from the "
-                f"fluid density {float(rho)}; the model has no gravity or buoyancy and needs a neutrally buoyant "
-                "robot (set them equal, or use fluid=None)")
+                f"fluid density {float(rho)}; without gravity there is no buoyancy, and the model needs a "
+                "neutrally buoyant robot (set them equal, set gravity > 0, or use fluid=None)")
     modules = tuple(modules)
     if modules and len(modules) != nb - 1:
         raise ValueError(f"modules: expected {nb - 1} module geometries (one per module), got {len(modules)}")
-    return EelModel(lengths, semi_y, semi_z, c, density, fluid, modules)
+    return EelModel(lengths, semi_y, semi_z, c, density, fluid, modules, g, ballast)

@@ -15,7 +15,8 @@ from ..core import limits as lim
 from ..core.validation import integer, real_array, real_number
 from ..fluid import FLUID_MODELS, StripFluid
 from ..mechanism.geometry import DEFAULT_ROD_LENGTH, ModuleGeometry
-from .model import EelModel, build_model
+from .bodies import Ballast
+from .model import EelModel, build_model, neutral_density
 
 __all__ = ["PaperRobot", "PAPER", "paper_model"]
 
@@ -61,7 +62,9 @@ def _fluid_from_name(fluid, density, drag, options):
 def paper_model(n_modules: int = PAPER.n_modules, *, fluid: object = PAPER.fluid, drag: bool = True,
                 length: float = PAPER.length, semi_y: float = PAPER.semi_y, semi_z: float = PAPER.semi_z,
                 nose_length: float | None = None, density: float = PAPER.density,
-                leg_length: float | None = PAPER.leg_length, **fluid_options) -> EelModel:
+                leg_length: float | None = PAPER.leg_length, gravity: float = 0.0, body_density=None,
+                ballast_mass: float = 0.0, ballast_offset=(0.0, 0.0), ballast_bodies=None,
+                **fluid_options) -> EelModel:
     """The paper's robot (section VI) with the defaults of docs/model.md §12.
 
     Parameters
@@ -73,9 +76,18 @@ def paper_model(n_modules: int = PAPER.n_modules, *, fluid: object = PAPER.fluid
     length : float | (n+1,)  body lengths [m].
     semi_y, semi_z : float  section semi-axes a = 0.065 m (y) and b = 0.09 m (z).
     nose_length : float  head nose cap c, default half the head length (0.08 m).
-    density : float     ρ of robot and water [kg/m³].
+    density : float     ρ of the water [kg/m³] (and of the robot unless ``body_density`` is given).
     leg_length : float | None  L_k of every module's legs (docs/model.md §9.1); None: no legs.
+    gravity : float     g [m/s²] along −z_w, e.g. 9.81; 0 (the default, the paper's): no gravity, no buoyancy.
+    body_density : float | (n+1,) | None  ρ_b of the bodies [kg/m³]; None (default): neutrally buoyant,
+                        each body's mass with its ballast equal to its displaced water (``density`` in vacuum).
+    ballast_mass : float  m_b [kg] of a point mass in each of ``ballast_bodies`` (0: none).
+    ballast_offset : (y, z)  its place in the section through the body's centre of buoyancy, in Σ_k [m]
+                        (z < 0 puts the centre of mass below the centre of buoyancy: a roll-restoring moment).
+    ballast_bodies : sequence of int | None  the bodies that carry one (None: every body).
     **fluid_options     further parameters of the named fluid model (C1…C7, points).
+
+    docs/model.md §17 defines gravity, buoyancy and the ballast.
     """
     integer("n_modules", n_modules, low=1)
     length = real_array("length", length, "a real number or an array of real numbers")
@@ -91,5 +103,27 @@ def paper_model(n_modules: int = PAPER.n_modules, *, fluid: object = PAPER.fluid
         real_number("leg_length", leg_length, low=0.0, strict=True, high=lim.MAX_LENGTH, unit="m",
                     why=lim.REASONS["length"])
     modules = () if leg_length is None else (ModuleGeometry(rod_length=leg_length),) * n_modules
-    return build_model(lengths, semi_y, semi_z, nose_length=c, density=density,
-                       fluid=_fluid_from_name(fluid, density, drag, fluid_options), modules=modules)
+    ballast = _ballast(n_modules, ballast_mass, ballast_offset, ballast_bodies)
+    fluid = _fluid_from_name(fluid, density, drag, fluid_options)
+    if body_density is None:  # neutral: ρ_f − m_b / V_k (exactly ρ_f without ballast)
+        rho_f = getattr(fluid, "density", None) if fluid is not None else None
+        body_density = density if rho_f is None and not ballast else \
+            neutral_density(lengths, semi_y, semi_z, c, density if rho_f is None else rho_f, ballast)
+    return build_model(lengths, semi_y, semi_z, nose_length=c, density=body_density, fluid=fluid, modules=modules,
+                       gravity=gravity, ballast=ballast)
+
+
+def _ballast(n_modules, mass, offset, bodies):
+    """One :class:`Ballast` of ``mass`` at ``offset`` per body of ``bodies`` (None: all); () when mass = 0."""
+    m = real_number("ballast_mass", mass, low=0.0, unit="kg")
+    if m == 0.0:
+        return ()
+    if bodies is None:
+        bodies = range(n_modules + 1)
+    elif isinstance(bodies, (int, np.integer)) and not isinstance(bodies, bool):
+        bodies = (bodies,)
+    ks = [integer(f"ballast_bodies[{i}]", k, low=0, high=n_modules) for i, k in enumerate(bodies)]
+    if len(set(ks)) != len(ks):
+        raise ValueError(f"ballast_bodies: expected distinct body indices, got {ks}")
+    off = tuple(offset) if isinstance(offset, (list, tuple, np.ndarray)) else offset  # checked by build_model
+    return tuple(Ballast(k, m, off) for k in ks)

@@ -1,9 +1,10 @@
 """The reference integration of the head's motion under a prescribed gait (docs/model.md §14).
 
-The pose does not enter the dynamics (no gravity, still fluid), so only the twist ν feeds back:
-each RK4 stage evaluates the gait, runs the reference inverse dynamics for the head acceleration
-and turns it into the state rate (:func:`eelsim.sim.state.state_rate`). The compiled loop of
-:mod:`eelsim.fast` takes the same steps at the same times.
+The twist ν feeds back, and with gravity the head's attitude q_0 too (docs/model.md §17; the still
+fluid does not see the position): each RK4 stage evaluates the gait, runs the reference inverse
+dynamics for the head acceleration and turns it into the state rate
+(:func:`eelsim.sim.state.state_rate`). The compiled loop of :mod:`eelsim.fast` takes the same steps
+at the same times.
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ def head_state_derivative(model, gait, t, y, *, motors=True):
     ``motors=False`` skips the leg quantities (not needed in the unrecorded RK4 stages).
     """
     m = gait.evaluate(t, model)
-    res = inverse_dynamics(model, y[TWIST], m.theta, m.theta_dot, m.theta_ddot, time=t, check=False, motors=motors)
+    res = inverse_dynamics(model, y[TWIST], m.theta, m.theta_dot, m.theta_ddot, time=t, check=False, motors=motors,
+                           head_orientation=y[ORIENTATION])
     return state_rate(y, res.head_acceleration), res, m
 
 

@@ -38,24 +38,27 @@ def reference_actuation(model, theta, theta_dot, time):
     return joint_actuation(model.modules, theta, theta_dot, time=time)
 
 
-def reference_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motors):
-    return inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=False, motors=motors)
+def reference_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motors, head_orientation=None):
+    return inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=False, motors=motors,
+                            head_orientation=head_orientation)
 
 
 def reference_motors(model, theta, theta_dot, theta_ddot, moments, time):
     return motor_terms(model, theta, theta_dot, theta_ddot, moments, time)
 
 
-def reference_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation):
-    return articulated_body(model, head_twist, theta, theta_dot, tau, motor_torques, time=time, actuation=actuation)
+def reference_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation, head_orientation=None):
+    return articulated_body(model, head_twist, theta, theta_dot, tau, motor_torques, time=time, actuation=actuation,
+                            head_orientation=head_orientation)
 
 
 @dataclass(frozen=True, eq=False)
 class TorqueSystem:
     """A model, a controller and its actuators: the right-hand side of the torque-driven swim.
 
-    ``forward(model, ν, Θ, Θ̇, τ, Γ, t, actuation)``, ``actuation(model, Θ, Θ̇, t)``,
-    ``inverse(model, ν, Θ, Θ̇, Θ̈, t, motors)``, ``motors(model, Θ, Θ̇, Θ̈, n, t)`` (q, q̇, q̈, Γ) and
+    ``forward(model, ν, Θ, Θ̇, τ, Γ, t, actuation, q_0)``, ``actuation(model, Θ, Θ̇, t)``,
+    ``inverse(model, ν, Θ, Θ̇, Θ̈, t, motors, q_0)`` (q_0 the head quaternion, for gravity: docs/model.md
+    §17), ``motors(model, Θ, Θ̇, Θ̈, n, t)`` (q, q̇, q̈, Γ) and
     ``rate(head, V̇_0)`` are the backend's forward dynamics, legs, inverse dynamics, motor terms and
     head-state rate (the reference's by default; :mod:`eelsim.fast` passes its compiled ones);
     ``loop(system, plan, y, tick)``, when given, runs the whole RK4 loop (compiled, for the built-in
@@ -120,18 +123,24 @@ class TorqueSystem:
                 cache.append(self.actuation(model, th, thd, t))
             return cache[0]
 
+        inverse, quat = self.inverse, head[ORIENTATION]
+        if model.gravity != 0.0:  # the controller's inverse dynamics sees the head's attitude too
+
+            def inverse(m, nu, theta, theta_dot, theta_ddot, time, motors):
+                return self.inverse(m, nu, theta, theta_dot, theta_ddot, time, motors, quat)
+
         st = ControlState(model, head[POSITION], head[ORIENTATION], head[TWIST], th, thd, c,
-                          legs=legs if model.modules else None, inverse=self.inverse)
+                          legs=legs if model.modules else None, inverse=inverse)
         cmd = check_output(ctrl, t, ctrl.torques(t, st), self.n)
         motor = ctrl.output == "motor"
         lg = legs() if (motor or legs_check) and model.modules else None
         applied = act.apply(cmd, lg.q_dot if motor else thd)
         passive = act.passive_torques(th, thd)
         if motor:
-            fwd = self.forward(model, head[TWIST], th, thd, passive, applied, t, lg)
+            fwd = self.forward(model, head[TWIST], th, thd, passive, applied, t, lg, quat)
         else:
             fwd = self.forward(model, head[TWIST], th, thd, applied if passive is None else applied + passive, None, t,
-                               None)
+                               None, quat)
         dc = np.zeros(0)
         if self.m:
             dc = np.asarray(ctrl.controller_rate(t, st), dtype=float)

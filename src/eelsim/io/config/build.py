@@ -19,6 +19,7 @@ from ...robot.gait import GaitSum, TravellingWave
 from ...robot.model import build_model
 from ...sim.options import default_record_every
 from .control import controller_from_config
+from .environment import ballast_arguments
 from .schema import SCHEMA, SECTION_NOTES, WAVE, module_geometries, resolve_config
 from .values import bounds, hint
 
@@ -118,10 +119,14 @@ def model_from_config(cfg: dict):
     nb = r["n_modules"] + 1
     lengths = np.broadcast_to(np.asarray(r["length"], dtype=float), (nb,)).copy()
     modules = module_geometries(cfg)  # ConfigError naming the [modules] key
+    env = ballast_arguments(cfg)  # gravity, the ballast and the body density it leaves (ConfigError by key)
     try:
-        return build_model(lengths, r["semi_y"], r["semi_z"], nose_length=r["nose_length"], density=r["density"],
-                           fluid=_fluid(cfg), modules=modules)
+        return build_model(lengths, r["semi_y"], r["semi_z"], nose_length=r["nose_length"], fluid=_fluid(cfg),
+                           modules=modules, **env)
     except ValueError as exc:  # the model's own checks (the leg geometry is checked in module_geometries)
+        if str(exc).startswith("ballast"):  # the one the schema cannot see: a ballast outside its section
+            raise ConfigError(f"environment.ballast_y, environment.ballast_z: {exc}", key="environment.ballast_z",
+                              value=(cfg["environment"]["ballast_y"], cfg["environment"]["ballast_z"])) from exc
         raise ConfigError(f"robot: {exc}", key="robot") from exc
 
 

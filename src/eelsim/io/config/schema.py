@@ -32,6 +32,7 @@ from ...robot.paper import PAPER
 from ...sim.options import INTEGRATORS
 from ...sim.resources import MAX_STEPS
 from .control import CONTROL, check_control
+from .environment import ENVIRONMENT, check_environment
 from .values import Key, per_module, section, show, unknown
 
 __all__ = ["SCHEMA", "CHECKS", "MOVED", "SECTION_NOTES", "resolve_config", "module_geometries", "is_list_per_module"]
@@ -210,9 +211,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                      "of eelsim.FLUID_MODELS, or none (vacuum)",
                      choices=(*(k for k, c in FLUID_MODELS.items() if issubclass(c, StripFluid)), "none"),
                      source="paper: section V (Morison strip model)"),
-        "density": Key("number", lambda cfg: cfg["robot"]["density"], "ρ, fluid density; must equal robot.density",
-                       "kg/m³", low=0.0, strict=True, **_DENSITY,
-                       source="assumed: equal to the robot density (neutral buoyancy, no gravity in the model)"),
+        "density": Key("number", lambda cfg: cfg["robot"]["density"], "ρ, fluid density; must equal robot.density "
+                       "unless environment.gravity > 0", "kg/m³", low=0.0, strict=True, **_DENSITY,
+                       source="assumed: equal to the robot density (neutral buoyancy; the paper has no gravity)"),
         **{f"C{i}": _nonneg(doc, _field(StripFluid, f"C{i}"), source=_PAPER_VI, high=lim.MAX_COEFFICIENT,
                             why=lim.REASONS["coefficient"]) for i, doc in enumerate(_C_DOCS, 1)},
         "points": Key("integer", _field(StripFluid, "points"), "Gauss–Legendre points per body for the drag", low=1,
@@ -221,6 +222,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "drag": Key("boolean", _field(StripFluid, "drag"), "include the drag wrench (false: added mass only)",
                     source="paper: section V (drag and added mass)"),
     },
+    "environment": ENVIRONMENT,
     "gait": {**WAVE, "waves": Key("tables", [], "superposed waves; each omitted key is taken from [gait]",
                                   schema=_WAVE_ENTRY)},
     "simulation": {
@@ -256,6 +258,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
 
 # comments printed under a section's header in the preset
 SECTION_NOTES = {
+    "environment": (
+        "gravity = 9.81 adds each body's weight and buoyancy (docs/model.md §17). The ballast is a point mass",
+        "inside each of ballast_bodies (default: every body), at (ballast_y, ballast_z) in the section through",
+        "the body's centre of buoyancy; it is part of the body's mass robot.density x V, so robot.density =",
+        "fluid.density keeps the robot neutrally buoyant. A heavier robot: robot.density > fluid.density."),
     "control": (
         'type = "none" swims the prescribed [gait] (the paper). Any other type makes the swim torque-driven:',
         "the controller tracks [gait] (cpg: oscillators locked to it) and the forward dynamics integrates the",
@@ -291,9 +298,10 @@ def _check_per_body(cfg):
 
 def _check_fluid(cfg):
     f, rho_b = cfg["fluid"], cfg["robot"]["density"]
-    if f["model"] != "none" and not math.isclose(f["density"], rho_b, rel_tol=1e-12):
-        raise ConfigError(f"fluid.density: expected the robot density {rho_b:g} kg/m³ (the model has no gravity or "
-                          f"buoyancy, so the robot must be neutrally buoyant), got {f['density']!r}",
+    if f["model"] != "none" and cfg["environment"]["gravity"] == 0.0 and \
+            not math.isclose(f["density"], rho_b, rel_tol=1e-12):
+        raise ConfigError(f"fluid.density: expected the robot density {rho_b:g} kg/m³ (with environment.gravity = 0 "
+                          f"there is no buoyancy, so the robot must be neutrally buoyant), got {f['density']!r}",
                           key="fluid.density", value=f["density"])
 
 
@@ -349,7 +357,7 @@ def _check_envelope(cfg):
 
 
 CHECKS: list[Callable[[dict], None]] = [_check_per_body, _check_modules, _check_geometry, _check_fluid, _check_time,
-                                        _check_envelope, check_control]
+                                        _check_envelope, check_control, check_environment]
 
 
 _GEOMETRY_KEYS = ("rod_length", "crank_length", "pivot1", "pivot2", "platform_point1", "platform_point2",
