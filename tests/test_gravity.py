@@ -1,4 +1,4 @@
-"""Gravity and buoyancy (docs/model.md §17): the checks of that section.
+"""Gravity and buoyancy (docs/model.md §19): the checks of that section.
 
 (a) at g = 0 the gravity code does not run, so results are today's bit for bit; a neutrally buoyant
     robot with coincident centres under g > 0 swims as at g = 0 (≤ 1e-12 m);
@@ -120,30 +120,45 @@ def _composite_at_rest(m, q):
     return np.linalg.solve(J, F)
 
 
+def test_uniformly_dense_robot_at_rest_heaves_as_the_analytic_value():
+    # excess weight and added mass along z are both ∝ the section area π a b r(s)², nose cap included, so the
+    # straight robot at rest heaves without pitching: v̇_z = −Δm g / (M + A_33)
+    m = eelsim.paper_model(gravity=G, body_density=1100.0)  # 10 % denser than water
+    z = np.zeros((m.n_modules, 3))
+    A33 = float(m.fluid_terms.added_inertia[:, 2, 2].sum())
+    heave = -float(m.net_mass.sum()) * G / (m.total_mass + A33)
+    for backend in ("reference", "fast"):
+        acc = eelsim.head_acceleration(m, np.zeros(6), z, z, z, backend=backend)
+        assert abs(acc[2] - heave) <= 1e-12 and np.max(np.abs(np.delete(acc, 2))) <= 1e-12  # m/s², rad/s²
+    assert -0.1 / 1.1 * G < heave < 0  # slower than (ρ_b − ρ_f)/ρ_b g: the water's added mass
+
+
+HEAVY_HEAD = np.r_[1300.0, np.full(12, 1000.0)]  # a heavy head on a neutral body: heave and pitch couple
+
+
 @pytest.mark.parametrize("q", [np.array([0.0, 0.0, 0.0, 1.0]), np.array([0.1, -0.2, 0.3, 0.9])])
 def test_dense_robot_at_rest_accelerates_as_the_composite_solve(q):
     q = q / np.linalg.norm(q)
-    m = eelsim.paper_model(gravity=G, body_density=1100.0)  # 10 % denser than water
+    m = eelsim.paper_model(gravity=G, body_density=HEAVY_HEAD)
     z = np.zeros((m.n_modules, 3))
     expected = _composite_at_rest(m, q)
     for backend in ("reference", "fast"):
         got = eelsim.head_acceleration(m, np.zeros(6), z, z, z, head_orientation=q, backend=backend)
-        assert np.max(np.abs(got - expected)) <= 1e-12  # m/s², rad/s² (values ≈0.5)
-    if q[3] == 1.0:
-        # it sinks (v̇_z < 0) slower than (ρ_b − ρ_f)/ρ_b g: the added mass along z slows it; the nose cap
-        # couples heave and pitch (ω̇_y ≠ 0)
-        assert -0.1 * G / 1.1 < expected[2] < 0 and expected[4] != 0.0
+        assert np.max(np.abs(got - expected)) <= 1e-12  # m/s², rad/s² (values ≈0.3)
+    if q[3] == 1.0:  # the head sinks and pitches nose down (ω̇_y < 0 lifts the tail at +x_0)
+        assert expected[2] < -0.1 and expected[4] < -0.1
 
 
 @pytest.mark.parametrize("backend", ["fast", "reference"])
 def test_dense_robot_released_at_rest_sinks(backend):
-    m = eelsim.paper_model(gravity=G, body_density=1100.0)
+    m = eelsim.paper_model(gravity=G, body_density=HEAVY_HEAD)
     z = np.zeros((m.n_modules, 3))
     r = eelsim.simulate(m, STILL, 0.1, 5e-3, backend=backend)
     expected = _composite_at_rest(m, np.array([0.0, 0.0, 0.0, 1.0]))
     assert np.max(np.abs(r.head_acceleration[0] - expected)) <= 1e-12
-    # z(t) = ½ a_z t² while the drag (∝ v²) and the pitch are still small: within 1 % at 0.1 s
+    # z(t) = ½ a_z t², ω_y = ω̇_y t while the drag (∝ v²) and the turn are still small: within 1 % at 0.1 s
     assert r.head_position[-1, 2] == pytest.approx(0.5 * expected[2] * 0.1**2, rel=1e-2)
+    assert r.head_twist[-1, 4] == pytest.approx(expected[4] * 0.1, rel=1e-2)
     assert np.array_equal(z, r.theta[-1])
 
 

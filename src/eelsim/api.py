@@ -94,7 +94,7 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     check : bool         validate finiteness (False: non-finite values propagate; shapes are always checked).
     motors : bool        compute the leg quantities (q, q̇, q̈, Γ) when the model has leg geometry.
     head_orientation : (4,), optional  the head's attitude Σ_w ← Σ_0, a quaternion (x, y, z, w)
-                         (default: the identity); gravity needs it (docs/model.md §17). With ``check``
+                         (default: the identity); gravity needs it (docs/model.md §19). With ``check``
                          it must be finite with |‖q‖ − 1| ≤ 1e-6, and is then normalised.
     backend : "auto" | "fast" | "reference"  see :mod:`eelsim.api`.
 
@@ -109,7 +109,7 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
 
     References
     ----------
-    Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8, §17.
+    Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8, §19.
     """
     if backend == "auto" and _fast is not None and "fast" in getattr(model, "cache", ()):
         return _fast.inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=check,

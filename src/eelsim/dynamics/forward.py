@@ -166,7 +166,7 @@ def forward_arguments(model, head_twist, theta, theta_dot, tau, motor_torques, c
 def articulated_body(model, head_twist, theta, theta_dot, tau=None, motor_torques=None, *, time=None,
                      actuation=None, head_orientation=None):
     """:func:`forward_dynamics` without argument checks; ``tau`` and ``motor_torques`` may both be given
-    (``actuation`` as :func:`joint_forces`; ``head_orientation`` the head quaternion, gravity's, §17)."""
+    (``actuation`` as :func:`joint_forces`; ``head_orientation`` the head quaternion, gravity's, §19)."""
     _check_pitch(theta, time)
     kin, beta, fe = forward_velocities(model, head_twist, theta, theta_dot, np.zeros_like(theta), head_orientation)
     total, act = joint_forces(model, theta, theta_dot, tau, motor_torques, time=time, actuation=actuation)

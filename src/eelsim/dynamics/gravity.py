@@ -1,4 +1,4 @@
-"""Gravity and buoyancy as external wrenches on the bodies (docs/model.md §17).
+"""Gravity and buoyancy as external wrenches on the bodies (docs/model.md §19).
 
 Gravity g points along −z_w. Body k weighs m_k g at its centre of mass and is lifted by ρ_f V_k g at
 its centre of buoyancy B_k; about O_k, in Σ_k, with g_k = ^kR_w [0, 0, −g] the net wrench on body k is
@@ -56,7 +56,7 @@ def gravity_in_head(gravity, q) -> np.ndarray:
 
 
 def gravity_wrenches(model, R_child_parent, q) -> np.ndarray:
-    """F_gk (n+1, 6): the gravity–buoyancy wrench on each body, about O_k in Σ_k (docs/model.md §17).
+    """F_gk (n+1, 6): the gravity–buoyancy wrench on each body, about O_k in Σ_k (docs/model.md §19).
 
     ``R_child_parent`` (n, 3, 3) = ^kR_{k−1}; ``q`` the head quaternion (x, y, z, w).
     """

@@ -29,7 +29,7 @@ __all__ = ["inverse_dynamics", "head_acceleration", "forward_velocities", "backw
 
 def forward_velocities(model, head_twist, theta, theta_dot, theta_ddot, head_orientation=None):
     """Step i: kinematics (2)–(8) and β_k = f'_ek + [ω×(ω×MS); ω×(Iω)] (20), (37), minus the
-    gravity–buoyancy wrench F_gk when the model has gravity (docs/model.md §17; at g = 0 that code
+    gravity–buoyancy wrench F_gk when the model has gravity (docs/model.md §19; at g = 0 that code
     does not run). ``head_orientation``: the head quaternion (x, y, z, w) (None: the identity).
 
     Returns ``(kin, beta, f_fluid_velocity)`` with ``beta`` and ``f_fluid_velocity`` (n+1, 6).
@@ -92,7 +92,7 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     check : bool         validate finiteness and types (the simulator skips it; shapes are always checked).
     motors : bool        compute the leg quantities (q, q̇, q̈, Γ) when the model has leg geometry.
     head_orientation : (4,), optional  the head's attitude, a quaternion (x, y, z, w) Σ_w ← Σ_0
-                         (default: the identity); gravity needs it (docs/model.md §17). With
+                         (default: the identity); gravity needs it (docs/model.md §19). With
                          ``check`` its norm must be 1 within 1e-6 (it is then normalised).
 
     Returns
@@ -106,7 +106,7 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
 
     References
     ----------
-    Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8, §17.
+    Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8, §19.
     """
     n = model.n_modules
     if check:

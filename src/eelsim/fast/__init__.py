@@ -44,6 +44,10 @@ def warmup() -> None:
     inverse_dynamics(m, np.zeros(6), z, z, z)
     forward_dynamics(m, np.zeros(6), z, z, z)
     forward_dynamics(m, np.zeros(6), z, z, motor_torques=z)
+    q = np.array([0.0, 0.0, 0.0, 1.0])  # the head-attitude entries (gravity)
+    head_acceleration(m, np.zeros(6), z, z, z, head_orientation=q)
+    inverse_dynamics(m, np.zeros(6), z, z, z, head_orientation=q)
+    forward_dynamics(m, np.zeros(6), z, z, z, head_orientation=q)
     simulate(m, TravellingWave(), 0.3, 1e-3)  # enough samples to use the second thread
     simulate(m, FunctionGait(lambda t: (z, z, z)), 0.02, 0.01)
     simulate_batch(m, [TravellingWave()] * 2, 0.02, 0.01)

@@ -133,8 +133,11 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     w = np.empty(pk.work_size)
     args = (head_twist, theta, theta_dot, theta_ddot)
     check, motors = bool(check), bool(motors)
-    quat = _k.IDENTITY if head_orientation is None else _c(head_orientation_arg(head_orientation, check))
-    st = _call("inverse_dynamics_entry", pk, args, (quat, w, check, motors), check)
+    if head_orientation is None:  # the common entry: one argument fewer to unbox
+        st = _call("inverse_dynamics_entry", pk, args, (w, check, motors), check)
+    else:
+        quat = _c(head_orientation_arg(head_orientation, check))
+        st = _call("inverse_dynamics_oriented_entry", pk, args, (quat, w, check, motors), check)
     if st == 2:
         _inputs(pk.n, args, check)  # raises the reference's error
     res = InverseDynamicsResult(w, pk.n, motors and pk.has_legs, "fast", pk.work_rows)

@@ -67,7 +67,7 @@ def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques
     flat = np.empty(39 * n + 18)  # forward_layout(n)
     args = (head_twist, theta, theta_dot, z if tau is None else tau, motor_torques if motors else z)
     flags = int(motors) | (2 if check else 0)
-    if quat is not None:  # the attitude's own entry (gravity, docs/model.md §17)
+    if quat is not None:  # the attitude's own entry (gravity, docs/model.md §19)
         try:
             conv = tuple(_c(a) for a in args)
         except (TypeError, ValueError):  # not numbers: the caller's checks say which
@@ -146,9 +146,11 @@ def _torque_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motor
     """The compiled inverse dynamics (for ComputedTorque); a failing state re-runs the reference to raise."""
     pk = model.cache["fast"]
     w = np.empty(pk.work_size)
-    quat = _k.IDENTITY if head_orientation is None else _c(head_orientation)
-    st = _k.inverse_dynamics_entry(pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot), _c(theta_ddot), quat, w,
-                                   False, bool(motors))
+    args = (pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot), _c(theta_ddot))
+    if head_orientation is None or model.gravity == 0.0:  # the attitude is read only with gravity
+        st = _k.inverse_dynamics_entry(*args, w, False, bool(motors))
+    else:
+        st = _k.inverse_dynamics_oriented_entry(*args, _c(head_orientation), w, False, bool(motors))
     if st != 0:
         return reference_inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=False,
                                           motors=motors, head_orientation=head_orientation)

@@ -22,12 +22,12 @@ from numba import njit
 
 from .cache import INLINE, JIT
 from .fluid import fluid_full, fluid_velocity
+from .gravity import gravity_biases
 from .inertia import set_transformed_inertia
 from .layout import (
     EXTRA_FIELDS,
     H_D,
     H_EXTRA,
-    H_GDATA,
     H_GRAVITY,
     H_I,
     H_JT,
@@ -44,8 +44,8 @@ from .rotations import cos_sin, rpy_matrix
 
 __all__ = ["Work", "Extra", "new_work", "work_groups", "work_views", "extra_views", "passes", "joint_stage",
            "joint_terms", "velocity_stage", "twists_biases", "composite_stage", "transport_acceleration",
-           "wrench_to_parent", "gravity_biases", "check_inputs", "generalized_force", "head_acceleration_entry",
-           "head_acceleration_oriented_entry", "inverse_dynamics_entry", "IDENTITY"]
+           "wrench_to_parent", "check_inputs", "generalized_force", "head_acceleration_entry",
+           "head_acceleration_oriented_entry", "inverse_dynamics_entry", "inverse_dynamics_oriented_entry", "IDENTITY"]
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])  # the head quaternion when none is given (a constant in compiled code)
 
@@ -156,32 +156,6 @@ def velocity_stage(buf, hdr, nu, wk, full, quat):
     """The rest of steps i–ii (twists, γ, β, β^c (24), V̇_0 (26)) and step iii when ``full``."""
     twists_biases(buf, hdr, nu, wk, quat)
     return composite_stage(buf, hdr, wk, full)
-
-
-@njit(**INLINE)
-def gravity_biases(buf, hdr, R, betac, quat):
-    """β_k −= F_gk = [Δm_k g_k; ΔMS_k × g_k] (docs/model.md §17): g_0 = R_w0ᵀ [0, 0, −g] from the head
-    quaternion (the last row of its rotation), g_k = ^kR_{k−1} g_{k−1}."""
-    n = hdr[H_N]
-    o = hdr[H_GDATA]  # [g, Δm (n+1), ΔMS (n+1, 3)]
-    g = buf[o]
-    x, y, z, w = quat[0], quat[1], quat[2], quat[3]
-    gx, gy, gz = -g * (2 * (x * z - y * w)), -g * (2 * (y * z + x * w)), -g * (1 - 2 * (x * x + y * y))
-    for k in range(n + 1):
-        if k > 0:
-            j = k - 1
-            gx, gy, gz = (R[j, 0, 0] * gx + R[j, 0, 1] * gy + R[j, 0, 2] * gz,
-                          R[j, 1, 0] * gx + R[j, 1, 1] * gy + R[j, 1, 2] * gz,
-                          R[j, 2, 0] * gx + R[j, 2, 1] * gy + R[j, 2, 2] * gz)
-        dm = buf[o + 1 + k]
-        p = o + 2 + n + 3 * k
-        m0, m1, m2 = buf[p], buf[p + 1], buf[p + 2]
-        betac[k, 0] -= dm * gx
-        betac[k, 1] -= dm * gy
-        betac[k, 2] -= dm * gz
-        betac[k, 3] -= m1 * gz - m2 * gy
-        betac[k, 4] -= m2 * gx - m0 * gz
-        betac[k, 5] -= m0 * gy - m1 * gx
 
 
 @njit(**INLINE)
@@ -411,13 +385,21 @@ def head_acceleration_oriented_entry(buf, hdr, nu, th, thd, thdd, quat, out):
 
 
 @njit(**JIT)
-def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors):
-    """All three passes into the flat work buffer: every field of InverseDynamicsResult; ``quat`` (4,)
-    the head quaternion (x, y, z, w), which gravity needs.
+def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, flat, check, motors):
+    """All three passes into the flat work buffer: every field of InverseDynamicsResult (the head at the
+    identity attitude). Returns 2 for bad inputs, 1 if J^c_0 is not SPD, 10 + the motor failure code
+    (motors.py) when a module leaves its workspace or is singular, else 0."""
+    return _inverse_dynamics(buf, hdr, nu, th, thd, thdd, IDENTITY, flat, check, motors)
 
-    Returns 2 for bad inputs, 1 if J^c_0 is not SPD, 10 + the motor failure code (motors.py) when a
-    module leaves its workspace or is singular, else 0.
-    """
+
+@njit(**JIT)
+def inverse_dynamics_oriented_entry(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors):
+    """:func:`inverse_dynamics_entry` with the head quaternion ``quat`` (4,) (x, y, z, w), for gravity."""
+    return _inverse_dynamics(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors)
+
+
+@njit(**INLINE)
+def _inverse_dynamics(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors):
     n = hdr[H_N]
     r = H_ROWS
     if check_inputs(n, nu, th, thd, thdd, check) != 0 or quat.shape[0] != 4 or \

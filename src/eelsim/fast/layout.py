@@ -15,7 +15,7 @@ Header ``hdr`` (int64): the slots ``H_*`` below —
   [Σ weight C_ld1 r, Σ weight C_ad1 r⁴] (the axial force and roll moment are |v_x| v_x and |ω_x| ω_x
   times these), the legs (n, 26) = [L, c, σ_1, σ_2, opposed, A_1, A_2, ^kP_C1, ^kP_C2, I_a, F_v, F_s]
   and the tail data (5) = [m_a(ℓ_n) diagonal, ℓ_n, i_a(ℓ_n)], the gravity data (1 + 4(n+1)) =
-  [g, Δm_k (n+1), ΔMS_k (n+1, 3)] (docs/model.md §17; ``H_GRAVITY`` is 1 when g ≠ 0);
+  [g, Δm_k (n+1), ΔMS_k (n+1, 3)] (docs/model.md §19; ``H_GRAVITY`` is 1 when g ≠ 0);
 * the first row of every field of the work buffers (:data:`WORK_FIELDS`) and the length of each of
   the four buffers: they are those of :class:`~eelsim.dynamics.results.InverseDynamicsResult`
   (rows of 6, 3, 3×3, 6×6 values) followed by the scratch β^c, J^c and the Cholesky factor of J^c_0;

@@ -133,7 +133,7 @@ def _stage_at(buf, hdr, waves, amps, X, ts, tj, y, th, thd, thdd, wk, R0, dy, fu
     if ts != tj:
         gait_eval(waves, amps, X, ts, th, thd, thdd)
         joint_stage(buf, hdr, th, thd, thdd, wk)
-    velocity_stage(buf, hdr, y[_V:_W + 3], wk, full, y[_Q:_Q + 4])  # the attitude: gravity's (§17)
+    velocity_stage(buf, hdr, y[_V:_W + 3], wk, full, y[_Q:_Q + 4])  # the attitude: gravity's (§19)
     _rates(y, wk.body_accelerations, R0, dy)
     return ts
 

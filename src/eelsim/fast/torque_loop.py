@@ -77,7 +77,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, fi
     th = y[_S:_S + 3 * n].reshape((n, 3))
     thd = y[_S + 3 * n:_S + 6 * n].reshape((n, 3))
     nu = y[7:13]
-    quat = y[3:7]  # the head's attitude, for gravity (docs/model.md §17)
+    quat = y[3:7]  # the head's attitude, for gravity (docs/model.md §19)
     _reference(waves, amps, X, ctl, t, thr, thdr, thddr)
     motor = ctl[1] != 0.0
     if motor:  # q, q̇, q̈⁰ and H at this state (also refuses a pose the legs cannot reach)

@@ -96,7 +96,7 @@ def point_mass(mass, position):
 
 @dataclass(frozen=True)
 class Ballast:
-    """A point mass in a body's section (docs/model.md §17).
+    """A point mass in a body's section (docs/model.md §19).
 
     body : int        k, 0 (the head) … n.
     mass : float      m_b [kg], > 0.

@@ -71,7 +71,7 @@ class EelModel:
     fluid : FluidModel | None  the fluid model's parameters (:mod:`eelsim.fluid`), None for vacuum.
     modules : tuple       per-module leg geometry (:class:`eelsim.mechanism.ModuleGeometry`),
                           or () when legs are not modelled.
-    gravity : float       g [m/s²] along −z_w (0: no gravity and no buoyancy, docs/model.md §17).
+    gravity : float       g [m/s²] along −z_w (0: no gravity and no buoyancy, docs/model.md §19).
     ballast : tuple       :class:`~eelsim.robot.bodies.Ballast` point masses, in the bodies' mass properties.
     bodies : BodyGeometry the body shapes (what the fluid model is bound to).
     mass (n+1,), first_moment (n+1, 3), inertia (n+1, 3, 3), rigid_inertia (n+1, 6, 6):
@@ -80,7 +80,7 @@ class EelModel:
     inertia_total (n+1, 6, 6): J_k + J^a_k (eq. 38).
     volume (n+1,), buoyancy_centre (n+1, 3): V_k and the centre of buoyancy B_k (on x_k) in Σ_k.
     net_mass (n+1,), net_first_moment (n+1, 3): Δm_k = (ρ_b − ρ_f) V_k + Σ m_b and
-                          ΔMS_k = (ρ_b − ρ_f) V_k B_k + Σ m_b p_b: weight minus buoyancy (§17).
+                          ΔMS_k = (ρ_b − ρ_f) V_k B_k + Σ m_b p_b: weight minus buoyancy (§19).
     """
 
     lengths: np.ndarray
@@ -114,7 +114,7 @@ class EelModel:
         M, MS, I = mass_properties(segs, self.semi_y, self.semi_z, self.density)
         V, MSV, _ = mass_properties(segs, self.semi_y, self.semi_z, np.ones(len(self.lengths)))
         B = MSV / V[:, None]
-        # weight minus buoyancy as (ρ_b − ρ_f) V: exactly zero for a neutral body without ballast (§17)
+        # weight minus buoyancy as (ρ_b − ρ_f) V: exactly zero for a neutral body without ballast (§19)
         dM, dMS, _ = mass_properties(segs, self.semi_y, self.semi_z, self.density - fluid_density(self.fluid))
         for b in self.ballast:  # point masses in the section through B_k
             m, mp, mI = point_mass(b.mass, (B[b.body, 0], *b.offset))
@@ -225,7 +225,7 @@ def _ballast(ballast, lengths, semi_y, semi_z, segs):
 
 def neutral_density(lengths, semi_y, semi_z, nose_length, fluid_density_, ballast=()) -> np.ndarray:
     """ρ_b (n+1,) that makes each body's mass with its ballast equal its displaced fluid mass ρ_f V_k
-    (a neutrally buoyant robot, docs/model.md §17): ρ_f − Σ m_b / V_k. Without ballast exactly ρ_f."""
+    (a neutrally buoyant robot, docs/model.md §19): ρ_f − Σ m_b / V_k. Without ballast exactly ρ_f."""
     lengths = np.asarray(lengths, dtype=float)
     nb = lengths.size
     a, b = np.broadcast_to(semi_y, (nb,)).astype(float), np.broadcast_to(semi_z, (nb,)).astype(float)
@@ -257,7 +257,7 @@ def build_model(lengths, semi_y, semi_z, *, nose_length=0.0, density=1000.0, flu
         :func:`neutral_density`).
     fluid : a :class:`eelsim.fluid.FluidModel` (e.g. :class:`eelsim.Morison`) or None for vacuum.
     modules : sequence of n :class:`eelsim.mechanism.ModuleGeometry`, or empty.
-    gravity : float  g [m/s²] along −z_w, 0 ≤ g ≤ 1000 (0: off; docs/model.md §17).
+    gravity : float  g [m/s²] along −z_w, 0 ≤ g ≤ 1000 (0: off; docs/model.md §19).
     ballast : sequence of :class:`~eelsim.robot.bodies.Ballast`  point masses in the bodies' sections.
     """
     lengths = _float_array("lengths", lengths)

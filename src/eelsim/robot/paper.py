@@ -87,7 +87,7 @@ def paper_model(n_modules: int = PAPER.n_modules, *, fluid: object = PAPER.fluid
     ballast_bodies : sequence of int | None  the bodies that carry one (None: every body).
     **fluid_options     further parameters of the named fluid model (C1…C7, points).
 
-    docs/model.md §17 defines gravity, buoyancy and the ballast.
+    docs/model.md §19 defines gravity, buoyancy and the ballast.
     """
     integer("n_modules", n_modules, low=1)
     length = real_array("length", length, "a real number or an array of real numbers")

@@ -1,6 +1,6 @@
 """The reference integration of the head's motion under a prescribed gait (docs/model.md §14).
 
-The twist ν feeds back, and with gravity the head's attitude q_0 too (docs/model.md §17; the still
+The twist ν feeds back, and with gravity the head's attitude q_0 too (docs/model.md §19; the still
 fluid does not see the position): each RK4 stage evaluates the gait, runs the reference inverse
 dynamics for the head acceleration and turns it into the state rate
 (:func:`eelsim.sim.state.state_rate`). The compiled loop of :mod:`eelsim.fast` takes the same steps

@@ -58,7 +58,7 @@ class TorqueSystem:
 
     ``forward(model, ν, Θ, Θ̇, τ, Γ, t, actuation, q_0)``, ``actuation(model, Θ, Θ̇, t)``,
     ``inverse(model, ν, Θ, Θ̇, Θ̈, t, motors, q_0)`` (q_0 the head quaternion, for gravity: docs/model.md
-    §17), ``motors(model, Θ, Θ̇, Θ̈, n, t)`` (q, q̇, q̈, Γ) and
+    §19), ``motors(model, Θ, Θ̇, Θ̈, n, t)`` (q, q̇, q̈, Γ) and
     ``rate(head, V̇_0)`` are the backend's forward dynamics, legs, inverse dynamics, motor terms and
     head-state rate (the reference's by default; :mod:`eelsim.fast` passes its compiled ones);
     ``loop(system, plan, y, tick)``, when given, runs the whole RK4 loop (compiled, for the built-in

@@ -1,4 +1,4 @@
-"""The ``[environment]`` section: gravity, buoyancy and ballast (docs/model.md §17).
+"""The ``[environment]`` section: gravity, buoyancy and ballast (docs/model.md §19).
 
 ``gravity = 0`` (the default) is the paper's model: no gravity, no buoyancy, a neutrally buoyant
 robot. With ``gravity > 0`` each body weighs robot.density × V_k g and the fluid lifts it by

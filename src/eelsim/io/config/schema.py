@@ -259,7 +259,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
 # comments printed under a section's header in the preset
 SECTION_NOTES = {
     "environment": (
-        "gravity = 9.81 adds each body's weight and buoyancy (docs/model.md §17). The ballast is a point mass",
+        "gravity = 9.81 adds each body's weight and buoyancy (docs/model.md §19). The ballast is a point mass",
         "inside each of ballast_bodies (default: every body), at (ballast_y, ballast_z) in the section through",
         "the body's centre of buoyancy; it is part of the body's mass robot.density x V, so robot.density =",
         "fluid.density keeps the robot neutrally buoyant. A heavier robot: robot.density > fluid.density."),
