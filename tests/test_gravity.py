@@ -15,7 +15,7 @@ import pytest
 
 import eelsim
 from eelsim import GaitSum, TravellingWave
-from eelsim.control import PD
+from eelsim.control import PD, ComputedTorque
 from eelsim.core.spatial import screw_transform
 from eelsim.dynamics import passes
 from eelsim.dynamics.gravity import gravity_in_head
@@ -182,7 +182,7 @@ def _period_from_zero_crossings(t, x):
 
 
 @pytest.mark.parametrize("driver", ["prescribed", "pd"])
-def test_ballasted_robot_rolls_back_with_the_metacentric_period(driver):
+def test_ballasted_robot_rolls_back_with_the_metacentric_period(driver):  # measured: 0.1 % off
     m = eelsim.paper_model(**BALLAST)
     period, BG = _metacentric_period(m)
     assert BG > 0 and 0.5 < period < 2.0  # s: a few periods fit in 4 s
@@ -243,11 +243,17 @@ def test_backends_agree_on_a_ballasted_swim():
     b = eelsim.simulate(m, GAIT_3D, 0.5, 5e-3, backend="fast")
     assert np.max(np.abs(a.head_position - b.head_position)) <= 1e-12  # m
     assert np.max(np.abs(a.wrenches - b.wrenches)) <= 1e-12 * np.max(np.abs(a.wrenches))
-    ctl = PD(GAIT_3D)
-    a = eelsim.simulate(m, ctl, 0.3, 2e-3, backend="reference")
-    b = eelsim.simulate(m, ctl, 0.3, 2e-3, backend="fast")
-    assert np.max(np.abs(a.head_position - b.head_position)) <= 1e-12  # m
-    assert np.max(np.abs(a.theta - b.theta)) <= 1e-12  # rad
+    # the fast path's Python-gait loop and the batch feed the attitude back too
+    law = eelsim.FunctionGait(lambda t: GAIT_3D.evaluate(t, m))
+    c = eelsim.simulate(m, law, 0.5, 5e-3, backend="fast")
+    assert c.info["gait"] == "python" and np.max(np.abs(a.head_position - c.head_position)) <= 1e-12
+    batch = eelsim.simulate_batch([m, m], [GAIT_3D, GAIT_3D], 0.5, 5e-3, full=True)
+    assert np.array_equal(batch[1].head_position, b.head_position)
+    for ctl in (PD(GAIT_3D), ComputedTorque(GAIT_3D)):  # the computed torque's inverse dynamics sees gravity too
+        a = eelsim.simulate(m, ctl, 0.3, 2e-3, backend="reference")
+        b = eelsim.simulate(m, ctl, 0.3, 2e-3, backend="fast")
+        assert np.max(np.abs(a.head_position - b.head_position)) <= 1e-12  # m
+        assert np.max(np.abs(a.theta - b.theta)) <= 1e-12  # rad
 
 
 @pytest.mark.parametrize("backend", ["fast", "reference"])
@@ -333,3 +339,36 @@ def test_environment_config_section():
                      ({"fluid": {"density": 1100.0}}, "fluid.density")]:
         with pytest.raises(ConfigError, match=key):
             config.model_from_config(raw)
+
+
+def _potential(m, theta, q):
+    """U = −Σ_k g_w·(Δm_k p_k + R_wk ΔMS_k): the potential of the weight minus buoyancy, g_w = [0, 0, −g]."""
+    from eelsim.core.rotations import quat_to_matrix
+    from eelsim.dynamics import body_poses
+
+    Rw, pw = body_poses(m.joint_offsets, theta, quat_to_matrix(q), np.zeros(3))
+    return m.gravity * float(np.sum(m.net_mass * pw[:, 2] + np.einsum("kj,kj->k", Rw[:, 2, :], m.net_first_moment)))
+
+
+def test_gravity_wrenches_are_the_gradient_of_the_potential():
+    # at rest with the head held, the joints hold the weight: τ_Θ = Ωᵀ n_k from the composite biases of −F_gk
+    # (steps i–ii of §7) equals ∂U/∂Θ by central differences, an independent check of F_gk, of its frames and
+    # of ΔMS × g's sign
+    from eelsim.core.rotations import omega_rpy_child
+    from eelsim.dynamics.passes import backward_composite, forward_velocities
+
+    m = eelsim.paper_model(**MODELS["light, ballasted"])
+    _, th, _, _, q = _random_state(m.n_modules, 21, scale=0.3)
+    z = np.zeros_like(th)
+    kin, beta, _ = forward_velocities(m, np.zeros(6), th, z, z, q)
+    tau = np.einsum("kji,kj->ki", omega_rpy_child(th), backward_composite(m, kin, beta)[1][1:, 3:])
+    h = 1e-6
+    grad = np.empty_like(th)
+    for j in range(m.n_modules):
+        for i in range(3):
+            d = np.zeros_like(th)
+            d[j, i] = h
+            grad[j, i] = (_potential(m, th + d, q) - _potential(m, th - d, q)) / (2 * h)
+    # central differences: O(h²) ≈ 1e-12 plus the rounding of U, |U| ε / h ≈ 1e-8 N m; measured 6e-9 (τ up to 6 N m)
+    assert np.max(np.abs(tau - grad)) <= 1e-8 * max(1.0, np.max(np.abs(tau)))
+    assert np.max(np.abs(tau)) > 1e-2  # the check has something to check (N m)

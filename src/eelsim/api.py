@@ -132,7 +132,7 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
     """
     if backend == "auto" and _fast is not None and head_orientation is None:
         pk = getattr(model, "cache", _NO_CACHE).get("fast")
-        if pk is not None and not pk.gravity:
+        if pk is not None:
             kernel = _fast.compiled_head_acceleration()
             if kernel is not None and out is None:  # the per-call path: straight to the compiled entry
                 out = np.empty(6)
