@@ -226,9 +226,11 @@ def _ballast(ballast, lengths, semi_y, semi_z, segs):
 def neutral_density(lengths, semi_y, semi_z, nose_length, fluid_density_, ballast=()) -> np.ndarray:
     """ρ_b (n+1,) that makes each body's mass with its ballast equal its displaced fluid mass ρ_f V_k
     (a neutrally buoyant robot, docs/model.md §19): ρ_f − Σ m_b / V_k. Without ballast exactly ρ_f."""
-    lengths = np.asarray(lengths, dtype=float)
+    lengths = _float_array("lengths", lengths)
     nb = lengths.size
-    a, b = np.broadcast_to(semi_y, (nb,)).astype(float), np.broadcast_to(semi_z, (nb,)).astype(float)
+    size = dict(high=lim.MAX_LENGTH, unit="m", why=lim.REASONS["length"])
+    lengths = _per_body("lengths", lengths, nb, **size)
+    a, b = _per_body("semi_y", semi_y, nb, **size), _per_body("semi_z", semi_z, nb, **size)
     segs = body_segments(lengths, float(nose_length))
     V = mass_properties(segs, a, b, np.ones(nb))[0]
     rho = np.full(nb, float(fluid_density_))

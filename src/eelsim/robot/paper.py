@@ -105,10 +105,11 @@ def paper_model(n_modules: int = PAPER.n_modules, *, fluid: object = PAPER.fluid
     modules = () if leg_length is None else (ModuleGeometry(rod_length=leg_length),) * n_modules
     ballast = _ballast(n_modules, ballast_mass, ballast_offset, ballast_bodies)
     fluid = _fluid_from_name(fluid, density, drag, fluid_options)
-    if body_density is None:  # neutral: ρ_f − m_b / V_k (exactly ρ_f without ballast)
+    if body_density is None:  # neutral: ρ_f − m_b / V_k, exactly ρ_f without ballast (``density`` in vacuum)
         rho_f = getattr(fluid, "density", None) if fluid is not None else None
-        body_density = density if rho_f is None and not ballast else \
-            neutral_density(lengths, semi_y, semi_z, c, density if rho_f is None else rho_f, ballast)
+        body_density = density if rho_f is None else rho_f
+        if ballast:
+            body_density = neutral_density(lengths, semi_y, semi_z, c, body_density, ballast)
     return build_model(lengths, semi_y, semi_z, nose_length=c, density=body_density, fluid=fluid, modules=modules,
                        gravity=gravity, ballast=ballast)
 
