@@ -92,6 +92,9 @@ def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques
             raise _BadInput
         st = (_FWD or _fwd.forward_entry)(pk.buf, pk.hdr, *conv, flags, flat)
         _kernel_fwd()
+    if st == 0:  # the common case inline: a Python call costs this per-call path ≈0.2 µs
+        return ForwardDynamicsResult(flat, n, None if tau is None else np.array(tau, dtype=float),
+                                     np.array(motor_torques, dtype=float) if motors else None, "fast")
     return _forward_result(model, st, flat, head_twist, theta, theta_dot, tau, motor_torques, time, None)
 
 
