@@ -17,9 +17,7 @@ in :mod:`eelsim.io.config.build`. Keys that moved are listed in :data:`MOVED`. E
 from __future__ import annotations
 
 import inspect
-import json
 import math
-import re
 from collections.abc import Callable
 from dataclasses import fields, replace
 
@@ -33,6 +31,8 @@ from ...robot.paper import PAPER
 from ...sim.options import INTEGRATORS
 from ...sim.resources import MAX_STEPS
 from .control import CONTROL, check_control
+from .environment import ENVIRONMENT, check_environment
+from .geometry import geometries
 from .manoeuvres import MANOEUVRE, check_manoeuvres
 from .values import Key, per_module, section, show, unknown
 
@@ -217,9 +217,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                      "of eelsim.FLUID_MODELS, or none (vacuum)",
                      choices=(*(k for k, c in FLUID_MODELS.items() if issubclass(c, StripFluid)), "none"),
                      source="paper: section V (Morison strip model)"),
-        "density": Key("number", lambda cfg: cfg["robot"]["density"], "ρ, fluid density; must equal robot.density",
-                       "kg/m³", low=0.0, strict=True, **_DENSITY,
-                       source="assumed: equal to the robot density (neutral buoyancy, no gravity in the model)"),
+        "density": Key("number", lambda cfg: cfg["robot"]["density"], "ρ, fluid density; must equal robot.density "
+                       "unless environment.gravity > 0", "kg/m³", low=0.0, strict=True, **_DENSITY,
+                       source="assumed: equal to the robot density (neutral buoyancy; the paper has no gravity)"),
         **{f"C{i}": _nonneg(doc, _field(StripFluid, f"C{i}"), source=_PAPER_VI, high=lim.MAX_COEFFICIENT,
                             why=lim.REASONS["coefficient"]) for i, doc in enumerate(_C_DOCS, 1)},
         "points": Key("integer", _field(StripFluid, "points"), "Gauss–Legendre points per body for the drag", low=1,
@@ -228,6 +228,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "drag": Key("boolean", _field(StripFluid, "drag"), "include the drag wrench (false: added mass only)",
                     source="paper: section V (drag and added mass)"),
     },
+    "environment": ENVIRONMENT,
     "gait": {**WAVE, "waves": Key("tables", [], "superposed waves; each omitted key is taken from [gait]",
                                   schema=_WAVE_ENTRY),
              "manoeuvres": Key("tables", [], "joint offsets added to the waves, each ramped in at start (and out at "
@@ -265,6 +266,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
 
 # comments printed under a section's header in the preset
 SECTION_NOTES = {
+    "environment": (
+        "gravity = 9.81 adds each body's weight and buoyancy (docs/model.md §21). The ballast is a point mass",
+        "inside each of ballast_bodies (default: every body), at (ballast_y, ballast_z) in the section through",
+        "the body's centre of buoyancy; it is part of the body's mass robot.density x V, so robot.density =",
+        "fluid.density keeps the robot neutrally buoyant. A heavier robot: robot.density > fluid.density."),
     "control": (
         'type = "none" swims the prescribed [gait] (the paper). Any other type makes the swim torque-driven:',
         "the controller tracks [gait] (cpg: oscillators locked to it) and the forward dynamics integrates the",
@@ -300,9 +306,10 @@ def _check_per_body(cfg):
 
 def _check_fluid(cfg):
     f, rho_b = cfg["fluid"], cfg["robot"]["density"]
-    if f["model"] != "none" and not math.isclose(f["density"], rho_b, rel_tol=1e-12):
-        raise ConfigError(f"fluid.density: expected the robot density {rho_b:g} kg/m³ (the model has no gravity or "
-                          f"buoyancy, so the robot must be neutrally buoyant), got {f['density']!r}",
+    if f["model"] != "none" and cfg["environment"]["gravity"] == 0.0 and \
+            not math.isclose(f["density"], rho_b, rel_tol=1e-12):
+        raise ConfigError(f"fluid.density: expected the robot density {rho_b:g} kg/m³ (with environment.gravity = 0 "
+                          f"there is no buoyancy, so the robot must be neutrally buoyant), got {f['density']!r}",
                           key="fluid.density", value=f["density"])
 
 
@@ -327,6 +334,11 @@ def _check_time(cfg):
 
 def is_list_per_module(name, value) -> bool:
     return isinstance(value, list) if MODULES[name].kind == "numbers" else per_module(value)
+
+
+def module_geometries(cfg) -> tuple:
+    """One ModuleGeometry per module from [modules], or () when the legs are not modelled."""
+    return geometries(cfg, is_list_per_module)
 
 
 def _check_modules(cfg):
@@ -358,62 +370,9 @@ def _check_envelope(cfg):
 
 
 CHECKS: list[Callable[[dict], None]] = [_check_per_body, _check_modules, _check_geometry, _check_fluid, _check_time,
-                                        _check_envelope, check_manoeuvres, check_control]
+                                        _check_envelope, check_manoeuvres, check_control, check_environment]
 
 
-_GEOMETRY_KEYS = ("rod_length", "crank_length", "pivot1", "pivot2", "platform_point1", "platform_point2",
-                  "rotor_inertia", "viscous_friction", "coulomb_friction")
-
-
-def _module_rows(m, n) -> list[dict]:
-    """The [modules] values of each module k = 1..n (per-module lists picked, single values repeated)."""
-    cols = {}
-    for name in _GEOMETRY_KEYS:
-        v = m[name]
-        per = is_list_per_module(name, v)
-        cols[name] = [(f"modules.{name}[{k}]" if per else f"modules.{name}", v[k] if per else v) for k in range(n)]
-    return [{name: cols[name][k] for name in _GEOMETRY_KEYS} for k in range(n)]
-
-
-def _geometry_error(exc: ValueError, row: dict, k: int) -> ConfigError:
-    """A ModuleGeometry ValueError as a ConfigError naming the key (and list index) that set the bad value."""
-    msg = str(exc)
-    leg = re.search(r"leg (\d)", msg)
-    field = re.match(r"ModuleGeometry\.(\w+):", msg)
-    # a leg that does not close (or is singular) at home: its platform point is the value to move
-    name = field.group(1) if field else f"platform_point{leg.group(1)}" if leg else "rod_length"
-    path = row[name][0] if name in row else "modules"
-    text = re.sub(r"^ModuleGeometry(\.\w+)?: ", "", msg)
-    return ConfigError(f"{path}: module {k + 1}: {text}", key=path, value=row[name][1] if name in row else None)
-
-
-_GEOMETRIES: dict[str, tuple] = {}  # ModuleGeometry is immutable: one per distinct [modules] (a sweep resolves
-_GEOMETRIES_MAX = 256                 # thousands of configs that share it)
-
-
-def module_geometries(cfg) -> tuple:
-    """One ModuleGeometry per module from [modules], or () when the legs are not modelled."""
-    m, n = cfg["modules"], cfg["robot"]["n_modules"]
-    if not m["legs"]:
-        return ()
-    key = json.dumps([m, n], sort_keys=True, default=str)
-    if key not in _GEOMETRIES:
-        if len(_GEOMETRIES) >= _GEOMETRIES_MAX:
-            _GEOMETRIES.clear()
-        _GEOMETRIES[key] = _build_geometries(m, n)
-    return _GEOMETRIES[key]
-
-
-def _build_geometries(m, n) -> tuple:
-    out = []
-    for k, row in enumerate(_module_rows(m, n)):
-        kw = {name: tuple(v) if isinstance(v, list) else v for name, (_, v) in row.items()}
-        try:
-            # "alternate": modules k = 2, 4, ... turned by π, as module_geometries(n, alternate_opposition=True)
-            out.append(ModuleGeometry(**kw, opposed=m["opposed"] == "alternate" and k % 2 == 1))
-        except ValueError as exc:
-            raise _geometry_error(exc, row, k) from exc
-    return tuple(out)
 
 # --- resolving ------------------------------------------------------------------------------------
 
