@@ -372,3 +372,19 @@ def test_gravity_wrenches_are_the_gradient_of_the_potential():
     # central differences: O(h²) ≈ 1e-12 plus the rounding of U, |U| ε / h ≈ 1e-8 N m; measured 6e-9 (τ up to 6 N m)
     assert np.max(np.abs(tau - grad)) <= 1e-8 * max(1.0, np.max(np.abs(tau)))
     assert np.max(np.abs(tau)) > 1e-2  # the check has something to check (N m)
+
+
+def test_energy_budget_closes_with_the_gravity_work():
+    """Kirchhoff, drag off, a ballasted robot heavier than water swimming the 3-D gait: the joints' work plus
+    the work of weight and buoyancy equals Δ(KE_body + KE_fluid) (the quadrature error only); without the
+    gravity work the books would be off by the potential energy released."""
+    model = eelsim.paper_model(6, fluid="kirchhoff", drag=False, gravity=9.81, body_density=1050.0,
+                               ballast_mass=0.2, ballast_offset=(0.0, -0.04))
+    gait = eelsim.GaitSum((eelsim.TravellingWave(ramp_time=1.0),
+                           eelsim.TravellingWave(axis="pitch", amplitude=0.05, ramp_time=1.0)))
+    swim = eelsim.simulate(model, gait, 2.0, 1e-3)
+    b = eelsim.energy_budget(model, swim, gait=gait)
+    scale = float(np.max(np.abs(b.joint_work)) + np.max(np.abs(b.gravity_work)))
+    assert np.max(np.abs(b.power_residual)) < 1e-9 * float(np.max(np.abs(b.joint_power)))
+    assert np.max(np.abs(b.work_residual)) < 1e-9 * scale  # quintic-spline quadrature at dt = 1 ms
+    assert np.max(np.abs(b.gravity_work)) > 1e3 * np.max(np.abs(b.work_residual))  # the term is not negligible

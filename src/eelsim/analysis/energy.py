@@ -54,6 +54,8 @@ class EnergyBudget:
     imbalance_power : reactive_power − fluid_kinetic_rate − wake_power.
     joint_work, motor_work, drag_work, reactive_work, wake_work, imbalance_work : cumulative ∫ P dt from t_0.
     breakpoints : times where the quadrature was split.
+    gravity_power, gravity_work : Σ F_gk·V_k, the power the weight and buoyancy give the bodies (the rate
+        at which their potential energy falls, docs/model.md §21), and its work; zero at g = 0.
     """
 
     time: np.ndarray
@@ -76,6 +78,14 @@ class EnergyBudget:
     wake_work: np.ndarray
     imbalance_work: np.ndarray
     breakpoints: tuple = ()
+    gravity_power: np.ndarray | None = None
+    gravity_work: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.gravity_power is None:
+            self.gravity_power = np.zeros(self.time.shape)
+        if self.gravity_work is None:
+            self.gravity_work = np.zeros(self.time.shape)
 
     @property
     def kinetic(self) -> np.ndarray:
@@ -89,14 +99,15 @@ class EnergyBudget:
 
     @property
     def power_residual(self) -> np.ndarray:
-        """joint_power − d KE_body/dt − fluid_power (N,): zero to round-off at every sample."""
-        return self.joint_power - self.body_kinetic_rate - self.fluid_power
+        """joint_power + gravity_power − d KE_body/dt − fluid_power (N,): zero to round-off at every sample."""
+        return self.joint_power + self.gravity_power - self.body_kinetic_rate - self.fluid_power
 
     @property
     def work_residual(self) -> np.ndarray:
-        """joint_work − [Δ(KE_body + KE_fluid) + drag, wake and imbalance works] (N,): quadrature error."""
+        """joint_work + gravity_work − [Δ(KE_body + KE_fluid) + drag, wake and imbalance works] (N,):
+        quadrature error."""
         dke = self.kinetic - self.kinetic[0]
-        return self.joint_work - (dke + self.drag_work + self.wake_work + self.imbalance_work)
+        return self.joint_work + self.gravity_work - (dke + self.drag_work + self.wake_work + self.imbalance_work)
 
     def mean(self, name: str, t_start: float, t_end: float | None = None) -> float:
         """Mean of the power ``name`` ("joint", "motor", "drag", "reactive", "wake", "imbalance") over
@@ -257,6 +268,12 @@ def energy_budget(model, result, *, breakpoints=None, gait=None) -> EnergyBudget
         motor_work = cumulative_integral(t, motor_total, breakpoints)
     imbalance = reactive - rate_f - wake
     bp = tuple(breakpoints)
+    gravity = gravity_work = None
+    if getattr(model, "gravity", 0.0):  # F_gk = [Δm_k g_k; ΔMS_k × g_k] with g_k = ^kR_w [0, 0, −g] (§21)
+        g_k = -model.gravity * result.body_rotations[..., 2, :]  # row z of ^wR_k = ^kR_w [0, 0, 1]
+        F = np.concatenate([model.net_mass[None, :, None] * g_k, np.cross(model.net_first_moment, g_k)], axis=-1)
+        gravity = np.einsum("nka,nka->n", F, V)
+        gravity_work = cumulative_integral(t, gravity, bp)
     budget = EnergyBudget(
         time=t, body_kinetic=ke_b, fluid_kinetic=ke_f, body_kinetic_rate=rate_b, fluid_kinetic_rate=rate_f,
         module_power=module, joint_power=joint, motor_power=motor, motor_power_total=motor_total, drag_power=drag,
@@ -264,7 +281,7 @@ def energy_budget(model, result, *, breakpoints=None, gait=None) -> EnergyBudget
         joint_work=cumulative_integral(t, joint, bp), motor_work=motor_work,
         drag_work=cumulative_integral(t, drag, bp), reactive_work=cumulative_integral(t, reactive, bp),
         wake_work=cumulative_integral(t, wake, bp), imbalance_work=cumulative_integral(t, imbalance, bp),
-        breakpoints=bp)
+        breakpoints=bp, gravity_power=gravity, gravity_work=gravity_work)
     _warn_decimated(budget, getattr(result, "info", {}).get("record_every"))
     return budget
 

@@ -163,7 +163,7 @@ class ComputedTorque(_Tuned, Controller):
             res = state.inverse(model, state.head_twist, state.theta, state.theta_dot, acc, t, motors)
         else:
             res = inverse_dynamics(model, state.head_twist, state.theta, state.theta_dot, acc, time=t, check=False,
-                                   motors=motors)
+                                   motors=motors, head_orientation=state.head_orientation)  # gravity needs it
         return np.array(res.generalized_forces if self.output == "joint" else res.motor_torques)
 
     def __repr__(self):
