@@ -37,6 +37,7 @@ from .errors import (
 )
 from .fluid import FLUID_MODELS, FluidModel, FluidTerms, Kirchhoff, Lighthill, Morison
 from .mechanism import ModuleGeometry, module_geometries
+from .robot.bodies import Ballast
 from .robot.gait import FunctionGait, GaitSum, JointMotion, SampledGait, TravellingWave
 from .robot.gait_check import check_gait
 from .robot.manoeuvres import AsymmetricWave, JointOffset, Sequence
@@ -46,7 +47,7 @@ from .sim.results import SimulationResult
 from .version import __version__
 
 __all__ = [
-    "__version__", "AsymmetricWave", "build_model", "check_gait",
+    "__version__", "AsymmetricWave", "Ballast", "build_model", "check_gait",
     "ConfigError", "EelModel", "EelsimError", "EelsimWarning",
     "energy_budget", "FLUID_MODELS", "forward_dynamics", "ForwardDynamicsResult", "FluidModel", "FluidTerms",
     "FunctionGait", "GaitSum", "head_acceleration",

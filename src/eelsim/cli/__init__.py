@@ -35,6 +35,8 @@ def _scale_advice(report, cfg) -> str:
     S, g = report.max_amplitude_scale, cfg["gait"]
     if S >= report.s_max:
         return f"at least {S:.4g} (no failure found up to {report.s_max:g} times the amplitudes)"
+    if g.get("manoeuvres"):  # the scale multiplies the offsets of [[gait.manoeuvres]] too
+        return f"{S:.4g} (every angle of the gait, waves and [[gait.manoeuvres]] offsets, times ≤ {S:.4g})"
     if not g["waves"]:
         return f"{S:.4g} (gait.amplitude ≤ {S * abs(g['amplitude']):.4g} rad, now {g['amplitude']:g})"
     return f"{S:.4g} (every amplitude of [[gait.waves]] times ≤ {S:.4g})"
