@@ -62,6 +62,7 @@ def _die_with(parent: int):
 def _worker_init(parent: int):
     _die_with(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C and stops the pool
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked worker inherits the CLI's handler: stop quietly
     try:
         import numba
 

@@ -50,6 +50,7 @@ from .driver import booleans_of, check_memory_fits, morison_warning, prepare_dir
 from .execute import make_executor
 from .metrics import METRIC_COLUMNS
 from .spec import SIMULATION_KEYS, Run, SweepSpec, _resolve, config_key, nested, parse_sweep, run_id
+from .store import _text
 
 __all__ = ["OptSpec", "load_optimization", "parse_optimization", "run_optimize", "OptOutcome", "PENALTY", "FAILED"]
 
@@ -269,7 +270,7 @@ def _write_outputs(out: Path, spec: OptSpec, history, best) -> dict:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
     for h in history:
-        w.writerow(["" if h.get(c) is None else (repr(h[c]) if isinstance(h[c], float) else h[c]) for c in cols])
+        w.writerow([_text(h.get(c)) for c in cols])  # as results.csv: repr floats, true/false
     files = {HISTORY: write_text(out / HISTORY, buf.getvalue())}
     if best is not None:
         import tomli_w
