@@ -325,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         status = EXIT_TERMINATED if getattr(exc, "signal", None) == "SIGTERM" else EXIT_INTERRUPTED
         err = exc
-    except (EelsimError, ValueError, TypeError, OSError) as exc:
+    except (EelsimError, ValueError, TypeError, OSError, ImportError) as exc:  # ImportError: a missing extra
         status = EXIT_RUNTIME
         err = exc
     except Exception as exc:  # a bug: still one line, unless --debug
@@ -337,7 +337,7 @@ def main(argv: list[str] | None = None) -> int:
         hint = getattr(args, "interrupt_hint", None)
         hint = hint() if callable(hint) else None
         msg = f"interrupted by {getattr(err, 'signal', None) or 'SIGINT'}" + (f"; {hint}" if hint else "")
-    elif isinstance(err, (_UsageError, ConfigError, EelsimError, ValueError, TypeError, OSError)):
+    elif isinstance(err, (_UsageError, ConfigError, EelsimError, ValueError, TypeError, OSError, ImportError)):
         msg = _one_line(err)
     else:
         msg = f"internal error ({type(err).__name__}: {_one_line(err)}); rerun with --debug for the traceback"
