@@ -78,14 +78,8 @@ class EnergyBudget:
     wake_work: np.ndarray
     imbalance_work: np.ndarray
     breakpoints: tuple = ()
-    gravity_power: np.ndarray | None = None
+    gravity_power: np.ndarray | None = None  # energy_budget always fills both (zeros at g = 0)
     gravity_work: np.ndarray | None = None
-
-    def __post_init__(self):
-        if self.gravity_power is None:
-            self.gravity_power = np.zeros(self.time.shape)
-        if self.gravity_work is None:
-            self.gravity_work = np.zeros(self.time.shape)
 
     @property
     def kinetic(self) -> np.ndarray:
@@ -100,14 +94,16 @@ class EnergyBudget:
     @property
     def power_residual(self) -> np.ndarray:
         """joint_power + gravity_power − d KE_body/dt − fluid_power (N,): zero to round-off at every sample."""
-        return self.joint_power + self.gravity_power - self.body_kinetic_rate - self.fluid_power
+        gravity = 0.0 if self.gravity_power is None else self.gravity_power
+        return self.joint_power + gravity - self.body_kinetic_rate - self.fluid_power
 
     @property
     def work_residual(self) -> np.ndarray:
         """joint_work + gravity_work − [Δ(KE_body + KE_fluid) + drag, wake and imbalance works] (N,):
         quadrature error."""
         dke = self.kinetic - self.kinetic[0]
-        return self.joint_work + self.gravity_work - (dke + self.drag_work + self.wake_work + self.imbalance_work)
+        gravity = 0.0 if self.gravity_work is None else self.gravity_work
+        return self.joint_work + gravity - (dke + self.drag_work + self.wake_work + self.imbalance_work)
 
     def mean(self, name: str, t_start: float, t_end: float | None = None) -> float:
         """Mean of the power ``name`` ("joint", "motor", "drag", "reactive", "wake", "imbalance") over
@@ -268,7 +264,7 @@ def energy_budget(model, result, *, breakpoints=None, gait=None) -> EnergyBudget
         motor_work = cumulative_integral(t, motor_total, breakpoints)
     imbalance = reactive - rate_f - wake
     bp = tuple(breakpoints)
-    gravity = gravity_work = None
+    gravity = gravity_work = zero
     if getattr(model, "gravity", 0.0):  # F_gk = [Δm_k g_k; ΔMS_k × g_k] with g_k = ^kR_w [0, 0, −g] (§21)
         g_k = -model.gravity * result.body_rotations[..., 2, :]  # row z of ^wR_k = ^kR_w [0, 0, 1]
         F = np.concatenate([model.net_mass[None, :, None] * g_k, np.cross(model.net_first_moment, g_k)], axis=-1)
