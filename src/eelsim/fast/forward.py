@@ -9,8 +9,8 @@ articulated inertia through its spherical joint by 3×3 blocks,
 and moves it to the parent with the composite transform of eq. (23)
 (:func:`eelsim.fast.inertia.set_transformed_inertia`); step iii solves the head by Cholesky and
 each joint by its 3×3 D. With motor torques, the rotors' M_r and the friction come from the motor
-kernel (:func:`eelsim.fast.motors.motor_terms`): q̈ is affine in Θ̈, so its values at Θ̈ = 0 and at
-the three unit Θ̈ give q̈⁰ and H (q̇ = H Θ̇) to rounding, and Γ(n = 0, Θ̈ = 0) = I_a q̈⁰ + friction.
+kernel (:func:`eelsim.fast.motors.motor_terms_jacobian`): q̈⁰ = q̈ at Θ̈ = 0, H = J⁻¹ ^{k−1}Ω (q̇ = H Θ̇,
+so q̈ = H Θ̈ + q̈⁰) from the same pass of the legs, and Γ(n = 0, Θ̈ = 0) = I_a q̈⁰ + friction.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from .kernels import (
     wrench_to_parent,
 )
 from .layout import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_WIDTH
-from .motors import motor_terms
+from .motors import motor_terms_jacobian
 
 __all__ = ["forward_entry", "forward_oriented_entry", "articulated", "joint_space_motors", "motor_jacobian",
            "reflect_motors"]
@@ -196,23 +196,12 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
 @njit(**JIT)
 def motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, scratch):
     """q, q̇, q̈⁰ (n, 3), H (n, 3, 3) with q̇ = H Θ̇, and Γ⁰ = I_a q̈⁰ + friction (n, 3), by the motor kernel
-    at Θ̈ = 0 and at the unit Θ̈ of each axis. Returns the kernel's failure code (0 = fine)."""
+    at Θ̈ = 0, H from the legs' rate map in the same pass (:func:`~eelsim.fast.motors.motor_terms_jacobian`;
+    it was the difference of q̈ at the unit Θ̈ of each axis, three more passes). Returns the kernel's
+    failure code (0 = fine). ``scratch`` is unused (kept for the callers' signature)."""
     n = hdr[H_N]
     zero = np.zeros((n, 3))
-    unit = np.zeros((n, 3))
-    code = motor_terms(buf, hdr, th, thd, zero, zero, q, qd, qdd0, g0)
-    if code != 0:
-        return code
-    qq, qqd, qqdd, gg = scratch[0], scratch[1], scratch[2], scratch[3]
-    for c in range(3):
-        for j in range(n):
-            for i in range(3):
-                unit[j, i] = 1.0 if i == c else 0.0
-        motor_terms(buf, hdr, th, thd, unit, zero, qq, qqd, qqdd, gg)
-        for j in range(n):
-            for i in range(3):
-                H[j, i, c] = qqdd[j, i] - qdd0[j, i]
-    return 0
+    return motor_terms_jacobian(buf, hdr, th, thd, zero, zero, q, qd, qdd0, g0, H)
 
 
 @njit(**JIT)

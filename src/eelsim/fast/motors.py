@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from ..mechanism.friction import COULOMB_VELOCITY
@@ -20,7 +21,8 @@ from .cache import INLINE, JIT
 from .layout import H_LEG, H_N, LEG_WIDTH
 from .rotations import cos_sin, omega_parent_dot_times, omega_parent_times, rpy_matrix
 
-__all__ = ["motor_terms", "loop_equation", "OK", "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
+__all__ = ["motor_terms", "motor_terms_jacobian", "loop_equation", "OK", "PITCH_SINGULAR", "OUT_OF_WORKSPACE",
+           "LEG_SINGULAR"]
 
 OK, PITCH_SINGULAR, OUT_OF_WORKSPACE, LEG_SINGULAR = 0, 1, 2, 3
 _TOL = SINGULAR_TOL
@@ -104,16 +106,32 @@ def motor_terms(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque):
     """
     n = hdr[H_N]
     first = OK
+    no_h = np.empty((1, 3, 3))  # never written (want_h False): numba types the branch, so a 3-D array
     for j in range(n):
-        code = _module(buf, hdr[H_LEG] + LEG_WIDTH * j, j, th, thd, thdd, moments, q, qd, qdd, torque)
+        code = _module(buf, hdr[H_LEG] + LEG_WIDTH * j, j, th, thd, thdd, moments, q, qd, qdd, torque, no_h, False)
         if code != OK and first == OK:
             first = code
     return first
 
 
 @njit(**JIT)
-def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
-    """Motor terms of module j + 1 (leg row at buf[o:o + LEG_WIDTH]); arrays indexed, not sliced."""
+def motor_terms_jacobian(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H):
+    """:func:`motor_terms`, and H (n, 3, 3) with q̇ = H Θ̇ (so q̈ = H Θ̈ + q̈⁰): rows 1, 2 are
+    J⁻¹ ^{k−1}Ω(Θ) (eq. 13, 46–52, the rates' own map), row 3 picks θ̇ (the roll motor turns the
+    module directly). One pass of the legs instead of one per column of H."""
+    n = hdr[H_N]
+    first = OK
+    for j in range(n):
+        code = _module(buf, hdr[H_LEG] + LEG_WIDTH * j, j, th, thd, thdd, moments, q, qd, qdd, torque, H, True)
+        if code != OK and first == OK:
+            first = code
+    return first
+
+
+@njit(**JIT)
+def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h):
+    """Motor terms of module j + 1 (leg row at buf[o:o + LEG_WIDTH]); arrays indexed, not sliced;
+    with ``want_h`` also HJ[j] = ∂q̇/∂Θ̇ (n, 3, 3)."""
     row = buf[o:o + LEG_WIDTH]
     th = (TH[j, 0], TH[j, 1], TH[j, 2])
     thd = (THD[j, 0], THD[j, 1], THD[j, 2])
@@ -176,6 +194,13 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ):
     TQ[j, 0] = _motor_torque(row, 0, g[0], qd0, qdd0)
     TQ[j, 1] = _motor_torque(row, 1, g[1], qd1, qdd1)
     TQ[j, 2] = _motor_torque(row, 2, g[2], qd2, thdd[0])
+    if want_h:  # q̇_{1,2} = Jr_{1,2} · Ω(Θ) Θ̇ (the robot-frame rates above), q̇_3 = θ̇
+        for c in range(3):
+            e = omega_parent_times(ct, st, cp, sp, 1.0 if c == 0 else 0.0, 1.0 if c == 1 else 0.0,
+                                   1.0 if c == 2 else 0.0)
+            HJ[j, 0, c] = Jr[0] * e[0] + Jr[1] * e[1] + Jr[2] * e[2]
+            HJ[j, 1, c] = Jr[3] * e[0] + Jr[4] * e[1] + Jr[5] * e[2]
+            HJ[j, 2, c] = 1.0 if c == 0 else 0.0
     if code != OK:
         for i in range(3):
             Q[j, i] = QD[j, i] = QDD[j, i] = TQ[j, i] = math.nan
