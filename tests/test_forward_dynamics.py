@@ -99,6 +99,21 @@ def test_rotor_reflection_by_finite_differences(rng):
     assert np.linalg.eigvalsh(act.rotor_inertia).min() > -1e-15
 
 
+@pytest.mark.parametrize("opposed", [False, True])
+def test_compiled_leg_jacobian_equals_the_reference(opposed, rng):
+    """The fast path's H = J⁻¹ ^{k−1}Ω (one pass of the legs) against the reference actuation, opposed
+    modules (mirrored, rows 1 ↔ 2) included."""
+    from eelsim.fast.forward_entry import compiled_actuation
+
+    model = _model(None, True, True)
+    model = model.replace(modules=eelsim.module_geometries(model.n_modules, alternate_opposition=opposed, **MOTORS))
+    n = model.n_modules
+    th, thd = rng.uniform(-0.25, 0.25, (n, 3)), rng.standard_normal((n, 3))
+    fast, ref = compiled_actuation(model, th, thd), joint_actuation(model.modules, th, thd)
+    for name in ("H", "q_ddot_bias", "rotor_inertia"):
+        assert rel(getattr(fast, name), getattr(ref, name)) < 1e-12, name
+
+
 def test_zero_torque_in_vacuum_keeps_the_head_still_from_rest(vacuum_model):
     # nothing moves, nothing accelerates (no gravity): a null check of every bias term
     n = vacuum_model.n_modules
