@@ -194,23 +194,23 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
 
 
 @njit(**JIT)
-def motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, scratch):
+def motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0):
     """q, q̇, q̈⁰ (n, 3), H (n, 3, 3) with q̇ = H Θ̇, and Γ⁰ = I_a q̈⁰ + friction (n, 3), by the motor kernel
     at Θ̈ = 0, H from the legs' rate map in the same pass (:func:`~eelsim.fast.motors.motor_terms_jacobian`;
     it was the difference of q̈ at the unit Θ̈ of each axis, three more passes). Returns the kernel's
-    failure code (0 = fine). ``scratch`` is unused (kept for the callers' signature)."""
+    failure code (0 = fine)."""
     n = hdr[H_N]
     zero = np.zeros((n, 3))
     return motor_terms_jacobian(buf, hdr, th, thd, zero, zero, q, qd, qdd0, g0, H)
 
 
 @njit(**JIT)
-def joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H, scratch):
+def joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H):
     """The motors seen from the joints: adds H^T (Γ − I_a q̈⁰ − friction) to ``tau`` and sets
     M_r = H^T I_a H, q, q̇, q̈⁰, H (n, 3, 3). Returns the motor kernel's failure code (0 = fine)."""
     n = hdr[H_N]
     g0 = np.empty((n, 3))
-    code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, scratch)
+    code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0)
     if code != 0:
         return code
     reflect_motors(buf, hdr, gamma, g0, H, tau, Mr)
@@ -330,8 +330,7 @@ def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
     m = n if use_motors else 0
     Mr, H, qdd0 = np.zeros((m, 3, 3)), np.zeros((m, 3, 3)), np.zeros((m, 3))
     if use_motors:
-        scratch = np.empty((4, n, 3))
-        code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H, scratch)
+        code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H)
         if code != 0:
             return 10 + code
     st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat)

@@ -104,14 +104,8 @@ def motor_terms(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque):
     ``moments`` (n, 3) is ^kn_k. Codes: 0 ok, 1 |cos φ| < 1e-3, 2 a leg out of reach, 3 a leg
     singularity |u_i·B_i'| < 1e-3 L c. Rows of failing modules hold NaN.
     """
-    n = hdr[H_N]
-    first = OK
     no_h = np.empty((1, 3, 3))  # never written (want_h False): numba types the branch, so a 3-D array
-    for j in range(n):
-        code = _module(buf, hdr[H_LEG] + LEG_WIDTH * j, j, th, thd, thdd, moments, q, qd, qdd, torque, no_h, False)
-        if code != OK and first == OK:
-            first = code
-    return first
+    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, no_h, False)
 
 
 @njit(**JIT)
@@ -119,10 +113,16 @@ def motor_terms_jacobian(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H
     """:func:`motor_terms`, and H (n, 3, 3) with q̇ = H Θ̇ (so q̈ = H Θ̈ + q̈⁰): rows 1, 2 are
     J⁻¹ ^{k−1}Ω(Θ) (eq. 13, 46–52, the rates' own map), row 3 picks θ̇ (the roll motor turns the
     module directly). One pass of the legs instead of one per column of H."""
+    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, True)
+
+
+@njit(**INLINE)
+def _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, want_h):
+    """Every module's motor terms (and H with ``want_h``); the first failure code."""
     n = hdr[H_N]
     first = OK
     for j in range(n):
-        code = _module(buf, hdr[H_LEG] + LEG_WIDTH * j, j, th, thd, thdd, moments, q, qd, qdd, torque, H, True)
+        code = _module(buf, hdr[H_LEG] + LEG_WIDTH * j, j, th, thd, thdd, moments, q, qd, qdd, torque, H, want_h)
         if code != OK and first == OK:
             first = code
     return first

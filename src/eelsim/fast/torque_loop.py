@@ -81,8 +81,8 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, fi
     _reference(waves, amps, X, ctl, t, thr, thdr, thddr)
     motor = ctl[1] != 0.0
     if motor:  # q, q̇, q̈⁰ and H at this state (also refuses a pose the legs cannot reach)
-        g0 = scratch[4]
-        code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, scratch)
+        g0 = scratch[3]
+        code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0)
         if code != 0:
             return 10 + code
     elif first and hdr[H_LEGS] != 0:  # as the Python loop: the legs must reach Θ at every step
@@ -90,7 +90,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, fi
         for j in range(n):
             for i in range(3):
                 zero[j, i] = 0.0
-        code = motor_terms(buf, hdr, th, thd, zero, zero, scratch[0], scratch[1], scratch[2], scratch[4])
+        code = motor_terms(buf, hdr, th, thd, zero, zero, scratch[0], scratch[1], scratch[2], scratch[3])
         if code != 0:
             return 10 + code
     for j in range(n):
@@ -127,7 +127,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, fi
             if not motor:
                 tau[j, i] += app[j, i]
     if motor:  # H and Γ⁰ from the start of the stage (the state has not changed since)
-        reflect_motors(buf, hdr, app, scratch[4], H, tau, Mr)
+        reflect_motors(buf, hdr, app, scratch[3], H, tau, Mr)
     st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat)
     if st != 0:
         return st
@@ -174,7 +174,7 @@ def run_torque(buf, hdr, waves, amps, ctl, kp, kd, passive, K, C, y, t0, dt, s0,
     size = y.shape[0]
     w = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
          np.empty((n, 3)), np.zeros((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
-         np.empty((n, 3, 3)), np.empty((5, n, 3)), np.empty((n + 1, 6, 6)), np.empty((n + 1, 6, 6)),
+         np.empty((n, 3, 3)), np.empty((4, n, 3)), np.empty((n + 1, 6, 6)), np.empty((n + 1, 6, 6)),
          np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)),
          np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr), np.empty(42))
     k1, k2, k3, k4, yt = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
