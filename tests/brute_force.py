@@ -333,3 +333,15 @@ def momenta_world(J, V, Rw, pw):
     MS = np.stack([J[:, 5, 1], J[:, 3, 2], J[:, 4, 0]], axis=1)  # from the M̂S block
     com = (M[:, None] * pw + np.einsum("kij,kj->ki", Rw, MS)).sum(axis=0) / M.sum()
     return lin.sum(axis=0), ang.sum(axis=0), com
+
+
+def vacuum_errors(model, res, period):
+    """(|p| / (M ℓ/T), |h_O| / (M ℓ²/T), CoM drift / ℓ) of a swim: the largest total momentum, angular
+    momentum about the world origin and centre-of-mass displacement over its samples, scaled."""
+    M, ell = model.total_mass, model.total_length
+    J = rigid_inertia(model.mass, model.first_moment, model.inertia)
+    lin, ang, com = zip(*(momenta_world(J, res.body_twists[i], res.body_rotations[i], res.body_positions[i])
+                          for i in range(len(res.time))), strict=True)
+    return (np.max(np.linalg.norm(lin, axis=1)) / (M * ell / period),
+            np.max(np.linalg.norm(ang, axis=1)) / (M * ell**2 / period),
+            np.max(np.linalg.norm(np.array(com) - com[0], axis=1)) / ell)

@@ -28,13 +28,7 @@ def test_vacuum_momentum_and_centre_of_mass_are_conserved(vacuum_model, vacuum_s
     # |p| ≤ 1e-9 M ℓ/T, |h_O| ≤ 1e-9 M ℓ²/T (about the fixed world origin), CoM drift ≤ 1e-9 ℓ,
     # computed in Σ_w from the recorded body twists, poses and rigid inertias (docs/model.md §15.4)
     name, res = vacuum_swim
-    M, ell, T = vacuum_model.total_mass, vacuum_model.total_length, PLANAR.period
-    J = bf.rigid_inertia(vacuum_model.mass, vacuum_model.first_moment, vacuum_model.inertia)
-    lin, ang, com = zip(*(bf.momenta_world(J, res.body_twists[i], res.body_rotations[i], res.body_positions[i])
-                          for i in range(len(res.time))), strict=True)
-    p_err = np.max(np.linalg.norm(lin, axis=1)) / (M * ell / T)
-    h_err = np.max(np.linalg.norm(ang, axis=1)) / (M * ell**2 / T)
-    drift = np.max(np.linalg.norm(np.array(com) - com[0], axis=1)) / ell
+    p_err, h_err, drift = bf.vacuum_errors(vacuum_model, res, PLANAR.period)
     bf.report(f"check 4 ({name}) |p| / (M l/T)", p_err)
     bf.report(f"check 4 ({name}) |h| / (M l^2/T)", h_err)
     bf.report(f"check 4 ({name}) CoM drift / l", drift)

@@ -208,13 +208,7 @@ def test_vacuum_momentum_and_centre_of_mass_are_conserved(vacuum_model, name):
     # as tests/test_invariants.py check 4: 5 s at dt = 2.5 ms; |p| ≤ 1e-9 M ℓ/T, |h_O| ≤ 1e-9 M ℓ²/T,
     # centre-of-mass drift ≤ 1e-9 ℓ, from the recorded body twists, poses and rigid inertias
     res = simulate(vacuum_model, VACUUM_LAWS[name], duration=5.0, dt=2.5e-3, record_every=10)
-    M, ell, T = vacuum_model.total_mass, vacuum_model.total_length, WAVE.period
-    J = bf.rigid_inertia(vacuum_model.mass, vacuum_model.first_moment, vacuum_model.inertia)
-    lin, ang, com = zip(*(bf.momenta_world(J, res.body_twists[i], res.body_rotations[i], res.body_positions[i])
-                          for i in range(len(res.time))), strict=True)
-    p_err = np.max(np.linalg.norm(lin, axis=1)) / (M * ell / T)
-    h_err = np.max(np.linalg.norm(ang, axis=1)) / (M * ell**2 / T)
-    drift = np.max(np.linalg.norm(np.array(com) - com[0], axis=1)) / ell
+    p_err, h_err, drift = bf.vacuum_errors(vacuum_model, res, WAVE.period)
     bf.report(f"vacuum {name}: |p|, |h|, CoM drift (scaled)", max(p_err, h_err, drift))
     assert p_err < 1e-9 and h_err < 1e-9 and drift < 1e-9
     assert np.max(np.abs(res.head_twist[:, 3:])) > 1e-2  # not trivial: the head turns

@@ -30,7 +30,7 @@ from ..mechanism.geometry import SINGULAR_TOL, geometry_arrays
 from ..mechanism.workspace import POSE_STEP, ray_margins
 from .gait import sample_angles
 
-__all__ = ["GaitWorkspaceReport", "ModuleExit", "check_gait", "pre_check", "require_inside"]
+__all__ = ["GaitWorkspaceReport", "ModuleExit", "check_gait", "pose_jump", "pre_check", "require_inside"]
 
 
 @dataclass(frozen=True)
@@ -193,6 +193,14 @@ def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.
 PRE_CHECK_SAMPLES = 200_000  # the fine re-check before a coarse failure samples at most this many instants
 
 
+def pose_jump(model, gait, duration: float, *, t0: float = 0.0) -> tuple[float, float]:
+    """(step, jump): the coarse step min(0.02 s, duration) of :func:`pre_check`, and the largest change of
+    any module's angle between consecutive samples at that step [rad] (from the vectorised angles)."""
+    step = min(0.02, duration)
+    th = sample_angles(gait, t0 + np.arange(0.0, duration + step, step), model)
+    return step, float(np.max(np.abs(np.diff(th, axis=0)))) if len(th) > 1 else 0.0
+
+
 def pre_check(model, gait, duration: float, *, t0: float = 0.0, pose_step: float = POSE_STEP,
               search=None) -> GaitWorkspaceReport:
     """The check :func:`eelsim.simulate` runs before integrating: ``ok`` and ``first`` as
@@ -202,9 +210,7 @@ def pre_check(model, gait, duration: float, *, t0: float = 0.0, pose_step: float
     (≤ 0.02 s) at which no module's pose moves more than ``pose_step`` (0.05 rad, the ray grid's own
     spacing) between samples, found from the vectorised angles (the paper's gait: 0.02 s).
     """
-    step = min(0.02, duration)
-    th = sample_angles(gait, t0 + np.arange(0.0, duration + step, step), model)
-    jump = float(np.max(np.abs(np.diff(th, axis=0)))) if len(th) > 1 else 0.0
+    step, jump = pose_jump(model, gait, duration, t0=t0)
     if not jump <= pose_step:
         # the coarse grid first: if a sampled pose is already outside, only the span before it needs the
         # fine step (a gait whose poses jump by radians between samples would otherwise need millions

@@ -146,21 +146,27 @@ class LocalPool:
                 except BrokenProcessPool:  # this lane's worker died running this item
                     self.lanes[lane].shutdown(wait=False, cancel_futures=True)
                     self.lanes[lane] = self._pool()
-                    if len(pos) > 1:  # which run? each alone
-                        todo.extendleft((i, (k,), tries) for k in reversed(pos))
-                    elif tries < RETRIES:
-                        todo.appendleft((i, pos, tries + 1))
-                    else:
-                        rid, values, _ = tasks[i][pos[0]]
-                        got = [row_of_error(rid, values, WorkerLost(f"worker lost (killed or out of memory) on "
-                                                                    f"{RETRIES + 1} tries"))]
-                    if len(pos) > 1 or tries < RETRIES:
+                    got = self._retry(todo, tasks, i, pos, tries)
+                    if got is None:
                         continue
                 rows[i].update(zip(pos, got, strict=True))
                 if len(rows[i]) == len(tasks[i]):
                     yield i, [rows[i][k] for k in range(len(tasks[i]))]
                     del rows[i]
         self.close()
+
+    @staticmethod
+    def _retry(todo, tasks, i, pos, tries):
+        """After a lost worker: queue the item again (split into single runs, to find which run it was),
+        or, for a single run past its retries, return its WorkerLost row."""
+        if len(pos) > 1:
+            todo.extendleft((i, (k,), tries) for k in reversed(pos))
+            return None
+        if tries < RETRIES:
+            todo.appendleft((i, pos, tries + 1))
+            return None
+        rid, values, _ = tasks[i][pos[0]]
+        return [row_of_error(rid, values, WorkerLost(f"worker lost (killed or out of memory) on {RETRIES + 1} tries"))]
 
     def close(self):
         for pool in self.lanes:

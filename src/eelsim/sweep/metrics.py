@@ -108,14 +108,11 @@ def workspace_margin(model, gait, duration: float, *, t0: float = 0.0, search=No
     Sampled at the pre-check's step (:func:`eelsim.robot.gait_check.pre_check`: no module's pose moves
     more than 0.05 rad between samples); None for a model without legs.
     """
-    from ..robot.gait import sample_angles
-    from ..robot.gait_check import POSE_STEP, check_gait
+    from ..robot.gait_check import POSE_STEP, check_gait, pose_jump
 
     if not model.modules:
         return None
-    step = min(0.02, duration)
-    th = sample_angles(gait, t0 + np.arange(0.0, duration + step, step), model)
-    jump = float(np.max(np.abs(np.diff(th, axis=0)))) if len(th) > 1 else 0.0
+    step, jump = pose_jump(model, gait, duration, t0=t0)
     if jump > POSE_STEP and math.isfinite(jump):
         step = max(step * POSE_STEP / jump, duration / 200_000)
     report = check_gait(model, gait, duration, dt=min(step, duration), t0=t0, s_max=MARGIN_CAP, samples=11,

@@ -45,11 +45,12 @@ import numpy as np
 from ..errors import ConfigError
 from ..io.atomic import write_atomic, write_text
 from ..io.config.build import _read
+from ..io.config.schema import merge_tables
 from ..io.config.values import hint, show
 from .driver import booleans_of, check_memory_fits, morison_warning, prepare_directory, run_tasks, study_digest
 from .execute import make_executor
 from .metrics import METRIC_COLUMNS
-from .spec import SIMULATION_KEYS, Run, SweepSpec, _resolve, config_key, nested, parse_sweep, run_id
+from .spec import SIMULATION_KEYS, Run, SweepSpec, _overrides, _resolve, config_key, parse_sweep, run_id
 from .store import _text
 
 __all__ = ["OptSpec", "load_optimization", "parse_optimization", "run_optimize", "OptOutcome", "PENALTY", "FAILED"]
@@ -275,23 +276,13 @@ def _write_outputs(out: Path, spec: OptSpec, history, best) -> dict:
     if best is not None:
         import tomli_w
 
-        raw = dict(spec.sweep.base)
-        over = {"simulation": dict(spec.sweep.simulation)}
-        for k in spec.keys:
-            over = _merge(over, nested(k, best[k]))
-        cfg = _merge(raw, over)
+        # the file the best run resolved: the base with its overrides (what spec._resolve hands the schema)
+        cfg = merge_tables(spec.sweep.base, _overrides(spec.sweep, {k: best[k] for k in spec.keys}))
         head = (f"# best gait found by eelsim optimize ({spec.objective}, {len(history)} evaluations): "
                 f"speed {best['speed']!r} m/s, cost of transport {best['cost_of_transport']!r} J/(kg m)\n")
         files[BEST] = write_text(out / BEST, head + tomli_w.dumps(cfg))
     files.update(_convergence(out, spec, history))
     return files
-
-
-def _merge(a, b):
-    o = dict(a)
-    for k, v in b.items():
-        o[k] = _merge(o[k], v) if isinstance(v, dict) and isinstance(o.get(k), dict) else v
-    return o
 
 
 def _convergence(out, spec, history) -> dict:

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..io.config.build import _read
-from ..io.config.schema import SCHEMA, resolve_config
+from ..io.config.schema import SCHEMA, merge_tables, resolve_config
 from ..io.config.values import hint, show
 
 __all__ = ["Parameter", "Run", "SweepSpec", "load_sweep", "parse_sweep", "expand", "run_id", "config_key",
@@ -83,7 +83,6 @@ class SweepSpec:
     parameters: tuple
     sample: dict | None
     plot: tuple
-    digest: str
 
 
 def config_key(path: str, where: str):
@@ -255,10 +254,7 @@ def parse_sweep(raw: dict, *, label: str = "sweep", root: Path | None = None) ->
     if sample is not None and not any(p.is_range and not p.values for p in params):
         raise ConfigError("sample: needs at least one parameter with a range to draw over", key="sample")
     plot = _plot(raw.get("plot"), params)
-    digest = hashlib.sha256(json.dumps({"base": base, "simulation": simulation, "sample": sample,
-                                        "parameters": [p.__dict__ for p in params]}, sort_keys=True,
-                                       default=str).encode()).hexdigest()[:16]
-    spec = SweepSpec(label, base, simulation, params, sample, plot, digest)
+    spec = SweepSpec(label, base, simulation, params, sample, plot)
     for p in params:  # each value alone, so the error names the parameter rather than a combination
         for v in (p.values or (p.low, p.high)):
             _resolve(spec, {p.key: _cast(p, v)}, f"parameters[{params.index(p)}] ({p.key}) = {v!r}")
@@ -298,19 +294,12 @@ def _cast(p: Parameter, v):
 def _overrides(spec: SweepSpec, values: dict) -> dict:
     over = {"simulation": dict(spec.simulation)}
     for path, v in values.items():
-        over = _merge(over, nested(path, v))
+        over = merge_tables(over, nested(path, v))
     robot = {**spec.base.get("robot", {}), **over.get("robot", {})}
     if "robot.n_modules" in values and "length" not in robot:  # keep the paper's total length
         n = int(values["robot.n_modules"])
-        over = _merge(over, {"robot": {"length": PAPER_TOTAL_LENGTH / (n + 1)}})
+        over = merge_tables(over, {"robot": {"length": PAPER_TOTAL_LENGTH / (n + 1)}})
     return over
-
-
-def _merge(a: dict, b: dict) -> dict:
-    out = dict(a)
-    for k, v in b.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
 
 
 def _resolve(spec: SweepSpec, values: dict, where: str) -> dict:

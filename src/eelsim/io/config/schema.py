@@ -36,7 +36,8 @@ from .geometry import geometries
 from .manoeuvres import MANOEUVRE, check_manoeuvres
 from .values import Key, per_module, section, show, unknown
 
-__all__ = ["SCHEMA", "CHECKS", "MOVED", "SECTION_NOTES", "resolve_config", "module_geometries", "is_list_per_module"]
+__all__ = ["SCHEMA", "CHECKS", "MOVED", "SECTION_NOTES", "resolve_config", "merge_tables", "module_geometries",
+           "is_list_per_module"]
 
 
 MAX_MODULES = 1000  # the fast path and the workspace check are measured up to n = 1000 (seconds)
@@ -376,10 +377,11 @@ CHECKS: list[Callable[[dict], None]] = [_check_per_body, _check_modules, _check_
 
 # --- resolving ------------------------------------------------------------------------------------
 
-def _merge(base: dict, over: dict) -> dict:
+def merge_tables(base: dict, over: dict) -> dict:
+    """``base`` with ``over`` laid on top, table by table (a new dict; neither is changed)."""
     out = dict(base)
     for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        out[k] = merge_tables(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
     return out
 
 
@@ -393,7 +395,7 @@ def resolve_config(raw: dict, overrides: dict | None = None) -> dict:
     if not isinstance(raw, dict):
         raise ConfigError(f"config: expected a table of sections, got {show(raw)}")
     if overrides:
-        raw = _merge(raw, overrides)
+        raw = merge_tables(raw, overrides)
     for name in raw:
         if name not in SCHEMA:
             sections = [f"{s}.{k}" for s, keys in SCHEMA.items() for k in keys if k == name]
