@@ -29,7 +29,7 @@ sys.path.insert(0, str(HERE))
 from run import has, interleaved  # noqa: E402
 
 from eelsim import export  # noqa: E402
-from eelsim.control import PD, ComputedTorque  # noqa: E402
+from eelsim.control import CPG, PD, ComputedTorque, Heading  # noqa: E402
 
 
 def per_call(q):
@@ -59,25 +59,34 @@ def per_call(q):
 
 
 def per_step(q):
-    """Per RK4 step of a swim at dt = 5 ms (the paper's gait), prescribed and torque-driven."""
+    """Per RK4 step of a swim at dt = 5 ms (the paper's gait), prescribed and torque-driven: the marginal
+    cost, (T(long) − T(short)) / (its extra steps), so that the fixed costs of one call (the prescribed
+    swim's workspace pre-check, the result's assembly) count on neither side. Each T is the median of
+    interleaved rounds."""
     model, gait = eelsim.paper_model(), eelsim.TravellingWave()
-    dur = 1.0 if q else 4.0
-    steps = int(round(dur / 5e-3))
-    cases = {
-        "prescribed": lambda: eelsim.simulate(model, gait, dur, 5e-3),
-        "pd_joint": lambda: eelsim.simulate(model, PD(gait), dur, 5e-3),
-        "pd_motor": lambda: eelsim.simulate(model, PD(gait, output="motor"), dur, 5e-3),
-        "computed_torque_motor": lambda: eelsim.simulate(model, ComputedTorque(gait, output="motor"), dur, 5e-3),
+    cpg, cpg_motor = CPG.from_gait(gait, model), CPG.from_gait(gait, model, output="motor")
+    short, long = (0.5, 2.0) if q else (1.0, 5.0)
+    steps = int(round((long - short) / 5e-3))
+    drivers = {
+        "prescribed": gait,
+        "pd_joint": PD(gait),
+        "pd_motor": PD(gait, output="motor"),
+        "computed_torque_joint": ComputedTorque(gait),
+        "computed_torque_motor": ComputedTorque(gait, output="motor"),
+        "cpg_joint": cpg,
+        "cpg_motor": cpg_motor,
+        "heading_pd_joint": Heading(PD(gait)),
+        "heading_cpg_joint": Heading(cpg),
     }
-    times = {k: [] for k in cases}
-    for fn in cases.values():
-        fn()
-    for _ in range(2 if q else 5):
-        for k, fn in cases.items():
+    times = {(k, d): [] for k in drivers for d in (short, long)}
+    for drv in drivers.values():
+        eelsim.simulate(model, drv, short, 5e-3)
+    for _ in range(3 if q else 7):
+        for (k, d), v in times.items():
             t = time.perf_counter()
-            fn()
-            times[k].append((time.perf_counter() - t) / steps)
-    return {k: statistics.median(v) for k, v in times.items()}
+            eelsim.simulate(model, drivers[k], d, 5e-3)
+            v.append(time.perf_counter() - t)
+    return {k: (statistics.median(times[k, long]) - statistics.median(times[k, short])) / steps for k in drivers}
 
 
 def main(argv=None):
@@ -101,7 +110,7 @@ def main(argv=None):
     p = s["prescribed"]
     print(f"\n{'per RK4 step, dt = 5 ms, legs, Morison':44s} {'µs':>9s} {'ratio':>8s}  note")
     for k, v in s.items():
-        print(f"{k:44s} {v * 1e6:9.1f} {v / p:8.2f}  × prescribed" + (" (goal ≤ 2)" if k == "pd_joint" else ""))
+        print(f"{k:44s} {v * 1e6:9.1f} {v / p:8.2f}  × prescribed" + (" (goal ≤ 2)" if k != "prescribed" else ""))
 
 
 if __name__ == "__main__":

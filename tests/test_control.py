@@ -176,6 +176,36 @@ def test_fast_and_reference_torque_swims_agree(legged_model):
             assert np.max(np.abs(a - b)) <= 1e-11 * max(np.max(np.abs(b)), 1e-3), (type(ctrl).__name__, name)
 
 
+
+def test_fast_and_reference_cpg_and_heading_swims_agree(legged_model):
+    """The compiled loop's CPG and Heading (its PID on the filtered yaw, saturated or not, heading or waypoint)
+    against the Python loop: 0.4 s at dt = 5 ms, every field to 1e-11 of its scale (measured ≤ 3e-14), 1e-10
+    under computed torque (its gains, 100 s⁻², amplify rounding at the torque limit: measured 1.5e-11)."""
+    from eelsim.control import CPG, CPGDrive, Heading
+    from eelsim.fast.torque_run import supported
+
+    act = Actuators(torque_limit=0.05, passive=Passive(modules=[12], stiffness=0.5, damping=0.05))
+    cpg = CPG.from_gait(GAIT, legged_model)
+    ctrls = (cpg, CPG(CPGDrive(0.5, 0.2, 0.4, 0.05), axis="pitch", output="motor", kp=5.0),
+             Heading(PD(GAIT), heading=np.pi - 0.5, kp=1.0),  # saturates: the integral freezes
+             Heading(cpg, waypoint=(-5.0, 3.0), kp=0.05, ki=0.2, kd=0.1),
+             Heading(ComputedTorque(GAIT, output="motor"), heading=np.pi + 0.02, kp=0.5, period=0.5))
+    assert all(supported(c) for c in ctrls)
+    worst = 0.0
+    for ctrl in ctrls:
+        fast = eelsim.simulate(legged_model, ctrl, 0.4, 5e-3, actuators=act, backend="fast")
+        ref = eelsim.simulate(legged_model, ctrl, 0.4, 5e-3, actuators=act, backend="reference")
+        assert fast.info["backend"] == "fast" and ref.info["backend"] == "reference"
+        assert fast.controller_state.shape == ref.controller_state.shape
+        for name in ("head_position", "theta", "theta_ddot", "motor_torques", "applied_torques", "commanded_torques",
+                     "wrenches", "tracking_error", "controller_state"):
+            a, b = getattr(fast, name), getattr(ref, name)
+            err = np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-3)
+            worst = max(worst, err)
+            assert err <= (1e-10 if "ComputedTorque" in repr(ctrl) else 1e-11), (repr(ctrl), name, err)
+    bf.report("compiled vs Python loop, CPG and Heading", worst)
+
+
 def _state(model, controller, heading=np.pi, position=(0.0, 0.0)):
     from eelsim.control import ControlState
 

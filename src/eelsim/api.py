@@ -188,6 +188,16 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
     WorkspaceError   with ``motor_torques``, a leg that cannot reach the pose.
     """
     if backend == "auto" and _fast is not None and "fast" in getattr(model, "cache", _NO_CACHE):
+        kernel = _fast.compiled_forward_kernel()
+        if kernel is not None and motor_torques is None and tau is not None and head_orientation is None:
+            pk = model.cache["fast"]  # the per-call path: straight to the compiled entry (as head_acceleration)
+            flat = np.empty(39 * pk.n + 18)  # forward_layout(n)
+            try:
+                st = kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, tau, pk.zero_rows, 2 if check else 0, flat)
+            except TypeError:  # arrays of another type: converted (or refused) on the path below
+                st = None
+            if st == 0:
+                return ForwardDynamicsResult(flat, pk.n, tau.copy(), None, "fast")
         return _fast.forward_dynamics(model, head_twist, theta, theta_dot, tau, motor_torques=motor_torques, time=time,
                                       check=check, head_orientation=head_orientation)
     check_model(model)

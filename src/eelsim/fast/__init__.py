@@ -7,8 +7,9 @@ computes the same numbers (agreement ≈1e-14 relative, tested to 1e-12) with th
 * :func:`inverse_dynamics` → the same :class:`~eelsim.InverseDynamicsResult` as the reference
 * :func:`forward_dynamics` (model, head_twist, theta, theta_dot, tau | motor_torques=) → the same
   :class:`~eelsim.ForwardDynamicsResult` (articulated bodies)
-* :func:`simulate` → the same :class:`~eelsim.SimulationResult` (RK4; a torque-driven swim runs the
-  compiled forward dynamics from a Python RK4 loop, its controller in Python)
+* :func:`simulate` → the same :class:`~eelsim.SimulationResult` (RK4; a torque-driven swim under a
+  built-in controller runs one compiled loop, under any other the compiled forward dynamics from a
+  Python RK4 loop)
 * :func:`simulate_batch` (models, gaits, duration, dt) → many swims at once on all cores
 
 :func:`eelsim.inverse_dynamics`, :func:`eelsim.head_acceleration` and :func:`eelsim.simulate` use

@@ -28,12 +28,11 @@ from . import loop as _loop
 from . import workspace as _workspace
 from .arrays import c_array as _c
 from .arrays import packed_model as _packed_model
-from .forward_entry import TORQUE_BACKEND, forward_dynamics
+from .forward_entry import TORQUE_BACKEND, compiled_forward_kernel, forward_dynamics
 from .layout import gait_supported, pack_gait, packed
 
 __all__ = ["head_acceleration", "head_acceleration_packed", "compiled_head_acceleration", "inverse_dynamics",
-           "forward_dynamics",
-           "simulate", "run_rk4", "to_result", "explain_motor_failures"]
+           "forward_dynamics", "compiled_forward_kernel", "simulate", "run_rk4", "to_result", "explain_motor_failures"]
 
 _KERNELS = {}  # entry kernels, compile-disabled after their first (canonical) compilation
 

@@ -37,6 +37,7 @@ from .kernels import (
 )
 from .layout import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_WIDTH
 from .motors import motor_terms_jacobian
+from .spherical import moment, project_free, solve_joint
 
 __all__ = ["forward_entry", "forward_oriented_entry", "articulated", "joint_space_motors", "motor_jacobian",
            "reflect_motors"]
@@ -53,27 +54,34 @@ def _inv3(a):
 
 
 @njit(**INLINE)
-def _omega(th):
-    """^kΩ of eq. (12) as a row-major 9-tuple."""
-    cp, sp = math.cos(th[1]), math.sin(th[1])
-    cs, ss = math.cos(th[2]), math.sin(th[2])
-    return (cp * cs, ss, 0.0, -cp * ss, cs, 0.0, sp, 0.0, 1.0)
+def _omega_inverse(R, j, cp):
+    """^kΩ⁻¹ (eq. 12) as a row-major 9-tuple, read off ^kR_{k−1} = R[j] (its first column is
+    (cφ cψ, −cφ sψ, sφ)) and cp = cos φ: one cosine instead of two sine–cosine pairs.
+
+    Ω = [[cφ cψ, sψ, 0], [−cφ sψ, cψ, 0], [sφ, 0, 1]], det Ω = cφ, and
+    Ω⁻¹ = [[cψ/cφ, −sψ/cφ, 0], [sψ, cψ, 0], [−sφ cψ/cφ, sφ sψ/cφ, 1]].
+    """
+    a, b, sp = R[j, 0, 0] / cp, -R[j, 1, 0] / cp, R[j, 2, 0]  # cψ, sψ
+    ac, bc = a / cp, b / cp
+    return (ac, -bc, 0.0, b, a, 0.0, -sp * ac, sp * bc, 1.0)
 
 
 @njit(**JIT)
-def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat):
+def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat, ready):
     """V̇_0 (into wk.body_accelerations[0]), V̇_k, Θ̈ (n, 3) and f_k (wk.wrenches) under the net joint
     forces ``tau`` (n, 3), with the rotors' ``Mr`` (n, 3, 3) when ``rotors``; ``quat`` (4,) the head
-    quaternion (x, y, z, w), for gravity. Returns 0, 1 when the
+    quaternion (x, y, z, w), for gravity; ``ready``: wk already holds step i at Θ̈ = 0 (R, w, ẇ, V_k,
+    c_k, β_k; a computed-torque stage shares them with its inverse dynamics). Returns 0, 1 when the
     head's articulated inertia is not positive definite, 2 at an RPY singularity (|cos φ| < 1e-3)."""
     n = hdr[H_N]
     od, ojt = hdr[H_D], hdr[H_JT]
     R, acc, f, gam = wk.R_child_parent, wk.body_accelerations, wk.wrenches, wk.gamma
-    for j in range(n):  # thdd doubles as the Θ̈ = 0 of step i until step iii writes it
-        for i in range(3):
-            thdd[j, i] = 0.0
-    joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot)  # ẇ at Θ̈ = 0: γ_k = c_k
-    twists_biases(buf, hdr, nu, wk, quat)
+    if not ready:
+        for j in range(n):  # thdd doubles as the Θ̈ = 0 of step i until step iii writes it
+            for i in range(3):
+                thdd[j, i] = 0.0
+        joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot)  # ẇ at Θ̈ = 0: γ_k = c_k
+        twists_biases(buf, hdr, nu, wk, quat)
     beta = wk.betac
     # 3×3 scratch and the 6-vector p^a, carved from ``small`` (42,): no allocation per call
     D, Mw, BD, X = (small[0:9].reshape((3, 3)), small[9:18].reshape((3, 3)), small[18:27].reshape((3, 3)),
@@ -92,13 +100,14 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
         pA[n, i] = beta[n, i]
     for k in range(n, 0, -1):
         j = k - 1
-        oi = _inv3(_omega(th[j]))  # Ω⁻¹; Ω⁻ᵀ = its transpose (kept for step iii)
+        oi = _omega_inverse(R, j, math.cos(th[j, 1]))  # Ω⁻¹; Ω⁻ᵀ = its transpose (kept for step iii)
         for i in range(9):
             Oi[j, i] = oi[i]
         # n_k = Ω⁻ᵀ τ and M_w = Ω⁻ᵀ M_r Ω⁻¹
-        n0 = oi[0] * tau[j, 0] + oi[3] * tau[j, 1] + oi[6] * tau[j, 2]
-        n1 = oi[1] * tau[j, 0] + oi[4] * tau[j, 1] + oi[7] * tau[j, 2]
-        n2 = oi[2] * tau[j, 0] + oi[5] * tau[j, 1] + oi[8] * tau[j, 2]
+        n0, n1, n2 = moment(oi, tau, j)
+        if not rotors:
+            project_free(buf, ojt, R, IA, pA, beta, gam, Dinv, u, k, buf[od + j], n0, n1, n2)
+            continue
         for a in range(3):
             for b in range(3):
                 if rotors:
@@ -170,26 +179,7 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
     for k in range(1, n + 1):
         j = k - 1
         transport_acceleration(R, buf[od + j], gam, acc, k)
-        r0, r1, r2 = u[j, 0], u[j, 1], u[j, 2]
-        for m in range(6):
-            r0 -= IA[k, 3, m] * acc[k, m]
-            r1 -= IA[k, 4, m] * acc[k, m]
-            r2 -= IA[k, 5, m] * acc[k, m]
-        s0 = Dinv[j, 0, 0] * r0 + Dinv[j, 0, 1] * r1 + Dinv[j, 0, 2] * r2
-        s1 = Dinv[j, 1, 0] * r0 + Dinv[j, 1, 1] * r1 + Dinv[j, 1, 2] * r2
-        s2 = Dinv[j, 2, 0] * r0 + Dinv[j, 2, 1] * r1 + Dinv[j, 2, 2] * r2
-        acc[k, 3] += s0
-        acc[k, 4] += s1
-        acc[k, 5] += s2
-        oi = Oi[j]
-        thdd[j, 0] = oi[0] * s0 + oi[1] * s1 + oi[2] * s2
-        thdd[j, 1] = oi[3] * s0 + oi[4] * s1 + oi[5] * s2
-        thdd[j, 2] = oi[6] * s0 + oi[7] * s1 + oi[8] * s2
-        for i in range(6):
-            s = pA[k, i]
-            for m in range(6):
-                s += IA[k, i, m] * acc[k, m]
-            f[j, i] = s
+        solve_joint(IA, pA, Dinv, u, Oi, tau, acc, thdd, f, k, not rotors)
     return 0
 
 
@@ -279,7 +269,9 @@ def _carve(out, n):
 @njit(**JIT)
 def forward_entry(buf, hdr, nu, th, thd, tau_in, gamma, flags, out):
     """:func:`forward_oriented_entry` with the head at the identity attitude."""
-    return _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, IDENTITY, out)
+    quat = np.empty(4)  # writable, as the other entry's: one compiled articulated() for both, so equal bits
+    quat[:] = IDENTITY
+    return _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out)
 
 
 @njit(**JIT)
@@ -306,7 +298,8 @@ def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
     thdd, acc_out, f_out, q, qd, qdd, V_out, fluid_out, gen_out = _carve(out, n)
     r = H_ROWS
     ws = 6 * hdr[r] + 3 * hdr[r + 1] + 9 * hdr[r + 2] + 36 * hdr[r + 3]
-    flat = np.empty(ws + 78 * (n + 1) + 24 * n + 42)  # one allocation for all the scratch
+    m = n if use_motors else 0
+    flat = np.empty(ws + 78 * (n + 1) + 24 * n + 42 + 21 * m)  # one allocation for all the scratch
     wk = work_views(work_groups(flat[:ws], hdr), hdr)
     o = ws
     IA = flat[o:o + 36 * (n + 1)].reshape((n + 1, 6, 6))
@@ -324,16 +317,19 @@ def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
     tau = flat[o:o + 3 * n].reshape((n, 3))
     o += 3 * n
     small = flat[o:o + 42]
+    o += 42
     for j in range(n):
         for i in range(3):
             tau[j, i] = tau_in[j, i]
-    m = n if use_motors else 0
-    Mr, H, qdd0 = np.zeros((m, 3, 3)), np.zeros((m, 3, 3)), np.zeros((m, 3))
+    # the rotors' M_r, H and q̈⁰ (every entry written by joint_space_motors; empty without motors)
+    Mr, H = flat[o:o + 9 * m].reshape((m, 3, 3)), flat[o + 9 * m:o + 18 * m].reshape((m, 3, 3))
+    qdd0 = flat[o + 18 * m:o + 21 * m].reshape((m, 3))
     if use_motors:
         code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H)
         if code != 0:
             return 10 + code
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat)
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat,
+                     False)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, fluid_out)
     for k in range(n + 1):
         for i in range(6):
@@ -342,7 +338,11 @@ def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
     for j in range(n):
         for i in range(6):
             f_out[j, i] = wk.wrenches[j, i]
-        generalized_force(th, f_out, j, gen_out[j])
+        if use_motors:
+            generalized_force(th, f_out, j, gen_out[j])
+        else:  # Ωᵀ n_k with n_k = Ω⁻ᵀ τ (the free joint's moment, solve_joint): τ itself
+            for i in range(3):
+                gen_out[j, i] = tau[j, i]
         if use_motors:
             for i in range(3):
                 qdd[j, i] = qdd0[j, i] + H[j, i, 0] * thdd[j, 0] + H[j, i, 1] * thdd[j, 1] + H[j, i, 2] * thdd[j, 2]

@@ -2,8 +2,8 @@
 
 :func:`forward_dynamics` has the signature, result and errors of
 :func:`eelsim.dynamics.forward.forward_dynamics`; :data:`TORQUE_BACKEND` hands the compiled forward
-dynamics, legs, inverse dynamics, motor terms and head-state rate to the RK4 loop of
-:func:`eelsim.sim.torque.simulate_torque` (the loop and the controllers stay in Python).
+dynamics, legs, inverse dynamics, motor terms, head-state rate and the compiled loop of the built-in
+controllers to :func:`eelsim.sim.torque.simulate_torque`.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from . import motors as _motors
 from .arrays import c_array as _c
 from .arrays import packed_model as _packed_model
 
-__all__ = ["forward_dynamics", "compiled_forward", "compiled_actuation", "TORQUE_BACKEND"]
+__all__ = ["forward_dynamics", "compiled_forward", "compiled_forward_kernel", "compiled_actuation", "TORQUE_BACKEND"]
 
 
 def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_torques=None, time=None,
@@ -51,18 +51,13 @@ class _BadInput(Exception):
     pass
 
 
-_ZEROS: dict = {}  # zero (n, 3) arrays by n (the kernel never writes its inputs)
-
-
 def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques, time=None, check=False, quat=None):
     """The compiled forward dynamics (``tau``, ``motor_torques``: (n, 3) or None; both may be given;
     ``quat`` the head quaternion (4,) or None for the identity); a failure (singularity, workspace)
     re-runs the reference to raise. Raises _BadInput for arguments the kernel refuses (shapes,
     non-finite with ``check``, or not float64 C arrays)."""
     n = pk.n
-    z = _ZEROS.get(n)
-    if z is None:
-        z = _ZEROS[n] = np.zeros((n, 3))
+    z = pk.zero_rows
     motors = motor_torques is not None
     flat = np.empty(39 * n + 18)  # forward_layout(n)
     args = (head_twist, theta, theta_dot, z if tau is None else tau, motor_torques if motors else z)
@@ -127,6 +122,13 @@ def compiled_actuation(model, theta, theta_dot, time=None) -> JointActuation:
 _FWD = None  # forward_entry once compiled for float64 C arrays
 
 
+def compiled_forward_kernel():
+    """The compiled entry ``(buf, hdr, nu, theta, theta_dot, tau, gamma, flags, out) -> status`` once it is
+    compiled in this process (None before), for the per-call path of :func:`eelsim.forward_dynamics`;
+    any status but 0 (or a TypeError for arrays of another type) means: call :func:`forward_dynamics`."""
+    return _FWD
+
+
 def _kernel_fwd():
     """forward_entry once compiled for float64 C arrays (then other types raise TypeError), else None."""
     global _FWD
@@ -183,5 +185,6 @@ def _torque_loop(system, plan, y, tick):
 
 TORQUE_BACKEND = dict(forward=_torque_forward, actuation=compiled_actuation, inverse=_torque_inverse,
                       motors=_torque_motors, rate=_torque_rate, backend="fast", loop=_torque_loop)
-"""The compiled forward dynamics and legs for :func:`eelsim.sim.torque.simulate_torque` (the RK4 loop
-and the controllers stay in Python: a torque-driven step costs ≈30× a prescribed one)."""
+"""The compiled forward dynamics and legs for :func:`eelsim.sim.torque.simulate_torque`, and its compiled
+loop (:mod:`eelsim.fast.torque_run`) for the built-in controllers; any other controller runs the Python
+RK4 loop around these pieces (≈25–60× a prescribed step)."""

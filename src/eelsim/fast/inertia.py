@@ -9,7 +9,7 @@ from numba import njit
 
 from .cache import INLINE
 
-__all__ = ["set_transformed_inertia"]
+__all__ = ["set_transformed_inertia", "set_transformed_point_inertia"]
 
 
 @njit(**INLINE)
@@ -112,3 +112,25 @@ def set_transformed_inertia(R, d, Jc, k, buf, o):
     lr = (e[0], l01, l02, l01, ((-d * u[7] - d * u[7]) - dd * a[8]) + e[4], l12,
           l02, l12, ((d * u[5] + d * u[5]) - dd * a[4]) + e[8])
     _set_block(Jc, j, 3, 3, lr, buf, o)
+
+
+@njit(**INLINE)
+def set_transformed_point_inertia(R, d, ah, J, j, buf, o):
+    """J[j] = J^tot_j + ^{j+1}T_jᵀ [[Â, 0], [0, 0]] ^{j+1}T_j, R = R[j], p = [d, 0, 0], Â symmetric (9-tuple;
+    its lower triangle is not read), J^tot_j at buf[o:o + 36]: the transform of an articulated inertia
+    whose joint is a free spherical one (only its translational block is left, docs/model.md §18).
+
+    With A' = Rᵀ Â R the blocks of :func:`set_transformed_inertia` at B = D = 0 are
+    [[A', −A' p̂], [p̂ A', −p̂ A' p̂]]: one sandwich instead of three.
+    """
+    r = (R[j, 0, 0], R[j, 0, 1], R[j, 0, 2], R[j, 1, 0], R[j, 1, 1], R[j, 1, 2], R[j, 2, 0], R[j, 2, 1], R[j, 2, 2])
+    if r[2] == 0.0 and r[5] == 0.0 and r[6] == 0.0 and r[7] == 0.0:  # a pure yaw
+        a = _symmetric(_sandwich_z(r[0], r[1], ah))
+    else:
+        a = _sandwich_sym(r, ah)
+    u = (0.0, -d * a[2], d * a[1], 0.0, -d * a[5], d * a[4], 0.0, -d * a[8], d * a[7])
+    _set_block(J, j, 0, 0, a, buf, o)
+    _set_block(J, j, 0, 3, u, buf, o)
+    _set_block(J, j, 3, 0, (u[0], u[3], u[6], u[1], u[4], u[7], u[2], u[5], u[8]), buf, o)
+    dd = d * d
+    _set_block(J, j, 3, 3, (0.0, 0.0, 0.0, 0.0, dd * a[8], -dd * a[5], 0.0, -dd * a[5], dd * a[4]), buf, o)

@@ -43,8 +43,8 @@ from .motors import motor_terms
 from .rotations import cos_sin, rpy_matrix
 
 __all__ = ["Work", "Extra", "new_work", "work_groups", "work_views", "extra_views", "passes", "joint_stage",
-           "joint_terms", "velocity_stage", "twists_biases", "composite_stage", "transport_acceleration",
-           "wrench_to_parent", "check_inputs", "generalized_force", "head_acceleration_entry",
+           "joint_terms", "velocity_stage", "twists_biases", "composite_inertias", "composite_stage",
+           "transport_acceleration", "wrench_to_parent", "check_inputs", "generalized_force", "head_acceleration_entry",
            "head_acceleration_oriented_entry", "inverse_dynamics_entry", "inverse_dynamics_oriented_entry", "IDENTITY"]
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])  # the head quaternion when none is given (a constant in compiled code)
@@ -139,10 +139,16 @@ def passes(buf, hdr, nu, th, thd, thdd, wk, full, same_joints, quat):
 @njit(**INLINE)
 def joint_stage(buf, hdr, th, thd, thdd, wk):
     """The part of steps i–ii that depends on the joint motion only: R, w, ẇ, J^c_k (23), chol(J^c_0)."""
+    joint_terms(th, thd, thdd, wk.R_child_parent, wk.rel_omega, wk.rel_omega_dot)
+    composite_inertias(buf, hdr, wk)
+
+
+@njit(**INLINE)
+def composite_inertias(buf, hdr, wk):
+    """J^c_k (23), tail to head, and chol(J^c_0), from R in wk: what depends on Θ alone."""
     R, Jc = wk.R_child_parent, wk.Jc
     n = hdr[H_N]
     od, ojt = hdr[H_D], hdr[H_JT]
-    joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot)
     for i in range(6):
         for m in range(6):
             Jc[n, i, m] = buf[ojt + 36 * n + 6 * i + m]

@@ -57,13 +57,14 @@ class PackedModel:
     """A model as (buf float64, hdr int64); ``n`` modules; ``work_rows`` (4,) and ``work_size``: the
     rows of each group of the work buffer and its float64 entries."""
 
-    __slots__ = ("buf", "hdr", "n", "has_legs", "gravity", "work_rows", "work_size")
+    __slots__ = ("buf", "hdr", "n", "has_legs", "gravity", "work_rows", "work_size", "zero_rows")
 
     def __init__(self, buf, hdr):
         self.buf, self.hdr = buf, hdr
         self.n, self.has_legs, self.gravity = int(hdr[H_N]), bool(hdr[H_LEGS]), bool(hdr[H_GRAVITY])
         self.work_rows = tuple(int(r) for r in hdr[H_ROWS:H_ROWS + 4])
         self.work_size = buffer_size(self.work_rows)
+        self.zero_rows = np.zeros((self.n, 3))  # the (n, 3) zeros of an absent torque (kernels never write inputs)
 
 
 def unsupported_reason(model) -> str | None:

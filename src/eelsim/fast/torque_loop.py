@@ -1,13 +1,16 @@
 """Compiled RK4 loop of a torque-driven swim under a built-in tracking controller (docs/control.md §6).
 
-The loop of :mod:`eelsim.sim.torque` step for step — the same state y = [head (13), Θ (3n), Θ̇ (3n)],
+The loop of :mod:`eelsim.sim.torque` step for step — the same state y = [head (13), Θ (3n), Θ̇ (3n), c (m)],
 the same stages at the same times, the same quaternion renormalisation — for ``PD`` and
 ``ComputedTorque`` tracking a packed gait (TravellingWave, GaitSum of them; optionally a
-``TurnBias``), joint or motor output, with the actuators' limits and passive modules. Every stage:
-the gait (:func:`eelsim.fast.loop.gait_eval`), the controller law, the actuators, then the forward
-dynamics (:func:`eelsim.fast.forward.articulated`). Samples keep what the Python side needs to
-assemble the result (:func:`eelsim.sim.torque` ``_assemble``). Failures return a status; the caller
-re-runs the Python loop, which raises the exact error.
+``TurnBias``), for the ``CPG`` (its oscillators integrated with the robot), and for ``Heading``
+steering any of them; joint or motor output, with the actuators' limits and passive modules. Every
+stage: the heading PID (:func:`_heading`), the reference (:func:`eelsim.fast.loop.gait_eval` or
+:func:`_cpg`), the controller law, the actuators, then the forward dynamics
+(:func:`eelsim.fast.forward.articulated`). The controller's state sits after Θ̇ in y, as in the
+Python loop: [ψ̄₁, ψ̄₂, ∫e] of the heading PID, then the CPG's [φ (n), r (n), ṙ (n)]. Samples keep
+what the Python side needs to assemble the result (:func:`eelsim.sim.torque` ``_assemble``).
+Failures return a status; the caller re-runs the Python loop, which raises the exact error.
 """
 
 from __future__ import annotations
@@ -18,19 +21,33 @@ import numpy as np
 from numba import njit
 
 from ..sim.state import MAX_JOINT_RATE, STATE_SIZE
-from .cache import JIT
+from .cache import INLINE, JIT
 from .fluid import fluid_full
 from .forward import _inv3, articulated, motor_jacobian, reflect_motors
-from .kernels import generalized_force, joint_stage, new_work, velocity_stage, work_views
-from .layout import H_LEGS, H_N, H_X
+from .kernels import (
+    Work,
+    composite_inertias,
+    composite_stage,
+    generalized_force,
+    joint_terms,
+    new_work,
+    twists_biases,
+    work_views,
+)
+from .layout import H_LEG, H_LEGS, H_N, H_X, LEG_WIDTH
 from .loop import _ramp, check_state, gait_eval, head_rates, rk4_update
 from .motors import motor_terms
 
-__all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE"]
+__all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "CTL_SIZE", "HEADING", "CPG"]
 
-PD_LAW, COMPUTED_TORQUE = 0, 1
+PD_LAW, COMPUTED_TORQUE, CPG_LAW = 0, 1, 2
 # ctl (float64): [law, motor output, has torque limit, has speed limit, Γmax (3), q̇max (3),
-#                 turn offset, turn start, turn ramp]
+#                 turn offset, turn start, turn ramp,
+#                 heading on, K_p, K_i, K_d, max offset, filter period, waypoint mode, target heading, waypoint (2),
+#                 CPG frequency, CPG offset, coupling w, convergence a, CPG axis]
+# cpar (float64, 2n − 1): the CPG's amplitudes R (n) and phase lags (n − 1)
+CTL_SIZE = 28
+HEADING, CPG = 13, 23  # the first slots of the heading PID's and the CPG's parameters in ctl
 _S = STATE_SIZE
 
 
@@ -45,6 +62,98 @@ def _reference(waves, amps, X, ctl, t, thr, thdr, thddr):
             thr[j, 2] += off * f
             thdr[j, 2] += off * fd
             thddr[j, 2] += off * fdd
+
+
+@njit(**JIT)
+def _wrap(a):
+    """a wrapped to (−π, π] (control.heading.wrap_angle; numba's float % floors as Python's)."""
+    return math.pi - (math.pi - a) % (2 * math.pi)
+
+
+@njit(**JIT)
+def _heading(ctl, y, m0, dy):
+    """Heading's PID (control.heading.Heading._pid): its three rates into dy[m0:m0 + 3]; returns δ."""
+    h = HEADING
+    f1, f2, integral = y[m0], y[m0 + 1], y[m0 + 2]
+    tau_f = ctl[h + 5] / 2
+    x, yq, z, w = y[3], y[4], y[5], y[6]  # control.base.nose_heading of the head quaternion
+    yaw = math.atan2(-2.0 * (x * yq + w * z) + 0.0, -(1.0 - 2.0 * (yq * yq + z * z)))
+    d1 = _wrap(yaw - f1) / tau_f
+    d2 = (f1 - f2) / tau_f
+    target = ctl[h + 7] if ctl[h + 6] == 0.0 else math.atan2(ctl[h + 9] - y[1], ctl[h + 8] - y[0])
+    e = _wrap(target - f2)
+    raw = ctl[h + 1] * e + ctl[h + 2] * integral - ctl[h + 3] * d2
+    turn = min(max(raw, -ctl[h + 4]), ctl[h + 4])
+    saturated = raw != turn and (raw > 0) == (e > 0)
+    dy[m0], dy[m0 + 1], dy[m0 + 2] = d1, d2, 0.0 if saturated else e
+    return -turn
+
+
+@njit(**JIT)
+def _cpg(ctl, cpar, y, c0, delta, thr, thdr, thddr, dy):
+    """The CPG (control.cpg.CPG) at its state y[c0:c0 + 3n] = [φ, r, ṙ]: the setpoints Θ_ref, Θ̇_ref (Θ̈_ref = 0)
+    on its axis, with the turn offset δ, and its rates [φ̇, ṙ, r̈] into dy[c0:c0 + 3n]."""
+    n = thr.shape[0]
+    g = CPG
+    wgt, a, ax = ctl[g + 2], ctl[g + 3], int(ctl[g + 4])
+    off = ctl[g + 1] + delta
+    for j in range(n):  # φ̇_j = 2πf + the head-side pull, then the tail-side pull (CPG.phase_rates' order)
+        dy[c0 + j] = 2 * np.pi * ctl[g]
+    for j in range(1, n):
+        dy[c0 + j] += wgt * y[c0 + n + j - 1] * math.sin(y[c0 + j - 1] - y[c0 + j] - cpar[n + j - 1])
+    for j in range(n - 1):
+        dy[c0 + j] += wgt * y[c0 + n + j + 1] * math.sin(y[c0 + j + 1] - y[c0 + j] + cpar[n + j])
+    for j in range(n):
+        phi, r, rd = y[c0 + j], y[c0 + n + j], y[c0 + 2 * n + j]
+        for i in range(3):
+            thr[j, i] = thdr[j, i] = thddr[j, i] = 0.0
+        cph, sph = math.cos(phi), math.sin(phi)
+        thr[j, ax] = r * cph + off
+        thdr[j, ax] = rd * cph - r * sph * dy[c0 + j]
+        dy[c0 + n + j] = rd
+        dy[c0 + 2 * n + j] = a * (a / 4 * (cpar[j] - r) - rd)
+
+
+@njit(**INLINE)
+def _static_motor(H, j, t0, t1, t2):
+    """H^{−T} τ of module j + 1: the motor torques that hold τ_Θ through the legs' statics."""
+    hi = _inv3((H[j, 0, 0], H[j, 0, 1], H[j, 0, 2], H[j, 1, 0], H[j, 1, 1], H[j, 1, 2], H[j, 2, 0], H[j, 2, 1],
+                H[j, 2, 2]))
+    return ((hi[0] * t0 + hi[3] * t1) + hi[6] * t2, (hi[1] * t0 + hi[4] * t1) + hi[7] * t2,
+            (hi[2] * t0 + hi[5] * t1) + hi[8] * t2)
+
+
+@njit(**JIT)
+def _shared_inverse(buf, hdr, nu, th, thd, acc_cmd, quat, wk, wk2, zero):
+    """Step i at Θ̈ = 0 into ``wk`` (what the forward dynamics of this stage reads), then the inverse
+    dynamics at Θ̈_cmd into ``wk2`` from it: R, w, V_k and β_k do not depend on Θ̈ (the fluid's drag
+    quadrature in β runs once), and γ_k(Θ̈) = c_k + [0; ^kΩ Θ̈] (5)–(7). ``zero`` (n, 3) is overwritten."""
+    n = hdr[H_N]
+    for j in range(n):
+        for i in range(3):
+            zero[j, i] = 0.0
+    R = wk.R_child_parent
+    joint_terms(th, thd, zero, R, wk.rel_omega, wk.rel_omega_dot)
+    twists_biases(buf, hdr, nu, wk, quat)
+    c, g, b = wk.gamma, wk2.gamma, wk2.betac
+    for j in range(n):
+        # ^kΩ = [[cφ cψ, sψ, 0], [−cφ sψ, cψ, 0], [sφ, 0, 1]] read off R's first column (forward._omega_inverse)
+        cp = math.cos(th[j, 1])
+        o00, o10, o20 = R[j, 0, 0], R[j, 1, 0], R[j, 2, 0]
+        o01, o11 = -o10 / cp, o00 / cp
+        a0, a1, a2 = acc_cmd[j, 0], acc_cmd[j, 1], acc_cmd[j, 2]
+        for i in range(3):
+            g[j, i] = c[j, i]
+        g[j, 3] = c[j, 3] + (o00 * a0 + o01 * a1)
+        g[j, 4] = c[j, 4] + (o10 * a0 + o11 * a1)
+        g[j, 5] = c[j, 5] + (o20 * a0 + a2)
+    for k in range(n + 1):
+        for i in range(6):
+            b[k, i] = wk.betac[k, i]
+    inv = Work(R, wk.body_twists, g, wk.rel_omega, wk2.rel_omega_dot, wk.fluid_velocity_wrenches,
+               wk2.body_accelerations, wk2.wrenches, b, wk2.Jc, wk2.L)
+    composite_inertias(buf, hdr, inv)
+    composite_stage(buf, hdr, inv, True)
 
 
 @njit(**JIT)
@@ -69,7 +178,7 @@ def _limit(cmd, speed, ctl, passive, out):
 
 
 @njit(**JIT)
-def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, first=False):
+def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy, w, first=False):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. Returns 0 or a failure code."""
     (thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, Pa, pA, Dinv, u, thdd, Oi, acc_cmd,
      wk, wk2, small) = w
@@ -78,7 +187,17 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, fi
     thd = y[_S + 3 * n:_S + 6 * n].reshape((n, 3))
     nu = y[7:13]
     quat = y[3:7]  # the head's attitude, for gravity (docs/model.md §21)
-    _reference(waves, amps, X, ctl, t, thr, thdr, thddr)
+    c0, delta = _S + 6 * n, 0.0  # the controller's state; the turn offset a Heading asks for
+    if ctl[HEADING] != 0.0:
+        delta = _heading(ctl, y, c0, dy)
+        c0 += 3
+    if ctl[0] == CPG_LAW:
+        _cpg(ctl, cpar, y, c0, delta, thr, thdr, thddr, dy)
+    else:
+        _reference(waves, amps, X, ctl, t, thr, thdr, thddr)
+        if delta != 0.0:  # control.tracking.offset_reference: δ on every yaw setpoint (not its rates)
+            for j in range(n):
+                thr[j, 2] += delta
     motor = ctl[1] != 0.0
     if motor:  # q, q̇, q̈⁰ and H at this state (also refuses a pose the legs cannot reach)
         g0 = scratch[3]
@@ -96,26 +215,26 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, fi
     for j in range(n):
         for i in range(3):
             acc_cmd[j, i] = kp[j, i] * (thr[j, i] - th[j, i]) + kd[j, i] * (thdr[j, i] - thd[j, i])
-    if ctl[0] == COMPUTED_TORQUE:
+    ct = ctl[0] == COMPUTED_TORQUE
+    if ct:
         for j in range(n):
             for i in range(3):
                 acc_cmd[j, i] += thddr[j, i]
-        joint_stage(buf, hdr, th, thd, acc_cmd, wk2)
-        velocity_stage(buf, hdr, nu, wk2, True, quat)
-        f = wk2.wrenches
-        if motor:
-            code = motor_terms(buf, hdr, th, thd, acc_cmd, f[:, 3:], scratch[0], scratch[1], scratch[2], cmd)
-            if code != 0:
-                return 10 + code
-        else:
+        _shared_inverse(buf, hdr, nu, th, thd, acc_cmd, quat, wk, wk2, scratch[2])
+        for j in range(n):  # τ_Θ = Ωᵀ n_k of the inverse dynamics at Θ̈_cmd
+            generalized_force(th, wk2.wrenches, j, cmd[j])
+        if motor:  # its Γ = H^{−T} τ_Θ + I_a (H Θ̈_cmd) + Γ⁰ (docs/model.md §18), from this stage's legs
+            ol = hdr[H_LEG]
             for j in range(n):
-                generalized_force(th, f, j, cmd[j])
+                s0, s1, s2 = _static_motor(H, j, cmd[j, 0], cmd[j, 1], cmd[j, 2])
+                row = ol + LEG_WIDTH * j
+                a0, a1, a2 = acc_cmd[j, 0], acc_cmd[j, 1], acc_cmd[j, 2]
+                for i, s in enumerate((s0, s1, s2)):
+                    cmd[j, i] = (s + buf[row + 17 + i] * (H[j, i, 0] * a0 + H[j, i, 1] * a1 + H[j, i, 2] * a2)
+                                 + scratch[3][j, i])
     elif motor:  # PD through the legs' statics: Γ = H^{−T} τ
         for j in range(n):
-            hi = _inv3((H[j, 0, 0], H[j, 0, 1], H[j, 0, 2], H[j, 1, 0], H[j, 1, 1], H[j, 1, 2], H[j, 2, 0], H[j, 2, 1],
-                        H[j, 2, 2]))
-            for i in range(3):  # (H⁻¹)ᵀ τ
-                cmd[j, i] = (hi[i] * acc_cmd[j, 0] + hi[3 + i] * acc_cmd[j, 1]) + hi[6 + i] * acc_cmd[j, 2]
+            cmd[j, 0], cmd[j, 1], cmd[j, 2] = _static_motor(H, j, acc_cmd[j, 0], acc_cmd[j, 1], acc_cmd[j, 2])
     else:
         for j in range(n):
             for i in range(3):
@@ -128,7 +247,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, dy, w, fi
                 tau[j, i] += app[j, i]
     if motor:  # H and Γ⁰ from the start of the stage (the state has not changed since)
         reflect_motors(buf, hdr, app, scratch[3], H, tau, Mr)
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat)
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat, ct)
     if st != 0:
         return st
     head_rates(y, wk.body_accelerations[0], dy)
@@ -152,7 +271,7 @@ def _check(y, n):
     st = check_state(y)
     if st != 0:
         return st
-    for m in range(_S, _S + 6 * n):
+    for m in range(_S, y.shape[0]):  # Θ, Θ̇ and the controller's state
         if not math.isfinite(y[m]):
             return 1
     for m in range(_S + 3 * n, _S + 6 * n):
@@ -162,9 +281,9 @@ def _check(y, n):
 
 
 @njit(**JIT)
-def run_torque(buf, hdr, waves, amps, ctl, kp, kd, passive, K, C, y, t0, dt, s0, nsteps, rec_step, out_t, out_y,
-               out_cmd, out_app, out_ref, out_fwd, out_gam, fail):
-    """RK4 steps 0 … nsteps (times t0 + (s0 + i) dt); y (13 + 6n,) updated in place. Sample r (at step
+def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, dt, s0, nsteps, rec_step, out_t,
+               out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, fail):
+    """RK4 steps 0 … nsteps (times t0 + (s0 + i) dt); y (13 + 6n + m,) updated in place. Sample r (at step
     rec_step[r]) stores t, y, the commanded and applied torques, Θ_ref, the forward dynamics' flat
     output (the layout of eelsim.dynamics.results.forward_layout) and the motor torques (the applied
     ones, or with a joint-output controller and legs those that deliver its τ_Θ, eelsim.fast.motors).
@@ -186,7 +305,7 @@ def run_torque(buf, hdr, waves, amps, ctl, kp, kd, passive, K, C, y, t0, dt, s0,
         if st != 0:
             fail[0] = i
             return st
-        st = _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t, y, k1, w, True)
+        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, k1, w, True)
         if st != 0:
             fail[0] = i
             return 20 + st
@@ -201,14 +320,14 @@ def run_torque(buf, hdr, waves, amps, ctl, kp, kd, passive, K, C, y, t0, dt, s0,
             break
         for m in range(size):
             yt[m] = y[m] + h2 * k1[m]
-        st = _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t + dt / 2, yt, k2, w)
+        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t + dt / 2, yt, k2, w)
         for m in range(size):
             yt[m] = y[m] + h2 * k2[m]
-        st = st or _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, t + dt / 2, yt, k3, w)
+        st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t + dt / 2, yt, k3, w)
         for m in range(size):
             yt[m] = y[m] + dt * k3[m]
-        st = st or _stage(buf, hdr, waves, amps, X, ctl, kp, kd, passive, K, C, step_time(t0, s0 + i + 1, dt), yt,
-                          k4, w)
+        st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, step_time(t0, s0 + i + 1, dt),
+                          yt, k4, w)
         if st != 0:
             fail[0] = i
             return 20 + st

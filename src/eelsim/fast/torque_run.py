@@ -7,8 +7,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..control.base import gains
+from ..control.cpg import CPG
+from ..control.heading import Heading
 from ..control.tracking import PD, ComputedTorque, TurnBias
 from ..dynamics.results import forward_layout
+from ..robot.gait import AXES, TravellingWave
 from ..sim.torque import assemble
 from . import torque_loop as _tl
 from .layout import gait_supported, pack_gait
@@ -17,7 +20,13 @@ __all__ = ["compiled_loop", "supported"]
 
 
 def _parts(controller):
-    """(law, gait, turn (offset, start, ramp)) of a supported controller, else None."""
+    """(law, inner controller, gait, turn (offset, start, ramp), Heading or None) of a supported controller,
+    else None. Exact types: a subclass may change any method, so it runs the Python loop."""
+    heading = None
+    if type(controller) is Heading:
+        heading, controller = controller, controller.inner
+    if type(controller) is CPG:
+        return _tl.CPG_LAW, controller, None, (0.0, 0.0, 0.0), heading
     if type(controller) is PD:
         law = _tl.PD_LAW
     elif type(controller) is ComputedTorque and controller.model is None:
@@ -27,32 +36,51 @@ def _parts(controller):
     gait, turn = controller.gait, (0.0, 0.0, 0.0)
     if type(gait) is TurnBias:
         gait, turn = gait.gait, (gait.offset, gait.start, gait.ramp_time)
-    return (law, gait, turn) if gait_supported(gait) else None
+    return (law, controller, gait, turn, heading) if gait_supported(gait) else None
 
 
 def supported(controller) -> bool:
-    """Whether the compiled loop runs ``controller`` (PD or ComputedTorque tracking a packed gait)."""
+    """Whether the compiled loop runs ``controller``: PD or ComputedTorque tracking a packed gait, the CPG,
+    and Heading steering any of them."""
     return _parts(controller) is not None
+
+
+def _pack_controller(parts, n):
+    """ctl (CTL_SIZE,) and cpar (max(2n − 1, 1),) of the compiled loop (the layout in eelsim.fast.torque_loop)."""
+    law, inner, _, turn, heading = parts
+    ctl = np.zeros(_tl.CTL_SIZE)
+    ctl[0], ctl[1] = law, 1.0 if inner.output == "motor" else 0.0
+    ctl[10:13] = turn
+    if heading is not None:
+        h = _tl.HEADING
+        ctl[h:h + 6] = 1.0, heading.kp, heading.ki, heading.kd, heading.max_offset, heading.period
+        ctl[h + 7] = heading.heading
+        if heading.waypoint is not None:
+            ctl[h + 6], ctl[h + 8:h + 10] = 1.0, heading.waypoint
+    cpar = np.zeros(max(2 * n - 1, 1))
+    if law == _tl.CPG_LAW:
+        d, g = inner.drive, _tl.CPG
+        ctl[g:g + 5] = d.frequency, d.offset, inner.coupling, inner.convergence, AXES[inner.axis]
+        cpar[:2 * n - 1] = np.concatenate([d.amplitudes(n), d.lags(n)])
+    return ctl, cpar
 
 
 def compiled_loop(system, plan, y, tick):
     """The SimulationResult of the RK4 run of ``plan``, or None when the controller is not supported or
     the run fails (the Python loop then re-runs it and raises the exact error)."""
     parts = _parts(system.controller)
-    if parts is None or system.m != 0:
-        return None
-    law, gait, turn = parts
     model, n, act = system.model, system.n, system.actuators
+    if parts is None or system.m != (3 if parts[4] is not None else 0) + (3 * n if parts[0] == _tl.CPG_LAW else 0):
+        return None
+    inner, gait = parts[1], parts[2]
     pk = model.cache["fast"]
-    waves, amps = pack_gait(gait, model)
-    ctl = np.zeros(13)
-    ctl[0], ctl[1] = law, 1.0 if system.controller.output == "motor" else 0.0
+    waves, amps = pack_gait(TravellingWave() if gait is None else gait, model)  # the CPG reads no gait
+    ctl, cpar = _pack_controller(parts, n)
     if act.torque_limit is not None:
         ctl[2], ctl[4:7] = 1.0, act.torque_limit
     if act.speed_limit is not None:
         ctl[3], ctl[7:10] = 1.0, act.speed_limit
-    ctl[10:13] = turn
-    kp, kd = (gains(f"{type(system.controller).__name__}.{k}", getattr(system.controller, k), n) for k in ("kp", "kd"))
+    kp, kd = (gains(f"{type(inner).__name__}.{k}", getattr(inner, k), n) for k in ("kp", "kd"))
     passive = np.zeros(n, dtype=np.bool_) if act.passive is None else act.passive.mask(n)
     K = np.zeros(3) if act.passive is None else np.asarray(act.passive.stiffness, dtype=float)
     C = np.zeros(3) if act.passive is None else np.asarray(act.passive.damping, dtype=float)
@@ -70,7 +98,7 @@ def compiled_loop(system, plan, y, tick):
         last = b == total
         rec = plan.records[(plan.records >= a) & ((plan.records <= b) if last else (plan.records < b))] - a
         sl = slice(r0, r0 + len(rec))
-        st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, kp, kd, passive, K, C, y, plan.t0, plan.dt,
+        st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan.t0, plan.dt,
                             plan.start_step + a, b - a, rec, out_t[sl], out_y[sl], out_cmd[sl], out_app[sl],
                             out_ref[sl], out_fwd[sl], out_gam[sl], fail)
         if st != 0:
