@@ -8,7 +8,8 @@ wall time, the bytes it passed to write(2) (``wchar`` of /proc/PID/io, so every 
 counts), the bytes of checkpoints among them (all writes minus the final files) and its peak
 resident memory (``VmHWM``) are measured by a wrapper in that process. The same swim through
 ``eelsim.simulate`` (same record rate, compiled and warm, in this process) gives the reference
-time of the ratio "CLI / API". Writes benchmarks/results/long_runs.json atomically.
+time of the ratio "CLI / API". ``--repeat N`` runs both N times, interleaved, and compares medians.
+Writes benchmarks/results/long_runs.json atomically.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -86,6 +88,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", nargs="+", default=list(DEFAULT_RUNS), metavar="D:DT")
     ap.add_argument("--json", default=str(HERE / "results" / "long_runs.json"))
+    ap.add_argument("--repeat", type=int, default=3, help="CLI and API runs per case, interleaved; medians "
+                    "(default 3: a loaded machine's noise is larger than the goal's margin)")
     args = ap.parse_args(argv)
     rows = []
     cli_run(1.0, 5e-3)  # fills numba's disk cache, so that no timed run compiles
@@ -93,8 +97,13 @@ def main(argv=None):
           f"{'results':>10} {'ckpt/res':>8} {'peak RSS':>9}")
     for spec in args.runs:
         d, dt = (float(x) for x in spec.split(":"))
-        rec = cli_run(d, dt)
-        rec.update(duration=d, dt=dt, record_every=cli_record_every(dt), api_wall=api_time(d, dt))
+        recs, apis = [], []
+        for _ in range(max(1, args.repeat)):
+            recs.append(cli_run(d, dt))
+            apis.append(api_time(d, dt))
+        rec = dict(recs[-1], wall=statistics.median(r["wall"] for r in recs), walls=[r["wall"] for r in recs],
+                   rss=max(r["rss"] for r in recs), api_walls=apis)
+        rec.update(duration=d, dt=dt, record_every=cli_record_every(dt), api_wall=statistics.median(apis))
         rec["ratio"] = rec["wall"] / rec["api_wall"]
         rows.append(rec)
         mb = 1e-6

@@ -21,6 +21,7 @@ import logging
 import os
 import re
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -344,8 +345,8 @@ def run_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, c
                   resume: bool = False, method: str = "rk4", record_every: int = 1, fingerprint: str = "",
                   progress=False, should_stop=None, **simulate_kwargs) -> Checkpoint:
     """:func:`eelsim.simulate` run chunk by chunk, each chunk appended to the checkpoint directory
-    ``checkpoint_path``; returns the complete :class:`Checkpoint`. Only one chunk is in memory at a
-    time. Arguments as :func:`simulate_in_chunks`, and
+    ``checkpoint_path``; returns the complete :class:`Checkpoint`. At most two chunks are in memory:
+    one being written while the next one computes. Arguments as :func:`simulate_in_chunks`, and
 
     should_stop : callable, optional  called after each checkpoint; when it returns a signal name
         (e.g. ``"SIGTERM"``) the run stops there with :class:`eelsim.errors.Interrupted` (a
@@ -376,6 +377,11 @@ def _run_locked(model, gait, path, identity, plan, per, duration, resume, progre
     done = ck.steps
     bar, tick = progress_bar(duration, t0) if progress is True else (None, progress or None)
     warned: set = set()
+    # a chunk is written (and fsynced) by one writer thread while the next one computes; every append
+    # is atomic and they run in order, and leaving this block waits for the one in flight, so the
+    # checkpoint on disk is always whole, and complete up to the last chunk written
+    writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="eelsim-checkpoint")
+    pending = None
     try:
         while done < total:
             m = min(per, total - done)
@@ -393,14 +399,20 @@ def _run_locked(model, gait, path, identity, plan, per, duration, resume, progre
             # the whole torque-driven state now holds Θ, Θ̇: the initial ones were for the first chunk
             simulate_kwargs.pop("initial_theta", None)
             simulate_kwargs.pop("initial_theta_dot", None)
+            if pending is not None:
+                pending.result()  # the previous chunk is on disk (or its error is raised here)
             fp = part.info.get("model_fingerprint")
             if fp and ck.meta.get("model_fingerprint") != fp:
                 ck.meta["model_fingerprint"] = fp
-            ck.append(part, done)
+            pending = writer.submit(ck.append, part, done)
             sig = should_stop() if should_stop is not None else None
             if sig:  # also after the last chunk: the caller stops before assembling (resume re-assembles)
+                pending.result()
                 raise Interrupted(sig, done)
+        if pending is not None:
+            pending.result()
     finally:
+        writer.shutdown(wait=True)  # whatever happened, the chunk in flight lands whole
         if bar is not None:
             bar.close()
     return ck
