@@ -143,6 +143,31 @@ def test_resume_is_bit_identical_for_any_record_rate(tmp_path, vacuum, monkeypat
         np.testing.assert_array_equal(getattr(resumed, name), value, err_msg=name)
 
 
+
+def test_a_chunk_that_fails_to_write_in_the_background_stops_the_run_and_resumes(tmp_path, vacuum, monkeypatch):
+    """Chunks are written by a writer thread while the next one computes: a write error (a full disk)
+    surfaces from the run, the checkpoint keeps exactly the chunks written before it, whole, and a
+    resume then equals the uninterrupted swim bit for bit."""
+    model, gait = vacuum
+    full = eelsim.simulate(model, gait, 0.5, 2**-7)
+    real, calls = checkpoints.write_npz, []
+
+    def failing(fh, arrays):
+        calls.append(1)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        return real(fh, arrays)
+
+    monkeypatch.setattr(checkpoints, "write_npz", failing)
+    ck = tmp_path / "ck"
+    with pytest.raises(OSError, match="No space left"):
+        eio.run_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1)
+    monkeypatch.setattr(checkpoints, "write_npz", real)
+    assert eio.Checkpoint.open(ck).parts == 2 and not list(ck.glob(".*.tmp"))
+    resumed = eio.simulate_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1, resume=True)
+    for name, value in full.series().items():
+        np.testing.assert_array_equal(getattr(resumed, name), value, err_msg=name)
+
 def test_each_checkpoint_writes_only_its_new_samples(tmp_path, vacuum):
     model, gait = vacuum
     ck = eio.run_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "ck", chunk=0.125)
