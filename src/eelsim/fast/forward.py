@@ -6,9 +6,9 @@ articulated inertia through its spherical joint by 3×3 blocks,
 
     I^a_k = [[A − B D⁻¹ Bᵀ, B D⁻¹ M_w], [M_w D⁻¹ Bᵀ, C D⁻¹ M_w]],   D = C + M_w,
 
-and moves it to the parent with the composite transform of eq. (23)
-(:func:`eelsim.fast.inertia.set_transformed_inertia`); step iii solves the head by Cholesky and
-each joint by its 3×3 D. With motor torques, the rotors' M_r and the friction come from the motor
+and moves it to the parent with the composite transform of eq. (23), in registers
+(:mod:`eelsim.fast.spherical`: only the translational block without rotors); step iii solves the
+head by Cholesky and each joint by its 3×3 D. With motor torques, the rotors' M_r and the friction come from the motor
 kernel (:func:`eelsim.fast.motors.motor_terms_jacobian`): q̈⁰ = q̈ at Θ̈ = 0, H = J⁻¹ ^{k−1}Ω (q̇ = H Θ̇,
 so q̈ = H Θ̈ + q̈⁰) from the same pass of the legs, and Γ(n = 0, Θ̈ = 0) = I_a q̈⁰ + friction.
 """
@@ -22,7 +22,6 @@ from numba import njit
 
 from .cache import INLINE, JIT
 from .fluid import fluid_full
-from .inertia import set_transformed_inertia
 from .kernels import (
     IDENTITY,
     _cholesky,
@@ -33,11 +32,10 @@ from .kernels import (
     twists_biases,
     work_groups,
     work_views,
-    wrench_to_parent,
 )
 from .layout import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_WIDTH
 from .motors import motor_terms_jacobian
-from .spherical import moment, project_free, solve_joint
+from .spherical import moment, project_free, project_rotors, solve_joint
 
 __all__ = ["forward_entry", "forward_oriented_entry", "articulated", "joint_space_motors", "motor_jacobian",
            "reflect_motors"]
@@ -67,7 +65,7 @@ def _omega_inverse(R, j, cp):
 
 
 @njit(**JIT)
-def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat, ready):
+def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thdd, Oi, quat, ready):
     """V̇_0 (into wk.body_accelerations[0]), V̇_k, Θ̈ (n, 3) and f_k (wk.wrenches) under the net joint
     forces ``tau`` (n, 3), with the rotors' ``Mr`` (n, 3, 3) when ``rotors``; ``quat`` (4,) the head
     quaternion (x, y, z, w), for gravity; ``ready``: wk already holds step i at Θ̈ = 0 (R, w, ẇ, V_k,
@@ -83,13 +81,6 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
         joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot)  # ẇ at Θ̈ = 0: γ_k = c_k
         twists_biases(buf, hdr, nu, wk, quat)
     beta = wk.betac
-    # 3×3 scratch and the 6-vector p^a, carved from ``small`` (42,): no allocation per call
-    D, Mw, BD, X = (small[0:9].reshape((3, 3)), small[9:18].reshape((3, 3)), small[18:27].reshape((3, 3)),
-                    small[27:36].reshape((3, 3)))
-    y = small[36:42]
-    for a in range(3):
-        for b in range(3):
-            Mw[a, b] = 0.0
     for j in range(n):
         if abs(math.cos(th[j, 1])) < 1e-3:
             return 2
@@ -105,71 +96,10 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
             Oi[j, i] = oi[i]
         # n_k = Ω⁻ᵀ τ and M_w = Ω⁻ᵀ M_r Ω⁻¹
         n0, n1, n2 = moment(oi, tau, j)
-        if not rotors:
-            project_free(buf, ojt, R, IA, pA, beta, gam, Dinv, u, k, buf[od + j], n0, n1, n2)
-            continue
-        for a in range(3):
-            for b in range(3):
-                if rotors:
-                    s = 0.0
-                    for p in range(3):
-                        for q in range(3):
-                            s += oi[3 * p + a] * Mr[j, p, q] * oi[3 * q + b]
-                    Mw[a, b] = s
-                D[a, b] = IA[k, 3 + a, 3 + b] + Mw[a, b]
-        for a in range(3):  # exactly symmetric
-            for b in range(a):
-                D[a, b] = D[b, a] = 0.5 * (D[a, b] + D[b, a])
-        di = _inv3((D[0, 0], D[0, 1], D[0, 2], D[1, 0], D[1, 1], D[1, 2], D[2, 0], D[2, 1], D[2, 2]))
-        for a in range(3):
-            for b in range(3):
-                Dinv[j, a, b] = di[3 * a + b]
-        u[j, 0], u[j, 1], u[j, 2] = n0 - pA[k, 3], n1 - pA[k, 4], n2 - pA[k, 5]
-        # Pa[k] = I^a_k; BD = B D⁻¹ (3×3), X = D⁻¹ M_w
-        for a in range(3):
-            for b in range(3):
-                BD[a, b] = IA[k, a, 3] * di[b] + IA[k, a, 4] * di[3 + b] + IA[k, a, 5] * di[6 + b]
-        for a in range(3):
-            for b in range(a, 3):
-                v = IA[k, a, b] - (BD[a, 0] * IA[k, b, 3] + BD[a, 1] * IA[k, b, 4] + BD[a, 2] * IA[k, b, 5])
-                Pa[k, a, b] = Pa[k, b, a] = v
-        for a in range(3):
-            for b in range(3):
-                Pa[k, a, 3 + b] = 0.0
-                Pa[k, 3 + a, 3 + b] = 0.0
         if rotors:
-            for a in range(3):
-                for b in range(3):
-                    X[a, b] = di[3 * a] * Mw[0, b] + di[3 * a + 1] * Mw[1, b] + di[3 * a + 2] * Mw[2, b]
-            for a in range(3):
-                for b in range(3):
-                    Pa[k, a, 3 + b] = IA[k, a, 3] * X[0, b] + IA[k, a, 4] * X[1, b] + IA[k, a, 5] * X[2, b]
-                    Pa[k, 3 + a, 3 + b] = (IA[k, 3 + a, 3] * X[0, b] + IA[k, 3 + a, 4] * X[1, b]
-                                           + IA[k, 3 + a, 5] * X[2, b])
-            for a in range(3):
-                for b in range(a):
-                    Pa[k, 3 + a, 3 + b] = Pa[k, 3 + b, 3 + a] = 0.5 * (Pa[k, 3 + a, 3 + b] + Pa[k, 3 + b, 3 + a])
-        for a in range(3):
-            for b in range(3):
-                Pa[k, 3 + a, b] = Pa[k, b, 3 + a]
-        # p^a = p^A + I^a c + [B; C] D⁻¹ u
-        du0 = di[0] * u[j, 0] + di[1] * u[j, 1] + di[2] * u[j, 2]
-        du1 = di[3] * u[j, 0] + di[4] * u[j, 1] + di[5] * u[j, 2]
-        du2 = di[6] * u[j, 0] + di[7] * u[j, 1] + di[8] * u[j, 2]
-        for i in range(6):
-            s = pA[k, i] + IA[k, i, 3] * du0 + IA[k, i, 4] * du1 + IA[k, i, 5] * du2
-            for m in range(6):
-                s += Pa[k, i, m] * gam[j, m]
-            y[i] = s
-        # parent: I^A_{k−1} = J_{k−1} + Tᵀ I^a_k T (23), p^A_{k−1} = β_{k−1} + Tᵀ p^a
-        dk = buf[od + j]
-        set_transformed_inertia(R, dk, Pa, k, buf, ojt + 36 * j)
-        for i in range(6):
-            for m in range(6):
-                IA[j, i, m] = Pa[j, i, m]
-        w0, w1, w2, w3, w4, w5 = wrench_to_parent(R, j, dk, y[0], y[1], y[2], y[3], y[4], y[5])
-        pA[j, 0], pA[j, 1], pA[j, 2] = beta[j, 0] + w0, beta[j, 1] + w1, beta[j, 2] + w2
-        pA[j, 3], pA[j, 4], pA[j, 5] = beta[j, 3] + w3, beta[j, 4] + w4, beta[j, 5] + w5
+            project_rotors(buf, ojt, R, IA, pA, beta, gam, Dinv, u, Mr, oi, k, buf[od + j], n0, n1, n2)
+        else:
+            project_free(buf, ojt, R, IA, pA, beta, gam, Dinv, u, k, buf[od + j], n0, n1, n2)
     # step iii: the head (f_0 = 0), then each joint
     L = wk.L
     _cholesky(IA, L)
@@ -184,14 +114,14 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, Pa, pA, Dinv, u,
 
 
 @njit(**JIT)
-def motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0):
+def motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, want_q=True):
     """q, q̇, q̈⁰ (n, 3), H (n, 3, 3) with q̇ = H Θ̇, and Γ⁰ = I_a q̈⁰ + friction (n, 3), by the motor kernel
     at Θ̈ = 0, H from the legs' rate map in the same pass (:func:`~eelsim.fast.motors.motor_terms_jacobian`;
-    it was the difference of q̈ at the unit Θ̈ of each axis, three more passes). Returns the kernel's
-    failure code (0 = fine)."""
+    it was the difference of q̈ at the unit Θ̈ of each axis, three more passes); without ``want_q`` the
+    legs' motor angles are NaN. Returns the kernel's failure code (0 = fine)."""
     n = hdr[H_N]
     zero = np.zeros((n, 3))
-    return motor_terms_jacobian(buf, hdr, th, thd, zero, zero, q, qd, qdd0, g0, H)
+    return motor_terms_jacobian(buf, hdr, th, thd, zero, zero, q, qd, qdd0, g0, H, want_q)
 
 
 @njit(**JIT)
@@ -299,12 +229,10 @@ def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
     r = H_ROWS
     ws = 6 * hdr[r] + 3 * hdr[r + 1] + 9 * hdr[r + 2] + 36 * hdr[r + 3]
     m = n if use_motors else 0
-    flat = np.empty(ws + 78 * (n + 1) + 24 * n + 42 + 21 * m)  # one allocation for all the scratch
+    flat = np.empty(ws + 42 * (n + 1) + 24 * n + 21 * m)  # one allocation for all the scratch
     wk = work_views(work_groups(flat[:ws], hdr), hdr)
     o = ws
     IA = flat[o:o + 36 * (n + 1)].reshape((n + 1, 6, 6))
-    o += 36 * (n + 1)
-    Pa = flat[o:o + 36 * (n + 1)].reshape((n + 1, 6, 6))
     o += 36 * (n + 1)
     pA = flat[o:o + 6 * (n + 1)].reshape((n + 1, 6))
     o += 6 * (n + 1)
@@ -316,8 +244,6 @@ def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
     o += 9 * n
     tau = flat[o:o + 3 * n].reshape((n, 3))
     o += 3 * n
-    small = flat[o:o + 42]
-    o += 42
     for j in range(n):
         for i in range(3):
             tau[j, i] = tau_in[j, i]
@@ -328,8 +254,7 @@ def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
         code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H)
         if code != 0:
             return 10 + code
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat,
-                     False)
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, pA, Dinv, u, thdd, Oi, quat, False)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, fluid_out)
     for k in range(n + 1):
         for i in range(6):

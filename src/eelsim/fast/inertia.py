@@ -9,7 +9,7 @@ from numba import njit
 
 from .cache import INLINE
 
-__all__ = ["set_transformed_inertia", "set_transformed_point_inertia"]
+__all__ = ["set_transformed_inertia", "set_transformed_blocks", "set_transformed_point_inertia"]
 
 
 @njit(**INLINE)
@@ -90,28 +90,35 @@ def set_transformed_inertia(R, d, Jc, k, buf, o):
     the lower-right block is p̂ U − U^T p̂ + p̂ A' p̂ + D' (p̂ X = d [0; −X₂; X₁] row-wise,
     X p̂ = d [0, X[:,2], −X[:,1]] column-wise). A' and D' are formed exactly symmetric.
     """
-    j = k - 1
+    set_transformed_blocks(R, k - 1, d, _block(Jc, k, 0, 0), _block(Jc, k, 0, 3), _block(Jc, k, 3, 3), Jc, buf, o)
+
+
+@njit(**INLINE)
+def set_transformed_blocks(R, j, d, A, B, D, J, buf, o):
+    """J[j] = J^tot_j + ^{j+1}T_jᵀ [[A, B], [Bᵀ, D]] ^{j+1}T_j (the transform of (23)) for the 3×3 blocks given
+    as row-major 9-tuples (A, D symmetric; a general rotation reads only their upper triangles), R = R[j],
+    p = [d, 0, 0], J^tot_j at buf[o:o + 36]; see :func:`set_transformed_inertia`."""
     r = (R[j, 0, 0], R[j, 0, 1], R[j, 0, 2], R[j, 1, 0], R[j, 1, 1], R[j, 1, 2], R[j, 2, 0], R[j, 2, 1], R[j, 2, 2])
     if r[2] == 0.0 and r[5] == 0.0 and r[6] == 0.0 and r[7] == 0.0:  # a pure yaw (θ = φ = 0): R about z only
-        a = _symmetric(_sandwich_z(r[0], r[1], _block(Jc, k, 0, 0)))
-        b = _sandwich_z(r[0], r[1], _block(Jc, k, 0, 3))
-        e = _symmetric(_sandwich_z(r[0], r[1], _block(Jc, k, 3, 3)))
+        a = _symmetric(_sandwich_z(r[0], r[1], A))
+        b = _sandwich_z(r[0], r[1], B)
+        e = _symmetric(_sandwich_z(r[0], r[1], D))
     else:
-        a = _sandwich_sym(r, _block(Jc, k, 0, 0))
-        b = _sandwich(r, _block(Jc, k, 0, 3))
-        e = _sandwich_sym(r, _block(Jc, k, 3, 3))
+        a = _sandwich_sym(r, A)
+        b = _sandwich(r, B)
+        e = _sandwich_sym(r, D)
     u = (b[0], b[1] - d * a[2], b[2] + d * a[1], b[3], b[4] - d * a[5], b[5] + d * a[4],
          b[6], b[7] - d * a[8], b[8] + d * a[7])
-    _set_block(Jc, j, 0, 0, a, buf, o)
-    _set_block(Jc, j, 0, 3, u, buf, o)
-    _set_block(Jc, j, 3, 0, (u[0], u[3], u[6], u[1], u[4], u[7], u[2], u[5], u[8]), buf, o)
+    _set_block(J, j, 0, 0, a, buf, o)
+    _set_block(J, j, 0, 3, u, buf, o)
+    _set_block(J, j, 3, 0, (u[0], u[3], u[6], u[1], u[4], u[7], u[2], u[5], u[8]), buf, o)
     dd = d * d
     l01 = -d * u[6] + e[1]
     l02 = d * u[3] + e[2]
     l12 = ((-d * u[8] + d * u[4]) + dd * a[7]) + e[5]
     lr = (e[0], l01, l02, l01, ((-d * u[7] - d * u[7]) - dd * a[8]) + e[4], l12,
           l02, l12, ((d * u[5] + d * u[5]) - dd * a[4]) + e[8])
-    _set_block(Jc, j, 3, 3, lr, buf, o)
+    _set_block(J, j, 3, 3, lr, buf, o)
 
 
 @njit(**INLINE)

@@ -36,11 +36,10 @@ def _platform_point(R, row, off):
 
 
 @njit(**INLINE)
-def _leg(row, i, Rm, s, co, qd, w, wd):
-    """Leg i (0, 1) of the mechanism at motor angle q (s, co = sin q, cos q) and rate qd.
-
-    Returns (u·B', row i of ^{k−1}J_k^{−1}, q̈_i).
-    """
+def _leg_geometry(row, i, Rm, s, co):
+    """Leg i (0, 1) of the mechanism at motor angle q (s, co = sin q, cos q): the platform point P,
+    B', B'' (the crank's first and second derivatives in q), u = B − P, u·B' and row i of
+    ^{k−1}J_k^{−1}, (P × u)/(u·B')."""
     c, e = row[1], 1.0 if i == 0 else -1.0
     P = _platform_point(Rm, row, 11 + 3 * i)
     A0, A1, A2 = row[5 + 3 * i], row[6 + 3 * i], row[7 + 3 * i]
@@ -49,9 +48,15 @@ def _leg(row, i, Rm, s, co, qd, w, wd):
     B2 = (c * (e * s), c * -co, c * 0.0)
     u = (B[0] - P[0], B[1] - P[1], B[2] - P[2])
     ub = (u[0] * B1[0] + u[1] * B1[1]) + u[2] * B1[2]
-    # row i of ^{k−1}J_k^{−1}: (P × u)/(u·B')
     jr = ((P[1] * u[2] - P[2] * u[1]) / ub, (P[2] * u[0] - P[0] * u[2]) / ub, (P[0] * u[1] - P[1] * u[0]) / ub)
-    # q̈_i from the second derivative of ‖B_i − P_Ci‖² = L²
+    return P, B1, B2, u, ub, jr
+
+
+@njit(**INLINE)
+def _leg_acceleration(g, qd, w, wd):
+    """q̈_i of the leg of geometry ``g`` (:func:`_leg_geometry`) at rate qd, from the second derivative
+    of ‖B_i − P_Ci‖² = L² (platform rates w, ẇ in the mechanism frame)."""
+    P, B1, B2, u, ub = g[0], g[1], g[2], g[3], g[4]
     Pd = (w[1] * P[2] - w[2] * P[1], w[2] * P[0] - w[0] * P[2], w[0] * P[1] - w[1] * P[0])
     Pdd = ((wd[1] * P[2] - wd[2] * P[1]) + (w[1] * Pd[2] - w[2] * Pd[1]),
            (wd[2] * P[0] - wd[0] * P[2]) + (w[2] * Pd[0] - w[0] * Pd[2]),
@@ -60,7 +65,7 @@ def _leg(row, i, Rm, s, co, qd, w, wd):
     q2 = qd * qd
     uu = (ud[0] * ud[0] + ud[1] * ud[1]) + ud[2] * ud[2]
     up = (u[0] * (B2[0] * q2 - Pdd[0]) + u[1] * (B2[1] * q2 - Pdd[1])) + u[2] * (B2[2] * q2 - Pdd[2])
-    return ub, jr, -(uu + up) / ub
+    return -(uu + up) / ub
 
 
 @njit(**INLINE)
@@ -74,15 +79,16 @@ def loop_equation(row, i, Rm):
 
 
 @njit(**INLINE)
-def _solve_legs(row, i, Rm):
-    """Motor angle of leg i by atan2 on branch σ_i; returns (q, disc) (mechanism.legs._solve_legs)."""
+def _solve_legs(row, i, Rm, want_q):
+    """Motor angle of leg i by atan2 on branch σ_i (NaN unless ``want_q``: the rates and torques need only
+    its sine and cosine); returns (q, disc, sin q, cos q) (mechanism.legs._solve_legs)."""
     a, b, h = loop_equation(row, i, Rm)
     disc = a * a + b * b - h * h
     den = b - row[2 + i] * math.sqrt(max(disc, 0.0))
     y, x = (h - a) * math.copysign(1.0, den), abs(den)
     # q = 2 atan2(y, x): sin q and cos q follow from tan(q/2) = y/x without two more calls
     r2 = x * x + y * y
-    return 2 * math.atan2(y, x), disc, 2 * x * y / r2, (x * x - y * y) / r2
+    return 2 * math.atan2(y, x) if want_q else math.nan, disc, 2 * x * y / r2, (x * x - y * y) / r2
 
 
 @njit(**INLINE)
@@ -105,31 +111,33 @@ def motor_terms(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque):
     singularity |u_i·B_i'| < 1e-3 L c. Rows of failing modules hold NaN.
     """
     no_h = np.empty((1, 3, 3))  # never written (want_h False): numba types the branch, so a 3-D array
-    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, no_h, False)
+    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, no_h, False, True)
 
 
 @njit(**JIT)
-def motor_terms_jacobian(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H):
+def motor_terms_jacobian(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, want_q):
     """:func:`motor_terms`, and H (n, 3, 3) with q̇ = H Θ̇ (so q̈ = H Θ̈ + q̈⁰): rows 1, 2 are
     J⁻¹ ^{k−1}Ω(Θ) (eq. 13, 46–52, the rates' own map), row 3 picks θ̇ (the roll motor turns the
-    module directly). One pass of the legs instead of one per column of H."""
-    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, True)
+    module directly). One pass of the legs instead of one per column of H. Without ``want_q`` the
+    two legs' motor angles are NaN (a torque-driven stage needs only their rates)."""
+    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, True, want_q)
 
 
 @njit(**INLINE)
-def _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, want_h):
+def _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, want_h, want_q):
     """Every module's motor terms (and H with ``want_h``); the first failure code."""
     n = hdr[H_N]
     first = OK
     for j in range(n):
-        code = _module(buf, hdr[H_LEG] + LEG_WIDTH * j, j, th, thd, thdd, moments, q, qd, qdd, torque, H, want_h)
+        code = _module(buf, hdr[H_LEG] + LEG_WIDTH * j, j, th, thd, thdd, moments, q, qd, qdd, torque, H, want_h,
+                       want_q)
         if code != OK and first == OK:
             first = code
     return first
 
 
 @njit(**JIT)
-def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h):
+def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h, want_q):
     """Motor terms of module j + 1 (leg row at buf[o:o + LEG_WIDTH]); arrays indexed, not sliced;
     with ``want_h`` also HJ[j] = ∂q̇/∂Θ̇ (n, 3, 3)."""
     row = buf[o:o + LEG_WIDTH]
@@ -149,8 +157,8 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h):
         code = PITCH_SINGULAR
     # the mirrored pose (θ, −φ, −ψ) has the cosines of the pose and the sines of θ, sg·φ, sg·ψ
     Rm = rpy_matrix(ct, st, cp, sg * sp, cs, sg * ss)
-    qa, da, sa, ca = _solve_legs(row, 0, Rm)
-    qb, db, sb, cb = _solve_legs(row, 1, Rm)
+    qa, da, sa, ca = _solve_legs(row, 0, Rm, want_q)
+    qb, db, sb, cb = _solve_legs(row, 1, Rm, want_q)
     Lc = row[0] * row[1]
     if code == OK and (da < 0 or db < 0):
         code = OUT_OF_WORKSPACE
@@ -163,8 +171,8 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h):
     wd2 = omega_parent_times(ct, st, cp, spm, thddm[0], thddm[1], thddm[2])
     wd = (wd1[0] + wd2[0], wd1[1] + wd2[1], wd1[2] + wd2[2])
     # J⁻¹ rows 1, 2 and q̇ (rates first, since q̈ needs them)
-    ub_a, ja, _ = _leg(row, 0, Rm, sa, ca, 0.0, w, wd)
-    ub_b, jb, _ = _leg(row, 1, Rm, sb, cb, 0.0, w, wd)
+    ga, gb = _leg_geometry(row, 0, Rm, sa, ca), _leg_geometry(row, 1, Rm, sb, cb)
+    ub_a, ja, ub_b, jb = ga[4], ga[5], gb[4], gb[5]
     if code == OK and (abs(ub_a) < _TOL * Lc or abs(ub_b) < _TOL * Lc):
         code = LEG_SINGULAR
     tp = (sg * sp) / cp  # tan of the mechanism's φ
@@ -179,8 +187,7 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h):
     qd2 = thd[0]
     # q̈ in the mechanism frame with the mechanism's own labels
     qdm_a, qdm_b = (qd1, qd0) if opp else (qd0, qd1)
-    _, _, qdd_a = _leg(row, 0, Rm, sa, ca, qdm_a, w, wd)
-    _, _, qdd_b = _leg(row, 1, Rm, sb, cb, qdm_b, w, wd)
+    qdd_a, qdd_b = _leg_acceleration(ga, qdm_a, w, wd), _leg_acceleration(gb, qdm_b, w, wd)
     q0, q1 = (qb, qa) if opp else (qa, qb)
     qdd0, qdd1 = (qdd_b, qdd_a) if opp else (qdd_a, qdd_b)
     Q[j, 0], Q[j, 1], Q[j, 2] = q0, q1, th[0]

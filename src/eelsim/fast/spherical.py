@@ -1,11 +1,10 @@
-"""Steps ii and iii of the compiled articulated-body algorithm at a spherical joint without rotors.
+"""Steps ii and iii of the compiled articulated-body algorithm at a spherical joint, in registers.
 
 With no rotor inertia on the joint (M_w = 0, so D = C), the articulated inertia a body passes to its
 parent keeps only its translational block, I^a_k = [[A − B C⁻¹ Bᵀ, 0], [0, 0]], and the moment of its
 bias and of the joint wrench is the joint's own n_k = ^kΩ^{−T} τ_Θk (docs/model.md §18). So one 3×3
 sandwich moves I^a_k to the parent instead of three, and the joint's wrench needs only its force
-rows; :func:`eelsim.fast.forward.articulated` keeps the general projection for the rotors of
-motor-driven joints.
+rows. With the rotors of motor-driven joints (:func:`project_rotors`) the whole I^a_k is moved.
 """
 
 from __future__ import annotations
@@ -13,10 +12,10 @@ from __future__ import annotations
 from numba import njit
 
 from .cache import INLINE
-from .inertia import set_transformed_point_inertia
+from .inertia import set_transformed_blocks, set_transformed_point_inertia
 from .kernels import wrench_to_parent
 
-__all__ = ["moment", "inv_sym3", "project_free", "solve_joint"]
+__all__ = ["moment", "inv_sym3", "project_free", "project_rotors", "solve_joint"]
 
 
 @njit(**INLINE)
@@ -106,3 +105,70 @@ def solve_joint(IA, pA, Dinv, u, Oi, tau, acc, thdd, f, k, free):
     if free:
         o = (oi[0], oi[1], oi[2], oi[3], oi[4], oi[5], oi[6], oi[7], oi[8])
         f[j, 3], f[j, 4], f[j, 5] = moment(o, tau, j)
+
+
+@njit(**INLINE)
+def _mul(a, b):
+    """a b for 3×3 matrices as row-major 9-tuples."""
+    return (a[0] * b[0] + a[1] * b[3] + a[2] * b[6], a[0] * b[1] + a[1] * b[4] + a[2] * b[7],
+            a[0] * b[2] + a[1] * b[5] + a[2] * b[8], a[3] * b[0] + a[4] * b[3] + a[5] * b[6],
+            a[3] * b[1] + a[4] * b[4] + a[5] * b[7], a[3] * b[2] + a[4] * b[5] + a[5] * b[8],
+            a[6] * b[0] + a[7] * b[3] + a[8] * b[6], a[6] * b[1] + a[7] * b[4] + a[8] * b[7],
+            a[6] * b[2] + a[7] * b[5] + a[8] * b[8])
+
+
+@njit(**INLINE)
+def _transpose(a):
+    return (a[0], a[3], a[6], a[1], a[4], a[7], a[2], a[5], a[8])
+
+
+@njit(**INLINE)
+def _sym(a):
+    """(a + aᵀ)/2: exactly symmetric."""
+    b, c, e = 0.5 * (a[1] + a[3]), 0.5 * (a[2] + a[6]), 0.5 * (a[5] + a[7])
+    return (a[0], b, c, b, a[4], e, c, e, a[8])
+
+
+@njit(**INLINE)
+def _mv(a, x0, x1, x2):
+    """a x (3-tuple)."""
+    return (a[0] * x0 + a[1] * x1 + a[2] * x2, a[3] * x0 + a[4] * x1 + a[5] * x2, a[6] * x0 + a[7] * x1 + a[8] * x2)
+
+
+@njit(**INLINE)
+def _block(J, k, i0, j0):
+    return (J[k, i0, j0], J[k, i0, j0 + 1], J[k, i0, j0 + 2], J[k, i0 + 1, j0], J[k, i0 + 1, j0 + 1],
+            J[k, i0 + 1, j0 + 2], J[k, i0 + 2, j0], J[k, i0 + 2, j0 + 1], J[k, i0 + 2, j0 + 2])
+
+
+@njit(**INLINE)
+def project_rotors(buf, ojt, R, IA, pA, beta, gam, Dinv, u, Mr, oi, k, dk, n0, n1, n2):
+    """Step ii at a spherical joint with the rotors' inertia M_w = Ω⁻ᵀ M_r Ω⁻¹ on s (D = C + M_w), in
+    registers: I^a_k = [[A − B D⁻¹ Bᵀ, B X], [Xᵀ Bᵀ, C X]] with X = D⁻¹ M_w, and
+    p^a_k = p^A_k + I^a_k c_k + [B; C] D⁻¹ u_k (docs/model.md §18), moved to the parent by
+    :func:`~eelsim.fast.inertia.set_transformed_blocks`. ``oi`` = Ω⁻¹ (9-tuple)."""
+    j = k - 1
+    mw = _sym(_mul(_transpose(oi), _mul(_block(Mr, j, 0, 0), oi)))
+    A, B, C = _block(IA, k, 0, 0), _block(IA, k, 0, 3), _block(IA, k, 3, 3)
+    di = inv_sym3(C[0] + mw[0], 0.5 * (C[1] + C[3]) + mw[1], 0.5 * (C[2] + C[6]) + mw[2], C[4] + mw[4],
+                  0.5 * (C[5] + C[7]) + mw[5], C[8] + mw[8])
+    for a in range(3):
+        for b in range(3):
+            Dinv[j, a, b] = di[3 * a + b]
+    u0, u1, u2 = n0 - pA[k, 3], n1 - pA[k, 4], n2 - pA[k, 5]
+    u[j, 0], u[j, 1], u[j, 2] = u0, u1, u2
+    bdb = _mul(_mul(B, di), _transpose(B))
+    ah = (A[0] - bdb[0], A[1] - bdb[1], A[2] - bdb[2], A[1] - bdb[1], A[4] - bdb[4], A[5] - bdb[5],
+          A[2] - bdb[2], A[5] - bdb[5], A[8] - bdb[8])  # the upper triangle, mirrored
+    X = _mul(di, mw)
+    bx, cx = _mul(B, X), _sym(_mul(C, X))
+    du = _mv(di, u0, u1, u2)
+    c0, c1, c2, c3, c4, c5 = gam[j, 0], gam[j, 1], gam[j, 2], gam[j, 3], gam[j, 4], gam[j, 5]
+    f1, f2, f3 = _mv(ah, c0, c1, c2), _mv(bx, c3, c4, c5), _mv(B, du[0], du[1], du[2])
+    m1, m2, m3 = _mv(_transpose(bx), c0, c1, c2), _mv(cx, c3, c4, c5), _mv(C, du[0], du[1], du[2])
+    y = (pA[k, 0] + f1[0] + f2[0] + f3[0], pA[k, 1] + f1[1] + f2[1] + f3[1], pA[k, 2] + f1[2] + f2[2] + f3[2],
+         pA[k, 3] + m1[0] + m2[0] + m3[0], pA[k, 4] + m1[1] + m2[1] + m3[1], pA[k, 5] + m1[2] + m2[2] + m3[2])
+    set_transformed_blocks(R, j, dk, ah, bx, cx, IA, buf, ojt + 36 * j)
+    w0, w1, w2, w3, w4, w5 = wrench_to_parent(R, j, dk, y[0], y[1], y[2], y[3], y[4], y[5])
+    pA[j, 0], pA[j, 1], pA[j, 2] = beta[j, 0] + w0, beta[j, 1] + w1, beta[j, 2] + w2
+    pA[j, 3], pA[j, 4], pA[j, 5] = beta[j, 3] + w3, beta[j, 4] + w4, beta[j, 5] + w5

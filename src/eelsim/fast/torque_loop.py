@@ -180,8 +180,7 @@ def _limit(cmd, speed, ctl, passive, out):
 @njit(**JIT)
 def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy, w, first=False):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. Returns 0 or a failure code."""
-    (thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, Pa, pA, Dinv, u, thdd, Oi, acc_cmd,
-     wk, wk2, small) = w
+    thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, pA, Dinv, u, thdd, Oi, acc_cmd, wk, wk2 = w
     n = hdr[H_N]
     th = y[_S:_S + 3 * n].reshape((n, 3))
     thd = y[_S + 3 * n:_S + 6 * n].reshape((n, 3))
@@ -201,7 +200,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy,
     motor = ctl[1] != 0.0
     if motor:  # q, q̇, q̈⁰ and H at this state (also refuses a pose the legs cannot reach)
         g0 = scratch[3]
-        code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0)
+        code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, first)  # q is recorded at stage 1 only
         if code != 0:
             return 10 + code
     elif first and hdr[H_LEGS] != 0:  # as the Python loop: the legs must reach Θ at every step
@@ -247,7 +246,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy,
                 tau[j, i] += app[j, i]
     if motor:  # H and Γ⁰ from the start of the stage (the state has not changed since)
         reflect_motors(buf, hdr, app, scratch[3], H, tau, Mr)
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, Pa, pA, Dinv, u, thdd, Oi, small, quat, ct)
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, pA, Dinv, u, thdd, Oi, quat, ct)
     if st != 0:
         return st
     head_rates(y, wk.body_accelerations[0], dy)
@@ -293,9 +292,9 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
     size = y.shape[0]
     w = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
          np.empty((n, 3)), np.zeros((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
-         np.empty((n, 3, 3)), np.empty((4, n, 3)), np.empty((n + 1, 6, 6)), np.empty((n + 1, 6, 6)),
+         np.empty((n, 3, 3)), np.empty((4, n, 3)), np.empty((n + 1, 6, 6)),
          np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)),
-         np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr), np.empty(42))
+         np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr))
     k1, k2, k3, k4, yt = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
     h2, h6 = dt / 2, dt / 6
     r = 0
@@ -337,7 +336,7 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
 
 @njit(**JIT)
 def _record(buf, hdr, r, t, y, w, motor, out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam):
-    thr, cmd, app, q, qd, qdd0, H, thdd, wk = w[0], w[3], w[4], w[7], w[8], w[9], w[10], w[17], w[20]
+    thr, cmd, app, q, qd, qdd0, H, thdd, wk = w[0], w[3], w[4], w[7], w[8], w[9], w[10], w[16], w[19]
     n = hdr[H_N]
     out_t[r] = t
     for m in range(y.shape[0]):
