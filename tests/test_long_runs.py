@@ -168,6 +168,33 @@ def test_a_chunk_that_fails_to_write_in_the_background_stops_the_run_and_resumes
     for name, value in full.series().items():
         np.testing.assert_array_equal(getattr(resumed, name), value, err_msg=name)
 
+
+def test_a_write_error_behind_another_error_is_noted_not_lost(tmp_path, vacuum, monkeypatch):
+    """Chunk 2 fails to write in the background while chunk 3 raises: the run's error carries a note of
+    the write's, and the checkpoint holds chunk 1, whole."""
+    model, gait = vacuum
+    real_write, real_sim, writes, sims = checkpoints.write_npz, checkpoints.simulate, [], []
+
+    def failing_write(fh, arrays):
+        writes.append(1)
+        if len(writes) == 2:
+            raise OSError(28, "No space left on device")
+        return real_write(fh, arrays)
+
+    def failing_sim(*args, **kwargs):
+        sims.append(1)
+        if len(sims) == 3:
+            raise RuntimeError("the third chunk diverged")
+        return real_sim(*args, **kwargs)
+
+    monkeypatch.setattr(checkpoints, "write_npz", failing_write)
+    monkeypatch.setattr(checkpoints, "simulate", failing_sim)
+    ck = tmp_path / "ck"
+    with pytest.raises(RuntimeError, match="third chunk diverged") as info:
+        eio.run_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1)
+    assert any("No space left on device" in note for note in getattr(info.value, "__notes__", ()))
+    assert eio.Checkpoint.open(ck).parts == 1 and not list(ck.glob(".*.tmp"))
+
 def test_each_checkpoint_writes_only_its_new_samples(tmp_path, vacuum):
     model, gait = vacuum
     ck = eio.run_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "ck", chunk=0.125)

@@ -348,9 +348,10 @@ def run_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, c
     ``checkpoint_path``; returns the complete :class:`Checkpoint`. At most two chunks are in memory:
     one being written while the next one computes. Arguments as :func:`simulate_in_chunks`, and
 
-    should_stop : callable, optional  called after each checkpoint; when it returns a signal name
-        (e.g. ``"SIGTERM"``) the run stops there with :class:`eelsim.errors.Interrupted` (a
-        KeyboardInterrupt), the checkpoint complete, so a signal costs at most one chunk's work.
+    should_stop : callable, optional  called after each chunk is handed to the checkpoint writer; when
+        it returns a signal name (e.g. ``"SIGTERM"``) the run waits for that chunk to be on disk and
+        stops with :class:`eelsim.errors.Interrupted` (a KeyboardInterrupt), the checkpoint complete,
+        so a signal costs at most one chunk's work.
     """
     path = Path(checkpoint_path)
     chunk = real_number("chunk", chunk, low=0.0, strict=True, unit="s")
@@ -411,11 +412,34 @@ def _run_locked(model, gait, path, identity, plan, per, duration, resume, progre
                 raise Interrupted(sig, done)
         if pending is not None:
             pending.result()
+    except BaseException as exc:
+        _land(writer, pending, exc)
+        raise
+    else:
+        _land(writer, pending, None)
     finally:
-        writer.shutdown(wait=True)  # whatever happened, the chunk in flight lands whole
         if bar is not None:
             bar.close()
     return ck
+
+
+def _land(writer, pending, exc):
+    """Wait for the chunk in flight to land whole before the lock is released, even if a second signal
+    interrupts the wait (it is raised once the write is done); a write error hidden behind ``exc``,
+    the error already leaving the run, is logged and noted on it rather than lost."""
+    interrupted = None
+    while True:
+        try:
+            writer.shutdown(wait=True)
+            break
+        except KeyboardInterrupt as again:
+            interrupted = again
+    failed = None if pending is None or pending.cancelled() else pending.exception()
+    if failed is not None and exc is not None and failed is not exc:
+        log.error("a checkpoint chunk failed to write: %s", failed)
+        exc.add_note(f"a checkpoint chunk also failed to write: {failed!r}")
+    if interrupted is not None:
+        raise interrupted
 
 
 def simulate_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, chunk: float = 5.0,

@@ -118,7 +118,7 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
 
     refuse(report) -> Exception  builds the error of a gait that leaves the workspace.
     on_compile(path)  called once if the fast path compiles, with numba's cache directory.
-    should_stop() -> str | None  polled after each checkpoint (see :func:`eelsim.io.run_in_chunks`).
+    should_stop() -> str | None  polled after each chunk (see :func:`eelsim.io.run_in_chunks`).
     on_start(rundir)  called once the output directory is prepared (before the run).
     on_chunks_done()  called when the last chunk is checkpointed, before the results are assembled.
     """
