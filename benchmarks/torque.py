@@ -12,7 +12,6 @@ a torque-driven RK4 step with a built-in controller ≤ 2 × a prescribed step.
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -61,14 +60,19 @@ def per_call(q):
 def per_step(q):
     """Per RK4 step of a swim at dt = 5 ms (the paper's gait), prescribed and torque-driven: the marginal
     cost, (T(long) − T(short)) / (its extra steps), so that the fixed costs of one call (the prescribed
-    swim's workspace pre-check, the result's assembly) count on neither side. Each T is the median of
-    interleaved rounds."""
+    swim's workspace pre-check, the result's assembly) count on neither side. Each T is the best of
+    interleaved rounds (as timeit advises: the noise of a shared machine only adds time). Both
+    durations record ≥ 256 samples, so a prescribed swim pipelines its recording on a second thread in
+    both (the torque loop records inline); ``prescribed_one_thread`` records inline too."""
+    from eelsim.fast import entry
+
     model, gait = eelsim.paper_model(), eelsim.TravellingWave()
     cpg, cpg_motor = CPG.from_gait(gait, model), CPG.from_gait(gait, model, output="motor")
-    short, long = (0.5, 2.0) if q else (1.0, 5.0)
+    short, long = (1.5, 3.0) if q else (2.0, 10.0)
     steps = int(round((long - short) / 5e-3))
     drivers = {
         "prescribed": gait,
+        "prescribed_one_thread": gait,
         "pd_joint": PD(gait),
         "pd_motor": PD(gait, output="motor"),
         "computed_torque_joint": ComputedTorque(gait),
@@ -78,15 +82,25 @@ def per_step(q):
         "heading_pd_joint": Heading(PD(gait)),
         "heading_cpg_joint": Heading(cpg),
     }
-    times = {(k, d): [] for k in drivers for d in (short, long)}
-    for drv in drivers.values():
-        eelsim.simulate(model, drv, short, 5e-3)
-    for _ in range(3 if q else 7):
-        for (k, d), v in times.items():
+
+    def swim(k, d):
+        keep = entry.PIPELINE_MIN_RECORDS
+        if k == "prescribed_one_thread":
+            entry.PIPELINE_MIN_RECORDS = 10**12  # recording inline, no second thread
+        try:
             t = time.perf_counter()
             eelsim.simulate(model, drivers[k], d, 5e-3)
-            v.append(time.perf_counter() - t)
-    return {k: (statistics.median(times[k, long]) - statistics.median(times[k, short])) / steps for k in drivers}
+            return time.perf_counter() - t
+        finally:
+            entry.PIPELINE_MIN_RECORDS = keep
+
+    times = {(k, d): [] for k in drivers for d in (short, long)}
+    for k in drivers:
+        swim(k, short)
+    for _ in range(3 if q else 9):
+        for (k, d), v in times.items():
+            v.append(swim(k, d))
+    return {k: (min(times[k, long]) - min(times[k, short])) / steps for k in drivers}
 
 
 def main(argv=None):
@@ -107,10 +121,11 @@ def main(argv=None):
         if key in c:
             r = "" if den is None else f"{c[key] / den:8.3f}"
             print(f"{label:44s} {c[key] * 1e6:9.2f} {r:>8s}  {note}")
-    p = s["prescribed"]
-    print(f"\n{'per RK4 step, dt = 5 ms, legs, Morison':44s} {'µs':>9s} {'ratio':>8s}  note")
+    p, p1 = s["prescribed"], s["prescribed_one_thread"]
+    print(f"\n{'per RK4 step, dt = 5 ms, legs, Morison':44s} {'µs':>9s} {'ratio':>8s} {'1 thread':>9s}  note")
     for k, v in s.items():
-        print(f"{k:44s} {v * 1e6:9.1f} {v / p:8.2f}  × prescribed" + (" (goal ≤ 2)" if k != "prescribed" else ""))
+        note = "× prescribed (goal ≤ 2); × its one-thread step" if k.startswith(("pd", "comp", "cpg", "head")) else ""
+        print(f"{k:44s} {v * 1e6:9.1f} {v / p:8.2f} {v / p1:9.2f}  {note}")
 
 
 if __name__ == "__main__":

@@ -178,8 +178,10 @@ def _limit(cmd, speed, ctl, passive, out):
 
 
 @njit(**JIT)
-def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy, w, first=False):
-    """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. Returns 0 or a failure code."""
+def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy, w, first=False, recording=False):
+    """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. ``first``: a step's first
+    stage (the legs must reach Θ there, as in the Python loop); ``recording``: its sample is recorded
+    (then :func:`_record`'s own pass of the legs is that check). Returns 0 or a failure code."""
     thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, pA, Dinv, u, thdd, Oi, acc_cmd, wk, wk2 = w
     n = hdr[H_N]
     th = y[_S:_S + 3 * n].reshape((n, 3))
@@ -200,10 +202,10 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy,
     motor = ctl[1] != 0.0
     if motor:  # q, q̇, q̈⁰ and H at this state (also refuses a pose the legs cannot reach)
         g0 = scratch[3]
-        code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, first)  # q is recorded at stage 1 only
+        code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, recording)  # q: only for the sample
         if code != 0:
             return 10 + code
-    elif first and hdr[H_LEGS] != 0:  # as the Python loop: the legs must reach Θ at every step
+    elif first and not recording and hdr[H_LEGS] != 0:  # as the Python loop: the legs must reach Θ at every step
         zero = acc_cmd  # zeroed just below anyway: Θ̈ = 0 and n = 0 for the reach check
         for j in range(n):
             for i in range(3):
@@ -304,11 +306,12 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
         if st != 0:
             fail[0] = i
             return st
-        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, k1, w, True)
+        recording = r < rec_step.shape[0] and rec_step[r] == i
+        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, k1, w, True, recording)
         if st != 0:
             fail[0] = i
             return 20 + st
-        if r < rec_step.shape[0] and rec_step[r] == i:
+        if recording:
             st = _record(buf, hdr, r, t, y, w, ctl[1] != 0.0, out_t, out_y, out_cmd, out_app, out_ref, out_fwd,
                          out_gam)
             if st != 0:
