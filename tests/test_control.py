@@ -206,6 +206,36 @@ def test_fast_and_reference_cpg_and_heading_swims_agree(legged_model):
     bf.report("compiled vs Python loop, CPG and Heading", worst)
 
 
+
+def test_the_torque_loops_second_thread_changes_no_bit(legged_model, monkeypatch):
+    """With ≥ 256 samples the compiled torque loop leaves τ_Θ, the fluid wrenches and the joint-output
+    motor terms of its samples to a second thread, one chunk behind: bit for bit the inline result."""
+    import numba
+
+    from eelsim.fast import entry, torque_loop
+
+    if numba.get_num_threads() < 2:
+        pytest.skip("one numba thread: no second thread to compare")
+    calls = []
+    real = torque_loop.complete_samples
+
+    def counted(*args):
+        calls.append(args[3] - args[2])
+        return real(*args)
+
+    for ctrl in (PD(GAIT), ComputedTorque(GAIT, output="motor")):
+        monkeypatch.setattr(torque_loop, "complete_samples", counted)
+        piped = eelsim.simulate(legged_model, ctrl, 2.6, 5e-3)  # 521 samples, two chunks
+        assert sum(calls) == 521
+        calls.clear()
+        monkeypatch.setattr(entry, "PIPELINE_MIN_RECORDS", 10**12)
+        inline = eelsim.simulate(legged_model, ctrl, 2.6, 5e-3)
+        assert not calls
+        monkeypatch.undo()
+        for name in ("head_position", "theta", "theta_ddot", "wrenches", "fluid_wrenches", "joint_torques",
+                     "motor_angles", "motor_rates", "motor_accelerations", "motor_torques", "applied_torques"):
+            np.testing.assert_array_equal(getattr(piped, name), getattr(inline, name), err_msg=name)
+
 def _state(model, controller, heading=np.pi, position=(0.0, 0.0)):
     from eelsim.control import ControlState
 

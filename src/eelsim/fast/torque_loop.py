@@ -38,7 +38,8 @@ from .layout import H_LEG, H_LEGS, H_N, H_X, LEG_WIDTH
 from .loop import _ramp, check_state, gait_eval, head_rates, rk4_update
 from .motors import motor_terms
 
-__all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "CTL_SIZE", "HEADING", "CPG"]
+__all__ = ["run_torque", "complete_samples", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "CTL_SIZE",
+           "HEADING", "CPG"]
 
 PD_LAW, COMPUTED_TORQUE, CPG_LAW = 0, 1, 2
 # ctl (float64): [law, motor output, has torque limit, has speed limit, Γmax (3), q̇max (3),
@@ -283,12 +284,14 @@ def _check(y, n):
 
 @njit(**JIT)
 def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, dt, s0, nsteps, rec_step, out_t,
-               out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, fail):
+               out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, fail, defer):
     """RK4 steps 0 … nsteps (times t0 + (s0 + i) dt); y (13 + 6n + m,) updated in place. Sample r (at step
     rec_step[r]) stores t, y, the commanded and applied torques, Θ_ref, the forward dynamics' flat
     output (the layout of eelsim.dynamics.results.forward_layout) and the motor torques (the applied
     ones, or with a joint-output controller and legs those that deliver its τ_Θ, eelsim.fast.motors).
-    Returns 0 or a failure code, with fail[0] the step."""
+    With ``defer`` a sample leaves τ_Θ, the joint-output motor terms and the fluid wrenches' J^a V̇ to
+    :func:`complete_samples` (a second thread runs it one chunk behind). Returns 0 or a failure code,
+    with fail[0] the step."""
     n = hdr[H_N]
     X = buf[hdr[H_X]:hdr[H_X] + n + 1]
     size = y.shape[0]
@@ -313,7 +316,7 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
             return 20 + st
         if recording:
             st = _record(buf, hdr, r, t, y, w, ctl[1] != 0.0, out_t, out_y, out_cmd, out_app, out_ref, out_fwd,
-                         out_gam)
+                         out_gam, defer)
             if st != 0:
                 fail[0] = i
                 return 20 + st
@@ -338,7 +341,7 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
 
 
 @njit(**JIT)
-def _record(buf, hdr, r, t, y, w, motor, out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam):
+def _record(buf, hdr, r, t, y, w, motor, out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, defer):
     thr, cmd, app, q, qd, qdd0, H, thdd, wk = w[0], w[3], w[4], w[7], w[8], w[9], w[10], w[16], w[19]
     n = hdr[H_N]
     out_t[r] = t
@@ -348,10 +351,9 @@ def _record(buf, hdr, r, t, y, w, motor, out_t, out_y, out_cmd, out_app, out_ref
         for i in range(3):
             out_cmd[r, j, i], out_app[r, j, i], out_ref[r, j, i] = cmd[j, i], app[j, i], thr[j, i]
     o = out_fwd[r]
-    th = y[_S:_S + 3 * n].reshape((n, 3))
     # the flat layout of forward_layout: Θ̈, V̇, f, q, q̇, q̈, V, f_e, τ_Θ
     a, b, c = 3 * n, 9 * n + 6, 15 * n + 6
-    d, e, g = 24 * n + 6, 30 * n + 12, 36 * n + 18
+    d, e = 24 * n + 6, 30 * n + 12
     for j in range(n):
         for i in range(3):
             o[3 * j + i] = thdd[j, i]
@@ -361,21 +363,47 @@ def _record(buf, hdr, r, t, y, w, motor, out_t, out_y, out_cmd, out_app, out_ref
                 o[c + 6 * n + 3 * j + i] = qdd0[j, i] + (H[j, i, 0] * thdd[j, 0] + H[j, i, 1] * thdd[j, 1]
                                                          + H[j, i, 2] * thdd[j, 2])
                 out_gam[r, j, i] = app[j, i]
-        f = wk.wrenches
-        generalized_force(th, f, j, o[g + 3 * j:g + 3 * j + 3])
         for i in range(6):
-            o[b + 6 * j + i] = f[j, i]
-    if not motor and hdr[H_LEGS] != 0:  # the motor terms of the joint motion and moments (as reference_motors)
-        code = motor_terms(buf, hdr, th, y[_S + 3 * n:_S + 6 * n].reshape((n, 3)), thdd, wk.wrenches[:, 3:],
-                           o[c:c + 3 * n].reshape((n, 3)), o[c + 3 * n:c + 6 * n].reshape((n, 3)),
-                           o[c + 6 * n:c + 9 * n].reshape((n, 3)), out_gam[r])
-        if code != 0:
-            return 10 + code
-    fe = np.empty((n + 1, 6))
-    fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, fe)
+            o[b + 6 * j + i] = wk.wrenches[j, i]
     for k in range(n + 1):
         for i in range(6):
             o[a + 6 * k + i] = wk.body_accelerations[k, i]
             o[d + 6 * k + i] = wk.body_twists[k, i]
-            o[e + 6 * k + i] = fe[k, i]
+            o[e + 6 * k + i] = wk.fluid_velocity_wrenches[k, i]  # f'_e: J^a V̇ is added by _complete
+    if defer:
+        return 0
+    return _complete(buf, hdr, r, out_y, out_fwd, out_gam, motor)
+
+
+@njit(**JIT)
+def complete_samples(buf, hdr, r0, r1, out_y, out_fwd, out_gam, motor):
+    """:func:`_complete` of samples r0 … r1 − 1 (the second thread of a pipelined run); the first failure code."""
+    for r in range(r0, r1):
+        code = _complete(buf, hdr, r, out_y, out_fwd, out_gam, motor)
+        if code != 0:
+            return code
+    return 0
+
+
+@njit(**INLINE)
+def _complete(buf, hdr, r, out_y, out_fwd, out_gam, motor):
+    """The rest of sample r from what :func:`_record` stored: τ_Θ = Ωᵀ n_k, the fluid wrenches
+    J^a V̇ + f'_e and, for a joint-output controller with legs, the motor terms of the joint motion and
+    moments (as reference_motors). Returns 0 or 10 + the motor kernel's code."""
+    n = hdr[H_N]
+    o = out_fwd[r]
+    a, b, c = 3 * n, 9 * n + 6, 15 * n + 6
+    e, g = 30 * n + 12, 36 * n + 18
+    th = out_y[r, _S:_S + 3 * n].reshape((n, 3))
+    f = o[b:b + 6 * n].reshape((n, 6))
+    for j in range(n):
+        generalized_force(th, f, j, o[g + 3 * j:g + 3 * j + 3])
+    fe = o[e:e + 6 * (n + 1)].reshape((n + 1, 6))
+    fluid_full(buf, hdr, fe, o[a:a + 6 * (n + 1)].reshape((n + 1, 6)), fe)  # elementwise: in place is exact
+    if not motor and hdr[H_LEGS] != 0:
+        code = motor_terms(buf, hdr, th, out_y[r, _S + 3 * n:_S + 6 * n].reshape((n, 3)), o[:3 * n].reshape((n, 3)),
+                           f[:, 3:], o[c:c + 3 * n].reshape((n, 3)), o[c + 3 * n:c + 6 * n].reshape((n, 3)),
+                           o[c + 6 * n:c + 9 * n].reshape((n, 3)), out_gam[r])
+        if code != 0:
+            return 10 + code
     return 0

@@ -4,6 +4,8 @@ controllers it runs, their packing, the chunks (for the progress bar) and the sa
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from ..control.base import gains
@@ -81,6 +83,7 @@ def compiled_loop(system, plan, y, tick):
     if act.speed_limit is not None:
         ctl[3], ctl[7:10] = 1.0, act.speed_limit
     kp, kd = (gains(f"{type(inner).__name__}.{k}", getattr(inner, k), n) for k in ("kp", "kd"))
+    motor = inner.output == "motor"
     passive = np.zeros(n, dtype=np.bool_) if act.passive is None else act.passive.mask(n)
     K = np.zeros(3) if act.passive is None else np.asarray(act.passive.stiffness, dtype=float)
     C = np.zeros(3) if act.passive is None else np.asarray(act.passive.damping, dtype=float)
@@ -90,25 +93,9 @@ def compiled_loop(system, plan, y, tick):
     out_fwd = np.empty((N, forward_layout(n)[1]))
     out_gam = np.full((N, n, 3), np.nan)
     y = np.array(y, dtype=float)
-    total = plan.nsteps
-    chunk = total if tick is None else max(1, total // 100)
-    a, r0, fail = 0, 0, np.zeros(1, dtype=np.int64)
-    while True:
-        b = min(a + chunk, total)
-        last = b == total
-        rec = plan.records[(plan.records >= a) & ((plan.records <= b) if last else (plan.records < b))] - a
-        sl = slice(r0, r0 + len(rec))
-        st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan.t0, plan.dt,
-                            plan.start_step + a, b - a, rec, out_t[sl], out_y[sl], out_cmd[sl], out_app[sl],
-                            out_ref[sl], out_fwd[sl], out_gam[sl], fail)
-        if st != 0:
-            return None
-        r0 += len(rec)
-        if tick is not None and b > a:
-            tick(plan.dt * (b - a))
-        if last:
-            break
-        a = b
+    if not _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor,
+                (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam)):
+        return None
     layout = forward_layout(n)[0]
     fields = {}
     for name, (o, rows, cols) in layout.items():  # the forward dynamics' series: views of the samples
@@ -120,3 +107,52 @@ def compiled_loop(system, plan, y, tick):
         for name in ("motor_angles", "motor_rates", "motor_accelerations"):
             del fields[name]
     return assemble(model, out_t, out_y, fields, out_cmd, out_app, out_ref)
+
+
+_CHUNK_STEPS = 500  # with a second thread: the samples it completes trail the loop by one chunk
+
+
+def _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor, outs):
+    """The compiled loop over the plan, in chunks (for the progress bar and, with ≥ PIPELINE_MIN_RECORDS
+    samples and two numba threads, for a second thread that completes the samples one chunk behind,
+    as a prescribed swim's: eelsim.fast.entry). False when the loop or a sample fails."""
+    from numba import get_num_threads
+
+    from . import entry
+    from .threads import select_layer
+
+    out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam = outs
+    select_layer()  # before get_num_threads launches numba's threads (eelsim.fast.threads)
+    total, N = plan.nsteps, len(plan.records)
+    pipeline = N >= entry.PIPELINE_MIN_RECORDS and get_num_threads() > 1
+    chunk = total if tick is None else max(1, total // 100)
+    if pipeline:
+        chunk = min(chunk, _CHUNK_STEPS)
+    pool = ThreadPoolExecutor(max_workers=1) if pipeline else None
+    jobs = []
+    a, r0, fail = 0, 0, np.zeros(1, dtype=np.int64)
+    try:
+        while True:
+            b = min(a + chunk, total)
+            last = b == total
+            rec = plan.records[(plan.records >= a) & ((plan.records <= b) if last else (plan.records < b))] - a
+            sl = slice(r0, r0 + len(rec))
+            st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan.t0, plan.dt,
+                                plan.start_step + a, b - a, rec, out_t[sl], out_y[sl], out_cmd[sl], out_app[sl],
+                                out_ref[sl], out_fwd[sl], out_gam[sl], fail, pipeline)
+            if st != 0:
+                return False
+            if pipeline and len(rec):
+                jobs.append(pool.submit(_tl.complete_samples, pk.buf, pk.hdr, r0, r0 + len(rec), out_y, out_fwd,
+                                        out_gam, motor))
+            r0 += len(rec)
+            if tick is not None and b > a:
+                tick(plan.dt * (b - a))
+            if last:
+                break
+            a = b
+    finally:
+        codes = [job.result() for job in jobs]
+        if pool is not None:
+            pool.shutdown()
+    return not any(codes)
