@@ -129,19 +129,19 @@ def bench_swim(q):
     after one warm run each (compiled code and first-touch memory: a fresh 100 MB result pays a
     page fault per page, about 0.2 s in a VM). The eelsim swims include the workspace pre-check of
     the gait and record every step (every field, motors included) unless stated."""
-    from eelsim.fast import entry
+    from eelsim.fast import threads
 
     model, vac = eelsim.paper_model(12), eelsim.paper_model(12, fluid=None)
     gait = eelsim.TravellingWave()
     dur, pdur, rep = (5.0, 2.0, 3) if q else (20.0, 10.0, 7)
 
     def one_thread():
-        keep = entry.PIPELINE_MIN_RECORDS
-        entry.PIPELINE_MIN_RECORDS = 10**12  # recording inline, no second thread
+        keep = threads.PIPELINE_MIN_RECORDS
+        threads.PIPELINE_MIN_RECORDS = 10**12  # recording inline, no second thread
         try:
             eelsim.simulate(model, gait, dur, 1e-3)
         finally:
-            entry.PIPELINE_MIN_RECORDS = keep
+            threads.PIPELINE_MIN_RECORDS = keep
 
     runs = {"eelsim_simulate_step": lambda: eelsim.simulate(model, gait, dur, 1e-3),
             "eelsim_simulate_step_one_thread": one_thread,

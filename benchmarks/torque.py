@@ -64,7 +64,7 @@ def per_step(q):
     interleaved rounds (as timeit advises: the noise of a shared machine only adds time). Both
     durations record ≥ 256 samples, so a prescribed swim pipelines its recording on a second thread in
     both (the torque loop records inline); ``prescribed_one_thread`` records inline too."""
-    from eelsim.fast import entry
+    from eelsim.fast import threads
 
     model, gait = eelsim.paper_model(), eelsim.TravellingWave()
     cpg, cpg_motor = CPG.from_gait(gait, model), CPG.from_gait(gait, model, output="motor")
@@ -84,15 +84,15 @@ def per_step(q):
     }
 
     def swim(k, d):
-        keep = entry.PIPELINE_MIN_RECORDS
+        keep = threads.PIPELINE_MIN_RECORDS
         if k == "prescribed_one_thread":
-            entry.PIPELINE_MIN_RECORDS = 10**12  # recording inline, no second thread
+            threads.PIPELINE_MIN_RECORDS = 10**12  # recording inline, no second thread
         try:
             t = time.perf_counter()
             eelsim.simulate(model, drivers[k], d, 5e-3)
             return time.perf_counter() - t
         finally:
-            entry.PIPELINE_MIN_RECORDS = keep
+            threads.PIPELINE_MIN_RECORDS = keep
 
     times = {(k, d): [] for k in drivers for d in (short, long)}
     for k in drivers:

@@ -212,7 +212,7 @@ def test_the_torque_loops_second_thread_changes_no_bit(legged_model, monkeypatch
     motor terms of its samples to a second thread, one chunk behind: bit for bit the inline result."""
     import numba
 
-    from eelsim.fast import entry, torque_loop
+    from eelsim.fast import threads, torque_loop
 
     if numba.get_num_threads() < 2:
         pytest.skip("one numba thread: no second thread to compare")
@@ -228,7 +228,7 @@ def test_the_torque_loops_second_thread_changes_no_bit(legged_model, monkeypatch
         piped = eelsim.simulate(legged_model, ctrl, 2.6, 5e-3)  # 521 samples, two chunks
         assert sum(calls) == 521
         calls.clear()
-        monkeypatch.setattr(entry, "PIPELINE_MIN_RECORDS", 10**12)
+        monkeypatch.setattr(threads, "PIPELINE_MIN_RECORDS", 10**12)
         inline = eelsim.simulate(legged_model, ctrl, 2.6, 5e-3)
         assert not calls
         monkeypatch.undo()

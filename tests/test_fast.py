@@ -157,11 +157,11 @@ def test_python_gait_matches_reference():
 
 def test_pipelined_recording_equals_inline(monkeypatch):
     """Samples completed by the second thread equal those recorded inside the loop, bit for bit."""
-    from eelsim.fast import entry
+    from eelsim.fast import threads
 
     model = paper_model(5)
     a = simulate(model, TravellingWave(), 1.0, 2e-3)
-    monkeypatch.setattr(entry, "PIPELINE_MIN_RECORDS", 10**9)
+    monkeypatch.setattr(threads, "PIPELINE_MIN_RECORDS", 10**9)
     b = simulate(model, TravellingWave(), 1.0, 2e-3)
     assert_same_result(a, b, tol=0.0)
 

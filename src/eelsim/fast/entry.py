@@ -215,20 +215,15 @@ def run_rk4(model, gait, plan, tick=None) -> SimulationResult:
     return result
 
 
-# record in a second thread when there are this many samples and numba may use two threads
-PIPELINE_MIN_RECORDS = 256
 _CHUNK_STEPS = 500  # small: the second thread finishes the last chunk after the loop
 
 
 def _run_compiled(pk, waves, amps, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tick):
     """The compiled loop in chunks; with two threads, a second thread adds the world poses and the
     motor terms to the samples one chunk behind the integration (``complete_records``)."""
-    from numba import get_num_threads
+    from .threads import pipelined
 
-    from .threads import select_layer
-
-    select_layer()  # get_num_threads launches numba's threads: a fork-safe layer first (eelsim.fast.threads)
-    pipeline = len(rec) >= PIPELINE_MIN_RECORDS and get_num_threads() > 1
+    pipeline = pipelined(len(rec))
     chunk = _CHUNK_STEPS if (pipeline or tick is not None) else nsteps - s0 + 1
     if tick is not None:
         chunk = min(chunk, max(1, (nsteps - s0 + 1) // 100))

@@ -28,7 +28,8 @@ from numba import config, get_num_threads, set_num_threads
 
 from ..errors import EelsimError
 
-__all__ = ["LAYER", "ForkedOpenMPError", "layer", "parallel_region", "select_layer"]
+__all__ = ["LAYER", "ForkedOpenMPError", "layer", "parallel_region", "select_layer", "pipelined",
+           "PIPELINE_MIN_RECORDS"]
 
 LAYER = "forksafe"  # numba's name for: tbb, else workqueue on Linux / omp elsewhere
 _USER = "NUMBA_THREADING_LAYER" in os.environ or str(config.THREADING_LAYER).lower() != "default"
@@ -96,3 +97,14 @@ def _after_fork_in_child() -> None:
 select_layer()
 if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+PIPELINE_MIN_RECORDS = 256
+"""From this many samples (and with two numba threads) a compiled swim, prescribed or torque-driven,
+completes its samples on a second thread, one chunk behind its loop."""
+
+
+def pipelined(records: int) -> bool:
+    """Whether a swim of ``records`` samples completes them on a second thread."""
+    select_layer()  # before get_num_threads launches numba's threads
+    return records >= PIPELINE_MIN_RECORDS and get_num_threads() > 1

@@ -17,6 +17,7 @@ from ..robot.gait import AXES, TravellingWave
 from ..sim.torque import assemble
 from . import torque_loop as _tl
 from .layout import gait_supported, pack_gait
+from .threads import pipelined
 
 __all__ = ["compiled_loop", "supported"]
 
@@ -113,18 +114,12 @@ _CHUNK_STEPS = 500  # with a second thread: the samples it completes trail the l
 
 
 def _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor, outs):
-    """The compiled loop over the plan, in chunks (for the progress bar and, with ≥ PIPELINE_MIN_RECORDS
-    samples and two numba threads, for a second thread that completes the samples one chunk behind,
-    as a prescribed swim's: eelsim.fast.entry). False when the loop or a sample fails."""
-    from numba import get_num_threads
-
-    from . import entry
-    from .threads import select_layer
-
+    """The compiled loop over the plan, in chunks (for the progress bar and, when
+    :func:`eelsim.fast.threads.pipelined`, for a second thread that completes the samples one chunk
+    behind, as a prescribed swim's). False when the loop or a sample fails."""
     out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam = outs
-    select_layer()  # before get_num_threads launches numba's threads (eelsim.fast.threads)
-    total, N = plan.nsteps, len(plan.records)
-    pipeline = N >= entry.PIPELINE_MIN_RECORDS and get_num_threads() > 1
+    total = plan.nsteps
+    pipeline = pipelined(len(plan.records))
     chunk = total if tick is None else max(1, total // 100)
     if pipeline:
         chunk = min(chunk, _CHUNK_STEPS)

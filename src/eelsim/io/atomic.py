@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_atomic", "write_text", "write_bytes", "jsonable", "json_text", "remove_orphans", "temp_name", "TEMP"]
+__all__ = ["write_atomic", "write_text", "write_bytes", "jsonable", "json_text", "remove_orphans", "temp_name", "TEMP",
+           "finish_writes"]
 
 log = logging.getLogger(__name__)
 
@@ -135,3 +136,23 @@ def jsonable(obj):
 def json_text(obj) -> str:
     """``obj`` as indented, valid JSON text (non-finite numbers written as null)."""
     return json.dumps(jsonable(obj), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+
+
+def finish_writes(writer, pending, exc):
+    """Shut down the one-worker ``writer`` once its write in flight (the future ``pending``) has landed
+    whole, even if a second signal interrupts the wait (it is raised once the write is done); a write
+    error hidden behind ``exc``, the error already leaving the caller, is logged and noted on it rather
+    than lost. For a caller that writes in the background while it computes (io.checkpoints)."""
+    interrupted = None
+    while True:
+        try:
+            writer.shutdown(wait=True)
+            break
+        except KeyboardInterrupt as again:
+            interrupted = again
+    failed = None if pending is None or pending.cancelled() else pending.exception()
+    if failed is not None and exc is not None and failed is not exc:
+        log.error("a checkpoint chunk failed to write: %s", failed)
+        exc.add_note(f"a checkpoint chunk also failed to write: {failed!r}")
+    if interrupted is not None:
+        raise interrupted

@@ -33,7 +33,7 @@ from ..errors import Interrupted
 from ..sim.options import plan_run
 from ..sim.progress import progress_bar
 from ..sim.results import SERIES, SimulationResult
-from .atomic import TEMP, remove_orphans, write_atomic, write_text
+from .atomic import TEMP, finish_writes, remove_orphans, write_atomic, write_text
 from .npz import Pieces, read_headers, read_member, write_npz
 
 __all__ = ["Checkpoint", "run_in_chunks", "simulate_in_chunks", "load_checkpoint", "clear_checkpoint",
@@ -348,10 +348,9 @@ def run_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, c
     ``checkpoint_path``; returns the complete :class:`Checkpoint`. At most two chunks are in memory:
     one being written while the next one computes. Arguments as :func:`simulate_in_chunks`, and
 
-    should_stop : callable, optional  called after each chunk is handed to the checkpoint writer; when
-        it returns a signal name (e.g. ``"SIGTERM"``) the run waits for that chunk to be on disk and
-        stops with :class:`eelsim.errors.Interrupted` (a KeyboardInterrupt), the checkpoint complete,
-        so a signal costs at most one chunk's work.
+    should_stop : callable, optional  called after each chunk is handed to the writer; a signal name
+        (e.g. ``"SIGTERM"``) stops the run, once that chunk is on disk, with :class:`eelsim.errors.Interrupted`
+        (a KeyboardInterrupt): a signal costs at most one chunk's work.
     """
     path = Path(checkpoint_path)
     chunk = real_number("chunk", chunk, low=0.0, strict=True, unit="s")
@@ -378,11 +377,7 @@ def _run_locked(model, gait, path, identity, plan, per, duration, resume, progre
     done = ck.steps
     bar, tick = progress_bar(duration, t0) if progress is True else (None, progress or None)
     warned: set = set()
-    # a chunk is written (and fsynced) by one writer thread while the next one computes; every append
-    # is atomic and they run in order, and leaving this block waits for the one in flight, so the
-    # checkpoint on disk is always whole, and complete up to the last chunk written
-    writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="eelsim-checkpoint")
-    pending = None
+    writer, pending = ThreadPoolExecutor(1, "eelsim-checkpoint"), None  # appends each chunk while the next computes
     try:
         while done < total:
             m = min(per, total - done)
@@ -398,8 +393,7 @@ def _run_locked(model, gait, path, identity, plan, per, duration, resume, progre
             done += m
             state = part.final_state
             # the whole torque-driven state now holds Θ, Θ̇: the initial ones were for the first chunk
-            simulate_kwargs.pop("initial_theta", None)
-            simulate_kwargs.pop("initial_theta_dot", None)
+            simulate_kwargs.pop("initial_theta", None), simulate_kwargs.pop("initial_theta_dot", None)
             if pending is not None:
                 pending.result()  # the previous chunk is on disk (or its error is raised here)
             fp = part.info.get("model_fingerprint")
@@ -413,33 +407,14 @@ def _run_locked(model, gait, path, identity, plan, per, duration, resume, progre
         if pending is not None:
             pending.result()
     except BaseException as exc:
-        _land(writer, pending, exc)
+        finish_writes(writer, pending, exc)
         raise
     else:
-        _land(writer, pending, None)
+        finish_writes(writer, pending, None)
     finally:
         if bar is not None:
             bar.close()
     return ck
-
-
-def _land(writer, pending, exc):
-    """Wait for the chunk in flight to land whole before the lock is released, even if a second signal
-    interrupts the wait (it is raised once the write is done); a write error hidden behind ``exc``,
-    the error already leaving the run, is logged and noted on it rather than lost."""
-    interrupted = None
-    while True:
-        try:
-            writer.shutdown(wait=True)
-            break
-        except KeyboardInterrupt as again:
-            interrupted = again
-    failed = None if pending is None or pending.cancelled() else pending.exception()
-    if failed is not None and exc is not None and failed is not exc:
-        log.error("a checkpoint chunk failed to write: %s", failed)
-        exc.add_note(f"a checkpoint chunk also failed to write: {failed!r}")
-    if interrupted is not None:
-        raise interrupted
 
 
 def simulate_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, chunk: float = 5.0,

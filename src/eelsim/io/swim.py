@@ -182,7 +182,7 @@ def _compile_notice(on_compile):
     return compile_notice(on_compile)
 
 
-WARM_UP_STEPS = 300  # more records than fast.entry's PIPELINE_MIN_RECORDS, so its pipelined path compiles too
+WARM_UP_STEPS = 300  # more records than fast.threads.PIPELINE_MIN_RECORDS, so its pipelined path compiles too
 
 
 def _warm_up(model, driver, opts, actuators=None):
