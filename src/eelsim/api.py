@@ -191,7 +191,7 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
         kernel = _fast.compiled_forward_kernel()
         if kernel is not None and motor_torques is None and tau is not None and head_orientation is None:
             pk = model.cache["fast"]  # the per-call path: straight to the compiled entry (as head_acceleration)
-            flat = np.empty(39 * pk.n + 18)  # forward_layout(n)
+            flat = np.empty(pk.forward_size)
             try:
                 st = kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, tau, pk.zero_rows, 2 if check else 0, flat)
             except TypeError:  # arrays of another type: converted (or refused) on the path below

@@ -42,16 +42,6 @@ __all__ = ["forward_entry", "forward_oriented_entry", "articulated", "joint_spac
 
 
 @njit(**INLINE)
-def _inv3(a):
-    """Inverse of a 3×3 matrix (row-major 9-tuple) by its adjugate."""
-    c00, c01, c02 = a[4] * a[8] - a[5] * a[7], a[5] * a[6] - a[3] * a[8], a[3] * a[7] - a[4] * a[6]
-    det = a[0] * c00 + a[1] * c01 + a[2] * c02
-    return (c00 / det, (a[2] * a[7] - a[1] * a[8]) / det, (a[1] * a[5] - a[2] * a[4]) / det,
-            c01 / det, (a[0] * a[8] - a[2] * a[6]) / det, (a[2] * a[3] - a[0] * a[5]) / det,
-            c02 / det, (a[1] * a[6] - a[0] * a[7]) / det, (a[0] * a[4] - a[1] * a[3]) / det)
-
-
-@njit(**INLINE)
 def _omega_inverse(R, j, cp):
     """^kΩ⁻¹ (eq. 12) as a row-major 9-tuple, read off ^kR_{k−1} = R[j] (its first column is
     (cφ cψ, −cφ sψ, sφ)) and cp = cos φ: one cosine instead of two sine–cosine pairs.

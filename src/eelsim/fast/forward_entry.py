@@ -59,7 +59,7 @@ def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques
     n = pk.n
     z = pk.zero_rows
     motors = motor_torques is not None
-    flat = np.empty(39 * n + 18)  # forward_layout(n)
+    flat = np.empty(pk.forward_size)
     args = (head_twist, theta, theta_dot, z if tau is None else tau, motor_torques if motors else z)
     flags = int(motors) | (2 if check else 0)
     if quat is not None:  # the attitude's own entry (gravity, docs/model.md §21)

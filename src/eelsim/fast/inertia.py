@@ -9,7 +9,7 @@ from numba import njit
 
 from .cache import INLINE
 
-__all__ = ["set_transformed_inertia", "set_transformed_blocks", "set_transformed_point_inertia"]
+__all__ = ["block", "set_transformed_inertia", "set_transformed_blocks", "set_transformed_point_inertia"]
 
 
 @njit(**INLINE)
@@ -30,7 +30,7 @@ def _sandwich(r, x):
 
 
 @njit(**INLINE)
-def _block(J, k, i0, j0):
+def block(J, k, i0, j0):
     """J[k, i0:i0+3, j0:j0+3] as a row-major 9-tuple."""
     return (J[k, i0, j0], J[k, i0, j0 + 1], J[k, i0, j0 + 2], J[k, i0 + 1, j0], J[k, i0 + 1, j0 + 1],
             J[k, i0 + 1, j0 + 2], J[k, i0 + 2, j0], J[k, i0 + 2, j0 + 1], J[k, i0 + 2, j0 + 2])
@@ -81,6 +81,14 @@ def _set_block(J, k, i0, j0, x, buf, o):
 
 
 @njit(**INLINE)
+def _set_blocks(J, j, a, u, lr, buf, o):
+    """J[j] = J^tot_j + [[a, u], [uᵀ, lr]] (9-tuples), J^tot_j at buf[o:o + 36]."""
+    _set_block(J, j, 0, 0, a, buf, o)
+    _set_block(J, j, 0, 3, u, buf, o)
+    _set_block(J, j, 3, 0, (u[0], u[3], u[6], u[1], u[4], u[7], u[2], u[5], u[8]), buf, o)
+    _set_block(J, j, 3, 3, lr, buf, o)
+
+@njit(**INLINE)
 def set_transformed_inertia(R, d, Jc, k, buf, o):
     """J^c_{k−1} = J^tot_{k−1} + ^kT_{k−1}^T J^c_k ^kT_{k−1} (23), T = [[R, −R p̂], [0, R]], R = R[k−1],
     p = [d, 0, 0], J^tot_{k−1} at buf[o:o + 36].
@@ -90,7 +98,7 @@ def set_transformed_inertia(R, d, Jc, k, buf, o):
     the lower-right block is p̂ U − U^T p̂ + p̂ A' p̂ + D' (p̂ X = d [0; −X₂; X₁] row-wise,
     X p̂ = d [0, X[:,2], −X[:,1]] column-wise). A' and D' are formed exactly symmetric.
     """
-    set_transformed_blocks(R, k - 1, d, _block(Jc, k, 0, 0), _block(Jc, k, 0, 3), _block(Jc, k, 3, 3), Jc, buf, o)
+    set_transformed_blocks(R, k - 1, d, block(Jc, k, 0, 0), block(Jc, k, 0, 3), block(Jc, k, 3, 3), Jc, buf, o)
 
 
 @njit(**INLINE)
@@ -98,7 +106,7 @@ def set_transformed_blocks(R, j, d, A, B, D, J, buf, o):
     """J[j] = J^tot_j + ^{j+1}T_jᵀ [[A, B], [Bᵀ, D]] ^{j+1}T_j (the transform of (23)) for the 3×3 blocks given
     as row-major 9-tuples (A, D symmetric; a general rotation reads only their upper triangles), R = R[j],
     p = [d, 0, 0], J^tot_j at buf[o:o + 36]; see :func:`set_transformed_inertia`."""
-    r = (R[j, 0, 0], R[j, 0, 1], R[j, 0, 2], R[j, 1, 0], R[j, 1, 1], R[j, 1, 2], R[j, 2, 0], R[j, 2, 1], R[j, 2, 2])
+    r = block(R, j, 0, 0)
     if r[2] == 0.0 and r[5] == 0.0 and r[6] == 0.0 and r[7] == 0.0:  # a pure yaw (θ = φ = 0): R about z only
         a = _symmetric(_sandwich_z(r[0], r[1], A))
         b = _sandwich_z(r[0], r[1], B)
@@ -109,16 +117,13 @@ def set_transformed_blocks(R, j, d, A, B, D, J, buf, o):
         e = _sandwich_sym(r, D)
     u = (b[0], b[1] - d * a[2], b[2] + d * a[1], b[3], b[4] - d * a[5], b[5] + d * a[4],
          b[6], b[7] - d * a[8], b[8] + d * a[7])
-    _set_block(J, j, 0, 0, a, buf, o)
-    _set_block(J, j, 0, 3, u, buf, o)
-    _set_block(J, j, 3, 0, (u[0], u[3], u[6], u[1], u[4], u[7], u[2], u[5], u[8]), buf, o)
     dd = d * d
     l01 = -d * u[6] + e[1]
     l02 = d * u[3] + e[2]
     l12 = ((-d * u[8] + d * u[4]) + dd * a[7]) + e[5]
     lr = (e[0], l01, l02, l01, ((-d * u[7] - d * u[7]) - dd * a[8]) + e[4], l12,
           l02, l12, ((d * u[5] + d * u[5]) - dd * a[4]) + e[8])
-    _set_block(J, j, 3, 3, lr, buf, o)
+    _set_blocks(J, j, a, u, lr, buf, o)
 
 
 @njit(**INLINE)
@@ -130,14 +135,11 @@ def set_transformed_point_inertia(R, d, ah, J, j, buf, o):
     With A' = Rᵀ Â R the blocks of :func:`set_transformed_inertia` at B = D = 0 are
     [[A', −A' p̂], [p̂ A', −p̂ A' p̂]]: one sandwich instead of three.
     """
-    r = (R[j, 0, 0], R[j, 0, 1], R[j, 0, 2], R[j, 1, 0], R[j, 1, 1], R[j, 1, 2], R[j, 2, 0], R[j, 2, 1], R[j, 2, 2])
+    r = block(R, j, 0, 0)
     if r[2] == 0.0 and r[5] == 0.0 and r[6] == 0.0 and r[7] == 0.0:  # a pure yaw
         a = _symmetric(_sandwich_z(r[0], r[1], ah))
     else:
         a = _sandwich_sym(r, ah)
     u = (0.0, -d * a[2], d * a[1], 0.0, -d * a[5], d * a[4], 0.0, -d * a[8], d * a[7])
-    _set_block(J, j, 0, 0, a, buf, o)
-    _set_block(J, j, 0, 3, u, buf, o)
-    _set_block(J, j, 3, 0, (u[0], u[3], u[6], u[1], u[4], u[7], u[2], u[5], u[8]), buf, o)
     dd = d * d
-    _set_block(J, j, 3, 3, (0.0, 0.0, 0.0, 0.0, dd * a[8], -dd * a[5], 0.0, -dd * a[5], dd * a[4]), buf, o)
+    _set_blocks(J, j, a, u, (0.0, 0.0, 0.0, 0.0, dd * a[8], -dd * a[5], 0.0, -dd * a[5], dd * a[4]), buf, o)

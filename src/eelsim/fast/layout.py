@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics.results import RESULT_FIELDS, buffer_size, result_layout
+from ..dynamics.results import RESULT_FIELDS, buffer_size, forward_layout, result_layout
 from ..robot.gait import AXES, GaitSum, TravellingWave, check_envelope
 from ..sim.options import check_model
 
@@ -57,7 +57,7 @@ class PackedModel:
     """A model as (buf float64, hdr int64); ``n`` modules; ``work_rows`` (4,) and ``work_size``: the
     rows of each group of the work buffer and its float64 entries."""
 
-    __slots__ = ("buf", "hdr", "n", "has_legs", "gravity", "work_rows", "work_size", "zero_rows")
+    __slots__ = ("buf", "hdr", "n", "has_legs", "gravity", "work_rows", "work_size", "zero_rows", "forward_size")
 
     def __init__(self, buf, hdr):
         self.buf, self.hdr = buf, hdr
@@ -65,6 +65,7 @@ class PackedModel:
         self.work_rows = tuple(int(r) for r in hdr[H_ROWS:H_ROWS + 4])
         self.work_size = buffer_size(self.work_rows)
         self.zero_rows = np.zeros((self.n, 3))  # the (n, 3) zeros of an absent torque (kernels never write inputs)
+        self.forward_size = forward_layout(self.n)[1]  # the flat output of the compiled forward dynamics
 
 
 def unsupported_reason(model) -> str | None:

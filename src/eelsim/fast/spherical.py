@@ -12,10 +12,10 @@ from __future__ import annotations
 from numba import njit
 
 from .cache import INLINE
-from .inertia import set_transformed_blocks, set_transformed_point_inertia
+from .inertia import block, set_transformed_blocks, set_transformed_point_inertia
 from .kernels import wrench_to_parent
 
-__all__ = ["moment", "inv_sym3", "project_free", "project_rotors", "solve_joint"]
+__all__ = ["moment", "inv3", "inv_sym3", "project_free", "project_rotors", "solve_joint"]
 
 
 @njit(**INLINE)
@@ -24,6 +24,16 @@ def moment(oi, tau, j):
     return (oi[0] * tau[j, 0] + oi[3] * tau[j, 1] + oi[6] * tau[j, 2],
             oi[1] * tau[j, 0] + oi[4] * tau[j, 1] + oi[7] * tau[j, 2],
             oi[2] * tau[j, 0] + oi[5] * tau[j, 1] + oi[8] * tau[j, 2])
+
+
+@njit(**INLINE)
+def inv3(a):
+    """Inverse of a 3×3 matrix (row-major 9-tuple) by its adjugate."""
+    c00, c01, c02 = a[4] * a[8] - a[5] * a[7], a[5] * a[6] - a[3] * a[8], a[3] * a[7] - a[4] * a[6]
+    det = a[0] * c00 + a[1] * c01 + a[2] * c02
+    return (c00 / det, (a[2] * a[7] - a[1] * a[8]) / det, (a[1] * a[5] - a[2] * a[4]) / det,
+            c01 / det, (a[0] * a[8] - a[2] * a[6]) / det, (a[2] * a[3] - a[0] * a[5]) / det,
+            c02 / det, (a[1] * a[6] - a[0] * a[7]) / det, (a[0] * a[4] - a[1] * a[3]) / det)
 
 
 @njit(**INLINE)
@@ -136,20 +146,14 @@ def _mv(a, x0, x1, x2):
 
 
 @njit(**INLINE)
-def _block(J, k, i0, j0):
-    return (J[k, i0, j0], J[k, i0, j0 + 1], J[k, i0, j0 + 2], J[k, i0 + 1, j0], J[k, i0 + 1, j0 + 1],
-            J[k, i0 + 1, j0 + 2], J[k, i0 + 2, j0], J[k, i0 + 2, j0 + 1], J[k, i0 + 2, j0 + 2])
-
-
-@njit(**INLINE)
 def project_rotors(buf, ojt, R, IA, pA, beta, gam, Dinv, u, Mr, oi, k, dk, n0, n1, n2):
     """Step ii at a spherical joint with the rotors' inertia M_w = Ω⁻ᵀ M_r Ω⁻¹ on s (D = C + M_w), in
     registers: I^a_k = [[A − B D⁻¹ Bᵀ, B X], [Xᵀ Bᵀ, C X]] with X = D⁻¹ M_w, and
     p^a_k = p^A_k + I^a_k c_k + [B; C] D⁻¹ u_k (docs/model.md §18), moved to the parent by
     :func:`~eelsim.fast.inertia.set_transformed_blocks`. ``oi`` = Ω⁻¹ (9-tuple)."""
     j = k - 1
-    mw = _sym(_mul(_transpose(oi), _mul(_block(Mr, j, 0, 0), oi)))
-    A, B, C = _block(IA, k, 0, 0), _block(IA, k, 0, 3), _block(IA, k, 3, 3)
+    mw = _sym(_mul(_transpose(oi), _mul(block(Mr, j, 0, 0), oi)))
+    A, B, C = block(IA, k, 0, 0), block(IA, k, 0, 3), block(IA, k, 3, 3)
     di = inv_sym3(C[0] + mw[0], 0.5 * (C[1] + C[3]) + mw[1], 0.5 * (C[2] + C[6]) + mw[2], C[4] + mw[4],
                   0.5 * (C[5] + C[7]) + mw[5], C[8] + mw[8])
     for a in range(3):

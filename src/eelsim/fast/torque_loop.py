@@ -23,7 +23,7 @@ from numba import njit
 from ..sim.state import MAX_JOINT_RATE, STATE_SIZE
 from .cache import INLINE, JIT
 from .fluid import fluid_full
-from .forward import _inv3, articulated, motor_jacobian, reflect_motors
+from .forward import articulated, motor_jacobian, reflect_motors
 from .kernels import (
     Work,
     composite_inertias,
@@ -37,6 +37,7 @@ from .kernels import (
 from .layout import H_LEG, H_LEGS, H_N, H_X, LEG_WIDTH
 from .loop import _ramp, check_state, gait_eval, head_rates, rk4_update
 from .motors import motor_terms
+from .spherical import inv3
 
 __all__ = ["run_torque", "complete_samples", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "CTL_SIZE",
            "HEADING", "CPG"]
@@ -118,7 +119,7 @@ def _cpg(ctl, cpar, y, c0, delta, thr, thdr, thddr, dy):
 @njit(**INLINE)
 def _static_motor(H, j, t0, t1, t2):
     """H^{−T} τ of module j + 1: the motor torques that hold τ_Θ through the legs' statics."""
-    hi = _inv3((H[j, 0, 0], H[j, 0, 1], H[j, 0, 2], H[j, 1, 0], H[j, 1, 1], H[j, 1, 2], H[j, 2, 0], H[j, 2, 1],
+    hi = inv3((H[j, 0, 0], H[j, 0, 1], H[j, 0, 2], H[j, 1, 0], H[j, 1, 1], H[j, 1, 2], H[j, 2, 0], H[j, 2, 1],
                 H[j, 2, 2]))
     return ((hi[0] * t0 + hi[3] * t1) + hi[6] * t2, (hi[1] * t0 + hi[4] * t1) + hi[7] * t2,
             (hi[2] * t0 + hi[5] * t1) + hi[8] * t2)

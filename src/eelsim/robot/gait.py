@@ -19,7 +19,7 @@ from ..core import limits as lim
 from ..core.validation import integer, real_array, real_number
 
 __all__ = ["JointMotion", "MotionLaw", "TravellingWave", "FunctionGait", "SampledGait", "GaitSum", "quintic_ramp",
-           "sample_angles", "AXES", "WAVE_BOUNDS", "check_envelope"]
+           "sample_angles", "AXES", "WAVE_BOUNDS", "check_envelope", "check_axis", "set_wave_fields"]
 
 AXES = {"roll": 0, "pitch": 1, "yaw": 2}  # column of Θ_k driven by a wave
 
@@ -64,6 +64,23 @@ def _finite(name, value):
     """A TravellingWave field as a float within :data:`WAVE_BOUNDS` (ValueError/TypeError naming it)."""
     low, strict, high, unit, why = WAVE_BOUNDS[name]
     return real_number(f"gait.{name}", value, low=low, strict=strict, high=high, unit=unit, why=why)
+
+
+def check_axis(where: str, axis) -> int:
+    """The column of Θ_k that ``axis`` names: TypeError for a non-string, ValueError for another name."""
+    if not isinstance(axis, str):
+        raise TypeError(f"{where}.axis: expected one of {list(AXES)}, got {axis!r}")
+    if axis not in AXES:
+        raise ValueError(f"{where}.axis: expected one of {list(AXES)}, got {axis!r}")
+    return AXES[axis]
+
+
+def set_wave_fields(wave, where: str = "gait") -> None:
+    """Store a frozen wave's :data:`WAVE_BOUNDS` fields as checked plain floats (numpy scalars, ints and
+    bools are not kept) and check its axis (errors naming ``where``)."""
+    for name in WAVE_BOUNDS:
+        object.__setattr__(wave, name, _finite(name, getattr(wave, name)))
+    check_axis(where, wave.axis)
 
 
 def check_envelope(amplitude, alpha, X, where="gait"):
@@ -124,12 +141,7 @@ class TravellingWave:
     phase: float = 0.0
 
     def __post_init__(self):
-        for name in WAVE_BOUNDS:  # stored as plain floats (numpy scalars, ints and bools are not kept)
-            object.__setattr__(self, name, _finite(name, getattr(self, name)))
-        if not isinstance(self.axis, str):
-            raise TypeError(f"gait.axis: expected one of {list(AXES)}, got {self.axis!r}")
-        if self.axis not in AXES:
-            raise ValueError(f"gait.axis: expected one of {list(AXES)}, got {self.axis!r}")
+        set_wave_fields(self)
 
     def wave(self, s: np.ndarray, t: float):
         """Q(s, t) and its first two time derivatives, ramp included."""

@@ -28,7 +28,16 @@ import numpy as np
 
 from ..core import limits as lim
 from ..core.validation import real_number
-from .gait import AXES, WAVE_BOUNDS, JointMotion, _check_time, _finite, check_envelope, quintic_ramp, sample_angles
+from .gait import (
+    AXES,
+    JointMotion,
+    _check_time,
+    check_axis,
+    check_envelope,
+    quintic_ramp,
+    sample_angles,
+    set_wave_fields,
+)
 
 __all__ = ["JointOffset", "AsymmetricWave", "Sequence", "ramp_series", "OFFSET_BOUNDS"]
 
@@ -49,14 +58,6 @@ def ramp_series(t, t_f):
     u = np.clip(t / t_f, 0.0, 1.0)
     return (u**3 * (10 - 15 * u + 6 * u**2), 30 * u**2 * (1 - u) ** 2 / t_f,
             60 * u * (1 - 3 * u + 2 * u**2) / t_f**2)
-
-
-def _axis(where, axis):
-    if not isinstance(axis, str):  # as TravellingWave: TypeError for a non-string, ValueError for another name
-        raise TypeError(f"{where}.axis: expected one of {list(AXES)}, got {axis!r}")
-    if axis not in AXES:
-        raise ValueError(f"{where}.axis: expected one of {list(AXES)}, got {axis!r}")
-    return AXES[axis]
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ class JointOffset:
     stop: float | None = None
 
     def __post_init__(self):
-        _axis("JointOffset", self.axis)
+        check_axis("JointOffset", self.axis)
         for name, (low, high, unit, why) in OFFSET_BOUNDS.items():
             object.__setattr__(self, name, real_number(f"JointOffset.{name}", getattr(self, name), low=low, high=high,
                                                        unit=unit, why=why))
@@ -164,9 +165,7 @@ class AsymmetricWave:
     asymmetry: float = 0.0
 
     def __post_init__(self):
-        for name in WAVE_BOUNDS:
-            object.__setattr__(self, name, _finite(name, getattr(self, name)))
-        _axis("AsymmetricWave", self.axis)
+        set_wave_fields(self, "AsymmetricWave")
         object.__setattr__(self, "asymmetry", real_number("AsymmetricWave.asymmetry", self.asymmetry, low=-1.0,
                                                           high=1.0, why="beyond ±1 both half-strokes bend one way"))
 
