@@ -170,7 +170,8 @@ def test_fast_and_reference_torque_swims_agree(legged_model):
         fast = eelsim.simulate(legged_model, ctrl, 0.3, 5e-3, actuators=act, backend="fast")
         ref = eelsim.simulate(legged_model, ctrl, 0.3, 5e-3, actuators=act, backend="reference")
         assert fast.info["backend"] == "fast" and ref.info["backend"] == "reference"
-        for name in ("head_position", "theta", "theta_ddot", "motor_torques", "motor_accelerations", "applied_torques",
+        for name in ("head_position", "theta", "theta_ddot", "motor_torques", "motor_accelerations", "motor_angles",
+                     "motor_rates", "applied_torques",
                      "commanded_torques", "wrenches", "fluid_wrenches", "tracking_error"):
             a, b = getattr(fast, name), getattr(ref, name)
             assert np.max(np.abs(a - b)) <= 1e-11 * max(np.max(np.abs(b)), 1e-3), (type(ctrl).__name__, name)
@@ -197,8 +198,8 @@ def test_fast_and_reference_cpg_and_heading_swims_agree(legged_model):
         ref = eelsim.simulate(legged_model, ctrl, 0.4, 5e-3, actuators=act, backend="reference")
         assert fast.info["backend"] == "fast" and ref.info["backend"] == "reference"
         assert fast.controller_state.shape == ref.controller_state.shape
-        for name in ("head_position", "theta", "theta_ddot", "motor_torques", "applied_torques", "commanded_torques",
-                     "wrenches", "tracking_error", "controller_state"):
+        for name in ("head_position", "theta", "theta_ddot", "motor_torques", "motor_angles", "motor_rates",
+                     "applied_torques", "commanded_torques", "wrenches", "tracking_error", "controller_state"):
             a, b = getattr(fast, name), getattr(ref, name)
             err = np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-3)
             worst = max(worst, err)
