@@ -171,11 +171,43 @@ def test_fast_and_reference_torque_swims_agree(legged_model):
         ref = eelsim.simulate(legged_model, ctrl, 0.3, 5e-3, actuators=act, backend="reference")
         assert fast.info["backend"] == "fast" and ref.info["backend"] == "reference"
         for name in ("head_position", "theta", "theta_ddot", "motor_torques", "motor_accelerations", "motor_angles",
-                     "motor_rates", "applied_torques",
-                     "commanded_torques", "wrenches", "fluid_wrenches", "tracking_error"):
+                     "motor_rates", "applied_torques", "commanded_torques", "wrenches", "fluid_wrenches",
+                     "tracking_error", "joint_torques", "body_positions", "body_rotations"):
             a, b = getattr(fast, name), getattr(ref, name)
             assert np.max(np.abs(a - b)) <= 1e-11 * max(np.max(np.abs(b)), 1e-3), (type(ctrl).__name__, name)
 
+
+
+def test_fast_and_reference_swims_agree_without_limits(legged_model):
+    """No actuator limit and no passive module: a computed-torque stage then takes its forward dynamics
+    from its own inverse dynamics (Θ̈ = Θ̈_cmd, forward ∘ inverse = identity), and a motor-output stage of a
+    model without rotor inertia or friction reads only the legs' rate map H. Both against the Python
+    loop (which runs the full forward dynamics), with and without the motors' rotor inertia and friction:
+    every field to 1e-11 of its scale, 1e-10 under computed torque."""
+    from eelsim.control import CPG
+    from eelsim.fast.torque_run import supported
+
+    rotors = legged_model.replace(modules=eelsim.module_geometries(
+        legged_model.n_modules, rotor_inertia=(2e-5, 1e-5, 3e-5), viscous_friction=(2e-3, 1e-3, 3e-3),
+        coulomb_friction=1e-3))
+    worst = 0.0
+    for model in (legged_model, rotors):
+        ctrls = (ComputedTorque(GAIT), ComputedTorque(GAIT, output="motor"), PD(GAIT, output="motor"),
+                 CPG.from_gait(GAIT, model, output="motor"))
+        assert all(supported(c) for c in ctrls)
+        for ctrl in ctrls:
+            fast = eelsim.simulate(model, ctrl, 0.3, 5e-3, backend="fast")
+            ref = eelsim.simulate(model, ctrl, 0.3, 5e-3, backend="reference")
+            assert fast.info["backend"] == "fast" and ref.info["backend"] == "reference"
+            for name in ("head_position", "head_orientation", "theta", "theta_ddot", "head_acceleration",
+                         "wrenches", "fluid_wrenches", "joint_torques", "commanded_torques", "applied_torques",
+                         "motor_torques", "motor_angles", "motor_rates", "motor_accelerations", "body_positions",
+                         "body_rotations"):
+                a, b = getattr(fast, name), getattr(ref, name)
+                err = np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-3)
+                worst = max(worst, err)
+                assert err <= (1e-10 if type(ctrl) is ComputedTorque else 1e-11), (repr(ctrl), name, err)
+    bf.report("compiled vs Python loop, no limits (computed-torque shortcut, legs' rate map)", worst)
 
 
 def test_fast_and_reference_cpg_and_heading_swims_agree(legged_model):
@@ -213,19 +245,19 @@ def test_the_torque_loops_second_thread_changes_no_bit(legged_model, monkeypatch
     motor terms of its samples to a second thread, one chunk behind: bit for bit the inline result."""
     import numba
 
-    from eelsim.fast import threads, torque_loop
+    from eelsim.fast import threads, torque_samples
 
     if numba.get_num_threads() < 2:
         pytest.skip("one numba thread: no second thread to compare")
     calls = []
-    real = torque_loop.complete_samples
+    real = torque_samples.complete_samples
 
     def counted(*args):
         calls.append(args[3] - args[2])
         return real(*args)
 
     for ctrl in (PD(GAIT), ComputedTorque(GAIT, output="motor")):
-        monkeypatch.setattr(torque_loop, "complete_samples", counted)
+        monkeypatch.setattr(torque_samples, "complete_samples", counted)
         piped = eelsim.simulate(legged_model, ctrl, 2.6, 5e-3)  # 521 samples, two chunks
         assert sum(calls) == 521
         calls.clear()
@@ -234,7 +266,8 @@ def test_the_torque_loops_second_thread_changes_no_bit(legged_model, monkeypatch
         assert not calls
         monkeypatch.undo()
         for name in ("head_position", "theta", "theta_ddot", "wrenches", "fluid_wrenches", "joint_torques",
-                     "motor_angles", "motor_rates", "motor_accelerations", "motor_torques", "applied_torques"):
+                     "motor_angles", "motor_rates", "motor_accelerations", "motor_torques", "applied_torques",
+                     "body_positions", "body_rotations"):
             np.testing.assert_array_equal(getattr(piped, name), getattr(inline, name), err_msg=name)
 
 def _state(model, controller, heading=np.pi, position=(0.0, 0.0)):

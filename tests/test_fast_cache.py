@@ -24,7 +24,7 @@ FAST_MODULES = tuple(sorted(p.stem for p in cache.SOURCES if p.parent.name == "f
 # the modules with compiled code (batch and entry are the Python drivers around them; layout holds
 # the header slots the kernels read, and is itself hashed)
 KERNEL_MODULES = ("cache", "fluid", "forward", "gravity", "inertia", "kernels", "loop", "motors", "rotations",
-                  "spherical", "torque_loop", "workspace")
+                  "spherical", "torque_loop", "torque_samples", "workspace")
 
 
 def _dispatchers():

@@ -23,7 +23,7 @@ from pathlib import Path
 from numba.core import caching
 from numba.core import event as ev
 
-__all__ = ["JIT", "INLINE", "SOURCES", "SOURCE_HASH", "source_hash", "compile_notice"]
+__all__ = ["JIT", "INLINE", "KERNEL", "SOURCES", "SOURCE_HASH", "source_hash", "compile_notice"]
 
 log = logging.getLogger("eelsim")
 _HERE = Path(__file__).resolve().parent
@@ -154,3 +154,16 @@ def compile_notice(callback):
 # fused multiply-adds and reordered sums only: NaN and inf keep their IEEE meaning (the checks rely on it)
 JIT = dict(cache=True, nogil=True, fastmath={"contract", "reassoc"}, error_model="numpy")
 INLINE = dict(JIT, inline="always")  # numba-level inlining: calls between compiled functions are not free
+
+
+def _kernel_options():
+    """JIT without the runtime's reference counting (numba's ``_nrt`` flag off), for kernels that neither
+    allocate nor return an array: every array they touch is the caller's, so the atomic incref/decref
+    calls numba emits around each array they unpack from a tuple or pass on are dead weight (≈1 µs of a
+    ≈5 µs torque-loop stage, measured). JIT itself when this numba has no such option."""
+    from numba.core.options import DefaultOptions
+
+    return dict(JIT, _nrt=False) if hasattr(DefaultOptions, "_nrt") else JIT
+
+
+KERNEL = _kernel_options()

@@ -12,13 +12,13 @@ import math
 
 from numba import njit
 
-from .cache import INLINE, JIT
+from .cache import INLINE, KERNEL
 from .layout import H_DRAG, H_JA, H_M1, H_M2, H_N, H_NODE_START, H_NODES, H_REACTIVE, H_TAIL, H_TAILDATA
 
 __all__ = ["fluid_velocity", "fluid_full"]
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def fluid_velocity(buf, hdr, V, fe):
     """f'_ek = f_dragk + β_k (37) of every body into fe (n+1, 6) (docs/model.md §11.2–§11.3).
 
@@ -122,7 +122,7 @@ def _tail_into(buf, hdr, V, fe):
     fe[n, 5] += ell * fy
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def fluid_full(buf, hdr, fe, acc, out):
     """Full f_ek = J^a_k V̇_k + f'_ek (36)–(37) of every body into out (n+1, 6)."""
     nb = hdr[H_N] + 1

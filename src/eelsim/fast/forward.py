@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .cache import INLINE, JIT
+from .cache import INLINE, JIT, KERNEL
 from .fluid import fluid_full
 from .kernels import (
     IDENTITY,
@@ -54,26 +54,25 @@ def _omega_inverse(R, j, cp):
     return (ac, -bc, 0.0, b, a, 0.0, -sp * ac, sp * bc, 1.0)
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thdd, Oi, quat, ready):
     """V̇_0 (into wk.body_accelerations[0]), V̇_k, Θ̈ (n, 3) and f_k (wk.wrenches) under the net joint
     forces ``tau`` (n, 3), with the rotors' ``Mr`` (n, 3, 3) when ``rotors``; ``quat`` (4,) the head
-    quaternion (x, y, z, w), for gravity; ``ready``: wk already holds step i at Θ̈ = 0 (R, w, ẇ, V_k,
-    c_k, β_k; a computed-torque stage shares them with its inverse dynamics). Returns 0, 1 when the
+    quaternion (x, y, z, w), for gravity; ``ready``: how much of step i at Θ̈ = 0 wk already holds, 0 none,
+    1 the joint terms (R, w, ẇ: a torque-driven stage reads R for the legs first), 2 all of it (also V_k,
+    c_k, β_k: a computed-torque stage shares them with its inverse dynamics). Returns 0, 1 when the
     head's articulated inertia is not positive definite, 2 at an RPY singularity (|cos φ| < 1e-3)."""
     n = hdr[H_N]
     od, ojt = hdr[H_D], hdr[H_JT]
     R, acc, f, gam = wk.R_child_parent, wk.body_accelerations, wk.wrenches, wk.gamma
-    if not ready:
+    if ready == 0:
         for j in range(n):  # thdd doubles as the Θ̈ = 0 of step i until step iii writes it
             for i in range(3):
                 thdd[j, i] = 0.0
         joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot)  # ẇ at Θ̈ = 0: γ_k = c_k
+    if ready < 2:
         twists_biases(buf, hdr, nu, wk, quat)
     beta = wk.betac
-    for j in range(n):
-        if abs(math.cos(th[j, 1])) < 1e-3:
-            return 2
     # step ii: I^A_n = J_n; then tail to head
     for i in range(6):
         for m in range(6):
@@ -81,7 +80,10 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thd
         pA[n, i] = beta[n, i]
     for k in range(n, 0, -1):
         j = k - 1
-        oi = _omega_inverse(R, j, math.cos(th[j, 1]))  # Ω⁻¹; Ω⁻ᵀ = its transpose (kept for step iii)
+        cp = math.cos(th[j, 1])
+        if abs(cp) < 1e-3:  # the RPY singularity: Ω⁻¹ does not exist
+            return 2
+        oi = _omega_inverse(R, j, cp)  # Ω⁻¹; Ω⁻ᵀ = its transpose (kept for step iii)
         for i in range(9):
             Oi[j, i] = oi[i]
         # n_k = Ω⁻ᵀ τ and M_w = Ω⁻ᵀ M_r Ω⁻¹
@@ -103,14 +105,13 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thd
     return 0
 
 
-@njit(**JIT)
-def motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, want_q=True):
+@njit(**KERNEL)
+def motor_jacobian(buf, hdr, th, thd, zero, q, qd, qdd0, H, g0, want_q=True):
     """q, q̇, q̈⁰ (n, 3), H (n, 3, 3) with q̇ = H Θ̇, and Γ⁰ = I_a q̈⁰ + friction (n, 3), by the motor kernel
-    at Θ̈ = 0, H from the legs' rate map in the same pass (:func:`~eelsim.fast.motors.motor_terms_jacobian`;
-    it was the difference of q̈ at the unit Θ̈ of each axis, three more passes); without ``want_q`` the
-    legs' motor angles are NaN. Returns the kernel's failure code (0 = fine)."""
-    n = hdr[H_N]
-    zero = np.zeros((n, 3))
+    at Θ̈ = 0 (``zero``: (n, 3) zeros, only read), H from the legs' rate map in the same pass
+    (:func:`~eelsim.fast.motors.motor_terms_jacobian`; it was the difference of q̈ at the unit Θ̈ of each
+    axis, three more passes); without ``want_q`` the legs' motor angles are NaN. Returns the kernel's
+    failure code (0 = fine)."""
     return motor_terms_jacobian(buf, hdr, th, thd, zero, zero, q, qd, qdd0, g0, H, want_q)
 
 
@@ -120,14 +121,14 @@ def joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H):
     M_r = H^T I_a H, q, q̇, q̈⁰, H (n, 3, 3). Returns the motor kernel's failure code (0 = fine)."""
     n = hdr[H_N]
     g0 = np.empty((n, 3))
-    code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0)
+    code = motor_jacobian(buf, hdr, th, thd, np.zeros((n, 3)), q, qd, qdd0, H, g0)
     if code != 0:
         return code
     reflect_motors(buf, hdr, gamma, g0, H, tau, Mr)
     return 0
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def reflect_motors(buf, hdr, gamma, g0, H, tau, Mr):
     """tau += H^T (Γ − Γ⁰) and M_r = H^T I_a H, from H and Γ⁰ = I_a q̈⁰ + friction of :func:`motor_jacobian`."""
     n = hdr[H_N]
@@ -244,7 +245,7 @@ def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
         code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H)
         if code != 0:
             return 10 + code
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, pA, Dinv, u, thdd, Oi, quat, False)
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, pA, Dinv, u, thdd, Oi, quat, 0)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, fluid_out)
     for k in range(n + 1):
         for i in range(6):

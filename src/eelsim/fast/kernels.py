@@ -20,7 +20,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from .cache import INLINE, JIT
+from .cache import INLINE, JIT, KERNEL
 from .fluid import fluid_full, fluid_velocity
 from .gravity import gravity_biases
 from .inertia import set_transformed_inertia
@@ -99,12 +99,15 @@ def extra_views(w, hdr):
 
 
 @njit(**INLINE)
-def joint_terms(th, thd, thdd, R, wr, wdr):
-    """^kR_{k−1} = (Rx Ry Rz)^T (1), ^kw_k = ^kΩ Θ̇ (12) and d/dt ^kw_k (7) of every module."""
+def joint_terms(th, thd, thdd, R, wr, wdr, trig=None):
+    """^kR_{k−1} = (Rx Ry Rz)^T (1), ^kw_k = ^kΩ Θ̇ (12) and d/dt ^kw_k (7) of every module; with ``trig``
+    (n, 4) also (cos θ, sin θ, cos φ, sin φ), which the legs' rate map reuses (motors.legs_rate_map)."""
     for j in range(th.shape[0]):
         ct, st = cos_sin(th[j, 0])
         cp, sp = cos_sin(th[j, 1])
         cs, ss = cos_sin(th[j, 2])
+        if trig is not None:
+            trig[j, 0], trig[j, 1], trig[j, 2], trig[j, 3] = ct, st, cp, sp
         r = rpy_matrix(ct, st, cp, sp, cs, ss)
         for i in range(3):
             for m in range(3):
@@ -121,7 +124,7 @@ def joint_terms(th, thd, thdd, R, wr, wdr):
         wdr[j, 2] = (e20 * dth) + (o20 * a0 + a2)
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def passes(buf, hdr, nu, th, thd, thdd, wk, full, same_joints, quat):
     """Steps i–ii (and iii when ``full``) of section IV.B; the head acceleration lands in
     wk.body_accelerations[0]. ``quat`` (4,): the head quaternion (x, y, z, w), read only with gravity.
@@ -272,7 +275,7 @@ def _row_dot(J, k, i, g, j):
             + J[k, i, 4] * g[j, 4] + J[k, i, 5] * g[j, 5])
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def _cholesky(Jc, L):
     """L L^T = J^c_0 (6×6, symmetric positive definite); L is NaN when J^c_0 is not."""
     for i in range(6):
@@ -289,7 +292,7 @@ def _cholesky(Jc, L):
                 L[i, j] = s / L[j, j]
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def _cholesky_solve(L, betac, acc):
     """acc[0] = −(L L^T)^{-1} β^c_0 (26)."""
     for i in range(6):
@@ -317,7 +320,7 @@ def transport_acceleration(R, dk, gam, acc, k):
         acc[k, 3 + i] = (R[j, i, 0] * bx + R[j, i, 1] * by + R[j, i, 2] * bz) + gam[j, 3 + i]
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def _forward_wrenches(buf, hdr, R, gam, Jc, betac, acc, f):
     """Step iii: V̇_k = ^kT_{k−1} V̇_{k−1} + γ_k (8) and f_k = J^c_k V̇_k + β^c_k (22)."""
     od = hdr[H_D]

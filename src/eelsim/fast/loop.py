@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..sim.state import I_ANGULAR_VELOCITY, I_ORIENTATION, I_VELOCITY, MAX_SPEED, STATE_SIZE
-from .cache import INLINE, JIT
+from .cache import INLINE, JIT, KERNEL
 from .fluid import fluid_full
 from .kernels import joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
 from .layout import H_D, H_LEGS, H_N, H_X
@@ -26,7 +26,7 @@ from .motors import motor_terms
 from .rotations import quat_matrix
 
 __all__ = ["Records", "allocate", "gait_eval", "run", "run_batch", "complete_records", "tail_speeds", "stage", "record",
-           "check_state", "head_rates", "rk4_update"]
+           "check_state", "head_rates", "state_rates", "rk4_update", "world_poses"]
 
 Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", "theta_dot", "theta_ddot", "wrenches",
                                  "fluid_wrenches", "body_twists", "body_positions", "body_rotations", "motor_angles",
@@ -52,7 +52,7 @@ def _ramp(t, tf):
     return f, fd, fdd
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def gait_eval(waves, amps, X, t, th, thd, thdd):
     """Θ, Θ̇, Θ̈ (n, 3) of a sum of travelling waves (41)–(42) at time t (TravellingWave.evaluate).
 
@@ -91,8 +91,8 @@ def gait_eval(waves, amps, X, t, th, thd, thdd):
             q0, qd0, qdd0 = q, qd, qdd
 
 
-@njit(**JIT)
-def _rates(y, acc, R0, dy):
+@njit(**KERNEL)
+def state_rates(y, acc, R0, dy):
     """ẏ = [R_0 v, ½ q ⊗ [ω; 0], v̇ − ω × v, ω̇] from the classical head acceleration acc[0] (sim.state.state_rate)."""
     v0, v1, v2, w0, w1, w2 = y[_V], y[_V + 1], y[_V + 2], y[_W], y[_W + 1], y[_W + 2]
     x, yy, z, s = y[I_ORIENTATION], y[I_ORIENTATION + 1], y[I_ORIENTATION + 2], y[I_ORIENTATION + 3]
@@ -116,17 +116,17 @@ def head_rates(y, acc6, dy):
     acc = np.empty((1, 6))
     for i in range(6):
         acc[0, i] = acc6[i]
-    _rates(y, acc, np.empty((3, 3)), dy)
+    state_rates(y, acc, np.empty((3, 3)), dy)
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def stage(buf, hdr, y, th, thd, thdd, wk, R0, dy, full, same_joints=False):
     """One RK4 stage: the three passes at (y, Θ, Θ̇, Θ̈) and the state rate dy (13,)."""
     passes(buf, hdr, y[_V:_W + 3], th, thd, thdd, wk, full, same_joints, y[_Q:_Q + 4])
-    _rates(y, wk.body_accelerations, R0, dy)
+    state_rates(y, wk.body_accelerations, R0, dy)
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def _stage_at(buf, hdr, waves, amps, X, ts, tj, y, th, thd, thdd, wk, R0, dy, full):
     """RK4 stage at time ts; the gait and the joint-only terms are kept when ts equals tj, the time
     they were last computed at (RK4 stages 2–3, and stage 4 → the next stage 1). Returns the new tj."""
@@ -134,11 +134,11 @@ def _stage_at(buf, hdr, waves, amps, X, ts, tj, y, th, thd, thdd, wk, R0, dy, fu
         gait_eval(waves, amps, X, ts, th, thd, thdd)
         joint_stage(buf, hdr, th, thd, thdd, wk)
     velocity_stage(buf, hdr, y[_V:_W + 3], wk, full, y[_Q:_Q + 4])  # the attitude: gravity's (§21)
-    _rates(y, wk.body_accelerations, R0, dy)
+    state_rates(y, wk.body_accelerations, R0, dy)
     return ts
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def check_state(y):
     """0 if y is finite and the head speed and spin are ≤ MAX_SPEED (sim.state.check_state), else 1 or 2."""
     for i in range(STATE_SIZE):
@@ -151,7 +151,7 @@ def check_state(y):
     return 0
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def record(buf, hdr, r, t, y, th, thd, thdd, wk, R0, level, out):
     """Store sample r of ``out`` (:data:`Records`) from the first-stage quantities in wk (passes
     run with ``full``).
@@ -184,27 +184,33 @@ def record(buf, hdr, r, t, y, th, thd, thdd, wk, R0, level, out):
         _poses_motors(buf, hdr, r, y, th, thd, thdd, wk.R_child_parent, f, R0, out)
 
 
-@njit(**JIT)
-def _poses_motors(buf, hdr, r, y, th, thd, thdd, Rk, f, R0, out):
-    """World poses and motor terms of sample r (Rk = ^kR_{k−1} (n, 3, 3), f the joint wrenches)."""
+@njit(**INLINE)
+def world_poses(buf, hdr, y, Rk, R0, pos, rot):
+    """World poses of the bodies (dynamics.kinematics.body_poses) into pos (n+1, 3), rot (n+1, 3, 3):
+    R_wk = R_w,k−1 ^{k−1}R_k, p_k = p_{k−1} + d_k x_{k−1}, from the head state y and Rk = ^kR_{k−1}
+    (R0: (3, 3) scratch)."""
     n = hdr[H_N]
-    pos, rot = out.body_positions, out.body_rotations
-    # world poses (dynamics.kinematics.body_poses): R_wk = R_w,k−1 ^{k−1}R_k, p_k = p_{k−1} + d_k x_{k−1}
     od = hdr[H_D]
     o = I_ORIENTATION
     quat_matrix(y[o], y[o + 1], y[o + 2], y[o + 3], R0)
     for i in range(3):
-        pos[r, 0, i] = y[i]
+        pos[0, i] = y[i]
         for j in range(3):
-            rot[r, 0, i, j] = R0[i, j]
+            rot[0, i, j] = R0[i, j]
     for k in range(1, n + 1):
         dk = buf[od + k - 1]
         for i in range(3):
-            pos[r, k, i] = pos[r, k - 1, i] + rot[r, k - 1, i, 0] * dk
+            pos[k, i] = pos[k - 1, i] + rot[k - 1, i, 0] * dk
             for j in range(3):
                 # Rk[k−1] holds ^kR_{k−1}, so ^{k−1}R_k[m, j] = Rk[k−1, j, m]
-                rot[r, k, i, j] = (rot[r, k - 1, i, 0] * Rk[k - 1, j, 0] + rot[r, k - 1, i, 1] * Rk[k - 1, j, 1]
-                                   + rot[r, k - 1, i, 2] * Rk[k - 1, j, 2])
+                rot[k, i, j] = (rot[k - 1, i, 0] * Rk[k - 1, j, 0] + rot[k - 1, i, 1] * Rk[k - 1, j, 1]
+                                + rot[k - 1, i, 2] * Rk[k - 1, j, 2])
+
+
+@njit(**JIT)
+def _poses_motors(buf, hdr, r, y, th, thd, thdd, Rk, f, R0, out):
+    """World poses and motor terms of sample r (Rk = ^kR_{k−1} (n, 3, 3), f the joint wrenches)."""
+    world_poses(buf, hdr, y, Rk, R0, out.body_positions[r], out.body_rotations[r])
     if hdr[H_LEGS] != 0:
         out.motor_status[r] = motor_terms(buf, hdr, th, thd, thdd, f[:, 3:], out.motor_angles[r],
                                           out.motor_rates[r], out.motor_accelerations[r], out.motor_torques[r])
@@ -220,12 +226,21 @@ def run(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_
     next sample. Returns 0, or 1 (non-finite state) / 2 (speed above MAX_SPEED) with fail[0] = the step.
     """
     n = hdr[H_N]
-    X = buf[hdr[H_X]:hdr[H_X] + n + 1]
     wk = work_views(new_work(hdr), hdr)
-    th, thd, thdd = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-    R0 = np.empty((3, 3))
-    k1, k2, k3, k4, yt = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE),
-                          np.empty(STATE_SIZE))
+    joints = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)))
+    ks = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE))
+    return _steps(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out, fail, wk,
+                  joints, np.empty((3, 3)), ks)
+
+
+@njit(**KERNEL)
+def _steps(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out, fail, wk, joints,
+           R0, ks):
+    """The steps of :func:`run` in the work arrays it allocated (no reference counting here)."""
+    n = hdr[H_N]
+    X = buf[hdr[H_X]:hdr[H_X] + n + 1]
+    th, thd, thdd = joints
+    k1, k2, k3, k4, yt = ks
     h2, h6 = dt / 2, dt / 6
     tj = math.nan  # the time th, thd, thdd and the joint terms in wk belong to
     for i in range(i_start, i_end):

@@ -12,17 +12,16 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from ..mechanism.friction import COULOMB_VELOCITY
 from ..mechanism.geometry import SINGULAR_TOL
-from .cache import INLINE, JIT
+from .cache import INLINE, KERNEL
 from .layout import H_LEG, H_N, LEG_WIDTH
 from .rotations import cos_sin, omega_parent_dot_times, omega_parent_times, rpy_matrix
 
-__all__ = ["motor_terms", "motor_terms_jacobian", "loop_equation", "OK", "PITCH_SINGULAR", "OUT_OF_WORKSPACE",
-           "LEG_SINGULAR"]
+__all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "loop_equation", "solve_transposed3", "OK",
+           "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
 
 OK, PITCH_SINGULAR, OUT_OF_WORKSPACE, LEG_SINGULAR = 0, 1, 2, 3
 _TOL = SINGULAR_TOL
@@ -48,7 +47,8 @@ def _leg_geometry(row, i, Rm, s, co):
     B2 = (c * (e * s), c * -co, c * 0.0)
     u = (B[0] - P[0], B[1] - P[1], B[2] - P[2])
     ub = (u[0] * B1[0] + u[1] * B1[1]) + u[2] * B1[2]
-    jr = ((P[1] * u[2] - P[2] * u[1]) / ub, (P[2] * u[0] - P[0] * u[2]) / ub, (P[0] * u[1] - P[1] * u[0]) / ub)
+    iu = 1.0 / ub  # one division for the row
+    jr = ((P[1] * u[2] - P[2] * u[1]) * iu, (P[2] * u[0] - P[0] * u[2]) * iu, (P[0] * u[1] - P[1] * u[0]) * iu)
     return P, B1, B2, u, ub, jr
 
 
@@ -87,12 +87,12 @@ def _solve_legs(row, i, Rm, want_q):
     den = b - row[2 + i] * math.sqrt(max(disc, 0.0))
     y, x = (h - a) * math.copysign(1.0, den), abs(den)
     # q = 2 atan2(y, x): sin q and cos q follow from tan(q/2) = y/x without two more calls
-    r2 = x * x + y * y
-    return 2 * math.atan2(y, x) if want_q else math.nan, disc, 2 * x * y / r2, (x * x - y * y) / r2
+    ir2 = 1.0 / (x * x + y * y)
+    return 2 * math.atan2(y, x) if want_q else math.nan, disc, 2 * x * y * ir2, (x * x - y * y) * ir2
 
 
 @njit(**INLINE)
-def _solve3t(J, b):
+def solve_transposed3(J, b):
     """x with J^T x = b for a 3×3 J (9-tuple, row-major): x = adj(J^T) b / det J (well conditioned here)."""
     a00, a01, a02, a10, a11, a12, a20, a21, a22 = J[0], J[3], J[6], J[1], J[4], J[7], J[2], J[5], J[8]
     c00, c01, c02 = a11 * a22 - a12 * a21, a12 * a20 - a10 * a22, a10 * a21 - a11 * a20
@@ -103,18 +103,18 @@ def _solve3t(J, b):
     return x0, x1, x2
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def motor_terms(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque):
     """q, q̇, q̈ and Γ (each (n, 3), written in place) of every module; returns the first failure code.
 
     ``moments`` (n, 3) is ^kn_k. Codes: 0 ok, 1 |cos φ| < 1e-3, 2 a leg out of reach, 3 a leg
     singularity |u_i·B_i'| < 1e-3 L c. Rows of failing modules hold NaN.
     """
-    no_h = np.empty((1, 3, 3))  # never written (want_h False): numba types the branch, so a 3-D array
+    no_h = q.reshape((q.shape[0], 3, 1))  # never written (want_h False): numba types the branch, so a 3-D view
     return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, no_h, False, True)
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def motor_terms_jacobian(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, want_q):
     """:func:`motor_terms`, and H (n, 3, 3) with q̇ = H Θ̇ (so q̈ = H Θ̈ + q̈⁰): rows 1, 2 are
     J⁻¹ ^{k−1}Ω(Θ) (eq. 13, 46–52, the rates' own map), row 3 picks θ̇ (the roll motor turns the
@@ -136,7 +136,79 @@ def _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, want_h, wa
     return first
 
 
-@njit(**JIT)
+@njit(**INLINE)
+def _legs(row, Rm, cp, want_q):
+    """Both legs of a mechanism at its pose Rm (9-tuple; cp = cos φ): the failure code (pitch, reach,
+    singularity, in that order), the motor angles (NaN unless ``want_q``) and each leg's geometry."""
+    code = OK
+    if abs(cp) < _TOL:
+        code = PITCH_SINGULAR
+    qa, da, sa, ca = _solve_legs(row, 0, Rm, want_q)
+    qb, db, sb, cb = _solve_legs(row, 1, Rm, want_q)
+    Lc = row[0] * row[1]
+    if code == OK and (da < 0 or db < 0):
+        code = OUT_OF_WORKSPACE
+    if code == OK and (0.5 * math.sqrt(da) < _TOL * Lc or 0.5 * math.sqrt(db) < _TOL * Lc):
+        code = LEG_SINGULAR
+    ga, gb = _leg_geometry(row, 0, Rm, sa, ca), _leg_geometry(row, 1, Rm, sb, cb)
+    if code == OK and (abs(ga[4]) < _TOL * Lc or abs(gb[4]) < _TOL * Lc):
+        code = LEG_SINGULAR
+    return code, qa, qb, ga, gb
+
+
+@njit(**INLINE)
+def _rate_rows(ga, gb, ct, st, cp, sp, sg, opp):
+    """Robot-frame ^{k−1}J_k^{−1} (9-tuple, rows = the motors): the legs' rows (P × u)/(u·B'), then (52)'s
+    corrected (1, Sθ tφ, −Cθ tφ) with the mechanism's φ; on opposed modules P J⁻¹(SΘ) S (rows 1 ↔ 2,
+    columns × S)."""
+    tp = (sg * sp) / cp
+    r1, r2 = (gb[5], ga[5]) if opp else (ga[5], gb[5])
+    return (r1[0], sg * r1[1], sg * r1[2], r2[0], sg * r2[1], sg * r2[2], 1.0, sg * (st * tp), sg * (-ct * tp))
+
+
+@njit(**INLINE)
+def _set_rate_map(Jr, ct, st, cp, sp, HJ, j):
+    """HJ[j] = ∂q̇/∂Θ̇: rows 1, 2 = Jr rows · ^{k−1}Ω(Θ) (13), row 3 picks θ̇ (the roll motor turns the module)."""
+    for c in range(3):
+        e = omega_parent_times(ct, st, cp, sp, 1.0 if c == 0 else 0.0, 1.0 if c == 1 else 0.0, 1.0 if c == 2 else 0.0)
+        HJ[j, 0, c] = Jr[0] * e[0] + Jr[1] * e[1] + Jr[2] * e[2]
+        HJ[j, 1, c] = Jr[3] * e[0] + Jr[4] * e[1] + Jr[5] * e[2]
+        HJ[j, 2, c] = 1.0 if c == 0 else 0.0
+
+
+@njit(**INLINE)
+def _pose_of(R, j, sg):
+    """The mechanism's pose S ^{k−1}R_k S (9-tuple) from ^kR_{k−1} = R[j] (S = diag(1, sg, sg))."""
+    return (R[j, 0, 0], sg * R[j, 1, 0], sg * R[j, 2, 0], sg * R[j, 0, 1], R[j, 1, 1], R[j, 2, 1],
+            sg * R[j, 0, 2], R[j, 1, 2], R[j, 2, 2])
+
+
+@njit(**KERNEL)
+def legs_rate_map(buf, hdr, R, trig, thd, H, qd, want_h):
+    """The legs of every module at the joint terms of a stage (^kR_{k−1} = R (n, 3, 3) and ``trig`` (n, 4)
+    from :func:`eelsim.fast.kernels.joint_terms`: no trigonometry here): with ``want_h`` H (n, 3, 3) and
+    q̇ = H Θ̇ (n, 3), as :func:`motor_terms_jacobian` (without the accelerations, angles and torques,
+    which a motor-output stage of a model without rotor inertia or friction does not need); without, only
+    the check that the legs reach the pose. Returns the first failure code."""
+    n = hdr[H_N]
+    first = OK
+    for j in range(n):
+        o = hdr[H_LEG] + LEG_WIDTH * j
+        row = buf[o:o + LEG_WIDTH]
+        opp = row[4] != 0.0
+        sg = -1.0 if opp else 1.0
+        ct, st, cp, sp = trig[j, 0], trig[j, 1], trig[j, 2], trig[j, 3]
+        code, _, _, ga, gb = _legs(row, _pose_of(R, j, sg), cp, False)
+        if code != OK and first == OK:
+            first = code
+        if want_h:
+            _set_rate_map(_rate_rows(ga, gb, ct, st, cp, sp, sg, opp), ct, st, cp, sp, H, j)
+            for i in range(3):
+                qd[j, i] = (H[j, i, 0] * thd[j, 0] + H[j, i, 1] * thd[j, 1]) + H[j, i, 2] * thd[j, 2]
+    return first
+
+
+@njit(**KERNEL)
 def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h, want_q):
     """Motor terms of module j + 1 (leg row at buf[o:o + LEG_WIDTH]); arrays indexed, not sliced;
     with ``want_h`` also HJ[j] = ∂q̇/∂Θ̇ (n, 3, 3)."""
@@ -149,38 +221,20 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h, want_q):
     sg = -1.0 if opp else 1.0  # S = Rx(π) = diag(1, −1, −1) on the opposed modules
     thdm = (thd[0], sg * thd[1], sg * thd[2])
     thddm = (thdd[0], sg * thdd[1], sg * thdd[2])
-    code = OK
     ct, st = cos_sin(th[0])
     cp, sp = cos_sin(th[1])
     cs, ss = cos_sin(th[2])
-    if abs(cp) < _TOL:
-        code = PITCH_SINGULAR
     # the mirrored pose (θ, −φ, −ψ) has the cosines of the pose and the sines of θ, sg·φ, sg·ψ
     Rm = rpy_matrix(ct, st, cp, sg * sp, cs, sg * ss)
-    qa, da, sa, ca = _solve_legs(row, 0, Rm, want_q)
-    qb, db, sb, cb = _solve_legs(row, 1, Rm, want_q)
-    Lc = row[0] * row[1]
-    if code == OK and (da < 0 or db < 0):
-        code = OUT_OF_WORKSPACE
-    if code == OK and (0.5 * math.sqrt(da) < _TOL * Lc or 0.5 * math.sqrt(db) < _TOL * Lc):
-        code = LEG_SINGULAR
+    code, qa, qb, ga, gb = _legs(row, Rm, cp, want_q)
     # mechanism-frame rates: ^{k−1}w = Ω(Θ_m) Θ̇_m (13), ẇ = Ω̇ Θ̇_m + Ω Θ̈_m
     spm = sg * sp
     w = omega_parent_times(ct, st, cp, spm, thdm[0], thdm[1], thdm[2])
     wd1 = omega_parent_dot_times(ct, st, cp, spm, thdm[0], thdm[1], thdm[0], thdm[1], thdm[2])
     wd2 = omega_parent_times(ct, st, cp, spm, thddm[0], thddm[1], thddm[2])
     wd = (wd1[0] + wd2[0], wd1[1] + wd2[1], wd1[2] + wd2[2])
-    # J⁻¹ rows 1, 2 and q̇ (rates first, since q̈ needs them)
-    ga, gb = _leg_geometry(row, 0, Rm, sa, ca), _leg_geometry(row, 1, Rm, sb, cb)
-    ub_a, ja, ub_b, jb = ga[4], ga[5], gb[4], gb[5]
-    if code == OK and (abs(ub_a) < _TOL * Lc or abs(ub_b) < _TOL * Lc):
-        code = LEG_SINGULAR
-    tp = (sg * sp) / cp  # tan of the mechanism's φ
-    j3 = (1.0, st * tp, -ct * tp)  # (52), corrected; the mechanism's θ_m = θ
-    # robot-frame J⁻¹ = P J⁻¹(SΘ) S on opposed modules (rows 1 ↔ 2, columns × S)
-    r1, r2 = (jb, ja) if opp else (ja, jb)
-    Jr = (r1[0], sg * r1[1], sg * r1[2], r2[0], sg * r2[1], sg * r2[2], j3[0], sg * j3[1], sg * j3[2])
-    # robot-frame ^{k−1}w_k from the unmirrored pose
+    Jr = _rate_rows(ga, gb, ct, st, cp, sp, sg, opp)
+    # robot-frame ^{k−1}w_k from the unmirrored pose, then q̇ (rates first, since q̈ needs them)
     wr = omega_parent_times(ct, st, cp, sp, thd[0], thd[1], thd[2])
     qd0 = Jr[0] * wr[0] + Jr[1] * wr[1] + Jr[2] * wr[2]
     qd1 = Jr[3] * wr[0] + Jr[4] * wr[1] + Jr[5] * wr[2]
@@ -197,17 +251,12 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h, want_q):
     R = Rm if not opp else rpy_matrix(ct, st, cp, sp, cs, ss)
     npar = (R[0] * nk[0] + R[1] * nk[1] + R[2] * nk[2], R[3] * nk[0] + R[4] * nk[1] + R[5] * nk[2],
             R[6] * nk[0] + R[7] * nk[1] + R[8] * nk[2])
-    g = _solve3t(Jr, npar)
+    g = solve_transposed3(Jr, npar)
     TQ[j, 0] = _motor_torque(row, 0, g[0], qd0, qdd0)
     TQ[j, 1] = _motor_torque(row, 1, g[1], qd1, qdd1)
     TQ[j, 2] = _motor_torque(row, 2, g[2], qd2, thdd[0])
     if want_h:  # q̇_{1,2} = Jr_{1,2} · Ω(Θ) Θ̇ (the robot-frame rates above), q̇_3 = θ̇
-        for c in range(3):
-            e = omega_parent_times(ct, st, cp, sp, 1.0 if c == 0 else 0.0, 1.0 if c == 1 else 0.0,
-                                   1.0 if c == 2 else 0.0)
-            HJ[j, 0, c] = Jr[0] * e[0] + Jr[1] * e[1] + Jr[2] * e[2]
-            HJ[j, 1, c] = Jr[3] * e[0] + Jr[4] * e[1] + Jr[5] * e[2]
-            HJ[j, 2, c] = 1.0 if c == 0 else 0.0
+        _set_rate_map(Jr, ct, st, cp, sp, HJ, j)
     if code != OK:
         for i in range(3):
             Q[j, i] = QD[j, i] = QDD[j, i] = TQ[j, i] = math.nan

@@ -15,7 +15,7 @@ from .cache import INLINE
 from .inertia import block, set_transformed_blocks, set_transformed_point_inertia
 from .kernels import wrench_to_parent
 
-__all__ = ["moment", "inv3", "inv_sym3", "project_free", "project_rotors", "solve_joint"]
+__all__ = ["moment", "inv_sym3", "project_free", "project_rotors", "solve_joint"]
 
 
 @njit(**INLINE)
@@ -24,16 +24,6 @@ def moment(oi, tau, j):
     return (oi[0] * tau[j, 0] + oi[3] * tau[j, 1] + oi[6] * tau[j, 2],
             oi[1] * tau[j, 0] + oi[4] * tau[j, 1] + oi[7] * tau[j, 2],
             oi[2] * tau[j, 0] + oi[5] * tau[j, 1] + oi[8] * tau[j, 2])
-
-
-@njit(**INLINE)
-def inv3(a):
-    """Inverse of a 3×3 matrix (row-major 9-tuple) by its adjugate."""
-    c00, c01, c02 = a[4] * a[8] - a[5] * a[7], a[5] * a[6] - a[3] * a[8], a[3] * a[7] - a[4] * a[6]
-    det = a[0] * c00 + a[1] * c01 + a[2] * c02
-    return (c00 / det, (a[2] * a[7] - a[1] * a[8]) / det, (a[1] * a[5] - a[2] * a[4]) / det,
-            c01 / det, (a[0] * a[8] - a[2] * a[6]) / det, (a[2] * a[3] - a[0] * a[5]) / det,
-            c02 / det, (a[1] * a[6] - a[0] * a[7]) / det, (a[0] * a[4] - a[1] * a[3]) / det)
 
 
 @njit(**INLINE)

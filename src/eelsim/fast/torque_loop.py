@@ -21,25 +21,23 @@ import numpy as np
 from numba import njit
 
 from ..sim.state import MAX_JOINT_RATE, STATE_SIZE
-from .cache import INLINE, JIT
-from .fluid import fluid_full
+from .cache import INLINE, JIT, KERNEL
 from .forward import articulated, motor_jacobian, reflect_motors
 from .kernels import (
     Work,
     composite_inertias,
     composite_stage,
-    generalized_force,
     joint_terms,
     new_work,
     twists_biases,
     work_views,
 )
 from .layout import H_LEG, H_LEGS, H_N, H_X, LEG_WIDTH
-from .loop import _ramp, check_state, gait_eval, head_rates, rk4_update
-from .motors import motor_terms
-from .spherical import inv3
+from .loop import _ramp, check_state, gait_eval, rk4_update, state_rates
+from .motors import legs_rate_map, solve_transposed3
+from .torque_samples import completion_scratch, record
 
-__all__ = ["run_torque", "complete_samples", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "CTL_SIZE",
+__all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "CTL_SIZE",
            "HEADING", "CPG"]
 
 PD_LAW, COMPUTED_TORQUE, CPG_LAW = 0, 1, 2
@@ -53,7 +51,7 @@ HEADING, CPG = 13, 23  # the first slots of the heading PID's and the CPG's para
 _S = STATE_SIZE
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def _reference(waves, amps, X, ctl, t, thr, thdr, thddr):
     gait_eval(waves, amps, X, t, thr, thdr, thddr)
     off = ctl[10]
@@ -72,7 +70,7 @@ def _wrap(a):
     return math.pi - (math.pi - a) % (2 * math.pi)
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def _heading(ctl, y, m0, dy):
     """Heading's PID (control.heading.Heading._pid): its three rates into dy[m0:m0 + 3]; returns δ."""
     h = HEADING
@@ -91,7 +89,7 @@ def _heading(ctl, y, m0, dy):
     return -turn
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def _cpg(ctl, cpar, y, c0, delta, thr, thdr, thddr, dy):
     """The CPG (control.cpg.CPG) at its state y[c0:c0 + 3n] = [φ, r, ṙ]: the setpoints Θ_ref, Θ̇_ref (Θ̈_ref = 0)
     on its axis, with the turn offset δ, and its rates [φ̇, ṙ, r̈] into dy[c0:c0 + 3n]."""
@@ -101,10 +99,12 @@ def _cpg(ctl, cpar, y, c0, delta, thr, thdr, thddr, dy):
     off = ctl[g + 1] + delta
     for j in range(n):  # φ̇_j = 2πf + the head-side pull, then the tail-side pull (CPG.phase_rates' order)
         dy[c0 + j] = 2 * np.pi * ctl[g]
-    for j in range(1, n):
-        dy[c0 + j] += wgt * y[c0 + n + j - 1] * math.sin(y[c0 + j - 1] - y[c0 + j] - cpar[n + j - 1])
+    for j in range(1, n):  # pair (j − 1, j): its sine pulls j, and (sine being odd) minus it pulls j − 1
+        sn = math.sin(y[c0 + j - 1] - y[c0 + j] - cpar[n + j - 1])
+        dy[c0 + j] += wgt * y[c0 + n + j - 1] * sn
+        thdr[j - 1, 0] = sn  # kept until the tail-side pulls are added (thdr is rewritten below)
     for j in range(n - 1):
-        dy[c0 + j] += wgt * y[c0 + n + j + 1] * math.sin(y[c0 + j + 1] - y[c0 + j] + cpar[n + j])
+        dy[c0 + j] += wgt * y[c0 + n + j + 1] * -thdr[j, 0]
     for j in range(n):
         phi, r, rd = y[c0 + j], y[c0 + n + j], y[c0 + 2 * n + j]
         for i in range(3):
@@ -119,28 +119,22 @@ def _cpg(ctl, cpar, y, c0, delta, thr, thdr, thddr, dy):
 @njit(**INLINE)
 def _static_motor(H, j, t0, t1, t2):
     """H^{−T} τ of module j + 1: the motor torques that hold τ_Θ through the legs' statics."""
-    hi = inv3((H[j, 0, 0], H[j, 0, 1], H[j, 0, 2], H[j, 1, 0], H[j, 1, 1], H[j, 1, 2], H[j, 2, 0], H[j, 2, 1],
-                H[j, 2, 2]))
-    return ((hi[0] * t0 + hi[3] * t1) + hi[6] * t2, (hi[1] * t0 + hi[4] * t1) + hi[7] * t2,
-            (hi[2] * t0 + hi[5] * t1) + hi[8] * t2)
+    return solve_transposed3((H[j, 0, 0], H[j, 0, 1], H[j, 0, 2], H[j, 1, 0], H[j, 1, 1], H[j, 1, 2], H[j, 2, 0],
+                              H[j, 2, 1], H[j, 2, 2]), (t0, t1, t2))
 
 
-@njit(**JIT)
-def _shared_inverse(buf, hdr, nu, th, thd, acc_cmd, quat, wk, wk2, zero):
-    """Step i at Θ̈ = 0 into ``wk`` (what the forward dynamics of this stage reads), then the inverse
-    dynamics at Θ̈_cmd into ``wk2`` from it: R, w, V_k and β_k do not depend on Θ̈ (the fluid's drag
-    quadrature in β runs once), and γ_k(Θ̈) = c_k + [0; ^kΩ Θ̈] (5)–(7). ``zero`` (n, 3) is overwritten."""
+@njit(**KERNEL)
+def _shared_inverse(buf, hdr, nu, trig, acc_cmd, quat, wk, wk2):
+    """Step i at Θ̈ = 0 into ``wk`` (what the forward dynamics of this stage reads; the joint terms are
+    there already), then the inverse dynamics at Θ̈_cmd into ``wk2`` from it: R, w, V_k and β_k do not
+    depend on Θ̈ (the fluid's drag quadrature in β runs once), and γ_k(Θ̈) = c_k + [0; ^kΩ Θ̈] (5)–(7)."""
     n = hdr[H_N]
-    for j in range(n):
-        for i in range(3):
-            zero[j, i] = 0.0
     R = wk.R_child_parent
-    joint_terms(th, thd, zero, R, wk.rel_omega, wk.rel_omega_dot)
     twists_biases(buf, hdr, nu, wk, quat)
     c, g, b = wk.gamma, wk2.gamma, wk2.betac
     for j in range(n):
         # ^kΩ = [[cφ cψ, sψ, 0], [−cφ sψ, cψ, 0], [sφ, 0, 1]] read off R's first column (forward._omega_inverse)
-        cp = math.cos(th[j, 1])
+        cp = trig[j, 2]
         o00, o10, o20 = R[j, 0, 0], R[j, 1, 0], R[j, 2, 0]
         o01, o11 = -o10 / cp, o00 / cp
         a0, a1, a2 = acc_cmd[j, 0], acc_cmd[j, 1], acc_cmd[j, 2]
@@ -158,7 +152,16 @@ def _shared_inverse(buf, hdr, nu, th, thd, acc_cmd, quat, wk, wk2, zero):
     composite_stage(buf, hdr, inv, True)
 
 
-@njit(**JIT)
+@njit(**INLINE)
+def _joint_torque(R, cp, f, j, out):
+    """τ_Θ = ^kΩᵀ n_k of module j + 1 (kernels.generalized_force) with Ω read off R[j] and cp = cos φ."""
+    n0, n1, n2 = f[j, 3], f[j, 4], f[j, 5]
+    out[j, 0] = (R[j, 0, 0] * n0 + R[j, 1, 0] * n1) + R[j, 2, 0] * n2
+    out[j, 1] = (R[j, 0, 0] * n1 - R[j, 1, 0] * n0) / cp
+    out[j, 2] = n2
+
+
+@njit(**KERNEL)
 def _limit(cmd, speed, ctl, passive, out):
     """The actuators (control.actuators.Actuators.apply): passive modules unpowered, then the DC envelope."""
     n = cmd.shape[0]
@@ -179,12 +182,16 @@ def _limit(cmd, speed, ctl, passive, out):
             out[j, i] = c
 
 
-@njit(**JIT)
-def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy, w, first=False, recording=False):
+@njit(**KERNEL)
+def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, y, dy, w, first=False,
+           recording=False):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. ``first``: a step's first
     stage (the legs must reach Θ there, as in the Python loop); ``recording``: its sample is recorded
-    (then :func:`_record`'s own pass of the legs is that check). Returns 0 or a failure code."""
-    thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, pA, Dinv, u, thdd, Oi, acc_cmd, wk, wk2 = w
+    (then :func:`_complete`'s own pass of the legs is that check). ``lean``: no motor has rotor inertia or
+    friction (Γ⁰ = 0, M_r = 0: the legs' rate map H is all a motor-output stage needs). Returns 0 or a
+    failure code."""
+    thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, pA, Dinv, u, thdd, Oi, acc_cmd, wk, wk2 = w[:21]
+    trig, R0 = w[21], w[22]
     n = hdr[H_N]
     th = y[_S:_S + 3 * n].reshape((n, 3))
     thd = y[_S + 3 * n:_S + 6 * n].reshape((n, 3))
@@ -201,18 +208,22 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy,
         if delta != 0.0:  # control.tracking.offset_reference: δ on every yaw setpoint (not its rates)
             for j in range(n):
                 thr[j, 2] += delta
+    R = wk.R_child_parent
+    for j in range(n):  # thdd doubles as the Θ̈ = 0 of step i until the forward dynamics writes it
+        for i in range(3):
+            thdd[j, i] = 0.0
+    joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot, trig)  # R, w, ẇ at Θ̈ = 0: γ_k = c_k
     motor = ctl[1] != 0.0
-    if motor:  # q, q̇, q̈⁰ and H at this state (also refuses a pose the legs cannot reach)
-        g0 = scratch[3]
-        code = motor_jacobian(buf, hdr, th, thd, q, qd, qdd0, H, g0, recording)  # q: only for the sample
+    rotors = motor and not lean
+    if motor:  # q̇ and H at this state (also refuses a pose the legs cannot reach); q̈⁰ and Γ⁰ with rotors
+        if lean:
+            code = legs_rate_map(buf, hdr, R, trig, thd, H, qd, True)
+        else:
+            code = motor_jacobian(buf, hdr, th, thd, thdd, q, qd, qdd0, H, scratch[3], False)  # thdd: zeros here
         if code != 0:
             return 10 + code
     elif first and not recording and hdr[H_LEGS] != 0:  # as the Python loop: the legs must reach Θ at every step
-        zero = acc_cmd  # zeroed just below anyway: Θ̈ = 0 and n = 0 for the reach check
-        for j in range(n):
-            for i in range(3):
-                zero[j, i] = 0.0
-        code = motor_terms(buf, hdr, th, thd, zero, zero, scratch[0], scratch[1], scratch[2], scratch[3])
+        code = legs_rate_map(buf, hdr, R, trig, thd, H, qd, False)
         if code != 0:
             return 10 + code
     for j in range(n):
@@ -223,13 +234,16 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy,
         for j in range(n):
             for i in range(3):
                 acc_cmd[j, i] += thddr[j, i]
-        _shared_inverse(buf, hdr, nu, th, thd, acc_cmd, quat, wk, wk2, scratch[2])
+        _shared_inverse(buf, hdr, nu, trig, acc_cmd, quat, wk, wk2)
         for j in range(n):  # τ_Θ = Ωᵀ n_k of the inverse dynamics at Θ̈_cmd
-            generalized_force(th, wk2.wrenches, j, cmd[j])
+            _joint_torque(R, trig[j, 2], wk2.wrenches, j, cmd)
         if motor:  # its Γ = H^{−T} τ_Θ + I_a (H Θ̈_cmd) + Γ⁰ (docs/model.md §18), from this stage's legs
             ol = hdr[H_LEG]
             for j in range(n):
                 s0, s1, s2 = _static_motor(H, j, cmd[j, 0], cmd[j, 1], cmd[j, 2])
+                if not rotors:
+                    cmd[j, 0], cmd[j, 1], cmd[j, 2] = s0, s1, s2
+                    continue
                 row = ol + LEG_WIDTH * j
                 a0, a1, a2 = acc_cmd[j, 0], acc_cmd[j, 1], acc_cmd[j, 2]
                 for i, s in enumerate((s0, s1, s2)):
@@ -243,22 +257,56 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, dy,
             for i in range(3):
                 cmd[j, i] = acc_cmd[j, i]
     _limit(cmd, qd if motor else thd, ctl, passive, app)
-    for j in range(n):  # the passive springs act on the joints directly
-        for i in range(3):
-            tau[j, i] = -(K[i] * th[j, i] + C[i] * thd[j, i]) if passive[j] else 0.0
-            if not motor:
-                tau[j, i] += app[j, i]
-    if motor:  # H and Γ⁰ from the start of the stage (the state has not changed since)
-        reflect_motors(buf, hdr, app, scratch[3], H, tau, Mr)
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, motor, wk, IA, pA, Dinv, u, thdd, Oi, quat, ct)
-    if st != 0:
-        return st
-    head_rates(y, wk.body_accelerations[0], dy)
+    if ct and _delivered(cmd, app, passive):
+        # the actuators deliver the computed torque: its forward dynamics is the inverse dynamics it came
+        # from (forward ∘ inverse = identity, docs/model.md §18), Θ̈ = Θ̈_cmd and wk2's V̇_k and f_k
+        _take_inverse(wk, wk2, acc_cmd, thdd, n)
+    else:
+        for j in range(n):  # the passive springs act on the joints directly
+            for i in range(3):
+                tau[j, i] = -(K[i] * th[j, i] + C[i] * thd[j, i]) if passive[j] else 0.0
+                if not motor:
+                    tau[j, i] += app[j, i]
+        if rotors:  # H and Γ⁰ from the start of the stage (the state has not changed since)
+            reflect_motors(buf, hdr, app, scratch[3], H, tau, Mr)
+        elif motor:  # τ_Θ += Hᵀ Γ (Γ⁰ = 0 and no M_r without rotor inertia or friction)
+            for j in range(n):
+                for a in range(3):
+                    tau[j, a] += (H[j, 0, a] * app[j, 0] + H[j, 1, a] * app[j, 1]) + H[j, 2, a] * app[j, 2]
+        st = articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thdd, Oi, quat, 2 if ct else 1)
+        if st != 0:
+            return st
+    state_rates(y, wk.body_accelerations, R0, dy)  # ẏ of the head from V̇_0 (R0: scratch)
     for j in range(n):
         for i in range(3):
             dy[_S + 3 * j + i] = thd[j, i]
             dy[_S + 3 * n + 3 * j + i] = thdd[j, i]
     return 0
+
+
+@njit(**INLINE)
+def _delivered(cmd, app, passive):
+    """Whether the actuators apply the command unchanged on every joint (no limit bites, no passive module)."""
+    for j in range(cmd.shape[0]):
+        if passive[j]:
+            return False
+        for i in range(3):
+            if app[j, i] != cmd[j, i]:
+                return False
+    return True
+
+
+@njit(**INLINE)
+def _take_inverse(wk, wk2, acc_cmd, thdd, n):
+    """The forward dynamics' outputs from the inverse dynamics in wk2: V̇_k, f_k and Θ̈ = Θ̈_cmd."""
+    for k in range(n + 1):
+        for i in range(6):
+            wk.body_accelerations[k, i] = wk2.body_accelerations[k, i]
+    for j in range(n):
+        for i in range(6):
+            wk.wrenches[j, i] = wk2.wrenches[j, i]
+        for i in range(3):
+            thdd[j, i] = acc_cmd[j, i]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -268,7 +316,7 @@ def step_time(t0, k, dt):
     return t0 + k * dt
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def _check(y, n):
     """0, or 1 (non-finite), 2 (head speed), 3 (joint rate): as sim.torque.TorqueSystem.check."""
     st = check_state(y)
@@ -285,7 +333,7 @@ def _check(y, n):
 
 @njit(**JIT)
 def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, dt, s0, nsteps, rec_step, out_t,
-               out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, fail, defer):
+               out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot, fail, defer):
     """RK4 steps 0 … nsteps (times t0 + (s0 + i) dt); y (13 + 6n + m,) updated in place. Sample r (at step
     rec_step[r]) stores t, y, the commanded and applied torques, Θ_ref, the forward dynamics' flat
     output (the layout of eelsim.dynamics.results.forward_layout) and the motor torques (the applied
@@ -300,8 +348,27 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
          np.empty((n, 3)), np.zeros((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
          np.empty((n, 3, 3)), np.empty((4, n, 3)), np.empty((n + 1, 6, 6)),
          np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)),
-         np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr))
-    k1, k2, k3, k4, yt = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
+         np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr), np.empty((n, 4)),
+         np.empty((3, 3)))
+    lean = True  # no motor has rotor inertia or friction (the rows' I_a, F_v, F_s: leg row entries 17–25)
+    if hdr[H_LEGS] != 0:
+        for j in range(n):
+            for i in range(17, 26):
+                if buf[hdr[H_LEG] + LEG_WIDTH * j + i] != 0.0:
+                    lean = False
+    ks = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
+    outs = (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)
+    return _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, y, t0, dt, s0, nsteps, rec_step,
+                  outs, fail, defer, w, ks, completion_scratch(n))
+
+
+@njit(**KERNEL)
+def _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, y, t0, dt, s0, nsteps, rec_step, outs,
+           fail, defer, w, ks, cs):
+    """The steps of :func:`run_torque` in the work arrays it allocated (no reference counting here)."""
+    n = hdr[H_N]
+    size = y.shape[0]
+    k1, k2, k3, k4, yt = ks
     h2, h6 = dt / 2, dt / 6
     r = 0
     for i in range(nsteps + 1):
@@ -311,13 +378,12 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
             fail[0] = i
             return st
         recording = r < rec_step.shape[0] and rec_step[r] == i
-        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t, y, k1, w, True, recording)
+        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, y, k1, w, True, recording)
         if st != 0:
             fail[0] = i
             return 20 + st
         if recording:
-            st = _record(buf, hdr, r, t, y, w, ctl[1] != 0.0, out_t, out_y, out_cmd, out_app, out_ref, out_fwd,
-                         out_gam, defer)
+            st = record(buf, hdr, r, t, y, w, ctl[1] != 0.0, outs, cs, defer)
             if st != 0:
                 fail[0] = i
                 return 20 + st
@@ -326,85 +392,16 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
             break
         for m in range(size):
             yt[m] = y[m] + h2 * k1[m]
-        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t + dt / 2, yt, k2, w)
+        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t + dt / 2, yt, k2, w)
         for m in range(size):
             yt[m] = y[m] + h2 * k2[m]
-        st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, t + dt / 2, yt, k3, w)
+        st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t + dt / 2, yt, k3, w)
         for m in range(size):
             yt[m] = y[m] + dt * k3[m]
-        st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, step_time(t0, s0 + i + 1, dt),
-                          yt, k4, w)
+        st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean,
+                          step_time(t0, s0 + i + 1, dt), yt, k4, w)
         if st != 0:
             fail[0] = i
             return 20 + st
         rk4_update(y, k1, k2, k3, k4, h6)
-    return 0
-
-
-@njit(**JIT)
-def _record(buf, hdr, r, t, y, w, motor, out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, defer):
-    thr, cmd, app, q, qd, qdd0, H, thdd, wk = w[0], w[3], w[4], w[7], w[8], w[9], w[10], w[16], w[19]
-    n = hdr[H_N]
-    out_t[r] = t
-    for m in range(y.shape[0]):
-        out_y[r, m] = y[m]
-    for j in range(n):
-        for i in range(3):
-            out_cmd[r, j, i], out_app[r, j, i], out_ref[r, j, i] = cmd[j, i], app[j, i], thr[j, i]
-    o = out_fwd[r]
-    # the flat layout of forward_layout: Θ̈, V̇, f, q, q̇, q̈, V, f_e, τ_Θ
-    a, b, c = 3 * n, 9 * n + 6, 15 * n + 6
-    d, e = 24 * n + 6, 30 * n + 12
-    for j in range(n):
-        for i in range(3):
-            o[3 * j + i] = thdd[j, i]
-            if motor:  # q, q̇ and q̈ = H Θ̈ + q̈⁰ of this stage
-                o[c + 3 * j + i] = q[j, i]
-                o[c + 3 * n + 3 * j + i] = qd[j, i]
-                o[c + 6 * n + 3 * j + i] = qdd0[j, i] + (H[j, i, 0] * thdd[j, 0] + H[j, i, 1] * thdd[j, 1]
-                                                         + H[j, i, 2] * thdd[j, 2])
-                out_gam[r, j, i] = app[j, i]
-        for i in range(6):
-            o[b + 6 * j + i] = wk.wrenches[j, i]
-    for k in range(n + 1):
-        for i in range(6):
-            o[a + 6 * k + i] = wk.body_accelerations[k, i]
-            o[d + 6 * k + i] = wk.body_twists[k, i]
-            o[e + 6 * k + i] = wk.fluid_velocity_wrenches[k, i]  # f'_e: J^a V̇ is added by _complete
-    if defer:
-        return 0
-    return _complete(buf, hdr, r, out_y, out_fwd, out_gam, motor)
-
-
-@njit(**JIT)
-def complete_samples(buf, hdr, r0, r1, out_y, out_fwd, out_gam, motor):
-    """:func:`_complete` of samples r0 … r1 − 1 (the second thread of a pipelined run); the first failure code."""
-    for r in range(r0, r1):
-        code = _complete(buf, hdr, r, out_y, out_fwd, out_gam, motor)
-        if code != 0:
-            return code
-    return 0
-
-
-@njit(**INLINE)
-def _complete(buf, hdr, r, out_y, out_fwd, out_gam, motor):
-    """The rest of sample r from what :func:`_record` stored: τ_Θ = Ωᵀ n_k, the fluid wrenches
-    J^a V̇ + f'_e and, for a joint-output controller with legs, the motor terms of the joint motion and
-    moments (as reference_motors). Returns 0 or 10 + the motor kernel's code."""
-    n = hdr[H_N]
-    o = out_fwd[r]
-    a, b, c = 3 * n, 9 * n + 6, 15 * n + 6
-    e, g = 30 * n + 12, 36 * n + 18
-    th = out_y[r, _S:_S + 3 * n].reshape((n, 3))
-    f = o[b:b + 6 * n].reshape((n, 6))
-    for j in range(n):
-        generalized_force(th, f, j, o[g + 3 * j:g + 3 * j + 3])
-    fe = o[e:e + 6 * (n + 1)].reshape((n + 1, 6))
-    fluid_full(buf, hdr, fe, o[a:a + 6 * (n + 1)].reshape((n + 1, 6)), fe)  # elementwise: in place is exact
-    if not motor and hdr[H_LEGS] != 0:
-        code = motor_terms(buf, hdr, th, out_y[r, _S + 3 * n:_S + 6 * n].reshape((n, 3)), o[:3 * n].reshape((n, 3)),
-                           f[:, 3:], o[c:c + 3 * n].reshape((n, 3)), o[c + 3 * n:c + 6 * n].reshape((n, 3)),
-                           o[c + 6 * n:c + 9 * n].reshape((n, 3)), out_gam[r])
-        if code != 0:
-            return 10 + code
     return 0

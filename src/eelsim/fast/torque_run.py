@@ -16,6 +16,7 @@ from ..dynamics.results import forward_layout
 from ..robot.gait import AXES, TravellingWave
 from ..sim.torque import assemble
 from . import torque_loop as _tl
+from . import torque_samples as _ts
 from .layout import gait_supported, pack_gait
 from .threads import pipelined
 
@@ -93,9 +94,10 @@ def compiled_loop(system, plan, y, tick):
     out_cmd, out_app, out_ref = np.empty((N, n, 3)), np.empty((N, n, 3)), np.empty((N, n, 3))
     out_fwd = np.empty((N, forward_layout(n)[1]))
     out_gam = np.full((N, n, 3), np.nan)
+    out_pos, out_rot = np.empty((N, n + 1, 3)), np.empty((N, n + 1, 3, 3))
     y = np.array(y, dtype=float)
     if not _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor,
-                (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam)):
+                (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)):
         return None
     layout = forward_layout(n)[0]
     fields = {}
@@ -107,7 +109,7 @@ def compiled_loop(system, plan, y, tick):
     else:
         for name in ("motor_angles", "motor_rates", "motor_accelerations"):
             del fields[name]
-    return assemble(model, out_t, out_y, fields, out_cmd, out_app, out_ref)
+    return assemble(model, out_t, out_y, fields, out_cmd, out_app, out_ref, poses=(out_rot, out_pos))
 
 
 _CHUNK_STEPS = 500  # with a second thread: the samples it completes trail the loop by one chunk
@@ -117,7 +119,7 @@ def _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor
     """The compiled loop over the plan, in chunks (for the progress bar and, when
     :func:`eelsim.fast.threads.pipelined`, for a second thread that completes the samples one chunk
     behind, as a prescribed swim's). False when the loop or a sample fails."""
-    out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam = outs
+    out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot = outs
     total = plan.nsteps
     pipeline = pipelined(len(plan.records))
     chunk = total if tick is None else max(1, total // 100)
@@ -134,12 +136,12 @@ def _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor
             sl = slice(r0, r0 + len(rec))
             st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan.t0, plan.dt,
                                 plan.start_step + a, b - a, rec, out_t[sl], out_y[sl], out_cmd[sl], out_app[sl],
-                                out_ref[sl], out_fwd[sl], out_gam[sl], fail, pipeline)
+                                out_ref[sl], out_fwd[sl], out_gam[sl], out_pos[sl], out_rot[sl], fail, pipeline)
             if st != 0:
                 return False
             if pipeline and len(rec):
-                jobs.append(pool.submit(_tl.complete_samples, pk.buf, pk.hdr, r0, r0 + len(rec), out_y, out_fwd,
-                                        out_gam, motor))
+                jobs.append(pool.submit(_ts.complete_samples, pk.buf, pk.hdr, r0, r0 + len(rec), out_y, out_fwd,
+                                        out_gam, out_pos, out_rot, motor))
             r0 += len(rec)
             if tick is not None and b > a:
                 tick(plan.dt * (b - a))

@@ -282,16 +282,19 @@ def _assemble(system, records) -> SimulationResult:
                     np.array([s["applied"] for s in samples]), reference)
 
 
-def assemble(model, t, Y, fields, commanded, applied, reference=None) -> SimulationResult:
+def assemble(model, t, Y, fields, commanded, applied, reference=None, poses=None) -> SimulationResult:
     """The SimulationResult of N samples: times t (N,), states Y (N, 13 + 6n + m), the forward dynamics'
     series ``fields`` (head_acceleration, theta_ddot, wrenches, fluid_wrenches, body_twists,
-    generalized_forces and, with legs, the motor series), the commanded and applied torques (N, n, 3)
-    and the reference Θ (N, n, 3) or None."""
+    generalized_forces and, with legs, the motor series), the commanded and applied torques (N, n, 3),
+    the reference Θ (N, n, 3) or None, and the bodies' world poses (R_wk (N, n+1, 3, 3), p_wk (N, n+1, 3))
+    when the compiled loop has them (else computed here)."""
     n = model.n_modules
     head = Y[:, :STATE_SIZE]
     th = Y[:, STATE_SIZE:STATE_SIZE + 3 * n].reshape(-1, n, 3)
     thd = Y[:, STATE_SIZE + 3 * n:STATE_SIZE + 6 * n].reshape(-1, n, 3)
-    Rw, pw = body_poses(model.joint_offsets, th, quat_to_matrix(head[:, ORIENTATION]), head[:, POSITION])
+    if poses is None:
+        poses = body_poses(model.joint_offsets, th, quat_to_matrix(head[:, ORIENTATION]), head[:, POSITION])
+    Rw, pw = poses
     return SimulationResult(
         time=t, head_position=head[:, POSITION], head_orientation=head[:, ORIENTATION], head_twist=head[:, TWIST],
         head_acceleration=fields["head_acceleration"], theta=th, theta_dot=thd, theta_ddot=fields["theta_ddot"],

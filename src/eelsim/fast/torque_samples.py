@@ -1,0 +1,103 @@
+"""Samples of the compiled torque-driven loop (:mod:`eelsim.fast.torque_loop`): what a recorded step
+stores from its first stage (:func:`record`), and the rest of each sample (:func:`complete_samples`, on
+a second thread one chunk behind the loop when the run is pipelined): τ_Θ, the fluid wrenches' J^a V̇,
+the bodies' world poses and the motor terms."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..sim.state import STATE_SIZE
+from .cache import INLINE, JIT, KERNEL
+from .fluid import fluid_full
+from .kernels import generalized_force, joint_terms
+from .layout import H_LEGS, H_N
+from .loop import world_poses
+from .motors import motor_terms
+
+__all__ = ["record", "completion_scratch", "complete_samples"]
+
+_S = STATE_SIZE
+
+
+@njit(**KERNEL)
+def record(buf, hdr, r, t, y, w, motor, outs, cs, defer):
+    """Sample r from the work arrays ``w`` of the step's first stage (torque_loop._stage): t, y, the
+    commanded and applied torques, Θ_ref and the forward dynamics' outputs; the rest with
+    :func:`_complete` now, or later on the second thread with ``defer``."""
+    thr, cmd, app, thdd, wk = w[0], w[3], w[4], w[16], w[19]
+    out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot = outs
+    n = hdr[H_N]
+    out_t[r] = t
+    for m in range(y.shape[0]):
+        out_y[r, m] = y[m]
+    for j in range(n):
+        for i in range(3):
+            out_cmd[r, j, i], out_app[r, j, i], out_ref[r, j, i] = cmd[j, i], app[j, i], thr[j, i]
+    o = out_fwd[r]
+    # the flat layout of forward_layout: Θ̈, V̇, f, q, q̇, q̈, V, f_e, τ_Θ
+    a, b = 3 * n, 9 * n + 6
+    d, e = 24 * n + 6, 30 * n + 12
+    for j in range(n):
+        for i in range(3):
+            o[3 * j + i] = thdd[j, i]
+            if motor:
+                out_gam[r, j, i] = app[j, i]
+        for i in range(6):
+            o[b + 6 * j + i] = wk.wrenches[j, i]
+    for k in range(n + 1):
+        for i in range(6):
+            o[a + 6 * k + i] = wk.body_accelerations[k, i]
+            o[d + 6 * k + i] = wk.body_twists[k, i]
+            o[e + 6 * k + i] = wk.fluid_velocity_wrenches[k, i]  # f'_e: J^a V̇ is added by _complete
+    if defer:
+        return 0
+    return _complete(buf, hdr, r, out_y, out_fwd, out_gam, out_pos, out_rot, motor, cs)
+
+
+@njit(**INLINE)
+def completion_scratch(n):
+    """The scratch of :func:`_complete`: Γ (n, 3), ^kR_{k−1} (n, 3, 3), w, ẇ (n, 3) and R_w0 (3, 3)."""
+    return np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3))
+
+
+@njit(**JIT)
+def complete_samples(buf, hdr, r0, r1, out_y, out_fwd, out_gam, out_pos, out_rot, motor):
+    """:func:`_complete` of samples r0 … r1 − 1 (the second thread of a pipelined run); the first failure code."""
+    cs = completion_scratch(hdr[H_N])
+    for r in range(r0, r1):
+        code = _complete(buf, hdr, r, out_y, out_fwd, out_gam, out_pos, out_rot, motor, cs)
+        if code != 0:
+            return code
+    return 0
+
+
+@njit(**INLINE)
+def _complete(buf, hdr, r, out_y, out_fwd, out_gam, out_pos, out_rot, motor, cs):
+    """The rest of sample r from what :func:`_record` stored: τ_Θ = Ωᵀ n_k, the fluid wrenches
+    J^a V̇ + f'_e, the bodies' world poses (as a prescribed swim's samples) and, with legs, the motor
+    angles, rates and accelerations of the joint motion and the motor torques that deliver its moments
+    (as reference_motors); a motor-output controller keeps its applied Γ (the torques then go to the
+    scratch). ``cs``: :func:`completion_scratch`. Returns 0 or 10 + the motor kernel's code."""
+    spare, Rk, wr, wdr, R0 = cs
+    n = hdr[H_N]
+    o = out_fwd[r]
+    a, b, c = 3 * n, 9 * n + 6, 15 * n + 6
+    e, g = 30 * n + 12, 36 * n + 18
+    th = out_y[r, _S:_S + 3 * n].reshape((n, 3))
+    f = o[b:b + 6 * n].reshape((n, 6))
+    for j in range(n):
+        generalized_force(th, f, j, o[g + 3 * j:g + 3 * j + 3])
+    fe = o[e:e + 6 * (n + 1)].reshape((n + 1, 6))
+    fluid_full(buf, hdr, fe, o[a:a + 6 * (n + 1)].reshape((n + 1, 6)), fe)  # elementwise: in place is exact
+    thd = out_y[r, _S + 3 * n:_S + 6 * n].reshape((n, 3))
+    joint_terms(th, thd, o[:3 * n].reshape((n, 3)), Rk, wr, wdr)  # ^kR_{k−1} of the sample (its w, ẇ unused)
+    world_poses(buf, hdr, out_y[r], Rk, R0, out_pos[r], out_rot[r])
+    if hdr[H_LEGS] != 0:
+        code = motor_terms(buf, hdr, th, thd, o[:3 * n].reshape((n, 3)),
+                           f[:, 3:], o[c:c + 3 * n].reshape((n, 3)), o[c + 3 * n:c + 6 * n].reshape((n, 3)),
+                           o[c + 6 * n:c + 9 * n].reshape((n, 3)), spare if motor else out_gam[r])
+        if code != 0:
+            return 10 + code
+    return 0
