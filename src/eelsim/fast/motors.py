@@ -20,8 +20,8 @@ from .cache import INLINE, KERNEL
 from .layout import H_LEG, H_N, LEG_WIDTH
 from .rotations import cos_sin, omega_parent_dot_times, omega_parent_times, rpy_matrix
 
-__all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "loop_equation", "solve_transposed3", "OK",
-           "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
+__all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "loop_equation", "OK", "PITCH_SINGULAR",
+           "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
 
 OK, PITCH_SINGULAR, OUT_OF_WORKSPACE, LEG_SINGULAR = 0, 1, 2, 3
 _TOL = SINGULAR_TOL
@@ -92,7 +92,7 @@ def _solve_legs(row, i, Rm, want_q):
 
 
 @njit(**INLINE)
-def solve_transposed3(J, b):
+def _solve3t(J, b):
     """x with J^T x = b for a 3×3 J (9-tuple, row-major): x = adj(J^T) b / det J (well conditioned here)."""
     a00, a01, a02, a10, a11, a12, a20, a21, a22 = J[0], J[3], J[6], J[1], J[4], J[7], J[2], J[5], J[8]
     c00, c01, c02 = a11 * a22 - a12 * a21, a12 * a20 - a10 * a22, a10 * a21 - a11 * a20
@@ -251,7 +251,7 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h, want_q):
     R = Rm if not opp else rpy_matrix(ct, st, cp, sp, cs, ss)
     npar = (R[0] * nk[0] + R[1] * nk[1] + R[2] * nk[2], R[3] * nk[0] + R[4] * nk[1] + R[5] * nk[2],
             R[6] * nk[0] + R[7] * nk[1] + R[8] * nk[2])
-    g = solve_transposed3(Jr, npar)
+    g = _solve3t(Jr, npar)
     TQ[j, 0] = _motor_torque(row, 0, g[0], qd0, qdd0)
     TQ[j, 1] = _motor_torque(row, 1, g[1], qd1, qdd1)
     TQ[j, 2] = _motor_torque(row, 2, g[2], qd2, thdd[0])

@@ -34,7 +34,7 @@ from .kernels import (
 )
 from .layout import H_LEG, H_LEGS, H_N, H_X, LEG_WIDTH
 from .loop import _ramp, check_state, gait_eval, rk4_update, state_rates
-from .motors import legs_rate_map, solve_transposed3
+from .motors import legs_rate_map
 from .torque_samples import completion_scratch, record
 
 __all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "CTL_SIZE",
@@ -118,9 +118,14 @@ def _cpg(ctl, cpar, y, c0, delta, thr, thdr, thddr, dy):
 
 @njit(**INLINE)
 def _static_motor(H, j, t0, t1, t2):
-    """H^{−T} τ of module j + 1: the motor torques that hold τ_Θ through the legs' statics."""
-    return solve_transposed3((H[j, 0, 0], H[j, 0, 1], H[j, 0, 2], H[j, 1, 0], H[j, 1, 1], H[j, 1, 2], H[j, 2, 0],
-                              H[j, 2, 1], H[j, 2, 2]), (t0, t1, t2))
+    """H^{−T} τ of module j + 1: the motor torques that hold τ_Θ through the legs' statics. H's third row
+    is (1, 0, 0) (the roll motor turns the module: motors._set_rate_map), so Hᵀ x = τ is the 2×2 system of
+    its last two rows for x_0, x_1, then x_2 = τ_0 − H_00 x_0 − H_10 x_1."""
+    a, b, c, d = H[j, 0, 1], H[j, 1, 1], H[j, 0, 2], H[j, 1, 2]
+    det = a * d - b * c
+    x0 = (d * t1 - b * t2) / det
+    x1 = (a * t2 - c * t1) / det
+    return x0, x1, t0 - H[j, 0, 0] * x0 - H[j, 1, 0] * x1
 
 
 @njit(**KERNEL)
@@ -269,10 +274,11 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
                     tau[j, i] += app[j, i]
         if rotors:  # H and Γ⁰ from the start of the stage (the state has not changed since)
             reflect_motors(buf, hdr, app, scratch[3], H, tau, Mr)
-        elif motor:  # τ_Θ += Hᵀ Γ (Γ⁰ = 0 and no M_r without rotor inertia or friction)
+        elif motor:  # τ_Θ += Hᵀ Γ (Γ⁰ = 0 and no M_r without rotor inertia or friction; H's third row is e_1)
             for j in range(n):
-                for a in range(3):
-                    tau[j, a] += (H[j, 0, a] * app[j, 0] + H[j, 1, a] * app[j, 1]) + H[j, 2, a] * app[j, 2]
+                tau[j, 0] += (H[j, 0, 0] * app[j, 0] + H[j, 1, 0] * app[j, 1]) + app[j, 2]
+                for a in (1, 2):
+                    tau[j, a] += H[j, 0, a] * app[j, 0] + H[j, 1, a] * app[j, 1]
         st = articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thdd, Oi, quat, 2 if ct else 1)
         if st != 0:
             return st
