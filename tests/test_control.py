@@ -16,7 +16,7 @@ import pytest
 import eelsim
 from eelsim.analysis.energy import energy_budget, total_impulse
 from eelsim.control import PD, Actuators, ComputedTorque, Controller, Passive
-from eelsim.errors import SimulationDivergedError
+from eelsim.errors import SimulationDivergedError, SingularityError
 
 GAIT = eelsim.TravellingWave()
 
@@ -208,6 +208,16 @@ def test_fast_and_reference_swims_agree_without_limits(legged_model):
                 worst = max(worst, err)
                 assert err <= (1e-10 if type(ctrl) is ComputedTorque else 1e-11), (repr(ctrl), name, err)
     bf.report("compiled vs Python loop, no limits (computed-torque shortcut, legs' rate map)", worst)
+
+
+def test_a_delivered_computed_torque_still_refuses_the_rpy_singularity(fluid_model):
+    """The computed-torque stage that skips its forward dynamics (the torque delivered) still stops at
+    |cos φ| < 1e-3, as the forward dynamics does, in both loops (no legs here to check the pose)."""
+    th0 = np.zeros((fluid_model.n_modules, 3))
+    th0[3, 1] = np.pi / 2 - 5e-4
+    for backend in ("fast", "reference"):
+        with pytest.raises(SingularityError):
+            eelsim.simulate(fluid_model, ComputedTorque(GAIT), 0.05, 5e-3, initial_theta=th0, backend=backend)
 
 
 def test_fast_and_reference_cpg_and_heading_swims_agree(legged_model):

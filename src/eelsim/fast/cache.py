@@ -160,10 +160,11 @@ def _kernel_options():
     """JIT without the runtime's reference counting (numba's ``_nrt`` flag off), for kernels that neither
     allocate nor return an array: every array they touch is the caller's, so the atomic incref/decref
     calls numba emits around each array they unpack from a tuple or pass on are dead weight (≈1 µs of a
-    ≈5 µs torque-loop stage, measured). JIT itself when this numba has no such option."""
-    from numba.core.options import DefaultOptions
+    ≈5 µs torque-loop stage, measured). JIT itself when this numba has no such option. numba compiles a
+    kernel's callees under its flags: they must not allocate either (numba refuses to compile them)."""
+    from numba.core.cpu import CPUTargetOptions  # the table njit checks its options against
 
-    return dict(JIT, _nrt=False) if hasattr(DefaultOptions, "_nrt") else JIT
+    return dict(JIT, _nrt=False) if hasattr(CPUTargetOptions, "_nrt") else JIT
 
 
 KERNEL = _kernel_options()

@@ -207,7 +207,7 @@ def world_poses(buf, hdr, y, Rk, R0, pos, rot):
                                 + rot[k - 1, i, 2] * Rk[k - 1, j, 2])
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def _poses_motors(buf, hdr, r, y, th, thd, thdd, Rk, f, R0, out):
     """World poses and motor terms of sample r (Rk = ^kR_{k−1} (n, 3, 3), f the joint wrenches)."""
     world_poses(buf, hdr, y, Rk, R0, out.body_positions[r], out.body_rotations[r])

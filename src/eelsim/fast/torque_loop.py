@@ -265,6 +265,9 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
     if ct and _delivered(cmd, app, passive):
         # the actuators deliver the computed torque: its forward dynamics is the inverse dynamics it came
         # from (forward ∘ inverse = identity, docs/model.md §18), Θ̈ = Θ̈_cmd and wk2's V̇_k and f_k
+        for j in range(n):
+            if abs(trig[j, 2]) < 1e-3:  # the forward dynamics' RPY singularity (articulated's code 2)
+                return 2
         _take_inverse(wk, wk2, acc_cmd, thdd, n)
     else:
         for j in range(n):  # the passive springs act on the joints directly
