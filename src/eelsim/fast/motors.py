@@ -17,11 +17,11 @@ from numba import njit
 from ..mechanism.friction import COULOMB_VELOCITY
 from ..mechanism.geometry import SINGULAR_TOL
 from .cache import INLINE, KERNEL
-from .layout import H_LEG, H_N, LEG_WIDTH
+from .layout import H_LEG, H_LEGS, H_N, LEG_WIDTH
 from .rotations import cos_sin, omega_parent_dot_times, omega_parent_times, rpy_matrix
 
-__all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "loop_equation", "OK", "PITCH_SINGULAR",
-           "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
+__all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "lean_motors", "loop_equation", "OK",
+           "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
 
 OK, PITCH_SINGULAR, OUT_OF_WORKSPACE, LEG_SINGULAR = 0, 1, 2, 3
 _TOL = SINGULAR_TOL
@@ -81,14 +81,15 @@ def loop_equation(row, i, Rm):
 @njit(**INLINE)
 def _solve_legs(row, i, Rm, want_q):
     """Motor angle of leg i by atan2 on branch σ_i (NaN unless ``want_q``: the rates and torques need only
-    its sine and cosine); returns (q, disc, sin q, cos q) (mechanism.legs._solve_legs)."""
+    its sine and cosine); returns (q, disc, √max(disc, 0), sin q, cos q) (mechanism.legs._solve_legs)."""
     a, b, h = loop_equation(row, i, Rm)
     disc = a * a + b * b - h * h
-    den = b - row[2 + i] * math.sqrt(max(disc, 0.0))
+    root = math.sqrt(max(disc, 0.0))
+    den = b - row[2 + i] * root
     y, x = (h - a) * math.copysign(1.0, den), abs(den)
     # q = 2 atan2(y, x): sin q and cos q follow from tan(q/2) = y/x without two more calls
     ir2 = 1.0 / (x * x + y * y)
-    return 2 * math.atan2(y, x) if want_q else math.nan, disc, 2 * x * y * ir2, (x * x - y * y) * ir2
+    return 2 * math.atan2(y, x) if want_q else math.nan, disc, root, 2 * x * y * ir2, (x * x - y * y) * ir2
 
 
 @njit(**INLINE)
@@ -143,12 +144,12 @@ def _legs(row, Rm, cp, want_q):
     code = OK
     if abs(cp) < _TOL:
         code = PITCH_SINGULAR
-    qa, da, sa, ca = _solve_legs(row, 0, Rm, want_q)
-    qb, db, sb, cb = _solve_legs(row, 1, Rm, want_q)
+    qa, da, ra, sa, ca = _solve_legs(row, 0, Rm, want_q)
+    qb, db, rb, sb, cb = _solve_legs(row, 1, Rm, want_q)
     Lc = row[0] * row[1]
     if code == OK and (da < 0 or db < 0):
         code = OUT_OF_WORKSPACE
-    if code == OK and (0.5 * math.sqrt(da) < _TOL * Lc or 0.5 * math.sqrt(db) < _TOL * Lc):
+    if code == OK and (0.5 * ra < _TOL * Lc or 0.5 * rb < _TOL * Lc):  # ra = √da here (da ≥ 0)
         code = LEG_SINGULAR
     ga, gb = _leg_geometry(row, 0, Rm, sa, ca), _leg_geometry(row, 1, Rm, sb, cb)
     if code == OK and (abs(ga[4]) < _TOL * Lc or abs(gb[4]) < _TOL * Lc):
@@ -261,6 +262,18 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h, want_q):
         for i in range(3):
             Q[j, i] = QD[j, i] = QDD[j, i] = TQ[j, i] = math.nan
     return code
+
+
+@njit(**INLINE)
+def lean_motors(buf, hdr):
+    """Whether no motor has rotor inertia or friction (every leg row's I_a, F_v, F_s, the entries
+    :func:`_motor_torque` reads, is zero): then Γ⁰ = 0 and M_r = 0, and H is all a stage needs."""
+    if hdr[H_LEGS] != 0:
+        for j in range(hdr[H_N]):
+            for i in range(17, 26):
+                if buf[hdr[H_LEG] + LEG_WIDTH * j + i] != 0.0:
+                    return False
+    return True
 
 
 @njit(**INLINE)

@@ -15,7 +15,7 @@ from .cache import INLINE
 from .inertia import block, set_transformed_blocks, set_transformed_point_inertia
 from .kernels import wrench_to_parent
 
-__all__ = ["moment", "inv_sym3", "project_free", "project_rotors", "solve_joint"]
+__all__ = ["moment", "joint_torque_from_rotation", "inv_sym3", "project_free", "project_rotors", "solve_joint"]
 
 
 @njit(**INLINE)
@@ -24,6 +24,16 @@ def moment(oi, tau, j):
     return (oi[0] * tau[j, 0] + oi[3] * tau[j, 1] + oi[6] * tau[j, 2],
             oi[1] * tau[j, 0] + oi[4] * tau[j, 1] + oi[7] * tau[j, 2],
             oi[2] * tau[j, 0] + oi[5] * tau[j, 1] + oi[8] * tau[j, 2])
+
+
+@njit(**INLINE)
+def joint_torque_from_rotation(R, cp, f, j, out):
+    """τ_Θ = ^kΩᵀ n_k of module j + 1 (kernels.generalized_force) with ^kΩ read off R[j] = ^kR_{k−1} (its
+    first column is (cφ cψ, −cφ sψ, sφ)) and cp = cos φ, for a caller that has R already: no trigonometry."""
+    n0, n1, n2 = f[j, 3], f[j, 4], f[j, 5]
+    out[0] = (R[j, 0, 0] * n0 + R[j, 1, 0] * n1) + R[j, 2, 0] * n2
+    out[1] = (R[j, 0, 0] * n1 - R[j, 1, 0] * n0) / cp
+    out[2] = n2
 
 
 @njit(**INLINE)

@@ -8,8 +8,8 @@ steering any of them; joint or motor output, with the actuators' limits and pass
 stage: the heading PID (:func:`_heading`), the reference (:func:`eelsim.fast.loop.gait_eval` or
 :func:`_cpg`), the controller law, the actuators, then the forward dynamics
 (:func:`eelsim.fast.forward.articulated`). The controller's state sits after Θ̇ in y, as in the
-Python loop: [ψ̄₁, ψ̄₂, ∫e] of the heading PID, then the CPG's [φ (n), r (n), ṙ (n)]. Samples keep
-what the Python side needs to assemble the result (:func:`eelsim.sim.torque` ``_assemble``).
+Python loop: [ψ̄₁, ψ̄₂, ∫e] of the heading PID, then the CPG's [φ (n), r (n), ṙ (n)]. Samples
+(:mod:`eelsim.fast.torque_samples`) keep what :func:`eelsim.sim.torque.assemble` needs for the result.
 Failures return a status; the caller re-runs the Python loop, which raises the exact error.
 """
 
@@ -34,7 +34,8 @@ from .kernels import (
 )
 from .layout import H_LEG, H_LEGS, H_N, H_X, LEG_WIDTH
 from .loop import _ramp, check_state, gait_eval, rk4_update, state_rates
-from .motors import legs_rate_map
+from .motors import lean_motors, legs_rate_map
+from .spherical import joint_torque_from_rotation
 from .torque_samples import completion_scratch, record
 
 __all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "CTL_SIZE",
@@ -157,15 +158,6 @@ def _shared_inverse(buf, hdr, nu, trig, acc_cmd, quat, wk, wk2):
     composite_stage(buf, hdr, inv, True)
 
 
-@njit(**INLINE)
-def _joint_torque(R, cp, f, j, out):
-    """τ_Θ = ^kΩᵀ n_k of module j + 1 (kernels.generalized_force) with Ω read off R[j] and cp = cos φ."""
-    n0, n1, n2 = f[j, 3], f[j, 4], f[j, 5]
-    out[j, 0] = (R[j, 0, 0] * n0 + R[j, 1, 0] * n1) + R[j, 2, 0] * n2
-    out[j, 1] = (R[j, 0, 0] * n1 - R[j, 1, 0] * n0) / cp
-    out[j, 2] = n2
-
-
 @njit(**KERNEL)
 def _limit(cmd, speed, ctl, passive, out):
     """The actuators (control.actuators.Actuators.apply): passive modules unpowered, then the DC envelope."""
@@ -192,9 +184,9 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
            recording=False):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. ``first``: a step's first
     stage (the legs must reach Θ there, as in the Python loop); ``recording``: its sample is recorded
-    (then :func:`_complete`'s own pass of the legs is that check). ``lean``: no motor has rotor inertia or
-    friction (Γ⁰ = 0, M_r = 0: the legs' rate map H is all a motor-output stage needs). Returns 0 or a
-    failure code."""
+    (then the sample's own pass of the legs, in eelsim.fast.torque_samples, is that check). ``lean``:
+    :func:`eelsim.fast.motors.lean_motors` (Γ⁰ = 0, M_r = 0: the legs' rate map H is all a motor-output
+    stage needs). Returns 0 or a failure code."""
     thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, pA, Dinv, u, thdd, Oi, acc_cmd, wk, wk2 = w[:21]
     trig, R0 = w[21], w[22]
     n = hdr[H_N]
@@ -241,7 +233,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
                 acc_cmd[j, i] += thddr[j, i]
         _shared_inverse(buf, hdr, nu, trig, acc_cmd, quat, wk, wk2)
         for j in range(n):  # τ_Θ = Ωᵀ n_k of the inverse dynamics at Θ̈_cmd
-            _joint_torque(R, trig[j, 2], wk2.wrenches, j, cmd)
+            joint_torque_from_rotation(R, trig[j, 2], wk2.wrenches, j, cmd[j])
         if motor:  # its Γ = H^{−T} τ_Θ + I_a (H Θ̈_cmd) + Γ⁰ (docs/model.md §18), from this stage's legs
             ol = hdr[H_LEG]
             for j in range(n):
@@ -347,9 +339,9 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
     rec_step[r]) stores t, y, the commanded and applied torques, Θ_ref, the forward dynamics' flat
     output (the layout of eelsim.dynamics.results.forward_layout) and the motor torques (the applied
     ones, or with a joint-output controller and legs those that deliver its τ_Θ, eelsim.fast.motors).
-    With ``defer`` a sample leaves τ_Θ, the joint-output motor terms and the fluid wrenches' J^a V̇ to
-    :func:`complete_samples` (a second thread runs it one chunk behind). Returns 0 or a failure code,
-    with fail[0] the step."""
+    With ``defer`` a sample leaves the rest (τ_Θ, the fluid wrenches' J^a V̇, the world poses, the motor
+    terms) to :func:`eelsim.fast.torque_samples.complete_samples`, which a second thread runs one chunk
+    behind. Returns 0 or a failure code, with fail[0] the step."""
     n = hdr[H_N]
     X = buf[hdr[H_X]:hdr[H_X] + n + 1]
     size = y.shape[0]
@@ -359,16 +351,10 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
          np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)),
          np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr), np.empty((n, 4)),
          np.empty((3, 3)))
-    lean = True  # no motor has rotor inertia or friction (the rows' I_a, F_v, F_s: leg row entries 17–25)
-    if hdr[H_LEGS] != 0:
-        for j in range(n):
-            for i in range(17, 26):
-                if buf[hdr[H_LEG] + LEG_WIDTH * j + i] != 0.0:
-                    lean = False
     ks = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
     outs = (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)
-    return _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, y, t0, dt, s0, nsteps, rec_step,
-                  outs, fail, defer, w, ks, completion_scratch(n))
+    return _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean_motors(buf, hdr), y, t0, dt, s0,
+                  nsteps, rec_step, outs, fail, defer, w, ks, completion_scratch(n))
 
 
 @njit(**KERNEL)

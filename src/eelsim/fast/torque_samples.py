@@ -11,10 +11,11 @@ from numba import njit
 from ..sim.state import STATE_SIZE
 from .cache import INLINE, JIT, KERNEL
 from .fluid import fluid_full
-from .kernels import generalized_force, joint_terms
+from .kernels import joint_terms
 from .layout import H_LEGS, H_N
 from .loop import world_poses
 from .motors import motor_terms
+from .spherical import joint_torque_from_rotation
 
 __all__ = ["record", "completion_scratch", "complete_samples"]
 
@@ -58,8 +59,10 @@ def record(buf, hdr, r, t, y, w, motor, outs, cs, defer):
 
 @njit(**INLINE)
 def completion_scratch(n):
-    """The scratch of :func:`_complete`: Γ (n, 3), ^kR_{k−1} (n, 3, 3), w, ẇ (n, 3) and R_w0 (3, 3)."""
-    return np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3))
+    """The scratch of :func:`_complete`: Γ (n, 3), ^kR_{k−1} (n, 3, 3), w, ẇ (n, 3), R_w0 (3, 3) and the
+    joints' sines and cosines (n, 4)."""
+    return (np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3)),
+            np.empty((n, 4)))
 
 
 @njit(**JIT)
@@ -75,24 +78,24 @@ def complete_samples(buf, hdr, r0, r1, out_y, out_fwd, out_gam, out_pos, out_rot
 
 @njit(**INLINE)
 def _complete(buf, hdr, r, out_y, out_fwd, out_gam, out_pos, out_rot, motor, cs):
-    """The rest of sample r from what :func:`_record` stored: τ_Θ = Ωᵀ n_k, the fluid wrenches
+    """The rest of sample r from what :func:`record` stored: τ_Θ = Ωᵀ n_k, the fluid wrenches
     J^a V̇ + f'_e, the bodies' world poses (as a prescribed swim's samples) and, with legs, the motor
     angles, rates and accelerations of the joint motion and the motor torques that deliver its moments
     (as reference_motors); a motor-output controller keeps its applied Γ (the torques then go to the
     scratch). ``cs``: :func:`completion_scratch`. Returns 0 or 10 + the motor kernel's code."""
-    spare, Rk, wr, wdr, R0 = cs
+    spare, Rk, wr, wdr, R0, trig = cs
     n = hdr[H_N]
     o = out_fwd[r]
     a, b, c = 3 * n, 9 * n + 6, 15 * n + 6
     e, g = 30 * n + 12, 36 * n + 18
     th = out_y[r, _S:_S + 3 * n].reshape((n, 3))
+    thd = out_y[r, _S + 3 * n:_S + 6 * n].reshape((n, 3))
+    joint_terms(th, thd, o[:3 * n].reshape((n, 3)), Rk, wr, wdr, trig)  # ^kR_{k−1} of the sample (w, ẇ unused)
     f = o[b:b + 6 * n].reshape((n, 6))
     for j in range(n):
-        generalized_force(th, f, j, o[g + 3 * j:g + 3 * j + 3])
+        joint_torque_from_rotation(Rk, trig[j, 2], f, j, o[g + 3 * j:g + 3 * j + 3])
     fe = o[e:e + 6 * (n + 1)].reshape((n + 1, 6))
     fluid_full(buf, hdr, fe, o[a:a + 6 * (n + 1)].reshape((n + 1, 6)), fe)  # elementwise: in place is exact
-    thd = out_y[r, _S + 3 * n:_S + 6 * n].reshape((n, 3))
-    joint_terms(th, thd, o[:3 * n].reshape((n, 3)), Rk, wr, wdr)  # ^kR_{k−1} of the sample (its w, ẇ unused)
     world_poses(buf, hdr, out_y[r], Rk, R0, out_pos[r], out_rot[r])
     if hdr[H_LEGS] != 0:
         code = motor_terms(buf, hdr, th, thd, o[:3 * n].reshape((n, 3)),
