@@ -28,7 +28,7 @@ sys.path.insert(0, str(HERE))
 from run import has, interleaved  # noqa: E402
 
 from eelsim import export  # noqa: E402
-from eelsim.control import CPG, PD, ComputedTorque, Heading  # noqa: E402
+from eelsim.control import CPG, PD, Actuators, ComputedTorque, Heading  # noqa: E402
 
 
 def per_call(q):
@@ -75,6 +75,7 @@ def per_step(q):
         "prescribed_one_thread": gait,
         "pd_joint": PD(gait),
         "pd_motor": PD(gait, output="motor"),
+        "pd_motor_limited": PD(gait, output="motor"),
         "computed_torque_joint": ComputedTorque(gait),
         "computed_torque_motor": ComputedTorque(gait, output="motor"),
         "cpg_joint": cpg,
@@ -83,13 +84,16 @@ def per_step(q):
         "heading_cpg_joint": Heading(cpg),
     }
 
+    # a torque limit at about half the unlimited swim's peak |Γ| (3.9 N m): saturated at about half the samples
+    options = {"pd_motor_limited": {"actuators": Actuators(torque_limit=2.0)}}
+
     def swim(k, d):
         keep = threads.PIPELINE_MIN_RECORDS
         if k == "prescribed_one_thread":
             threads.PIPELINE_MIN_RECORDS = 10**12  # recording inline, no second thread
         try:
             t = time.perf_counter()
-            eelsim.simulate(model, drivers[k], d, 5e-3)
+            eelsim.simulate(model, drivers[k], d, 5e-3, **options.get(k, {}))
             return time.perf_counter() - t
         finally:
             threads.PIPELINE_MIN_RECORDS = keep
@@ -97,7 +101,7 @@ def per_step(q):
     times = {(k, d): [] for k in drivers for d in (short, long)}
     for k in drivers:
         swim(k, short)
-    for _ in range(3 if q else 9):
+    for _ in range(3 if q else 25):  # the minimum of many short runs: this machine's noise comes in bursts
         for (k, d), v in times.items():
             v.append(swim(k, d))
     return {k: (min(times[k, long]) - min(times[k, short])) / steps for k in drivers}

@@ -210,6 +210,25 @@ def test_fast_and_reference_swims_agree_without_limits(legged_model):
     bf.report("compiled vs Python loop, no limits (computed-torque shortcut, legs' rate map)", worst)
 
 
+def test_motor_output_without_limits_is_the_joint_output_swim_to_the_bit(legged_model):
+    """When the motors apply Γ_cmd = H^{−T} τ unchanged, the compiled loop's τ_Θ = Hᵀ Γ_cmd is τ itself (not
+    its rounded round trip): PD and CPG with motor output swim the joint-output swim bit for bit, in the
+    plane of the paper's gait (θ = φ = 0 exactly). A biting torque limit changes the swim."""
+    from eelsim.control import CPG
+
+    for make in (lambda out: PD(GAIT, output=out), lambda out: CPG.from_gait(GAIT, legged_model, output=out)):
+        joint = eelsim.simulate(legged_model, make("joint"), 0.5, 5e-3, backend="fast")
+        motor = eelsim.simulate(legged_model, make("motor"), 0.5, 5e-3, backend="fast")
+        for name in ("head_position", "head_orientation", "theta", "theta_ddot", "joint_torques", "wrenches"):
+            assert np.array_equal(getattr(motor, name), getattr(joint, name)), name
+        assert not np.any(motor.theta[..., :2]) and np.any(motor.theta[..., 2])
+        np.testing.assert_array_equal(motor.applied_torques, motor.commanded_torques)
+    limited = eelsim.simulate(legged_model, PD(GAIT, output="motor"), 0.5, 5e-3,
+                              actuators=Actuators(torque_limit=0.02), backend="fast")
+    assert np.any(limited.applied_torques != limited.commanded_torques)
+    assert not np.array_equal(limited.theta, motor.theta)
+
+
 def test_a_delivered_computed_torque_still_refuses_the_rpy_singularity(fluid_model):
     """The computed-torque stage that skips its forward dynamics (the torque delivered) still stops at
     |cos φ| < 1e-3, as the forward dynamics does, in both loops (no legs here to check the pose)."""

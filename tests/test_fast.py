@@ -8,6 +8,7 @@ timing is asserted here; benchmarks/ measures speed.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -373,6 +374,22 @@ def test_compiled_formulas_equal_their_reference(rng):
         loop.gait_eval(waves, amps, model.joint_positions, t, *out)
         for mine, ref in zip(out, gait.evaluate(t, model), strict=True):
             np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-13)
+
+
+def test_the_small_angle_cosine_and_sine_are_libms_to_the_bit():
+    """rotations.cos_sin returns (1, x) without a call for |x| < 2⁻²⁷: exactly math.cos and math.sin there
+    (the rounding noise a motor-output swim would leave off its plane), and the calls above."""
+    from numba import njit
+
+    from eelsim.fast import rotations
+
+    cs = njit(lambda x: rotations.cos_sin(x))
+    edge = 2.0**-27
+    xs = [0.0, -0.0, 5e-324, 1e-300, 4e-20, -7e-17, 1e-9, edge, np.nextafter(edge, 0), np.nextafter(edge, 1), 1e-8,
+          2.0**-26, 0.3, -2.5, np.pi / 2]
+    for x in xs + [-x for x in xs]:
+        c, s = cs(x)
+        assert (c, s) == (math.cos(x), math.sin(x)) and math.copysign(1, s) == math.copysign(1, x), x
 
 
 def test_batch_refuses_a_gait_that_leaves_the_workspace():

@@ -114,6 +114,42 @@ def test_compiled_leg_jacobian_equals_the_reference(opposed, rng):
         assert rel(getattr(fast, name), getattr(ref, name)) < 1e-12, name
 
 
+@pytest.mark.parametrize("n", [5, 12, 20])
+def test_the_legs_lanes_equal_the_one_module_kernel(n, rng):
+    """motors.legs_rate_map (16 modules at a time in SIMD lanes, the last block padded) against the
+    one-module motor kernel and the reference actuation: H and q̇ = H Θ̇ to 1e-15 and 1e-12 of their scale,
+    the same first failure code (pitch, reach, in that order) on poses some modules cannot take."""
+    from eelsim.fast import motors
+    from eelsim.fast.kernels import joint_terms
+    from eelsim.fast.layout import packed
+
+    model = eelsim.paper_model(n).replace(modules=eelsim.module_geometries(n, alternate_opposition=True))
+    pk = packed(model)
+    lanes, codes, worst = np.empty(motors.LANE_SCRATCH), set(), 0.0
+    for trial in range(60):
+        th, thd = rng.uniform(-0.3, 0.3, (n, 3)), rng.standard_normal((n, 3))
+        if trial % 3 == 1:  # a module out of reach, or one at the RPY singularity (both: pitch first)
+            th[rng.integers(n)] = rng.uniform(-1.5, 1.5, 3)
+        if trial % 5 == 2:
+            th[rng.integers(n), 1] = np.pi / 2 - 1e-4
+        R, w, wd, trig = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 4))
+        joint_terms(th, thd, np.zeros((n, 3)), R, w, wd, trig)
+        H, qd = np.full((n, 3, 3), np.nan), np.full((n, 3), np.nan)
+        code = motors.legs_rate_map(pk.buf, pk.hdr, R, trig, thd, H, qd, True, lanes)
+        H1, out = np.empty((n, 3, 3)), [np.empty((n, 3)) for _ in range(5)]
+        code1 = motors.motor_terms_jacobian(pk.buf, pk.hdr, th, thd, np.zeros((n, 3)), out[0], out[1], out[2],
+                                            out[3], out[4], H1, False)
+        assert code == code1 == motors.legs_rate_map(pk.buf, pk.hdr, R, trig, thd, H1, qd, False, lanes)
+        codes.add(code)
+        if code == motors.OK:
+            assert np.max(np.abs(H - H1)) <= 1e-15 * np.max(np.abs(H1))
+            assert np.max(np.abs(qd - out[2])) <= 1e-15 * np.max(np.abs(out[2]))
+            ref = joint_actuation(model.modules, th, thd)
+            worst = max(worst, rel(H, ref.H), rel(qd, np.einsum("nij,nj->ni", ref.H, thd)))
+    assert worst < 1e-12 and codes == {motors.OK, motors.PITCH_SINGULAR, motors.OUT_OF_WORKSPACE}
+    bf.report(f"legs' lanes vs the reference actuation (H, q̇), n = {n}", worst)
+
+
 def test_zero_torque_in_vacuum_keeps_the_head_still_from_rest(vacuum_model):
     # nothing moves, nothing accelerates (no gravity): a null check of every bias term
     n = vacuum_model.n_modules

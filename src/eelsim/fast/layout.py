@@ -31,10 +31,14 @@ from ..robot.gait import AXES, GaitSum, TravellingWave, check_envelope
 from ..sim.options import check_model
 
 __all__ = ["PackedModel", "packed", "pack_model", "pack_gait", "gait_supported", "unsupported_reason",
-           "WORK_FIELDS", "PASS_FIELDS", "EXTRA_FIELDS", "work_layout", "REACTIVE", "LEG_WIDTH", "WAVE_WIDTH"]
+           "WORK_FIELDS", "PASS_FIELDS", "EXTRA_FIELDS", "work_layout", "REACTIVE", "LEG_WIDTH", "WAVE_WIDTH",
+           "LANES", "LANE_PARAMS"]
 
 REACTIVE = {"morison": 1, "kirchhoff": 2}  # FastFluid.reactive → hdr[H_REACTIVE]; 0 = no fluid
 LEG_WIDTH = 26
+# modules per block of the legs' lane table (LLVM's loop vectoriser leaves loops of under 16 trips
+# alone) and the parameters of each (L, c, σ_1, σ_2, opposed, A_1, A_2, ^kP_C1, ^kP_C2)
+LANES, LANE_PARAMS = 16, 17
 WAVE_WIDTH = 8  # A, α, λ, T, t_f, axis, phase, unused
 SCRATCH_FIELDS = (("betac", 0, "b"), ("Jc", 3, "b"), ("L", 3, 1))  # (name, buffer, rows)
 # the arrays of the three passes (kernels.Work), then those only the full inverse dynamics fills (kernels.Extra)
@@ -46,8 +50,8 @@ WORK_FIELDS = PASS_FIELDS + EXTRA_FIELDS
 
 # header slots
 H_N, H_REACTIVE, H_TAIL, H_LEGS, H_GRAVITY = 0, 1, 2, 3, 4
-H_D, H_MS, H_I, H_JT, H_JA, H_M1, H_M2, H_X, H_NODES, H_DRAG, H_LEG, H_TAILDATA, H_GDATA = range(5, 18)
-H_WORK = 18  # hdr[H_WORK + i] = offset of WORK_FIELDS[i] in the work buffer
+H_D, H_MS, H_I, H_JT, H_JA, H_M1, H_M2, H_X, H_NODES, H_DRAG, H_LEG, H_TAILDATA, H_GDATA, H_LANES = range(5, 19)
+H_WORK = 19  # hdr[H_WORK + i] = offset of WORK_FIELDS[i] in the work buffer
 H_EXTRA = H_WORK + len(PASS_FIELDS)  # the first Extra field
 H_ROWS = H_WORK + len(WORK_FIELDS)  # hdr[H_ROWS + g] = rows of work buffer g (GROUPS order)
 H_NODE_START = H_ROWS + 4
@@ -89,6 +93,16 @@ def _leg_rows(modules):
     return rows
 
 
+def _lane_table(rows):
+    """The legs' geometry (the first LANE_PARAMS entries of each leg row) in blocks of LANES modules, one
+    parameter after another, the last module repeated into the last block's spare lanes: the layout
+    eelsim.fast.motors.legs_rate_map computes LANES modules at a time from (in SIMD registers)."""
+    n = len(rows)
+    blocks = -(-n // LANES)
+    pick = np.minimum(np.arange(blocks * LANES), n - 1)
+    return rows[pick, :LANE_PARAMS].reshape(blocks, LANES, LANE_PARAMS).transpose(0, 2, 1)
+
+
 def work_layout(n):
     """(first row by WORK_FIELDS name, rows of each buffer, extra rows beyond the result's)."""
     fields, rows = result_layout(n)
@@ -123,15 +137,16 @@ def pack_model(model) -> PackedModel:
             sums = np.stack([(fast.weight * fast.c_lin[..., 0]).sum(1), (fast.weight * fast.c_roll).sum(1)], 1)
     legs = _leg_rows(model.modules) if model.modules else np.zeros((0, LEG_WIDTH))
     grav = np.r_[model.gravity, model.net_mass, np.ravel(model.net_first_moment)]
+    lanes = _lane_table(legs) if model.modules else np.zeros(0)
     parts = [model.joint_offsets, model.first_moment, model.inertia, model.inertia_total, Ja, m1, m2,
-             model.joint_positions, nodes, sums, legs, tail, grav]
+             model.joint_positions, nodes, sums, legs, tail, grav, lanes]
     offsets = np.cumsum([0] + [p.size for p in parts])
     buf = np.ascontiguousarray(np.concatenate([np.ravel(p) for p in parts]), dtype=np.float64)
     hdr = np.zeros(H_NODE_START + nb + 1, dtype=np.int64)
     hdr[H_N], hdr[H_LEGS], hdr[H_GRAVITY] = n, bool(model.modules), model.gravity != 0.0
     hdr[H_REACTIVE] = 0 if fast is None else REACTIVE[fast.reactive]
     hdr[H_TAIL] = 0 if fast is None else int(fast.tail)
-    hdr[H_D:H_GDATA + 1] = offsets[:-1]
+    hdr[H_D:H_LANES + 1] = offsets[:-1]
     first, rows, _ = work_layout(n)
     hdr[H_WORK:H_ROWS] = [first[name] for name in WORK_FIELDS]
     hdr[H_ROWS:H_ROWS + 4] = rows

@@ -17,10 +17,10 @@ from numba import njit
 from ..mechanism.friction import COULOMB_VELOCITY
 from ..mechanism.geometry import SINGULAR_TOL
 from .cache import INLINE, KERNEL
-from .layout import H_LEG, H_LEGS, H_N, LEG_WIDTH
+from .layout import H_LANES, H_LEG, H_LEGS, H_N, LANE_PARAMS, LANES, LEG_WIDTH
 from .rotations import cos_sin, omega_parent_dot_times, omega_parent_times, rpy_matrix
 
-__all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "lean_motors", "loop_equation", "OK",
+__all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "LANE_SCRATCH", "lean_motors", "loop_equation", "OK",
            "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
 
 OK, PITCH_SINGULAR, OUT_OF_WORKSPACE, LEG_SINGULAR = 0, 1, 2, 3
@@ -168,44 +168,102 @@ def _rate_rows(ga, gb, ct, st, cp, sp, sg, opp):
 
 
 @njit(**INLINE)
-def _set_rate_map(Jr, ct, st, cp, sp, HJ, j):
-    """HJ[j] = ∂q̇/∂Θ̇: rows 1, 2 = Jr rows · ^{k−1}Ω(Θ) (13), row 3 picks θ̇ (the roll motor turns the module)."""
-    for c in range(3):
-        e = omega_parent_times(ct, st, cp, sp, 1.0 if c == 0 else 0.0, 1.0 if c == 1 else 0.0, 1.0 if c == 2 else 0.0)
-        HJ[j, 0, c] = Jr[0] * e[0] + Jr[1] * e[1] + Jr[2] * e[2]
-        HJ[j, 1, c] = Jr[3] * e[0] + Jr[4] * e[1] + Jr[5] * e[2]
-        HJ[j, 2, c] = 1.0 if c == 0 else 0.0
+def _rate_map(Jr, ct, st, cp, sp):
+    """Rows 1, 2 of ∂q̇/∂Θ̇ (a 6-tuple, row-major): the rows of Jr times the columns of ^{k−1}Ω(Θ) (13),
+    (1, 0, 0), (0, Cθ, Sθ) and (Sφ, −SθCφ, CθCφ) (rotations.omega_parent_times)."""
+    o21, o22 = -st * cp, ct * cp
+    return (Jr[0], Jr[1] * ct + Jr[2] * st, (Jr[0] * sp + Jr[1] * o21) + Jr[2] * o22,
+            Jr[3], Jr[4] * ct + Jr[5] * st, (Jr[3] * sp + Jr[4] * o21) + Jr[5] * o22)
 
 
 @njit(**INLINE)
-def _pose_of(R, j, sg):
-    """The mechanism's pose S ^{k−1}R_k S (9-tuple) from ^kR_{k−1} = R[j] (S = diag(1, sg, sg))."""
-    return (R[j, 0, 0], sg * R[j, 1, 0], sg * R[j, 2, 0], sg * R[j, 0, 1], R[j, 1, 1], R[j, 2, 1],
-            sg * R[j, 0, 2], R[j, 1, 2], R[j, 2, 2])
+def _set_rate_map(Jr, ct, st, cp, sp, HJ, j):
+    """HJ[j] = ∂q̇/∂Θ̇: rows 1, 2 = Jr rows · ^{k−1}Ω(Θ) (13), row 3 picks θ̇ (the roll motor turns the module)."""
+    h = _rate_map(Jr, ct, st, cp, sp)
+    HJ[j, 0, 0], HJ[j, 0, 1], HJ[j, 0, 2] = h[0], h[1], h[2]
+    HJ[j, 1, 0], HJ[j, 1, 1], HJ[j, 1, 2] = h[3], h[4], h[5]
+    HJ[j, 2, 0], HJ[j, 2, 1], HJ[j, 2, 2] = 1.0, 0.0, 0.0
+
+
+@njit(**INLINE)
+def _mirrored(r, sg):
+    """The mechanism's pose S ^{k−1}R_k S (9-tuple) from ^kR_{k−1} (9-tuple, row-major; S = diag(1, sg, sg))."""
+    return (r[0], sg * r[3], sg * r[6], sg * r[1], r[4], r[7], sg * r[2], r[5], r[8])
+
+
+# the scratch of legs_rate_map, rows of LANES: its inputs ^kR_{k−1} (9, row-major), cos θ, sin θ, cos φ, sin φ,
+# Θ̇ (3); its outputs H's first two rows (6), q̇_1, q̇_2, the failure code
+_R, _TRIG, _THD, _H, _QD, _CODE = 0, 9, 13, 16, 22, 24
+LANE_SCRATCH = 25 * LANES
+
+
+@njit(**INLINE)
+def _lane_row(T, l):
+    """The leg row (its first LANE_PARAMS entries, a tuple) of lane l of a block T of the lane table."""
+    B = LANES
+    return (T[l], T[B + l], T[2 * B + l], T[3 * B + l], T[4 * B + l], T[5 * B + l], T[6 * B + l], T[7 * B + l],
+            T[8 * B + l], T[9 * B + l], T[10 * B + l], T[11 * B + l], T[12 * B + l], T[13 * B + l], T[14 * B + l],
+            T[15 * B + l], T[16 * B + l])
+
+
+@njit(**INLINE)
+def _lanes(T, S):
+    """The legs of the LANES modules of one block (lane table T, scratch S): each lane is one module's
+    :func:`_legs` and :func:`_rate_map`, and no lane branches, so the compiler runs LANES of them at once
+    in SIMD registers."""
+    B = LANES
+    for l in range(B):
+        row = _lane_row(T, l)
+        opp = row[4] != 0.0
+        sg = -1.0 if opp else 1.0
+        ct, st, cp, sp = S[_TRIG * B + l], S[(_TRIG + 1) * B + l], S[(_TRIG + 2) * B + l], S[(_TRIG + 3) * B + l]
+        r = (S[l], S[B + l], S[2 * B + l], S[3 * B + l], S[4 * B + l], S[5 * B + l], S[6 * B + l], S[7 * B + l],
+             S[8 * B + l])
+        code, _, _, ga, gb = _legs(row, _mirrored(r, sg), cp, False)
+        h = _rate_map(_rate_rows(ga, gb, ct, st, cp, sp, sg, opp), ct, st, cp, sp)
+        S[_H * B + l], S[(_H + 1) * B + l], S[(_H + 2) * B + l] = h[0], h[1], h[2]
+        S[(_H + 3) * B + l], S[(_H + 4) * B + l], S[(_H + 5) * B + l] = h[3], h[4], h[5]
+        t0, t1, t2 = S[_THD * B + l], S[(_THD + 1) * B + l], S[(_THD + 2) * B + l]
+        S[_QD * B + l] = (h[0] * t0 + h[1] * t1) + h[2] * t2
+        S[(_QD + 1) * B + l] = (h[3] * t0 + h[4] * t1) + h[5] * t2
+        S[_CODE * B + l] = code
 
 
 @njit(**KERNEL)
-def legs_rate_map(buf, hdr, R, trig, thd, H, qd, want_h):
+def legs_rate_map(buf, hdr, R, trig, thd, H, qd, want_h, S):
     """The legs of every module at the joint terms of a stage (^kR_{k−1} = R (n, 3, 3) and ``trig`` (n, 4)
     from :func:`eelsim.fast.kernels.joint_terms`: no trigonometry here): with ``want_h`` H (n, 3, 3) and
     q̇ = H Θ̇ (n, 3), as :func:`motor_terms_jacobian` (without the accelerations, angles and torques,
     which a motor-output stage of a model without rotor inertia or friction does not need); without, only
-    the check that the legs reach the pose. Returns the first failure code."""
+    the check that the legs reach the pose. Returns the first failure code. ``S``: LANE_SCRATCH floats.
+
+    LANES modules at a time (:func:`_lanes`, on the lane table hdr[H_LANES] of eelsim.fast.layout): their
+    inputs gathered into S, the spare lanes of the last block computing the last module again."""
     n = hdr[H_N]
+    B = LANES
     first = OK
-    for j in range(n):
-        o = hdr[H_LEG] + LEG_WIDTH * j
-        row = buf[o:o + LEG_WIDTH]
-        opp = row[4] != 0.0
-        sg = -1.0 if opp else 1.0
-        ct, st, cp, sp = trig[j, 0], trig[j, 1], trig[j, 2], trig[j, 3]
-        code, _, _, ga, gb = _legs(row, _pose_of(R, j, sg), cp, False)
-        if code != OK and first == OK:
-            first = code
-        if want_h:
-            _set_rate_map(_rate_rows(ga, gb, ct, st, cp, sp, sg, opp), ct, st, cp, sp, H, j)
-            for i in range(3):
-                qd[j, i] = (H[j, i, 0] * thd[j, 0] + H[j, i, 1] * thd[j, 1]) + H[j, i, 2] * thd[j, 2]
+    for j0 in range(0, n, B):
+        for l in range(B):
+            j = min(j0 + l, n - 1)
+            for a in range(3):
+                for b in range(3):
+                    S[(_R + 3 * a + b) * B + l] = R[j, a, b]
+            for a in range(4):
+                S[(_TRIG + a) * B + l] = trig[j, a]
+            for a in range(3):
+                S[(_THD + a) * B + l] = thd[j, a]
+        o = hdr[H_LANES] + j0 * LANE_PARAMS  # block j0 // B
+        _lanes(buf[o:o + B * LANE_PARAMS], S)
+        for l in range(min(B, n - j0)):
+            j = j0 + l
+            code = int(S[_CODE * B + l])
+            if code != OK and first == OK:
+                first = code
+            if want_h:
+                H[j, 0, 0], H[j, 0, 1], H[j, 0, 2] = S[_H * B + l], S[(_H + 1) * B + l], S[(_H + 2) * B + l]
+                H[j, 1, 0], H[j, 1, 1], H[j, 1, 2] = S[(_H + 3) * B + l], S[(_H + 4) * B + l], S[(_H + 5) * B + l]
+                H[j, 2, 0], H[j, 2, 1], H[j, 2, 2] = 1.0, 0.0, 0.0
+                qd[j, 0], qd[j, 1], qd[j, 2] = S[_QD * B + l], S[(_QD + 1) * B + l], thd[j, 0]
     return first
 
 

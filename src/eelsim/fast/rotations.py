@@ -14,11 +14,17 @@ from .cache import INLINE
 __all__ = ["cos_sin", "rpy_matrix", "omega_parent_times", "omega_parent_dot_times", "quat_matrix"]
 
 
+# below it, (1, x) are cos x and sin x correctly rounded: x²/2 < 2⁻⁵⁵ is under half the spacing of the
+# doubles below 1, and x³/6 under half an ulp of x (glibc returns the same values, sin(±0) = ±0)
+_SMALL_ANGLE = 2.0**-27
+
+
 @njit(**INLINE)
 def cos_sin(x):
-    """cos x, sin x; (1, x) without a call for x = 0, the angles a planar gait leaves at zero."""
-    if x == 0.0:
-        return 1.0, x  # sin(±0) = ±0
+    """cos x, sin x; (1, x) without a call for |x| < 2⁻²⁷ (≈ 7.5e-9 rad): the angles a planar gait leaves at
+    zero or at the level of rounding."""
+    if abs(x) < _SMALL_ANGLE:
+        return 1.0, x
     return math.cos(x), math.sin(x)
 
 

@@ -34,7 +34,7 @@ from .kernels import (
 )
 from .layout import H_LEG, H_LEGS, H_N, H_X, LEG_WIDTH
 from .loop import _ramp, check_state, gait_eval, rk4_update, state_rates
-from .motors import lean_motors, legs_rate_map
+from .motors import LANE_SCRATCH, lean_motors, legs_rate_map
 from .spherical import joint_torque_from_rotation
 from .torque_samples import completion_scratch, record
 
@@ -188,7 +188,8 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
     :func:`eelsim.fast.motors.lean_motors` (Γ⁰ = 0, M_r = 0: the legs' rate map H is all a motor-output
     stage needs). Returns 0 or a failure code."""
     thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, pA, Dinv, u, thdd, Oi, acc_cmd, wk, wk2 = w[:21]
-    trig, R0 = w[21], w[22]
+    trig, R0, lanes = w[21], w[22], w[23]
+    tcmd = scratch[0] if ctl[0] == COMPUTED_TORQUE else acc_cmd  # the τ_Θ a motor-output command is solved from
     n = hdr[H_N]
     th = y[_S:_S + 3 * n].reshape((n, 3))
     thd = y[_S + 3 * n:_S + 6 * n].reshape((n, 3))
@@ -214,13 +215,13 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
     rotors = motor and not lean
     if motor:  # q̇ and H at this state (also refuses a pose the legs cannot reach); q̈⁰ and Γ⁰ with rotors
         if lean:
-            code = legs_rate_map(buf, hdr, R, trig, thd, H, qd, True)
+            code = legs_rate_map(buf, hdr, R, trig, thd, H, qd, True, lanes)
         else:
             code = motor_jacobian(buf, hdr, th, thd, thdd, q, qd, qdd0, H, scratch[3], False)  # thdd: zeros here
         if code != 0:
             return 10 + code
     elif first and not recording and hdr[H_LEGS] != 0:  # as the Python loop: the legs must reach Θ at every step
-        code = legs_rate_map(buf, hdr, R, trig, thd, H, qd, False)
+        code = legs_rate_map(buf, hdr, R, trig, thd, H, qd, False, lanes)
         if code != 0:
             return 10 + code
     for j in range(n):
@@ -239,6 +240,8 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
             for j in range(n):
                 s0, s1, s2 = _static_motor(H, j, cmd[j, 0], cmd[j, 1], cmd[j, 2])
                 if not rotors:
+                    for i in range(3):
+                        tcmd[j, i] = cmd[j, i]
                     cmd[j, 0], cmd[j, 1], cmd[j, 2] = s0, s1, s2
                     continue
                 row = ol + LEG_WIDTH * j
@@ -271,6 +274,12 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
             reflect_motors(buf, hdr, app, scratch[3], H, tau, Mr)
         elif motor:  # τ_Θ += Hᵀ Γ (Γ⁰ = 0 and no M_r without rotor inertia or friction; H's third row is e_1)
             for j in range(n):
+                if not passive[j] and app[j, 0] == cmd[j, 0] and app[j, 1] == cmd[j, 1] and app[j, 2] == cmd[j, 2]:
+                    # Γ = Γ_cmd = H^{−T} τ_cmd: Hᵀ Γ is τ_cmd, without the round trip's rounding (which would
+                    # move a planar swim off its plane by ~1e-20 rad and off the planar shortcuts)
+                    for a in range(3):
+                        tau[j, a] += tcmd[j, a]
+                    continue
                 tau[j, 0] += (H[j, 0, 0] * app[j, 0] + H[j, 1, 0] * app[j, 1]) + app[j, 2]
                 for a in (1, 2):
                     tau[j, a] += H[j, 0, a] * app[j, 0] + H[j, 1, a] * app[j, 1]
@@ -350,7 +359,7 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
          np.empty((n, 3, 3)), np.empty((4, n, 3)), np.empty((n + 1, 6, 6)),
          np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)),
          np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr), np.empty((n, 4)),
-         np.empty((3, 3)))
+         np.empty((3, 3)), np.empty(LANE_SCRATCH))
     ks = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
     outs = (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)
     return _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean_motors(buf, hdr), y, t0, dt, s0,
