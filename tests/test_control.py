@@ -211,22 +211,26 @@ def test_fast_and_reference_swims_agree_without_limits(legged_model):
 
 
 def test_motor_output_without_limits_is_the_joint_output_swim_to_the_bit(legged_model):
-    """When the motors apply Γ_cmd = H^{−T} τ unchanged, the compiled loop's τ_Θ = Hᵀ Γ_cmd is τ itself (not
-    its rounded round trip): PD and CPG with motor output swim the joint-output swim bit for bit, in the
-    plane of the paper's gait (θ = φ = 0 exactly). A biting torque limit changes the swim."""
+    """When the motors apply Γ_cmd = H^{−T} τ unchanged, both loops apply τ itself (Hᵀ Γ_cmd, without the
+    round trip's rounding): PD and CPG with motor output swim their joint-output swims bit for bit, in the
+    plane of the paper's gait (θ = φ = 0 exactly), on both backends. A biting torque limit changes the swim."""
     from eelsim.control import CPG
 
-    for make in (lambda out: PD(GAIT, output=out), lambda out: CPG.from_gait(GAIT, legged_model, output=out)):
-        joint = eelsim.simulate(legged_model, make("joint"), 0.5, 5e-3, backend="fast")
-        motor = eelsim.simulate(legged_model, make("motor"), 0.5, 5e-3, backend="fast")
-        for name in ("head_position", "head_orientation", "theta", "theta_ddot", "joint_torques", "wrenches"):
-            assert np.array_equal(getattr(motor, name), getattr(joint, name)), name
-        assert not np.any(motor.theta[..., :2]) and np.any(motor.theta[..., 2])
-        np.testing.assert_array_equal(motor.applied_torques, motor.commanded_torques)
-    limited = eelsim.simulate(legged_model, PD(GAIT, output="motor"), 0.5, 5e-3,
-                              actuators=Actuators(torque_limit=0.02), backend="fast")
-    assert np.any(limited.applied_torques != limited.commanded_torques)
-    assert not np.array_equal(limited.theta, motor.theta)
+    for backend, T in (("fast", 0.5), ("reference", 0.3)):
+        for make in (lambda out: PD(GAIT, output=out), lambda out: CPG.from_gait(GAIT, legged_model, output=out)):
+            joint = eelsim.simulate(legged_model, make("joint"), T, 5e-3, backend=backend)
+            motor = eelsim.simulate(legged_model, make("motor"), T, 5e-3, backend=backend)
+            assert motor.info["backend"] == backend
+            for name in ("head_position", "head_orientation", "theta", "theta_ddot", "joint_torques", "wrenches"):
+                assert np.array_equal(getattr(motor, name), getattr(joint, name)), (backend, name)
+            assert not np.any(motor.theta[..., :2]) and np.any(motor.theta[..., 2])
+            np.testing.assert_array_equal(motor.applied_torques, motor.commanded_torques)
+            np.testing.assert_array_equal(motor.motor_torques, motor.applied_torques)  # the Γ applied is recorded
+        pd = eelsim.simulate(legged_model, PD(GAIT, output="motor"), T, 5e-3, backend=backend)
+        limited = eelsim.simulate(legged_model, PD(GAIT, output="motor"), T, 5e-3,
+                                  actuators=Actuators(torque_limit=0.005), backend=backend)
+        assert np.any(limited.applied_torques != limited.commanded_torques)
+        assert not np.array_equal(limited.theta, pd.theta)
 
 
 def test_a_delivered_computed_torque_still_refuses_the_rpy_singularity(fluid_model):

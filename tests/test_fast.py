@@ -392,6 +392,20 @@ def test_the_small_angle_cosine_and_sine_are_libms_to_the_bit():
         assert (c, s) == (math.cos(x), math.sin(x)) and math.copysign(1, s) == math.copysign(1, x), x
 
 
+def test_a_pickled_model_packs_afresh():
+    """A model is pickled without its cache: the fast path's packed arrays have the layout of the eelsim
+    that made them (a pickle from another version would otherwise be read with this one's offsets)."""
+    import pickle
+
+    model = paper_model(3)
+    a = simulate(model, TravellingWave(), 0.1, 5e-3)
+    assert "fast" in model.cache
+    copy = pickle.loads(pickle.dumps(model))
+    assert copy.cache == {}
+    b = simulate(copy, TravellingWave(), 0.1, 5e-3)
+    assert b.info["backend"] == "fast" and np.array_equal(a.head_position, b.head_position)
+
+
 def test_batch_refuses_a_gait_that_leaves_the_workspace():
     # the check simulate runs, once per distinct gait: never finite numbers for a refused member
     model = paper_model(12)

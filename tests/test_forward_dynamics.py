@@ -114,11 +114,12 @@ def test_compiled_leg_jacobian_equals_the_reference(opposed, rng):
         assert rel(getattr(fast, name), getattr(ref, name)) < 1e-12, name
 
 
-@pytest.mark.parametrize("n", [5, 12, 20])
-def test_the_legs_lanes_equal_the_one_module_kernel(n, rng):
-    """motors.legs_rate_map (16 modules at a time in SIMD lanes, the last block padded) against the
-    one-module motor kernel and the reference actuation: H and q̇ = H Θ̇ to 1e-15 and 1e-12 of their scale,
-    the same first failure code (pitch, reach, in that order) on poses some modules cannot take."""
+@pytest.mark.parametrize("n", [2, 5, 12, 20])
+def test_the_legs_lanes_agree_with_the_one_module_kernel(n, rng):
+    """motors.legs_rate_map (16 modules at a time in SIMD lanes, the last block padded; one by one under 6)
+    against the one-module motor kernel and the reference actuation: H and q̇ = H Θ̇ to 1e-12 of their scale
+    (the pose is read off ^kR_{k−1} rather than rebuilt from Θ: a reviewer measured up to 2.3e-13 over 41
+    seeds), the same first failure code (pitch, reach, in that order) on poses some modules cannot take."""
     from eelsim.fast import motors
     from eelsim.fast.kernels import joint_terms
     from eelsim.fast.layout import packed
@@ -142,10 +143,8 @@ def test_the_legs_lanes_equal_the_one_module_kernel(n, rng):
         assert code == code1 == motors.legs_rate_map(pk.buf, pk.hdr, R, trig, thd, H1, qd, False, lanes)
         codes.add(code)
         if code == motors.OK:
-            assert np.max(np.abs(H - H1)) <= 1e-15 * np.max(np.abs(H1))
-            assert np.max(np.abs(qd - out[2])) <= 1e-15 * np.max(np.abs(out[2]))
             ref = joint_actuation(model.modules, th, thd)
-            worst = max(worst, rel(H, ref.H), rel(qd, np.einsum("nij,nj->ni", ref.H, thd)))
+            worst = max(worst, rel(H, H1), rel(qd, out[2]), rel(H, ref.H), rel(qd, np.einsum("nij,nj->ni", ref.H, thd)))
     assert worst < 1e-12 and codes == {motors.OK, motors.PITCH_SINGULAR, motors.OUT_OF_WORKSPACE}
     bf.report(f"legs' lanes vs the reference actuation (H, q̇), n = {n}", worst)
 

@@ -19,7 +19,7 @@ from ..mechanism.actuation import joint_actuation
 from ..robot.gait import AXES, JointMotion, quintic_ramp
 from .base import OUTPUTS, Controller, gains
 
-__all__ = ["PD", "ComputedTorque", "TurnBias", "offset_reference", "Gains", "pd_law", "to_output"]
+__all__ = ["PD", "ComputedTorque", "TurnBias", "offset_reference", "Gains", "pd_law", "to_output", "MotorCommand"]
 
 _YAW = AXES["yaw"]
 
@@ -78,14 +78,32 @@ def pd_law(kp, kd, ref: JointMotion, state) -> np.ndarray:
     return kp * (ref.theta - state.theta) + kd * (ref.theta_dot - state.theta_dot)
 
 
+class MotorCommand(np.ndarray):
+    """Motor torques Γ (n, 3) a built-in controller computed from a τ_Θ, which they carry as ``joint``: the
+    legs' statics Γ = H^{−T} τ_Θ, or a computed torque's inverse dynamics. Where the motors have no rotor
+    inertia or friction and apply Γ unchanged, Hᵀ Γ is τ_Θ, and the simulation applies τ_Θ itself, without
+    the round trip's rounding (docs/control.md §6)."""
+
+    joint: np.ndarray | None
+
+    def __new__(cls, gamma, joint):
+        obj = np.asarray(gamma, dtype=float).view(cls)
+        obj.joint = np.array(joint, dtype=float)
+        return obj
+
+    def __array_finalize__(self, obj):
+        self.joint = None  # an array computed from this one (a slice, a product) holds no τ_Θ
+
+
 def to_output(output: str, tau, state, t) -> np.ndarray:
-    """τ_Θ as the controller's output: itself, or the motor torques Γ = H^{−T} τ_Θ of the legs' statics."""
+    """τ_Θ as the controller's output: itself, or the motor torques Γ = H^{−T} τ_Θ of the legs' statics
+    (a :class:`MotorCommand`, which keeps τ_Θ)."""
     if output == "joint":
         return tau
     act = state.actuation()
     if act is None:
         act = joint_actuation(state.model.modules, state.theta, state.theta_dot, time=t)
-    return act.static_motor_torques(tau)
+    return MotorCommand(act.static_motor_torques(tau), tau)
 
 
 def offset_reference(ref: JointMotion, offset: float) -> JointMotion:
@@ -164,7 +182,9 @@ class ComputedTorque(_Tuned, Controller):
         else:
             res = inverse_dynamics(model, state.head_twist, state.theta, state.theta_dot, acc, time=t, check=False,
                                    motors=motors, head_orientation=state.head_orientation)  # gravity needs it
-        return np.array(res.generalized_forces if self.output == "joint" else res.motor_torques)
+        if self.output == "joint":
+            return np.array(res.generalized_forces)
+        return MotorCommand(res.motor_torques, res.generalized_forces)
 
     def __repr__(self):
         return f"ComputedTorque(kp={self.kp!r}, kd={self.kd!r}, output={self.output!r})"

@@ -195,6 +195,7 @@ def _mirrored(r, sg):
 # Θ̇ (3); its outputs H's first two rows (6), q̇_1, q̇_2, the failure code
 _R, _TRIG, _THD, _H, _QD, _CODE = 0, 9, 13, 16, 22, 24
 LANE_SCRATCH = 25 * LANES
+FEW = 6  # below it the modules go one by one (measured: 0.14 µs for 2 modules, against 0.31 µs in lanes)
 
 
 @njit(**INLINE)
@@ -229,6 +230,28 @@ def _lanes(T, S):
         S[_CODE * B + l] = code
 
 
+@njit(**INLINE)
+def _one_by_one(buf, hdr, R, trig, thd, H, qd, want_h):
+    """:func:`legs_rate_map` one module at a time."""
+    first = OK
+    for j in range(hdr[H_N]):
+        o = hdr[H_LEG] + LEG_WIDTH * j
+        row = buf[o:o + LEG_WIDTH]
+        opp = row[4] != 0.0
+        sg = -1.0 if opp else 1.0
+        ct, st, cp, sp = trig[j, 0], trig[j, 1], trig[j, 2], trig[j, 3]
+        r = (R[j, 0, 0], R[j, 0, 1], R[j, 0, 2], R[j, 1, 0], R[j, 1, 1], R[j, 1, 2], R[j, 2, 0], R[j, 2, 1], R[j, 2, 2])
+        code, _, _, ga, gb = _legs(row, _mirrored(r, sg), cp, False)
+        if code != OK and first == OK:
+            first = code
+        if want_h:
+            _set_rate_map(_rate_rows(ga, gb, ct, st, cp, sp, sg, opp), ct, st, cp, sp, H, j)
+            for i in range(2):
+                qd[j, i] = (H[j, i, 0] * thd[j, 0] + H[j, i, 1] * thd[j, 1]) + H[j, i, 2] * thd[j, 2]
+            qd[j, 2] = thd[j, 0]
+    return first
+
+
 @njit(**KERNEL)
 def legs_rate_map(buf, hdr, R, trig, thd, H, qd, want_h, S):
     """The legs of every module at the joint terms of a stage (^kR_{k−1} = R (n, 3, 3) and ``trig`` (n, 4)
@@ -238,10 +261,15 @@ def legs_rate_map(buf, hdr, R, trig, thd, H, qd, want_h, S):
     the check that the legs reach the pose. Returns the first failure code. ``S``: LANE_SCRATCH floats.
 
     LANES modules at a time (:func:`_lanes`, on the lane table hdr[H_LANES] of eelsim.fast.layout): their
-    inputs gathered into S, the spare lanes of the last block computing the last module again."""
+    inputs gathered into S, the spare lanes of the last block computing the last module again. Fewer than
+    FEW modules go one by one (a block of 16 lanes costs more than they do)."""
     n = hdr[H_N]
     B = LANES
     first = OK
+    if hdr[H_LEGS] == 0:
+        return OK
+    if n < FEW:
+        return _one_by_one(buf, hdr, R, trig, thd, H, qd, want_h)
     for j0 in range(0, n, B):
         for l in range(B):
             j = min(j0 + l, n - 1)

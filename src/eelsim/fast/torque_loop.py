@@ -274,9 +274,11 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
             reflect_motors(buf, hdr, app, scratch[3], H, tau, Mr)
         elif motor:  # τ_Θ += Hᵀ Γ (Γ⁰ = 0 and no M_r without rotor inertia or friction; H's third row is e_1)
             for j in range(n):
-                if not passive[j] and app[j, 0] == cmd[j, 0] and app[j, 1] == cmd[j, 1] and app[j, 2] == cmd[j, 2]:
+                if (not passive[j] and app[j, 0] == cmd[j, 0] and app[j, 1] == cmd[j, 1] and app[j, 2] == cmd[j, 2]
+                        and abs(cmd[j, 0]) + abs(cmd[j, 1]) + abs(cmd[j, 2]) < math.inf):
                     # Γ = Γ_cmd = H^{−T} τ_cmd: Hᵀ Γ is τ_cmd, without the round trip's rounding (which would
-                    # move a planar swim off its plane by ~1e-20 rad and off the planar shortcuts)
+                    # move a planar swim off its plane by ~1e-19 rad and off the planar shortcuts); as the
+                    # Python loop does (sim.torque.TorqueSystem._delivered). A non-finite Γ poisons the state.
                     for a in range(3):
                         tau[j, a] += tcmd[j, a]
                     continue

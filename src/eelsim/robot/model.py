@@ -135,6 +135,11 @@ class EelModel:
         # derived data of other layers (the fast path's packed arrays), filled on first use
         set_(self, "cache", {})
 
+    def __getstate__(self):
+        """Pickled without ``cache``: its derived data (the fast path's packed arrays) has the layout of the
+        eelsim that made it, so the unpickled model fills it afresh on first use."""
+        return {**self.__dict__, "cache": {}}
+
     @property
     def n_modules(self) -> int:
         """n, the number of parallel modules."""

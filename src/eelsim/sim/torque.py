@@ -14,6 +14,7 @@ Steps are at t0 + (start_step + i)·dt as for a prescribed swim, so a run contin
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -25,6 +26,7 @@ from ..dynamics.kinematics import body_poses
 from ..dynamics.passes import inverse_dynamics, motor_terms
 from ..errors import SimulationDivergedError
 from ..mechanism.actuation import joint_actuation
+from ..mechanism.geometry import geometry_arrays
 from .options import check_model, plan_run
 from .progress import progress_callback
 from .resources import sample_bytes
@@ -99,6 +101,14 @@ class TorqueSystem:
         return cls(model, controller, actuators, model.n_modules, m, forward, actuation, inverse, motors, rate, backend,
                    loop)
 
+    @cached_property
+    def lean(self) -> bool:
+        """No motor has rotor inertia or friction (then Γ⁰ = 0, M_r = 0 and τ_Θ = Hᵀ Γ)."""
+        if not self.model.modules:
+            return True
+        g = geometry_arrays(self.model.modules, self.n)
+        return not (np.any(g.Ia) or np.any(g.Fv) or np.any(g.Fs))
+
     @property
     def size(self) -> int:
         return STATE_SIZE + 6 * self.n + self.m
@@ -131,13 +141,16 @@ class TorqueSystem:
 
         st = ControlState(model, head[POSITION], head[ORIENTATION], head[TWIST], th, thd, c,
                           legs=legs if model.modules else None, inverse=inverse)
-        cmd = check_output(ctrl, t, ctrl.torques(t, st), self.n)
+        raw = ctrl.torques(t, st)
+        cmd = check_output(ctrl, t, raw, self.n)
         motor = ctrl.output == "motor"
         lg = legs() if (motor or legs_check) and model.modules else None
         applied = act.apply(cmd, lg.q_dot if motor else thd)
         passive = act.passive_torques(th, thd)
         if motor:
-            fwd = self.forward(model, head[TWIST], th, thd, passive, applied, t, lg, quat)
+            tau, gamma = self._delivered(t, raw, cmd, applied, passive)
+            fwd = self.forward(model, head[TWIST], th, thd, tau, gamma, t, lg, quat)
+            fwd.motor_torques = applied
         else:
             fwd = self.forward(model, head[TWIST], th, thd, applied if passive is None else applied + passive, None, t,
                                None, quat)
@@ -154,6 +167,22 @@ class TorqueSystem:
         ref = ctrl.reference(t, st, model)
         rec = dict(fwd=fwd, commanded=cmd, applied=applied, reference=ref)
         return dy, rec
+
+    def _delivered(self, t, raw, cmd, applied, passive):
+        """(τ_Θ, Γ) for the forward dynamics of a motor-output stage: the modules whose motors apply a built-in
+        controller's command unchanged take the τ_Θ it was computed from (control.tracking.MotorCommand: Hᵀ Γ
+        exactly, without the round trip's rounding, when no motor has rotor inertia or friction), the others
+        Hᵀ Γ; as the compiled loop does (docs/control.md §6)."""
+        held = getattr(raw, "joint", None)
+        if held is None or not self.lean:
+            return passive, applied
+        held = check_output(self.controller, t, held, self.n, "torques(...).joint")
+        keep = np.all(applied == cmd, axis=1)
+        if self.actuators.passive is not None:
+            keep &= ~self.actuators.passive.mask(self.n)
+        tau = np.zeros((self.n, 3)) if passive is None else np.array(passive, dtype=float)
+        tau[keep] += held[keep]
+        return tau, np.where(keep[:, None], 0.0, applied)
 
     def check(self, t, y):
         """SimulationDivergedError if the head or the joints blow up (time and quantity named)."""
