@@ -33,7 +33,7 @@ from .kernels import (
     work_groups,
     work_views,
 )
-from .layout import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_WIDTH
+from .layout import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_IA, LEG_WIDTH
 from .motors import motor_terms_jacobian
 from .spherical import moment, project_free, project_rotors, solve_joint
 
@@ -143,7 +143,7 @@ def reflect_motors(buf, hdr, gamma, g0, H, tau, Mr):
             for b in range(3):
                 s = 0.0
                 for i in range(3):
-                    s += H[j, i, a] * buf[row + 17 + i] * H[j, i, b]
+                    s += H[j, i, a] * buf[row + LEG_IA + i] * H[j, i, b]
                 Mr[j, a, b] = s
 
 

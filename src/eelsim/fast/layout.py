@@ -32,13 +32,15 @@ from ..sim.options import check_model
 
 __all__ = ["PackedModel", "packed", "pack_model", "pack_gait", "gait_supported", "unsupported_reason",
            "WORK_FIELDS", "PASS_FIELDS", "EXTRA_FIELDS", "work_layout", "REACTIVE", "LEG_WIDTH", "WAVE_WIDTH",
-           "LANES", "LANE_PARAMS"]
+           "LEG_IA", "LEG_FV", "LEG_FS", "LANES", "LANE_PARAMS"]
 
 REACTIVE = {"morison": 1, "kirchhoff": 2}  # FastFluid.reactive → hdr[H_REACTIVE]; 0 = no fluid
+# a leg row (_leg_rows): L, c, σ_1, σ_2, opposed, A_1, A_2, ^kP_C1, ^kP_C2, then the motors' I_a, F_v, F_s (3 each)
 LEG_WIDTH = 26
+LEG_IA, LEG_FV, LEG_FS = 17, 20, 23
 # modules per block of the legs' lane table (LLVM's loop vectoriser leaves loops of under 16 trips
-# alone) and the parameters of each (L, c, σ_1, σ_2, opposed, A_1, A_2, ^kP_C1, ^kP_C2)
-LANES, LANE_PARAMS = 16, 17
+# alone) and the parameters of each: the leg row's geometry, before the motors'
+LANES, LANE_PARAMS = 16, LEG_IA
 WAVE_WIDTH = 8  # A, α, λ, T, t_f, axis, phase, unused
 SCRATCH_FIELDS = (("betac", 0, "b"), ("Jc", 3, "b"), ("L", 3, 1))  # (name, buffer, rows)
 # the arrays of the three passes (kernels.Work), then those only the full inverse dynamics fills (kernels.Extra)

@@ -17,7 +17,7 @@ from numba import njit
 from ..mechanism.friction import COULOMB_VELOCITY
 from ..mechanism.geometry import SINGULAR_TOL
 from .cache import INLINE, KERNEL
-from .layout import H_LANES, H_LEG, H_LEGS, H_N, LANE_PARAMS, LANES, LEG_WIDTH
+from .layout import H_LANES, H_LEG, H_LEGS, H_N, LANE_PARAMS, LANES, LEG_FS, LEG_FV, LEG_IA, LEG_WIDTH
 from .rotations import cos_sin, omega_parent_dot_times, omega_parent_times, rpy_matrix
 
 __all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "LANE_SCRATCH", "lean_motors", "loop_equation", "OK",
@@ -356,7 +356,7 @@ def lean_motors(buf, hdr):
     :func:`_motor_torque` reads, is zero): then Γ⁰ = 0 and M_r = 0, and H is all a stage needs."""
     if hdr[H_LEGS] != 0:
         for j in range(hdr[H_N]):
-            for i in range(17, 26):
+            for i in range(LEG_IA, LEG_FS + 3):
                 if buf[hdr[H_LEG] + LEG_WIDTH * j + i] != 0.0:
                     return False
     return True
@@ -365,6 +365,6 @@ def lean_motors(buf, hdr):
 @njit(**INLINE)
 def _motor_torque(row, i, g, x, xdd):
     """((J⁻ᵀn)_i + I_a q̈) + F_v q̇ + F_s tanh(q̇/ε) (the regularised sign of eelsim.mechanism.friction)."""
-    fs = row[23 + i]
+    fs = row[LEG_FS + i]
     sgn = math.tanh(x / COULOMB_VELOCITY) if fs != 0.0 else 0.0  # tanh costs ≈20 ns; F_s = 0 by default
-    return ((g + row[17 + i] * xdd) + row[20 + i] * x) + fs * sgn
+    return ((g + row[LEG_IA + i] * xdd) + row[LEG_FV + i] * x) + fs * sgn

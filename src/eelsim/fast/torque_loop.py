@@ -32,7 +32,7 @@ from .kernels import (
     twists_biases,
     work_views,
 )
-from .layout import H_LEG, H_LEGS, H_N, H_X, LEG_WIDTH
+from .layout import H_LEG, H_LEGS, H_N, H_X, LEG_IA, LEG_WIDTH
 from .loop import _ramp, check_state, gait_eval, rk4_update, state_rates
 from .motors import LANE_SCRATCH, lean_motors, legs_rate_map
 from .spherical import joint_torque_from_rotation
@@ -247,7 +247,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
                 row = ol + LEG_WIDTH * j
                 a0, a1, a2 = acc_cmd[j, 0], acc_cmd[j, 1], acc_cmd[j, 2]
                 for i, s in enumerate((s0, s1, s2)):
-                    cmd[j, i] = (s + buf[row + 17 + i] * (H[j, i, 0] * a0 + H[j, i, 1] * a1 + H[j, i, 2] * a2)
+                    cmd[j, i] = (s + buf[row + LEG_IA + i] * (H[j, i, 0] * a0 + H[j, i, 1] * a1 + H[j, i, 2] * a2)
                                  + scratch[3][j, i])
     elif motor:  # PD through the legs' statics: Γ = H^{−T} τ
         for j in range(n):
@@ -274,8 +274,8 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
             reflect_motors(buf, hdr, app, scratch[3], H, tau, Mr)
         elif motor:  # τ_Θ += Hᵀ Γ (Γ⁰ = 0 and no M_r without rotor inertia or friction; H's third row is e_1)
             for j in range(n):
-                if (not passive[j] and app[j, 0] == cmd[j, 0] and app[j, 1] == cmd[j, 1] and app[j, 2] == cmd[j, 2]
-                        and abs(cmd[j, 0]) + abs(cmd[j, 1]) + abs(cmd[j, 2]) < math.inf):
+                finite = abs(cmd[j, 0]) + abs(cmd[j, 1]) + abs(cmd[j, 2]) < math.inf
+                if finite and _module_delivered(cmd, app, passive, j):
                     # Γ = Γ_cmd = H^{−T} τ_cmd: Hᵀ Γ is τ_cmd, without the round trip's rounding (which would
                     # move a planar swim off its plane by ~1e-19 rad and off the planar shortcuts); as the
                     # Python loop does (sim.torque.TorqueSystem._delivered). A non-finite Γ poisons the state.
@@ -297,14 +297,17 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
 
 
 @njit(**INLINE)
+def _module_delivered(cmd, app, passive, j):
+    """Whether the actuators apply module j + 1's command unchanged (not passive, no limit bites)."""
+    return not passive[j] and app[j, 0] == cmd[j, 0] and app[j, 1] == cmd[j, 1] and app[j, 2] == cmd[j, 2]
+
+
+@njit(**INLINE)
 def _delivered(cmd, app, passive):
     """Whether the actuators apply the command unchanged on every joint (no limit bites, no passive module)."""
     for j in range(cmd.shape[0]):
-        if passive[j]:
+        if not _module_delivered(cmd, app, passive, j):
             return False
-        for i in range(3):
-            if app[j, i] != cmd[j, i]:
-                return False
     return True
 
 
