@@ -130,6 +130,35 @@ def test_bad_controller_output_is_named(fluid_model, value, match):
     assert "\n" not in str(info.value)
 
 
+def test_a_users_motor_command_carries_its_joint_torque(legged_model):
+    """A controller of one's own may return an eelsim.control.MotorCommand: Γ_cmd with the τ_Θ it holds, which
+    the swim applies where the motors deliver it (a PD with motor output, rebuilt by hand, swims the built-in
+    one's swim bit for bit). Its ``joint`` is checked like any output, and an array computed from a command
+    (a slice, a product) carries no τ_Θ, so a scaled command is not applied as its unscaled τ_Θ."""
+    from eelsim.control import MotorCommand
+
+    class MyPD(Controller):
+        output = "motor"
+
+        def __init__(self, joint=None):
+            self.joint = joint
+
+        def torques(self, t, state):
+            ref = GAIT.evaluate(t, state.model)
+            tau = 20.0 * (ref.theta - state.theta) + 0.5 * (ref.theta_dot - state.theta_dot)
+            gamma = state.actuation().static_motor_torques(tau)
+            return MotorCommand(gamma, tau if self.joint is None else self.joint)
+
+    mine = eelsim.simulate(legged_model, MyPD(), 0.1, 5e-3, backend="reference")
+    builtin = eelsim.simulate(legged_model, PD(GAIT, output="motor"), 0.1, 5e-3, backend="reference")
+    assert np.array_equal(mine.theta, builtin.theta) and not np.any(mine.theta[..., :2])
+    assert not np.any(eelsim.simulate(legged_model, MyPD(), 0.1, 5e-3).theta[..., :2])  # around the compiled pieces
+    with pytest.raises(ValueError, match=r"MyPD.torques\(...\).joint at t = 0 s: expected shape \(12, 3\), got \(3,\)"):
+        eelsim.simulate(legged_model, MyPD(joint=np.zeros(3)), 0.05, 5e-3)
+    cmd = MotorCommand(np.ones((2, 3)), np.zeros((2, 3)))
+    assert cmd.joint is not None and (2 * cmd).joint is None and cmd[:1].joint is None
+
+
 def test_diverging_controller_raises_with_time_and_quantity(fluid_model):
     with pytest.raises(SimulationDivergedError, match=r"simulation diverged at t = \S+ s: \|\w+\|") as info:
         eelsim.simulate(fluid_model, PD(GAIT, kp=1e5, kd=0.0), 2.0, 5e-3)
