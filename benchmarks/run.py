@@ -129,7 +129,7 @@ def bench_swim(q):
     after one warm run each (compiled code and first-touch memory: a fresh 100 MB result pays a
     page fault per page, about 0.2 s in a VM). The eelsim swims include the workspace pre-check of
     the gait and record every step (every field, motors included) unless stated."""
-    from eelsim.fast import threads
+    from eelsim.fast.runtime import threads
 
     model, vac = eelsim.paper_model(12), eelsim.paper_model(12, fluid=None)
     gait = eelsim.TravellingWave()

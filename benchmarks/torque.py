@@ -64,7 +64,7 @@ def per_step(q):
     interleaved rounds (as timeit advises: the noise of a shared machine only adds time). Both
     durations record ≥ 256 samples, so a prescribed swim pipelines its recording on a second thread in
     both (the torque loop records inline); ``prescribed_one_thread`` records inline too."""
-    from eelsim.fast import threads
+    from eelsim.fast.runtime import threads
 
     model, gait = eelsim.paper_model(), eelsim.TravellingWave()
     cpg, cpg_motor = CPG.from_gait(gait, model), CPG.from_gait(gait, model, output="motor")

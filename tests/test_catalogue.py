@@ -10,10 +10,9 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import catalogue
 import numpy as np
 import pytest
-
-import catalogue
 
 pytestmark = pytest.mark.regression
 

@@ -307,7 +307,8 @@ def test_the_torque_loops_second_thread_changes_no_bit(legged_model, monkeypatch
     motor terms of its samples to a second thread, one chunk behind: bit for bit the inline result."""
     import numba
 
-    from eelsim.fast import threads, torque_samples
+    from eelsim.fast.loops import samples as torque_samples
+    from eelsim.fast.runtime import threads
 
     if numba.get_num_threads() < 2:
         pytest.skip("one numba thread: no second thread to compare")

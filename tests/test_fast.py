@@ -158,7 +158,7 @@ def test_python_gait_matches_reference():
 
 def test_pipelined_recording_equals_inline(monkeypatch):
     """Samples completed by the second thread equal those recorded inside the loop, bit for bit."""
-    from eelsim.fast import threads
+    from eelsim.fast.runtime import threads
 
     model = paper_model(5)
     a = simulate(model, TravellingWave(), 1.0, 2e-3)
@@ -291,7 +291,8 @@ def test_errors_match_reference():
 
 
 def test_progress_and_constants():
-    from eelsim.fast import loop, motors
+    from eelsim.fast.kernels import motors
+    from eelsim.fast.loops import prescribed as loop
     from eelsim.sim.state import MAX_SPEED as _MAX_SPEED
 
     assert loop.MAX_SPEED == _MAX_SPEED and motors._TOL == pm.SINGULAR_TOL
@@ -303,8 +304,8 @@ def test_progress_and_constants():
 def test_compiled_workspace_search_equals_the_reference():
     # the pre-check of the fast backend (fast.workspace) against mechanism.workspace, margins to 1e-9 and
     # the same verdicts, on gaits inside and outside, planar and 3-D, opposed modules included
-    from eelsim.fast.layout import packed
-    from eelsim.fast.workspace import search
+    from eelsim.fast.kernels.workspace import search
+    from eelsim.fast.pack.model import packed
     from eelsim.robot.gait_check import check_gait
 
     model = paper_model(6).replace(modules=pm.module_geometries(6, alternate_opposition=True))
@@ -332,8 +333,10 @@ def test_compiled_formulas_equal_their_reference(rng):
 
     from eelsim.core import rotations as rot
     from eelsim.dynamics.kinematics import joint_terms as ref_joint_terms
-    from eelsim.fast import kernels, loop, rotations
-    from eelsim.fast.layout import pack_gait
+    from eelsim.fast.kernels import passes as kernels
+    from eelsim.fast.kernels import rotations
+    from eelsim.fast.loops import prescribed as loop
+    from eelsim.fast.pack.model import pack_gait
 
     @njit
     def rpy(t):
@@ -381,7 +384,7 @@ def test_the_small_angle_cosine_and_sine_are_libms_to_the_bit():
     (the rounding noise a motor-output swim would leave off its plane), and the calls above."""
     from numba import njit
 
-    from eelsim.fast import rotations
+    from eelsim.fast.kernels import rotations
 
     cs = njit(lambda x: rotations.cos_sin(x))
     edge = 2.0**-27
@@ -393,15 +396,26 @@ def test_the_small_angle_cosine_and_sine_are_libms_to_the_bit():
 
 
 def test_a_pickled_model_packs_afresh():
-    """A model is pickled without its cache: the fast path's packed arrays have the layout of the eelsim
-    that made them (a pickle from another version would otherwise be read with this one's offsets)."""
+    """The packed arrays live beside the model, not in it: a pickle carries none (they have the layout of
+    the eelsim that made them, and one from another version would be read with this one's offsets), and
+    they go when the model goes."""
+    import gc
     import pickle
+
+    from eelsim.fast.pack.model import PACKED
 
     model = paper_model(3)
     a = simulate(model, TravellingWave(), 0.1, 5e-3)
-    assert "fast" in model.cache
+    assert model in PACKED and "cache" not in vars(model)
     copy = pickle.loads(pickle.dumps(model))
-    assert copy.cache == {}
+    assert copy not in PACKED
+    before = len(PACKED)
+    gone = paper_model(2)
+    simulate(gone, TravellingWave(), 0.02, 5e-3)
+    assert len(PACKED) == before + 1
+    del gone
+    gc.collect()
+    assert len(PACKED) == before
     b = simulate(copy, TravellingWave(), 0.1, 5e-3)
     assert b.info["backend"] == "fast" and np.array_equal(a.head_position, b.head_position)
 
@@ -423,7 +437,8 @@ def test_batch_refuses_a_gait_that_leaves_the_workspace():
 def test_output_memory_is_reused_only_when_every_array_of_a_run_is_gone():
     import gc
 
-    from eelsim.fast import loop, memory
+    from eelsim.fast.loops import prescribed as loop
+    from eelsim.fast.runtime import memory
 
     memory.release()
     model = paper_model(3)
@@ -449,7 +464,7 @@ def test_buffer_pool_survives_a_finaliser_inside_its_own_bookkeeping():
     import sys
 
     code = "\n".join([
-        "import gc, numpy as np", "from eelsim.fast import memory",
+        "import gc, numpy as np", "from eelsim.fast.runtime import memory",
         "class Cyc:", "    def __init__(s, a): s.a = a; s.me = s",
         "for threshold in range(1, 13):",  # the collector then runs at some allocation inside the pool
         "    a, _ = memory.carve([((10,), np.float64)]); b, _ = memory.carve([((10,), np.float64)])",
@@ -463,7 +478,7 @@ def test_buffer_pool_survives_a_finaliser_inside_its_own_bookkeeping():
 def test_a_small_run_does_not_pin_a_large_buffer():
     import gc
 
-    from eelsim.fast import memory
+    from eelsim.fast.runtime import memory
 
     memory.release()
     big, _ = memory.carve([((1 << 20,), np.float64)])

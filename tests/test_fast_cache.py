@@ -18,13 +18,15 @@ import pytest
 from numba.core.registry import CPUDispatcher
 
 import eelsim.fast  # noqa: F401 - imports every kernel module
-from eelsim.fast import cache
+from eelsim.fast.runtime import cache, compat
 
-FAST_MODULES = tuple(sorted(p.stem for p in cache.SOURCES if p.parent.name == "fast" and p.stem != "__init__"))
-# the modules with compiled code (batch and entry are the Python drivers around them; layout holds
+FAST_MODULES = tuple(sorted(".".join(p.relative_to(cache._HERE).with_suffix("").parts) for p in cache.SOURCES
+                            if cache._HERE in p.parents and p.stem != "__init__"))
+# the modules with compiled code (batch and entry are the Python drivers around them; pack.model holds
 # the header slots the kernels read, and is itself hashed)
-KERNEL_MODULES = ("cache", "fluid", "forward", "gravity", "inertia", "kernels", "loop", "motors", "rotations",
-                  "spherical", "torque_loop", "torque_samples", "workspace")
+KERNEL_MODULES = ("runtime.cache", "kernels.fluid", "kernels.articulated", "kernels.gravity", "kernels.inertia",
+                  "kernels.passes", "loops.prescribed", "kernels.motors", "kernels.rotations", "kernels.spherical",
+                  "loops.torque", "loops.samples", "kernels.workspace")
 
 
 def _dispatchers():
@@ -38,11 +40,11 @@ def _dispatchers():
 def test_every_cached_kernel_is_stamped_with_the_source_hash():
     found = list(_dispatchers())
     assert len(found) > 30
-    assert {d.__module__.split(".")[-1] for d in found} <= set(KERNEL_MODULES)
+    assert {d.__module__.removeprefix("eelsim.fast.") for d in found} <= set(KERNEL_MODULES)
     for d in found:
         assert d._cache is not None and d.targetoptions.get("cache", True), d.__name__
         locator = d._cache._impl.locator
-        assert type(locator).__module__ == cache.__name__, (d.__name__, type(locator))
+        assert type(locator).__module__ == compat.__name__, (d.__name__, type(locator))
         assert locator.get_source_stamp() == cache.SOURCE_HASH, d.__name__
 
 
@@ -64,12 +66,13 @@ def test_the_hash_changes_with_any_source(tmp_path):
 def test_the_sources_cover_every_module_the_kernels_import():
     # any eelsim module a kernel module imports (its constants are frozen into the machine code) is hashed
     hashed = {p.resolve() for p in cache.SOURCES}
-    root = cache.SOURCES[0].parent.parent  # src/eelsim
+    root = cache._HERE.parent  # src/eelsim
     for name in KERNEL_MODULES:
-        path = root / "fast" / f"{name}.py"
+        here = ["fast", *name.split(".")[:-1]]  # the package of the module
+        path = root.joinpath(*here, name.split(".")[-1] + ".py")
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ImportFrom) and node.level:
-                parts = ["fast"][:max(0, 2 - node.level)] + (node.module.split(".") if node.module else [])
+                parts = here[:len(here) - node.level + 1] + (node.module.split(".") if node.module else [])
                 target = root.joinpath(*parts)
                 files = [target.with_suffix(".py")] if target.with_suffix(".py").exists() else \
                     [target / f"{a.name}.py" for a in node.names]
@@ -81,7 +84,7 @@ def test_the_sources_cover_every_module_the_kernels_import():
 # through the same locators and the same load, so a corrupted entry of any of them heals alike
 _SCRIPT = ("import logging, sys\n"
            "logging.basicConfig(level=logging.WARNING, stream=sys.stderr, format='%(name)s: %(message)s')\n"
-           "from eelsim.fast import rotations\n"
+           "from eelsim.fast.kernels import rotations\n"
            "print(rotations.cos_sin(0.25))\n")
 
 
@@ -115,5 +118,103 @@ def test_a_corrupted_cache_entry_is_removed_and_recompiled(tmp_path, damage):
 def test_only_the_caches_of_eelsim_fast_are_healed():
     from numba.core import caching
 
-    assert caching.Cache.load_overload is cache._load_or_rebuild
-    assert caching.Cache._eelsim_numba_load is not cache._load_or_rebuild  # numba's own load, for every other cache
+    assert caching.Cache.load_overload is compat._load_or_rebuild
+    assert caching.Cache._eelsim_numba_load is not compat._load_or_rebuild  # numba's own load, for every other cache
+
+
+# --- numba's internals, isolated in runtime.compat ------------------------------------------------------------
+
+
+def test_numba_internals_are_used_only_by_runtime_compat():
+    # nothing else in eelsim reaches into numba.core.caching, numba's event module, omppool or _nrt
+    root = cache._HERE.parent
+    for path in root.rglob("*.py"):
+        if path.name == "compat.py":
+            continue
+        text = path.read_text(encoding="utf-8")
+        for word in ("numba.core.caching", "from numba.core import caching", "numba.core.event", "omppool",
+                     '"_nrt"', "_nrt=", "load_overload", "_locator_classes", "CPUTargetOptions"):
+            assert word not in text, f"{path.relative_to(root)} uses {word}: that belongs in fast/runtime/compat.py"
+
+
+def test_a_numba_newer_than_tested_is_refused_by_the_probe(monkeypatch):
+    assert compat.INTERNALS and compat.reason() is None  # this numba is within pyproject's cap
+    monkeypatch.setattr(compat, "VERSION", (compat.NEWEST_TESTED[0], compat.NEWEST_TESTED[1] + 1))
+    why = compat._probe()
+    assert why is not None and "is newer than" in why and f"{compat.NEWEST_TESTED[1]}" in why
+    monkeypatch.setattr(compat, "VERSION", compat.NEWEST_TESTED)
+    monkeypatch.setenv("EELSIM_NUMBA_INTERNALS", "0")
+    assert compat._probe() == "EELSIM_NUMBA_INTERNALS=0"
+
+
+def test_the_pyproject_cap_matches_the_newest_tested_numba():
+    import tomllib
+
+    deps = tomllib.loads((cache._HERE.parents[2] / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    numba_dep = next(d for d in deps["dependencies"] if d.startswith("numba"))
+    major, minor = compat.NEWEST_TESTED
+    assert f"<{major}.{minor + 1}" in numba_dep, numba_dep
+
+
+_FALLBACK_SCRIPT = (
+    "import logging, sys\n"
+    "logging.basicConfig(level=logging.WARNING, stream=sys.stderr, format='%(name)s: %(message)s')\n"
+    "import numpy as np\n"
+    "from eelsim.fast.runtime import cache, compat\n"
+    "from numba.core import caching\n"
+    "import eelsim, eelsim.fast\n"
+    "m = eelsim.paper_model(3)\n"
+    "th = np.linspace(-0.3, 0.3, 9).reshape(3, 3)\n"
+    "a = eelsim.fast.head_acceleration(m, np.full(6, 0.1), th, -th, th**2)\n"
+    "print(compat.INTERNALS, cache.CACHED, cache.JIT['cache'], '_nrt' in cache.KERNEL,\n"
+    "      hasattr(caching.Cache, '_eelsim_numba_load'), repr(a.tolist()))\n")
+
+
+def test_the_fallback_on_public_numba_only_computes_the_same_numbers_without_a_disk_cache(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
+    out = {}
+    for flag in ("0", "1"):
+        env["EELSIM_NUMBA_INTERNALS"] = flag
+        env["NUMBA_CACHE_DIR"] = str(tmp_path / flag)
+        res = subprocess.run([sys.executable, "-c", _FALLBACK_SCRIPT], env=env, capture_output=True, text=True,
+                             timeout=600)
+        assert res.returncode == 0, res.stderr
+        out[flag] = res
+    internals, cached, jit_cache, nrt, patched, twist = out["0"].stdout.split(" ", 5)
+    assert (internals, cached, jit_cache, nrt, patched) == ("False", "False", "False", "False", "False")
+    assert "runs on public numba only (EELSIM_NUMBA_INTERNALS=0)" in out["0"].stderr, out["0"].stderr
+    assert twist == out["1"].stdout.split(" ", 5)[5]  # the same head acceleration, digit for digit
+    assert out["1"].stdout.startswith("True True True True True ")
+    assert not list((tmp_path / "0").rglob("*.nb[ic]"))  # nothing cached: a stamp on one file could go stale
+    assert list((tmp_path / "1").rglob("*.nbi"))
+
+
+_EDIT_SCRIPT = ("from eelsim.fast.runtime import cache\n"
+                "seen = []\n"
+                "with cache.compile_notice(seen.append):\n"
+                "    from eelsim.fast.kernels import rotations\n"
+                "    rotations.cos_sin(0.25)\n"
+                "print(len(seen), rotations.__file__)\n")
+
+
+def test_an_edit_of_a_kernel_in_a_subfolder_recompiles(tmp_path):
+    # a copy of the package, its own cache: run, run again (loaded), edit a kernel file of kernels/ and of
+    # pack/ (a module compiled into others), run (recompiled), run (loaded)
+    src = tmp_path / "src"
+    shutil.copytree(cache._HERE.parent, src / "eelsim", ignore=shutil.ignore_patterns("__pycache__"))
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
+    env.update(NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(src))
+
+    def compiles():
+        res = subprocess.run([sys.executable, "-c", _EDIT_SCRIPT], env=env, capture_output=True, text=True,
+                             timeout=300)
+        assert res.returncode == 0, res.stderr
+        n, where = res.stdout.split()
+        assert where == str(src / "eelsim" / "fast" / "kernels" / "rotations.py")  # the copy runs
+        return int(n)
+
+    assert [compiles(), compiles()] == [1, 0]
+    for edited in ("kernels/rotations.py", "pack/model.py"):
+        path = src / "eelsim" / "fast" / edited
+        path.write_text(path.read_text(encoding="utf-8") + "# edited\n", encoding="utf-8")
+        assert [compiles(), compiles()] == [1, 0], edited

@@ -1,4 +1,4 @@
-"""simulate_batch survives fork and threads (eelsim.fast.threads): a fork-safe numba threading layer.
+"""simulate_batch survives fork and threads (eelsim.fast.runtime.threads): a fork-safe numba threading layer.
 
 Each scenario runs in a fresh interpreter (the threading layer is chosen once per process, and a
 forked pytest process is fragile) without NUMBA_THREADING_LAYER unless the test sets it: the parent

@@ -120,9 +120,9 @@ def test_the_legs_lanes_agree_with_the_one_module_kernel(n, rng):
     against the one-module motor kernel and the reference actuation: H and q̇ = H Θ̇ to 1e-12 of their scale
     (the pose is read off ^kR_{k−1} rather than rebuilt from Θ: a reviewer measured up to 2.3e-13 over 41
     seeds), the same first failure code (pitch, reach, in that order) on poses some modules cannot take."""
-    from eelsim.fast import motors
-    from eelsim.fast.kernels import joint_terms
-    from eelsim.fast.layout import packed
+    from eelsim.fast.kernels import motors
+    from eelsim.fast.kernels.passes import joint_terms
+    from eelsim.fast.pack.model import packed
 
     model = eelsim.paper_model(n).replace(modules=eelsim.module_geometries(n, alternate_opposition=True))
     pk = packed(model)

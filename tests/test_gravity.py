@@ -61,7 +61,7 @@ def test_zero_gravity_runs_no_gravity_code(monkeypatch):
     eelsim.forward_dynamics(m, nu, th, thd, np.zeros_like(th), head_orientation=q, backend="reference")
     eelsim.simulate(m, GAIT_3D, 0.05, 5e-3, backend="reference")
     # the fast path: its header flag is off, which skips the gravity kernel (kernels.twists_biases)
-    from eelsim.fast.layout import H_GRAVITY, packed
+    from eelsim.fast.pack.model import H_GRAVITY, packed
     assert packed(m).hdr[H_GRAVITY] == 0 and packed(eelsim.paper_model(gravity=G)).hdr[H_GRAVITY] == 1
 
 

@@ -368,7 +368,7 @@ def test_sigkill_at_a_random_instant_leaves_no_orphan_after_the_next_run(tmp_pat
 def test_the_compile_notice_fires_once_and_only_for_the_fast_path():
     import numba
 
-    from eelsim.fast.cache import compile_notice
+    from eelsim.fast.runtime.cache import compile_notice
 
     def ours(x):
         return x + 1
@@ -376,7 +376,7 @@ def test_the_compile_notice_fires_once_and_only_for_the_fast_path():
     def theirs(x):
         return x + 2
 
-    ours.__module__ = "eelsim.fast.kernels"  # as the fast path's own functions (numba caches nothing here)
+    ours.__module__ = "eelsim.fast.kernels.passes"  # as the fast path's own functions (numba caches nothing here)
     seen = []
     with compile_notice(seen.append):
         numba.njit(theirs)(1)

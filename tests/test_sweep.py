@@ -221,7 +221,7 @@ def test_a_lost_pool_worker_is_retried(tmp_path, grid_sweep, monkeypatch):
         return real(task)
 
     monkeypatch.setattr(X, "evaluate_runs", dying)
-    import eelsim.fast.loop  # noqa: F401 — loaded, so the pool forks and the patch reaches the workers
+    import eelsim.fast.loops.prescribed  # noqa: F401 — loaded, so the pool forks and the patch reaches the workers
 
     res = _quiet(run_sweep, parse_sweep(GRID), tmp_path / "o", workers=2, progress=False, figures=False)
     assert marker.exists() and _table(res.rows) == _table(ref.rows)
@@ -330,7 +330,7 @@ def test_a_run_that_kills_its_worker_fails_alone_and_is_retried_on_resume(tmp_pa
         return real(task)
 
     monkeypatch.setattr(X, "evaluate_runs", dying)
-    import eelsim.fast.loop  # noqa: F401 — loaded, so the lanes fork and the patch reaches the workers
+    import eelsim.fast.loops.prescribed  # noqa: F401 — loaded, so the lanes fork and the patch reaches the workers
 
     res = _quiet(run_sweep, parse_sweep(GRID), tmp_path, workers=2, progress=False, figures=False)
     lost = [r for r in res.rows if r["status"] == "failed"]

@@ -13,6 +13,7 @@ import warnings
 
 import numpy as np
 
+from .core.derived import PerObject
 from .core.validation import finite_array
 from .dynamics import forward as _ref_forward
 from .dynamics import mass_matrix as _ref_mass
@@ -30,7 +31,7 @@ __all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "forward_dynamic
 
 BACKENDS = ("auto", "fast", "reference")
 _fast = None  # eelsim.fast.entry, imported on first use (importing numba costs ≈0.4 s)
-_NO_CACHE: dict = {}
+_WARNED = PerObject()  # models whose reference-path warning was given
 
 
 def _fast_entry():
@@ -60,8 +61,8 @@ def backend_for(model, backend: str = "auto", *, method: str = "rk4") -> str:
         return "fast"
     if backend == "fast":
         raise ValueError(f"backend: 'fast' cannot run this: {why}; use backend='auto' or 'reference'")
-    if method == "rk4" and not model.cache.get("reference_warned"):
-        model.cache["reference_warned"] = True
+    if method == "rk4" and model not in _WARNED:
+        _WARNED[model] = True
         warnings.warn(f"eelsim runs this model on the reference path (≈100× slower): {why}", EelsimWarning,
                       stacklevel=3)
     return "reference"
@@ -69,13 +70,13 @@ def backend_for(model, backend: str = "auto", *, method: str = "rk4") -> str:
 
 def _fast_reason(model):
     """None when the fast path can run ``model`` (and packs it), else why not."""
-    if "fast" in model.cache:
+    if _fast is not None and model in _fast.PACKED:
         return None
     try:
         _fast_entry()
     except ImportError as exc:  # numba missing or incompatible
         return f"the fast path is not importable ({exc})"
-    from .fast.layout import packed, unsupported_reason
+    from .fast.pack.model import packed, unsupported_reason
 
     why = unsupported_reason(model)
     if why is None:
@@ -113,7 +114,7 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     ----------
     Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8, §21.
     """
-    if backend == "auto" and _fast is not None and "fast" in getattr(model, "cache", ()):
+    if backend == "auto" and _fast is not None and model in _fast.PACKED:
         return _fast.inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=check,
                                       motors=motors, head_orientation=head_orientation)
     impl = _fast_entry() if backend_for(model, backend) == "fast" else _ref_dynamics
@@ -133,7 +134,7 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
     ``inverse_dynamics(...).head_acceleration``.
     """
     if backend == "auto" and _fast is not None and head_orientation is None:
-        pk = getattr(model, "cache", _NO_CACHE).get("fast")
+        pk = _fast.PACKED.get(model)
         if pk is not None:
             kernel = _fast.compiled_head_acceleration()
             if kernel is not None and out is None:  # the per-call path: straight to the compiled entry
@@ -187,10 +188,10 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
     SingularityError   a module at |cos φ| < 1e-3 (Θ̈ undetermined), or a leg singularity.
     WorkspaceError   with ``motor_torques``, a leg that cannot reach the pose.
     """
-    if backend == "auto" and _fast is not None and "fast" in getattr(model, "cache", _NO_CACHE):
+    if backend == "auto" and _fast is not None and model in _fast.PACKED:
         kernel = _fast.compiled_forward_kernel()
         if kernel is not None and motor_torques is None and tau is not None and head_orientation is None:
-            pk = model.cache["fast"]  # the per-call path: straight to the compiled entry (as head_acceleration)
+            pk = _fast.PACKED.get(model)  # the per-call path: straight to the compiled entry (as head_acceleration)
             flat = np.empty(pk.forward_size)
             try:
                 st = kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, tau, pk.zero_rows, 2 if check else 0, flat)
@@ -333,7 +334,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     ``os.fork`` and a ``multiprocessing`` Pool with the "fork" start method work, and give the same
     numbers. ``workqueue`` is not thread-safe: concurrent calls from several Python threads are run
     one at a time. With GNU OpenMP forced, a forked child raises
-    :class:`~eelsim.fast.threads.ForkedOpenMPError` instead of dying; use the "spawn" or
+    :class:`~eelsim.fast.runtime.threads.ForkedOpenMPError` instead of dying; use the "spawn" or
     "forkserver" start method then.
     """
     from .fast import simulate_batch as batch
@@ -345,7 +346,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
 def workspace_report(model, gait, duration: float, *, t0: float = 0.0, full: bool = False, dt: float = 0.01,
                      backend: str = "auto"):
     """The gait's workspace report on [t0, t0 + duration], with the compiled margin search when the
-    fast path can run the model (the same margins as the reference's, see :mod:`eelsim.fast.workspace`).
+    fast path can run the model (the same margins as the reference's, see :mod:`eelsim.fast.kernels.workspace`).
 
     ``full=False``: the pre-check :func:`simulate` runs (:func:`eelsim.robot.gait_check.pre_check`:
     ``ok`` and the first exit, at the least cost); ``full=True``: :func:`eelsim.check_gait` sampled

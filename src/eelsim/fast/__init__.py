@@ -16,7 +16,7 @@ computes the same numbers (agreement ≈1e-14 relative, tested to 1e-12) with th
 it by default (``backend="auto"``) whenever the model's fluid has a compiled form.
 
 Compilation. Kernels compile on first use (a few seconds per entry point) and are cached on disk
-(:mod:`eelsim.fast.cache`): in ``__pycache__`` next to these files, or, where that is not
+(:mod:`eelsim.fast.runtime.cache`): in ``__pycache__`` next to these files, or, where that is not
 writable, in numba's per-user cache directory; ``NUMBA_CACHE_DIR`` chooses the place. The cache
 is keyed on a hash of every source compiled into the kernels, so an edit recompiles. A later
 process loads it in milliseconds. :func:`warmup` compiles every entry point ahead of time.
@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from .batch import BatchResult, simulate_batch
 from .entry import forward_dynamics, head_acceleration, inverse_dynamics, simulate
-from .layout import gait_supported, unsupported_reason
+from .pack.model import gait_supported, unsupported_reason
 
 __all__ = ["forward_dynamics", "head_acceleration", "inverse_dynamics", "simulate", "simulate_batch", "BatchResult",
            "unsupported_reason", "gait_supported", "warmup"]

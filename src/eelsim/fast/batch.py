@@ -20,11 +20,11 @@ from ..sim.options import check_memory, check_model, initial_state, plan_run
 from ..sim.reference import workspace_pre_check
 from ..sim.resources import sample_bytes
 from ..sim.state import check_state
-from . import loop as _loop
-from . import threads as _threads
 from .entry import explain_motor_failures, to_result
-from .layout import gait_supported, pack_gait, packed, unsupported_reason
-from .workspace import search
+from .kernels.workspace import search
+from .loops import prescribed as _loop
+from .pack.model import gait_supported, pack_gait, packed, unsupported_reason
+from .runtime import threads as _threads
 
 __all__ = ["BatchResult", "simulate_batch"]
 

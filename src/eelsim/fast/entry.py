@@ -23,13 +23,13 @@ from ..sim.reference import prepare
 from ..sim.results import SimulationResult
 from ..sim.state import ORIENTATION, POSITION, TWIST, check_state
 from ..sim.torque import simulate_torque
-from . import kernels as _k
-from . import loop as _loop
-from . import workspace as _workspace
 from .arrays import c_array as _c
 from .arrays import packed_model as _packed_model
 from .forward_entry import TORQUE_BACKEND, compiled_forward_kernel, forward_dynamics
-from .layout import gait_supported, pack_gait, packed
+from .kernels import passes as _k
+from .kernels import workspace as _workspace
+from .loops import prescribed as _loop
+from .pack.model import PACKED, gait_supported, pack_gait, packed
 
 __all__ = ["head_acceleration", "head_acceleration_packed", "compiled_head_acceleration", "inverse_dynamics",
            "forward_dynamics", "compiled_forward_kernel", "simulate", "run_rk4", "to_result", "explain_motor_failures"]
@@ -221,7 +221,7 @@ _CHUNK_STEPS = 500  # small: the second thread finishes the last chunk after the
 def _run_compiled(pk, waves, amps, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tick):
     """The compiled loop in chunks; with two threads, a second thread adds the world poses and the
     motor terms to the samples one chunk behind the integration (``complete_records``)."""
-    from .threads import pipelined
+    from .runtime.threads import pipelined
 
     pipeline = pipelined(len(rec))
     chunk = _CHUNK_STEPS if (pipeline or tick is not None) else nsteps - s0 + 1
@@ -330,7 +330,7 @@ def explain_motor_failures(model, out, n_rec):
 
 
 def to_result(out, legs: bool) -> SimulationResult:
-    """A :class:`SimulationResult` viewing the arrays of ``out`` (:data:`eelsim.fast.loop.Records`)."""
+    """A :class:`SimulationResult` viewing the arrays of ``out`` (:data:`eelsim.fast.loops.prescribed.Records`)."""
     Y = out.state
     motor = {name: getattr(out, name) if legs else None
              for name in ("motor_angles", "motor_rates", "motor_accelerations", "motor_torques")}

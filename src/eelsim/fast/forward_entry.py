@@ -18,12 +18,13 @@ from ..dynamics.passes import motor_terms as reference_motor_terms
 from ..dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
 from ..mechanism.actuation import JointActuation, joint_actuation
 from ..mechanism.geometry import geometry_arrays
-from . import forward as _fwd
-from . import kernels as _k
-from . import loop as _loop
-from . import motors as _motors
 from .arrays import c_array as _c
 from .arrays import packed_model as _packed_model
+from .kernels import articulated as _fwd
+from .kernels import motors as _motors
+from .kernels import passes as _k
+from .loops import prescribed as _loop
+from .pack.model import packed
 
 __all__ = ["forward_dynamics", "compiled_forward", "compiled_forward_kernel", "compiled_actuation", "TORQUE_BACKEND"]
 
@@ -143,13 +144,13 @@ def _kernel_fwd():
 
 def _torque_forward(model, head_twist, theta, theta_dot, tau, motor_torques, time, actuation, head_orientation=None):
     quat = head_orientation if model.gravity != 0.0 else None  # at g = 0 the attitude is not read
-    return compiled_forward(model, model.cache["fast"], head_twist, theta, theta_dot, tau, motor_torques, time,
+    return compiled_forward(model, packed(model), head_twist, theta, theta_dot, tau, motor_torques, time,
                             quat=quat)
 
 
 def _torque_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motors, head_orientation=None):
     """The compiled inverse dynamics (for ComputedTorque); a failing state re-runs the reference to raise."""
-    pk = model.cache["fast"]
+    pk = packed(model)
     w = np.empty(pk.work_size)
     args = (pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot), _c(theta_ddot))
     if head_orientation is None or model.gravity == 0.0:  # the attitude is read only with gravity
@@ -163,7 +164,7 @@ def _torque_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motor
 
 
 def _torque_motors(model, theta, theta_dot, theta_ddot, moments, time):
-    pk = model.cache["fast"]
+    pk = packed(model)
     n = pk.n
     out = [np.empty((n, 3)) for _ in range(4)]
     if _motors.motor_terms(pk.buf, pk.hdr, _c(theta), _c(theta_dot), _c(theta_ddot), _c(moments), *out) != 0:

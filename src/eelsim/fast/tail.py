@@ -2,7 +2,7 @@
 
 A full batch records the body twists; a compact one only the head state, so the tail speed u is
 rebuilt at the recorded samples from the head twist and the gait by the compiled
-:func:`eelsim.fast.loop.tail_speeds` (the loop's own gait and joint kernels, the twist recursion (3)).
+:func:`eelsim.fast.loops.prescribed.tail_speeds` (the loop's own gait and joint kernels, the twist recursion (3)).
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import numpy as np
 
 from ..sim.state import I_ANGULAR_VELOCITY, I_VELOCITY
 from ..sim.tail import check_tail_speed, has_tail_term, tail_backflow
-from .layout import pack_gait
-from .loop import tail_speeds
+from .loops.prescribed import tail_speeds
+from .pack.model import pack_gait
 
 __all__ = ["check_batch_tails", "tail_speed"]
 
@@ -30,7 +30,7 @@ def tail_speed(model, gait, time, head_twist):
 def check_batch_tails(models, gaits, time, out, failed) -> bool:
     """One warning for a batch if the tail of a member with Lighthill's tail term moves tailwards.
 
-    ``out`` are the batch's :class:`~eelsim.fast.loop.Records` (body twists when recorded);
+    ``out`` are the batch's :class:`~eelsim.fast.loops.prescribed.Records` (body twists when recorded);
     ``failed`` (B,) members are skipped. The warning names the worst member.
     """
     worst, count = None, 0

@@ -1,4 +1,4 @@
-"""The Python side of the compiled torque-driven loop (:mod:`eelsim.fast.torque_loop`): which
+"""The Python side of the compiled torque-driven loop (:mod:`eelsim.fast.loops.torque`): which
 controllers it runs, their packing, the chunks (for the progress bar) and the samples in the form
 :func:`eelsim.sim.torque.simulate_torque` assembles."""
 
@@ -15,10 +15,10 @@ from ..control.tracking import PD, ComputedTorque, TurnBias
 from ..dynamics.results import forward_layout
 from ..robot.gait import AXES, TravellingWave
 from ..sim.torque import assemble
-from . import torque_loop as _tl
-from . import torque_samples as _ts
-from .layout import gait_supported, pack_gait
-from .threads import pipelined
+from .loops import samples as _ts
+from .loops import torque as _tl
+from .pack.model import gait_supported, pack_gait, packed
+from .runtime.threads import pipelined
 
 __all__ = ["compiled_loop", "supported"]
 
@@ -50,7 +50,7 @@ def supported(controller) -> bool:
 
 
 def _pack_controller(parts, n):
-    """ctl (CTL_SIZE,) and cpar (max(2n − 1, 1),) of the compiled loop (the layout in eelsim.fast.torque_loop)."""
+    """ctl (CTL_SIZE,) and cpar (max(2n − 1, 1),) of the compiled loop (the layout in eelsim.fast.loops.torque)."""
     law, inner, _, turn, heading = parts
     ctl = np.zeros(_tl.CTL_SIZE)
     ctl[0], ctl[1] = law, 1.0 if inner.output == "motor" else 0.0
@@ -77,7 +77,7 @@ def compiled_loop(system, plan, y, tick):
     if parts is None or system.m != (3 if parts[4] is not None else 0) + (3 * n if parts[0] == _tl.CPG_LAW else 0):
         return None
     inner, gait = parts[1], parts[2]
-    pk = model.cache["fast"]
+    pk = packed(model)
     waves, amps = pack_gait(TravellingWave() if gait is None else gait, model)  # the CPG reads no gait
     ctl, cpar = _pack_controller(parts, n)
     if act.torque_limit is not None:
@@ -117,7 +117,7 @@ _CHUNK_STEPS = 500  # with a second thread: the samples it completes trail the l
 
 def _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor, outs):
     """The compiled loop over the plan, in chunks (for the progress bar and, when
-    :func:`eelsim.fast.threads.pipelined`, for a second thread that completes the samples one chunk
+    :func:`eelsim.fast.runtime.threads.pipelined`, for a second thread that completes the samples one chunk
     behind, as a prescribed swim's). False when the loop or a sample fails."""
     out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot = outs
     total = plan.nsteps

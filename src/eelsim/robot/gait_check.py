@@ -138,7 +138,7 @@ def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.
     s_max, samples, iterations : the margin search (as :func:`eelsim.mechanism.workspace_margin`).
     search : callable, optional  another implementation of that search, ``search(rays (M, 3),
         modules (M,), s_max, samples, iterations) -> (lo, hi, inside)`` (the compiled one of
-        :mod:`eelsim.fast.workspace`); default the reference.
+        :mod:`eelsim.fast.kernels.workspace`); default the reference.
 
     Returns
     -------

@@ -132,13 +132,6 @@ class EelModel:
             set_(self, name, _readonly(val))
         set_(self, "bodies", bodies)
         set_(self, "fluid_terms", terms)
-        # derived data of other layers (the fast path's packed arrays), filled on first use
-        set_(self, "cache", {})
-
-    def __getstate__(self):
-        """Pickled without ``cache``: its derived data (the fast path's packed arrays) has the layout of the
-        eelsim that made it, so the unpickled model fills it afresh on first use."""
-        return {**self.__dict__, "cache": {}}
 
     @property
     def n_modules(self) -> int:

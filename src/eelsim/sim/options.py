@@ -50,7 +50,7 @@ def initial_state(value) -> np.ndarray:
 
 def check_model(model):
     """TypeError unless ``model`` is an EelModel (duck-typed on what both backends read)."""
-    if not all(hasattr(model, name) for name in ("joint_offsets", "inertia_total", "cache")):
+    if not all(hasattr(model, name) for name in ("joint_offsets", "inertia_total", "joint_positions")):
         raise TypeError(f"model: expected an EelModel (eelsim.paper_model / build_model), got {type(model).__name__}")
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import time
 
+from ..core.derived import PerObject
 from ..io.config import build as C
 from .metrics import failed_metrics, run_metrics, workspace_margin
 
@@ -25,6 +26,7 @@ __all__ = ["evaluate_runs", "row_of_error", "Task", "WorkerLost", "LOST"]
 # models are immutable and cost ≈7 ms to build: one per distinct robot in a worker process
 _MODELS: dict[str, object] = {}
 _MODEL_CACHE = 64
+_SEARCH = PerObject()  # model → its compiled workspace search
 _NOT_MODEL = ("gait", "simulation", "control", "output")
 
 Task = list  # of (run_id, values: dict, config: dict)
@@ -59,9 +61,9 @@ def _search(model):
             return None
     except ValueError:
         return None
-    s = model.cache.get("sweep_search")
+    s = _SEARCH.get(model)
     if s is None:
-        s = model.cache["sweep_search"] = _fast_entry().workspace_search(model)
+        s = _SEARCH[model] = _fast_entry().workspace_search(model)
     return s
 
 
@@ -96,7 +98,7 @@ class _Prepared:
         self.margin = None
 
     def batchable(self) -> bool:
-        from ..fast.layout import gait_supported, unsupported_reason
+        from ..fast.pack.model import gait_supported, unsupported_reason
 
         return (self.actuators is None and self.driver is self.gait and self.opts["method"] == "rk4"
                 and unsupported_reason(self.model) is None and gait_supported(self.gait))

@@ -105,7 +105,7 @@ class LocalPool:
         self.warmed = False
 
     def _context(self):
-        if sys.platform.startswith("linux") and "eelsim.fast.loop" in sys.modules:
+        if sys.platform.startswith("linux") and "eelsim.fast.loops.prescribed" in sys.modules:
             return mp.get_context("fork")
         return mp.get_context("spawn")
 

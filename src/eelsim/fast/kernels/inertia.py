@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .cache import INLINE
+from ..runtime.cache import INLINE
 
 __all__ = ["block", "set_transformed_inertia", "set_transformed_blocks", "set_transformed_point_inertia"]
 

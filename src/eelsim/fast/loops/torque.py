@@ -5,11 +5,11 @@ the same stages at the same times, the same quaternion renormalisation — for `
 ``ComputedTorque`` tracking a packed gait (TravellingWave, GaitSum of them; optionally a
 ``TurnBias``), for the ``CPG`` (its oscillators integrated with the robot), and for ``Heading``
 steering any of them; joint or motor output, with the actuators' limits and passive modules. Every
-stage: the heading PID (:func:`_heading`), the reference (:func:`eelsim.fast.loop.gait_eval` or
+stage: the heading PID (:func:`_heading`), the reference (:func:`eelsim.fast.loops.prescribed.gait_eval` or
 :func:`_cpg`), the controller law, the actuators, then the forward dynamics
-(:func:`eelsim.fast.forward.articulated`). The controller's state sits after Θ̇ in y, as in the
+(:func:`eelsim.fast.kernels.articulated.articulated`). The controller's state sits after Θ̇ in y, as in the
 Python loop: [ψ̄₁, ψ̄₂, ∫e] of the heading PID, then the CPG's [φ (n), r (n), ṙ (n)]. Samples
-(:mod:`eelsim.fast.torque_samples`) keep what :func:`eelsim.sim.torque.assemble` needs for the result.
+(:mod:`eelsim.fast.loops.samples`) keep what :func:`eelsim.sim.torque.assemble` needs for the result.
 Failures return a status; the caller re-runs the Python loop, which raises the exact error.
 """
 
@@ -20,10 +20,10 @@ import math
 import numpy as np
 from numba import njit
 
-from ..sim.state import MAX_JOINT_RATE, STATE_SIZE
-from .cache import INLINE, JIT, KERNEL
-from .forward import articulated, motor_jacobian, reflect_motors
-from .kernels import (
+from ...sim.state import MAX_JOINT_RATE, STATE_SIZE
+from ..kernels.articulated import articulated, motor_jacobian, reflect_motors
+from ..kernels.motors import LANE_SCRATCH, lean_motors, legs_rate_map
+from ..kernels.passes import (
     Work,
     composite_inertias,
     composite_stage,
@@ -32,11 +32,11 @@ from .kernels import (
     twists_biases,
     work_views,
 )
-from .layout import H_LEG, H_LEGS, H_N, H_X, LEG_IA, LEG_WIDTH
-from .loop import _ramp, check_state, gait_eval, rk4_update, state_rates
-from .motors import LANE_SCRATCH, lean_motors, legs_rate_map
-from .spherical import joint_torque_from_rotation
-from .torque_samples import completion_scratch, record
+from ..kernels.spherical import joint_torque_from_rotation
+from ..pack.model import H_LEG, H_LEGS, H_N, H_X, LEG_IA, LEG_WIDTH
+from ..runtime.cache import INLINE, JIT, KERNEL
+from .prescribed import _ramp, check_state, gait_eval, rk4_update, state_rates
+from .samples import completion_scratch, record
 
 __all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "CTL_SIZE",
            "HEADING", "CPG"]
@@ -184,8 +184,8 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
            recording=False):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. ``first``: a step's first
     stage (the legs must reach Θ there, as in the Python loop); ``recording``: its sample is recorded
-    (then the sample's own pass of the legs, in eelsim.fast.torque_samples, is that check). ``lean``:
-    :func:`eelsim.fast.motors.lean_motors` (Γ⁰ = 0, M_r = 0: the legs' rate map H is all a motor-output
+    (then the sample's own pass of the legs, in eelsim.fast.loops.samples, is that check). ``lean``:
+    :func:`eelsim.fast.kernels.motors.lean_motors` (Γ⁰ = 0, M_r = 0: the legs' rate map H is all a motor-output
     stage needs). Returns 0 or a failure code."""
     thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, pA, Dinv, u, thdd, Oi, acc_cmd, wk, wk2 = w[:21]
     trig, R0, lanes = w[21], w[22], w[23]
@@ -352,9 +352,9 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
     """RK4 steps 0 … nsteps (times t0 + (s0 + i) dt); y (13 + 6n + m,) updated in place. Sample r (at step
     rec_step[r]) stores t, y, the commanded and applied torques, Θ_ref, the forward dynamics' flat
     output (the layout of eelsim.dynamics.results.forward_layout) and the motor torques (the applied
-    ones, or with a joint-output controller and legs those that deliver its τ_Θ, eelsim.fast.motors).
+    ones, or with a joint-output controller and legs those that deliver its τ_Θ, eelsim.fast.kernels.motors).
     With ``defer`` a sample leaves the rest (τ_Θ, the fluid wrenches' J^a V̇, the world poses, the motor
-    terms) to :func:`eelsim.fast.torque_samples.complete_samples`, which a second thread runs one chunk
+    terms) to :func:`eelsim.fast.loops.samples.complete_samples`, which a second thread runs one chunk
     behind. Returns 0 or a failure code, with fail[0] the step."""
     n = hdr[H_N]
     X = buf[hdr[H_X]:hdr[H_X] + n + 1]

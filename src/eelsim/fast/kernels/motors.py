@@ -2,7 +2,7 @@
 
 The same formulas as :mod:`eelsim.mechanism.legs` (paper appendix, docs/model.md §8, §9), one
 module at a time, for any :class:`~eelsim.mechanism.ModuleGeometry` (opposed mounting
-included). The leg rows come from :func:`eelsim.fast.layout.pack_model`. Failures are not raised
+included). The leg rows come from :func:`eelsim.fast.pack.model.pack_model`. Failures are not raised
 here: a status code flags the first failing module, and the caller re-runs the reference at that
 instant to raise the reference's exact :class:`~eelsim.WorkspaceError` or
 :class:`~eelsim.SingularityError`.
@@ -14,10 +14,10 @@ import math
 
 from numba import njit
 
-from ..mechanism.friction import COULOMB_VELOCITY
-from ..mechanism.geometry import SINGULAR_TOL
-from .cache import INLINE, KERNEL
-from .layout import H_LANES, H_LEG, H_LEGS, H_N, LANE_PARAMS, LANES, LEG_FS, LEG_FV, LEG_IA, LEG_WIDTH
+from ...mechanism.friction import COULOMB_VELOCITY
+from ...mechanism.geometry import SINGULAR_TOL
+from ..pack.model import H_LANES, H_LEG, H_LEGS, H_N, LANE_PARAMS, LANES, LEG_FS, LEG_FV, LEG_IA, LEG_WIDTH
+from ..runtime.cache import INLINE, KERNEL
 from .rotations import cos_sin, omega_parent_dot_times, omega_parent_times, rpy_matrix
 
 __all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "LANE_SCRATCH", "lean_motors", "loop_equation", "OK",
@@ -255,12 +255,12 @@ def _one_by_one(buf, hdr, R, trig, thd, H, qd, want_h):
 @njit(**KERNEL)
 def legs_rate_map(buf, hdr, R, trig, thd, H, qd, want_h, S):
     """The legs of every module at the joint terms of a stage (^kR_{k−1} = R (n, 3, 3) and ``trig`` (n, 4)
-    from :func:`eelsim.fast.kernels.joint_terms`: no trigonometry here): with ``want_h`` H (n, 3, 3) and
+    from :func:`eelsim.fast.kernels.passes.joint_terms`: no trigonometry here): with ``want_h`` H (n, 3, 3) and
     q̇ = H Θ̇ (n, 3), as :func:`motor_terms_jacobian` (without the accelerations, angles and torques,
     which a motor-output stage of a model without rotor inertia or friction does not need); without, only
     the check that the legs reach the pose. Returns the first failure code. ``S``: LANE_SCRATCH floats.
 
-    LANES modules at a time (:func:`_lanes`, on the lane table hdr[H_LANES] of eelsim.fast.layout): their
+    LANES modules at a time (:func:`_lanes`, on the lane table hdr[H_LANES] of eelsim.fast.pack.model): their
     inputs gathered into S, the spare lanes of the last block computing the last module again. Fewer than
     FEW modules go one by one (a block of 16 lanes costs more than they do)."""
     n = hdr[H_N]

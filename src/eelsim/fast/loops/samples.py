@@ -1,4 +1,4 @@
-"""Samples of the compiled torque-driven loop (:mod:`eelsim.fast.torque_loop`): what a recorded step
+"""Samples of the compiled torque-driven loop (:mod:`eelsim.fast.loops.torque`): what a recorded step
 stores from its first stage (:func:`record`), and the rest of each sample (:func:`complete_samples`, on
 a second thread one chunk behind the loop when the run is pipelined): τ_Θ, the fluid wrenches' J^a V̇,
 the bodies' world poses and the motor terms."""
@@ -8,14 +8,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..sim.state import STATE_SIZE
-from .cache import INLINE, JIT, KERNEL
-from .fluid import fluid_full
-from .kernels import joint_terms
-from .layout import H_LEGS, H_N
-from .loop import world_poses
-from .motors import motor_terms
-from .spherical import joint_torque_from_rotation
+from ...sim.state import STATE_SIZE
+from ..kernels.fluid import fluid_full
+from ..kernels.motors import motor_terms
+from ..kernels.passes import joint_terms
+from ..kernels.spherical import joint_torque_from_rotation
+from ..pack.model import H_LEGS, H_N
+from ..runtime.cache import INLINE, JIT, KERNEL
+from .prescribed import world_poses
 
 __all__ = ["record", "completion_scratch", "complete_samples"]
 

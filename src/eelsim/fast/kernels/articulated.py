@@ -1,15 +1,15 @@
 """Compiled forward dynamics: the articulated-body algorithm of :mod:`eelsim.dynamics.forward`.
 
 The same three passes, one body at a time over plain arrays: step i is the inverse dynamics' own
-(:func:`eelsim.fast.kernels.twists_biases`, at Θ̈ = 0, so γ_k = c_k); step ii projects each
+(:func:`eelsim.fast.kernels.passes.twists_biases`, at Θ̈ = 0, so γ_k = c_k); step ii projects each
 articulated inertia through its spherical joint by 3×3 blocks,
 
     I^a_k = [[A − B D⁻¹ Bᵀ, B D⁻¹ M_w], [M_w D⁻¹ Bᵀ, C D⁻¹ M_w]],   D = C + M_w,
 
 and moves it to the parent with the composite transform of eq. (23), in registers
-(:mod:`eelsim.fast.spherical`: only the translational block without rotors); step iii solves the
+(:mod:`eelsim.fast.kernels.spherical`: only the translational block without rotors); step iii solves the
 head by Cholesky and each joint by its 3×3 D. With motor torques, the rotors' M_r and the friction come from the motor
-kernel (:func:`eelsim.fast.motors.motor_terms_jacobian`): q̈⁰ = q̈ at Θ̈ = 0, H = J⁻¹ ^{k−1}Ω (q̇ = H Θ̇,
+kernel (:func:`eelsim.fast.kernels.motors.motor_terms_jacobian`): q̈⁰ = q̈ at Θ̈ = 0, H = J⁻¹ ^{k−1}Ω (q̇ = H Θ̇,
 so q̈ = H Θ̈ + q̈⁰) from the same pass of the legs, and Γ(n = 0, Θ̈ = 0) = I_a q̈⁰ + friction.
 """
 
@@ -20,9 +20,11 @@ import math
 import numpy as np
 from numba import njit
 
-from .cache import INLINE, JIT, KERNEL
+from ..pack.model import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_IA, LEG_WIDTH
+from ..runtime.cache import INLINE, JIT, KERNEL
 from .fluid import fluid_full
-from .kernels import (
+from .motors import motor_terms_jacobian
+from .passes import (
     IDENTITY,
     _cholesky,
     _cholesky_solve,
@@ -33,8 +35,6 @@ from .kernels import (
     work_groups,
     work_views,
 )
-from .layout import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_IA, LEG_WIDTH
-from .motors import motor_terms_jacobian
 from .spherical import moment, project_free, project_rotors, solve_joint
 
 __all__ = ["forward_entry", "forward_oriented_entry", "articulated", "joint_space_motors", "motor_jacobian",
@@ -109,7 +109,7 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thd
 def motor_jacobian(buf, hdr, th, thd, zero, q, qd, qdd0, H, g0, want_q=True):
     """q, q̇, q̈⁰ (n, 3), H (n, 3, 3) with q̇ = H Θ̇, and Γ⁰ = I_a q̈⁰ + friction (n, 3), by the motor kernel
     at Θ̈ = 0 (``zero``: (n, 3) zeros, only read), H from the legs' rate map in the same pass
-    (:func:`~eelsim.fast.motors.motor_terms_jacobian`; it was the difference of q̈ at the unit Θ̈ of each
+    (:func:`~eelsim.fast.kernels.motors.motor_terms_jacobian`; it was the difference of q̈ at the unit Θ̈ of each
     axis, three more passes); without ``want_q`` the legs' motor angles are NaN. Returns the kernel's
     failure code (0 = fine)."""
     return motor_terms_jacobian(buf, hdr, th, thd, zero, zero, q, qd, qdd0, g0, H, want_q)

@@ -4,10 +4,10 @@ The same algorithm as :mod:`eelsim.dynamics.passes` (paper section IV.B, docs/mo
 written as loops over one body at a time so numba compiles it to straight-line code: no 6×6 screw
 matrices are formed (^kT_{k−1} is applied through ^kR_{k−1} and d_k), the composite inertia
 transform (23) uses its block structure, and J^c_0 is solved by Cholesky. The model comes as
-``(buf, hdr)`` from :func:`eelsim.fast.layout.pack_model`; the work arrays are named views
+``(buf, hdr)`` from :func:`eelsim.fast.pack.model.pack_model`; the work arrays are named views
 (:data:`Work`) of one flat buffer whose layout the header gives.
 
-Only two fast-math flags are on (:data:`eelsim.fast.cache.JIT`): ``contract`` (fused multiply-adds)
+Only two fast-math flags are on (:data:`eelsim.fast.runtime.cache.JIT`): ``contract`` (fused multiply-adds)
 and ``reassoc`` (sums may be reordered, so reductions vectorise); never ``nnan``/``ninf``, so NaN
 checks keep working. The reference and this path agree to rounding (about 1e-14 relative).
 """
@@ -20,11 +20,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from .cache import INLINE, JIT, KERNEL
-from .fluid import fluid_full, fluid_velocity
-from .gravity import gravity_biases
-from .inertia import set_transformed_inertia
-from .layout import (
+from ..pack.model import (
     EXTRA_FIELDS,
     H_D,
     H_EXTRA,
@@ -39,6 +35,10 @@ from .layout import (
     H_WORK,
     PASS_FIELDS,
 )
+from ..runtime.cache import INLINE, JIT, KERNEL
+from .fluid import fluid_full, fluid_velocity
+from .gravity import gravity_biases
+from .inertia import set_transformed_inertia
 from .motors import motor_terms
 from .rotations import cos_sin, rpy_matrix
 

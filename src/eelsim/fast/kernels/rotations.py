@@ -9,7 +9,7 @@ import math
 
 from numba import njit
 
-from .cache import INLINE
+from ..runtime.cache import INLINE
 
 __all__ = ["cos_sin", "rpy_matrix", "omega_parent_times", "omega_parent_dot_times", "quat_matrix"]
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from numba import njit
 
-from .cache import INLINE
+from ..runtime.cache import INLINE
 from .inertia import block, set_transformed_blocks, set_transformed_point_inertia
-from .kernels import wrench_to_parent
+from .passes import wrench_to_parent
 
 __all__ = ["moment", "joint_torque_from_rotation", "inv_sym3", "project_free", "project_rotors", "solve_joint"]
 
@@ -50,7 +50,7 @@ def inv_sym3(a, b, c, d, e, g):
 def project_free(buf, ojt, R, IA, pA, beta, gam, Dinv, u, k, dk, n0, n1, n2):
     """Step ii at a spherical joint without rotors (M_w = 0, D = C): I^a_k = [[A − B C⁻¹ Bᵀ, 0], [0, 0]]
     and p^a_k = [p^A_f + Â c_f + B C⁻¹ u; n_k] (C C⁻¹ u = u, so its moment is the joint's own n_k), moved
-    to the parent by :func:`~eelsim.fast.inertia.set_transformed_point_inertia`."""
+    to the parent by :func:`~eelsim.fast.kernels.inertia.set_transformed_point_inertia`."""
     j = k - 1
     di = inv_sym3(IA[k, 3, 3], IA[k, 3, 4], IA[k, 3, 5], IA[k, 4, 4], IA[k, 4, 5], IA[k, 5, 5])
     for a in range(3):
@@ -150,7 +150,7 @@ def project_rotors(buf, ojt, R, IA, pA, beta, gam, Dinv, u, Mr, oi, k, dk, n0, n
     """Step ii at a spherical joint with the rotors' inertia M_w = Ω⁻ᵀ M_r Ω⁻¹ on s (D = C + M_w), in
     registers: I^a_k = [[A − B D⁻¹ Bᵀ, B X], [Xᵀ Bᵀ, C X]] with X = D⁻¹ M_w, and
     p^a_k = p^A_k + I^a_k c_k + [B; C] D⁻¹ u_k (docs/model.md §18), moved to the parent by
-    :func:`~eelsim.fast.inertia.set_transformed_blocks`. ``oi`` = Ω⁻¹ (9-tuple)."""
+    :func:`~eelsim.fast.kernels.inertia.set_transformed_blocks`. ``oi`` = Ω⁻¹ (9-tuple)."""
     j = k - 1
     mw = _sym(_mul(_transpose(oi), _mul(block(Mr, j, 0, 0), oi)))
     A, B, C = block(IA, k, 0, 0), block(IA, k, 0, 3), block(IA, k, 3, 3)

@@ -14,10 +14,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..mechanism.geometry import SINGULAR_TOL
-from ..mechanism.workspace import POSE_STEP
-from .cache import INLINE, JIT
-from .layout import H_LEG, LEG_WIDTH
+from ...mechanism.geometry import SINGULAR_TOL
+from ...mechanism.workspace import POSE_STEP
+from ..pack.model import H_LEG, LEG_WIDTH
+from ..runtime.cache import INLINE, JIT
 from .motors import loop_equation
 from .rotations import rpy_matrix
 

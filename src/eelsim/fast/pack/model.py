@@ -26,9 +26,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics.results import RESULT_FIELDS, buffer_size, forward_layout, result_layout
-from ..robot.gait import AXES, GaitSum, TravellingWave, check_envelope
-from ..sim.options import check_model
+from ...core.derived import PerObject
+from ...dynamics.results import RESULT_FIELDS, buffer_size, forward_layout, result_layout
+from ...robot.gait import AXES, GaitSum, TravellingWave, check_envelope
+from ...sim.options import check_model
 
 __all__ = ["PackedModel", "packed", "pack_model", "pack_gait", "gait_supported", "unsupported_reason",
            "WORK_FIELDS", "PASS_FIELDS", "EXTRA_FIELDS", "work_layout", "REACTIVE", "LEG_WIDTH", "WAVE_WIDTH",
@@ -98,7 +99,7 @@ def _leg_rows(modules):
 def _lane_table(rows):
     """The legs' geometry (the first LANE_PARAMS entries of each leg row) in blocks of LANES modules, one
     parameter after another, the last module repeated into the last block's spare lanes: the layout
-    eelsim.fast.motors.legs_rate_map computes LANES modules at a time from (in SIMD registers)."""
+    eelsim.fast.kernels.motors.legs_rate_map computes LANES modules at a time from (in SIMD registers)."""
     n = len(rows)
     blocks = -(-n // LANES)
     pick = np.minimum(np.arange(blocks * LANES), n - 1)
@@ -156,11 +157,15 @@ def pack_model(model) -> PackedModel:
     return PackedModel(buf, hdr)  # writable: numba types read-only arrays differently
 
 
+PACKED = PerObject()
+"""model → its :class:`PackedModel` (beside the frozen model, not in it; gone with the model)."""
+
+
 def packed(model) -> PackedModel:
-    """The :class:`PackedModel` of ``model``, packed on first use and kept in ``model.cache``."""
-    pk = model.cache.get("fast")
+    """The :class:`PackedModel` of ``model``, packed on first use and kept in :data:`PACKED`."""
+    pk = PACKED.get(model)
     if pk is None:
-        pk = model.cache["fast"] = pack_model(model)
+        pk = PACKED[model] = pack_model(model)
     return pk
 
 
@@ -182,7 +187,7 @@ def gait_supported(gait) -> bool:
 def pack_gait(gait, model):
     """(waves (W, 8), amps (W, 3, n+1)): rows [A, α, λ, T, t_f, axis, phase, 0] of the travelling waves
     of ``gait`` in sum order, and at X_1..X_{n+1} the amplitudes A e^{α X_k} and sin a_k, cos a_k of
-    the phases a_k = 2π X_k/λ + phase (see :func:`eelsim.fast.loop.gait_eval`)."""
+    the phases a_k = 2π X_k/λ + phase (see :func:`eelsim.fast.loops.prescribed.gait_eval`)."""
     rows: list = []
     if not _waves(gait, rows):
         raise ValueError(f"gait: the compiled loop supports TravellingWave and GaitSum of them, "

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from .cache import INLINE
-from .layout import H_GDATA, H_N
+from ..pack.model import H_GDATA, H_N
+from ..runtime.cache import INLINE
 
 __all__ = ["gravity_biases"]
 

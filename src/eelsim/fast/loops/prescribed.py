@@ -4,7 +4,7 @@ The loop is :func:`eelsim.simulate`'s ``method="rk4"`` (docs/model.md §14) step
 state y (:mod:`eelsim.sim.state`), the same stages at the same times, the same quaternion
 renormalisation, samples at t0 + i·dt taken at the first RK4 stage, and the same divergence test.
 The gait is evaluated inside the loop for :class:`~eelsim.TravellingWave` and
-:class:`~eelsim.GaitSum` of them (rows of :func:`eelsim.fast.layout.pack_gait`); any other motion law
+:class:`~eelsim.GaitSum` of them (rows of :func:`eelsim.fast.pack.model.pack_gait`); any other motion law
 runs through :func:`eelsim.fast.entry` 's Python RK4 loop around the compiled :func:`stage`.
 """
 
@@ -16,14 +16,14 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from ..sim.state import I_ANGULAR_VELOCITY, I_ORIENTATION, I_VELOCITY, MAX_SPEED, STATE_SIZE
-from .cache import INLINE, JIT, KERNEL
-from .fluid import fluid_full
-from .kernels import joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
-from .layout import H_D, H_LEGS, H_N, H_X
-from .memory import carve
-from .motors import motor_terms
-from .rotations import quat_matrix
+from ...sim.state import I_ANGULAR_VELOCITY, I_ORIENTATION, I_VELOCITY, MAX_SPEED, STATE_SIZE
+from ..kernels.fluid import fluid_full
+from ..kernels.motors import motor_terms
+from ..kernels.passes import joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
+from ..kernels.rotations import quat_matrix
+from ..pack.model import H_D, H_LEGS, H_N, H_X
+from ..runtime.cache import INLINE, JIT, KERNEL
+from ..runtime.memory import carve
 
 __all__ = ["Records", "allocate", "gait_eval", "run", "run_batch", "complete_records", "tail_speeds", "stage", "record",
            "check_state", "head_rates", "state_rates", "rk4_update", "world_poses"]
@@ -337,7 +337,7 @@ def tail_speeds(waves, amps, X, d, times, head_twist, u):
 
 
 def allocate(n: int, n_records: int, full: bool, legs: bool, batch: tuple = ()) -> Records:
-    """Output arrays of :func:`run` (views of one reused buffer, :mod:`eelsim.fast.memory`); with
+    """Output arrays of :func:`run` (views of one reused buffer, :mod:`eelsim.fast.runtime.memory`); with
     ``batch`` = (B,) each gets a leading member axis. ``allocate.reused`` says whether the last call
     reused a buffer."""
     N, nb = n_records, n + 1

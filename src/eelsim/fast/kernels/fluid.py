@@ -2,7 +2,7 @@
 
 The same formulas as :mod:`eelsim.fluid.strip` (docs/model.md §11, docs/fluid_models.md), per body,
 reading the packed arrays by flat offsets (array views cost a reference count each in compiled code).
-Which terms run is written in the header by :func:`eelsim.fast.layout.pack_model` from the model's
+Which terms run is written in the header by :func:`eelsim.fast.pack.model.pack_model` from the model's
 :class:`~eelsim.fluid.FastFluid`: ``hdr[H_REACTIVE]`` (1 Morison, 2 Kirchhoff) and ``hdr[H_TAIL]``.
 """
 
@@ -12,8 +12,8 @@ import math
 
 from numba import njit
 
-from .cache import INLINE, KERNEL
-from .layout import H_DRAG, H_JA, H_M1, H_M2, H_N, H_NODE_START, H_NODES, H_REACTIVE, H_TAIL, H_TAILDATA
+from ..pack.model import H_DRAG, H_JA, H_M1, H_M2, H_N, H_NODE_START, H_NODES, H_REACTIVE, H_TAIL, H_TAILDATA
+from ..runtime.cache import INLINE, KERNEL
 
 __all__ = ["fluid_velocity", "fluid_full"]
 

@@ -26,7 +26,8 @@ import threading
 import numba
 from numba import config, get_num_threads, set_num_threads
 
-from ..errors import EelsimError
+from ...errors import EelsimError
+from . import compat
 
 __all__ = ["LAYER", "ForkedOpenMPError", "layer", "parallel_region", "select_layer", "pipelined",
            "PIPELINE_MIN_RECORDS"]
@@ -78,13 +79,7 @@ def parallel_region(threads=None):
 
 
 def _gnu_omp() -> bool:
-    if layer() != "omp" or not sys.platform.startswith("linux"):
-        return False
-    try:
-        from numba.np.ufunc import omppool
-    except ImportError:
-        return True
-    return getattr(omppool, "openmp_vendor", "GNU") == "GNU"
+    return layer() == "omp" and sys.platform.startswith("linux") and compat.gnu_openmp()
 
 
 def _after_fork_in_child() -> None:
