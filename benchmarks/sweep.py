@@ -29,7 +29,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     import eelsim
-    from eelsim.io import config as C
+    from eelsim import config as C
     from eelsim.sweep import parse_sweep, run_sweep
 
     warnings.simplefilter("ignore", eelsim.EelsimWarning)

@@ -11,7 +11,7 @@ from PIL import Image
 
 from eelsim import io as eio
 from eelsim.cli import main
-from eelsim.io.animate import animate
+from eelsim.viz.animate import animate
 
 # 3 modules in water with legs, a yaw and a pitch wave: a 3-D swim of 0.5 s (64 samples)
 SMALL_3D = """
@@ -129,7 +129,7 @@ def test_a_missing_or_bad_results_file_is_one_line_with_status_1(tmp_path, capsy
 
 def test_the_animation_places_the_body_from_the_recorded_kinematics(results):
     # what the animation and the viewer draw: the mesh at the recorded poses (to rounding, 1e-13 m)
-    from eelsim.io.figures import body_mesh
+    from eelsim.viz.figures import body_mesh
 
     d = eio.load_arrays(results)
     mesh = body_mesh(d)
@@ -139,7 +139,7 @@ def test_the_animation_places_the_body_from_the_recorded_kinematics(results):
 
 
 def test_save_frame_writes_one_frame_as_png(results, tmp_path):
-    from eelsim.io.animate import save_frame
+    from eelsim.viz.animate import save_frame
 
     out = save_frame(results, tmp_path / "f.png", time=0.25, dpi=40)
     with Image.open(out) as im:

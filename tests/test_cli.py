@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import eelsim
+from eelsim import config as C
 from eelsim import io as eio
 from eelsim.cli import main
 from eelsim.errors import SimulationDivergedError
-from eelsim.io import checkpoints
-from eelsim.io import config as C
+from eelsim.runs import chunked
 
 # 3 modules in water, legs on; dt a power of two so that the chunked CLI run is bit-identical to simulate()
 SMALL = """
@@ -94,7 +94,7 @@ def test_plot_redraws_figures(tmp_path, small_cfg, capsys):
 
 def test_interrupt_then_resume_equals_uninterrupted(tmp_path, small_cfg, monkeypatch, capsys):
     out = tmp_path / "run"
-    real = checkpoints.simulate
+    real = chunked.simulate
     calls = []
 
     def interrupt_second_chunk(*args, **kwargs):
@@ -103,12 +103,12 @@ def test_interrupt_then_resume_equals_uninterrupted(tmp_path, small_cfg, monkeyp
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(checkpoints, "simulate", interrupt_second_chunk)
+    monkeypatch.setattr(chunked, "simulate", interrupt_second_chunk)
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet"]) == 130
     _single_error_line(capsys.readouterr().err, f"interrupted by SIGINT; to continue: eelsim simulate {small_cfg} "
                                                 f"--out {out} --quiet --resume")
     assert (out / "checkpoint" / "meta.json").exists() and not (out / "results.npz").exists()
-    monkeypatch.setattr(checkpoints, "simulate", real)
+    monkeypatch.setattr(chunked, "simulate", real)
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures"]) == 2  # not silently redone
     assert "holds another run" in capsys.readouterr().err
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures", "--resume"]) == 0
@@ -152,14 +152,14 @@ def test_runtime_failures_exit_1(tmp_path, small_cfg, monkeypatch, capsys):
         raise SimulationDivergedError("simulation diverged at t = 0.1 s: head_velocity is not finite",
                                       time=0.1, quantity="head_velocity")
 
-    monkeypatch.setattr(checkpoints, "simulate", diverge)
+    monkeypatch.setattr(chunked, "simulate", diverge)
     assert main(["simulate", str(small_cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 1
     _single_error_line(capsys.readouterr().err, "simulation diverged at t = 0.1 s")
 
     def bug(*args, **kwargs):
         raise RuntimeError("unexpected\nstate")
 
-    monkeypatch.setattr(checkpoints, "simulate", bug)
+    monkeypatch.setattr(chunked, "simulate", bug)
     assert main(["simulate", str(small_cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 1
     _single_error_line(capsys.readouterr().err, "internal error (RuntimeError: unexpected state)")
     with pytest.raises(RuntimeError):

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import eelsim
+from eelsim import config as C
 from eelsim.errors import ConfigError
-from eelsim.io import config as C
 
 
 def _load(tmp_path, text, name="c.toml"):
@@ -328,8 +328,8 @@ def test_manoeuvres_and_asymmetry_build_their_laws(tmp_path):
 
 
 def test_manoeuvre_module_bound_is_the_schema_bound():
-    from eelsim.io.config.manoeuvres import MAX_MODULE
-    from eelsim.io.config.schema import MAX_MODULES
+    from eelsim.config.manoeuvres import MAX_MODULE
+    from eelsim.config.schema import MAX_MODULES
 
     assert MAX_MODULE == MAX_MODULES
 

@@ -427,7 +427,7 @@ def test_heading_controller_recovers_a_45_degree_error(legged_model):
 def test_review_regressions(legged_model, tmp_path):
     # non-C arrays from a controller; the legs checked at unrecorded steps; gains set after construction;
     # initial Θ with chunks; read-only state views; custom outputs
-    from eelsim.io import simulate_in_chunks
+    from eelsim.runs import simulate_in_chunks
 
     class Fortran(Controller):
         output = "motor"

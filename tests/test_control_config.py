@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 import eelsim
+from eelsim import config as C
 from eelsim import io as eio
 from eelsim.cli import main
 from eelsim.control import CPG, PD, Actuators, ComputedTorque, Heading, Passive
 from eelsim.errors import ConfigError
-from eelsim.io import config as C
-from eelsim.io import simulate_in_chunks
+from eelsim.runs import simulate_in_chunks
 
 
 def _error(tmp_path, text) -> ConfigError:

@@ -2,8 +2,7 @@
 
 from pathlib import Path
 
-from eelsim import io
-from eelsim.io import config
+from eelsim import config, io
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 

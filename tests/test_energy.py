@@ -23,7 +23,7 @@ from eelsim.analysis.energy import (
     total_impulse,
 )
 from eelsim.analysis.studies import compare_fluids, swim_metrics
-from eelsim.io.comparison import write_comparison
+from eelsim.runs.comparison import write_comparison
 
 GAIT = eelsim.TravellingWave()
 

@@ -14,13 +14,12 @@ import numpy as np
 import pytest
 
 import eelsim
-from eelsim import GaitSum, TravellingWave
+from eelsim import GaitSum, TravellingWave, config
 from eelsim.control import PD, ComputedTorque
 from eelsim.core.spatial import screw_transform
 from eelsim.dynamics import passes
 from eelsim.dynamics.gravity import gravity_in_head
 from eelsim.errors import ConfigError
-from eelsim.io import config
 from eelsim.robot.bodies import Ballast
 
 G = 9.81

@@ -8,9 +8,10 @@ import pytest
 
 import eelsim
 from eelsim import io as eio
-from eelsim.io import checkpoints
-from eelsim.io.config import load_config
-from eelsim.io.plots import save_figures
+from eelsim import runs as eruns
+from eelsim.config import load_config
+from eelsim.runs import chunked
+from eelsim.viz.plots import save_figures
 
 DT = 1 / 128  # a power of two: every sample time t0 + i dt is exact, so chunked runs are bit-identical
 
@@ -207,7 +208,7 @@ def test_interrupted_write_cleans_temporaries(tmp_path):
 def test_chunked_run_equals_uninterrupted_bit_for_bit(tmp_path, vacuum):
     model, gait = vacuum
     full = eelsim.simulate(model, gait, 0.5, DT)
-    chunked = eio.simulate_in_chunks(model, gait, 0.5, DT, tmp_path / "ck.npz", chunk=0.25)
+    chunked = eruns.simulate_in_chunks(model, gait, 0.5, DT, tmp_path / "ck.npz", chunk=0.25)
     assert full.time.size == chunked.time.size == 65  # the boundary sample is not duplicated
     _same_result(full, chunked)
     previous, meta = eio.load_checkpoint(tmp_path / "ck.npz")
@@ -219,7 +220,7 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path, vacuum, monkey
     model, gait = vacuum
     full = eelsim.simulate(model, gait, 0.5, DT, record_every=3)
     calls = []
-    real = checkpoints.simulate
+    real = chunked.simulate
 
     def interrupt_second_chunk(*args, **kwargs):
         calls.append(kwargs["start_step"])
@@ -227,14 +228,14 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path, vacuum, monkey
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(checkpoints, "simulate", interrupt_second_chunk)
+    monkeypatch.setattr(chunked, "simulate", interrupt_second_chunk)
     ck = tmp_path / "ck.npz"
     with pytest.raises(KeyboardInterrupt):
-        eio.simulate_in_chunks(model, gait, 0.5, DT, ck, chunk=0.2, record_every=3, fingerprint="a")
-    monkeypatch.setattr(checkpoints, "simulate", real)
+        eruns.simulate_in_chunks(model, gait, 0.5, DT, ck, chunk=0.2, record_every=3, fingerprint="a")
+    monkeypatch.setattr(chunked, "simulate", real)
     _, meta = eio.load_checkpoint(ck)
     assert meta["steps"] == 24  # 0.2 s rounded down to a multiple of record_every = 3 steps
-    resumed = eio.simulate_in_chunks(model, gait, 0.5, DT, ck, chunk=0.2, record_every=3, fingerprint="a",
+    resumed = eruns.simulate_in_chunks(model, gait, 0.5, DT, ck, chunk=0.2, record_every=3, fingerprint="a",
                                      resume=True)
     _same_result(full, resumed)
 
@@ -242,11 +243,11 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path, vacuum, monkey
 def test_resume_refuses_another_runs_checkpoint(tmp_path, vacuum):
     model, gait = vacuum
     ck = tmp_path / "ck.npz"
-    eio.simulate_in_chunks(model, gait, 0.125, DT, ck, chunk=0.0625, fingerprint="a")
+    eruns.simulate_in_chunks(model, gait, 0.125, DT, ck, chunk=0.0625, fingerprint="a")
     with pytest.raises(ValueError, match=r"another run \(fingerprint = 'a', this run has 'b'\)"):
-        eio.simulate_in_chunks(model, gait, 0.25, DT, ck, fingerprint="b", resume=True)
+        eruns.simulate_in_chunks(model, gait, 0.25, DT, ck, fingerprint="b", resume=True)
     with pytest.raises(ValueError, match=r"another run \(dt = 0\.0078125"):
-        eio.simulate_in_chunks(model, gait, 0.25, 2 * DT, ck, fingerprint="a", resume=True)
+        eruns.simulate_in_chunks(model, gait, 0.25, 2 * DT, ck, fingerprint="a", resume=True)
 
 
 @pytest.mark.parametrize("kw, error, match", [
@@ -261,7 +262,7 @@ def test_chunked_run_validates_its_options_as_simulate_does(tmp_path, vacuum, kw
     args = dict(duration=0.125, dt=DT, chunk=0.0625) | kw
     ck = tmp_path / "ck.npz"
     with pytest.raises(error, match=match):
-        eio.simulate_in_chunks(model, gait, args.pop("duration"), args.pop("dt"), ck, **args)
+        eruns.simulate_in_chunks(model, gait, args.pop("duration"), args.pop("dt"), ck, **args)
     assert not ck.exists()  # refused before any work
 
 
@@ -271,7 +272,7 @@ def test_decimal_dt_chunks_are_bit_identical(tmp_path, vacuum, backend):
     # i dt in the last bit for some steps; simulate(start_step=...) keeps the single run's step count
     model, gait = vacuum
     full = eelsim.simulate(model, gait, 0.6, 0.005, backend=backend)
-    chunked = eio.simulate_in_chunks(model, gait, 0.6, 0.005, tmp_path / "ck.npz", chunk=0.235, backend=backend)
+    chunked = eruns.simulate_in_chunks(model, gait, 0.6, 0.005, tmp_path / "ck.npz", chunk=0.235, backend=backend)
     for name in ("time", "head_position", "head_orientation", "head_twist", "wrenches", "body_positions"):
         np.testing.assert_array_equal(getattr(chunked, name), getattr(full, name), err_msg=name)
 
@@ -299,7 +300,7 @@ def test_save_figures_from_result_and_from_file(tmp_path, small):
 
 def test_motor_and_margin_figures_content(small):
     from eelsim.analysis.metrics import workspace_margin_series
-    from eelsim.io import plots
+    from eelsim.viz import plots
 
     model, result = small
     d = eio.result_arrays(result, model)

@@ -158,10 +158,10 @@ def test_batch_warns_once_naming_the_worst_member(full):
 
 
 def test_a_chunked_run_warns_once_not_once_per_chunk(tmp_path):
-    from eelsim import io as eio
+    from eelsim import runs as eruns
 
     model = eelsim.paper_model(fluid="lighthill", leg_length=None)
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
-        eio.simulate_in_chunks(model, HeadwardWave(), 3.0, 1e-2, tmp_path / "ck", chunk=0.5)
+        eruns.simulate_in_chunks(model, HeadwardWave(), 3.0, 1e-2, tmp_path / "ck", chunk=0.5)
     assert len(_tail_warnings(rec)) == 1

@@ -18,10 +18,12 @@ from test_cli import SMALL as CLI_SMALL
 
 import eelsim
 from eelsim import io as eio
+from eelsim import runs as eruns
 from eelsim.cli import main
 from eelsim.io import checkpoints
 from eelsim.io.atomic import remove_orphans, temp_name
 from eelsim.io.npz import Pieces, read_headers, write_npz
+from eelsim.runs import chunked
 from eelsim.sim import resources
 
 SRC = str(Path(eelsim.__file__).resolve().parents[1])
@@ -48,7 +50,7 @@ def _one_line(err: str, start: str):
 
 def _interrupt_at(monkeypatch, call: int):
     """Make the chunked runs' simulate raise KeyboardInterrupt at its ``call``-th call; returns the real one."""
-    real, calls = checkpoints.simulate, []
+    real, calls = chunked.simulate, []
 
     def interrupting(*args, **kwargs):
         calls.append(1)
@@ -56,7 +58,7 @@ def _interrupt_at(monkeypatch, call: int):
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(checkpoints, "simulate", interrupting)
+    monkeypatch.setattr(chunked, "simulate", interrupting)
     return real
 
 
@@ -93,7 +95,7 @@ def test_absurd_values_are_refused_in_one_line_naming_the_key_and_nothing_is_wri
 
 
 def test_the_disk_bound_names_the_output_directory(tmp_path, capsys, monkeypatch):
-    from eelsim.io import swim
+    from eelsim.runs import swim
 
     monkeypatch.setattr(swim, "free_disk", lambda path: 10**6)  # 1 MB free
     assert main(["simulate", "--out", str(tmp_path / "o"), "--no-check"]) == 2
@@ -135,10 +137,10 @@ def test_resume_is_bit_identical_for_any_record_rate(tmp_path, vacuum, monkeypat
     real = _interrupt_at(monkeypatch, 3)
     ck = tmp_path / "ck"
     with pytest.raises(KeyboardInterrupt):
-        eio.simulate_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1, record_every=record_every)
-    monkeypatch.setattr(checkpoints, "simulate", real)
+        eruns.simulate_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1, record_every=record_every)
+    monkeypatch.setattr(chunked, "simulate", real)
     assert eio.Checkpoint.open(ck).parts == 2
-    resumed = eio.simulate_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1, record_every=record_every, resume=True)
+    resumed = eruns.simulate_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1, record_every=record_every, resume=True)
     for name, value in full.series().items():
         np.testing.assert_array_equal(getattr(resumed, name), value, err_msg=name)
 
@@ -161,10 +163,10 @@ def test_a_chunk_that_fails_to_write_in_the_background_stops_the_run_and_resumes
     monkeypatch.setattr(checkpoints, "write_npz", failing)
     ck = tmp_path / "ck"
     with pytest.raises(OSError, match="No space left"):
-        eio.run_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1)
+        eruns.run_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1)
     monkeypatch.setattr(checkpoints, "write_npz", real)
     assert eio.Checkpoint.open(ck).parts == 2 and not list(ck.glob(".*.tmp"))
-    resumed = eio.simulate_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1, resume=True)
+    resumed = eruns.simulate_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1, resume=True)
     for name, value in full.series().items():
         np.testing.assert_array_equal(getattr(resumed, name), value, err_msg=name)
 
@@ -173,7 +175,7 @@ def test_a_write_error_behind_another_error_is_noted_not_lost(tmp_path, vacuum, 
     """Chunk 2 fails to write in the background while chunk 3 raises: the run's error carries a note of
     the write's, and the checkpoint holds chunk 1, whole."""
     model, gait = vacuum
-    real_write, real_sim, writes, sims = checkpoints.write_npz, checkpoints.simulate, [], []
+    real_write, real_sim, writes, sims = checkpoints.write_npz, chunked.simulate, [], []
 
     def failing_write(fh, arrays):
         writes.append(1)
@@ -188,16 +190,16 @@ def test_a_write_error_behind_another_error_is_noted_not_lost(tmp_path, vacuum, 
         return real_sim(*args, **kwargs)
 
     monkeypatch.setattr(checkpoints, "write_npz", failing_write)
-    monkeypatch.setattr(checkpoints, "simulate", failing_sim)
+    monkeypatch.setattr(chunked, "simulate", failing_sim)
     ck = tmp_path / "ck"
     with pytest.raises(RuntimeError, match="third chunk diverged") as info:
-        eio.run_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1)
+        eruns.run_in_chunks(model, gait, 0.5, 2**-7, ck, chunk=0.1)
     assert any("No space left on device" in note for note in getattr(info.value, "__notes__", ()))
     assert eio.Checkpoint.open(ck).parts == 1 and not list(ck.glob(".*.tmp"))
 
 def test_each_checkpoint_writes_only_its_new_samples(tmp_path, vacuum):
     model, gait = vacuum
-    ck = eio.run_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "ck", chunk=0.125)
+    ck = eruns.run_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "ck", chunk=0.125)
     parts = sorted((tmp_path / "ck").glob("part-*.npz"))
     assert [read_headers(p)["time"].shape for p in parts] == [(17,), (16,), (16,), (16,)]  # 65 samples, no repeat
     assert ck.samples == 65 and ck.steps == 64
@@ -212,7 +214,7 @@ def test_a_version_1_checkpoint_is_converted_and_resumed(tmp_path, vacuum):
     legacy = tmp_path / "checkpoint.npz"
     meta = {"dt": 2**-7, "method": "rk4", "record_every": 1, "fingerprint": "f", "n_modules": 12, "steps": 32}
     np.savez(legacy, **first.series(), _meta=np.array(json.dumps(meta)))
-    resumed = eio.simulate_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "checkpoint", fingerprint="f", resume=True)
+    resumed = eruns.simulate_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "checkpoint", fingerprint="f", resume=True)
     np.testing.assert_array_equal(resumed.head_position, full.head_position)
     assert not legacy.exists() and (tmp_path / "checkpoint" / "meta.json").exists()
 
@@ -263,7 +265,7 @@ def test_unwritable_out_fails_before_simulating_and_a_failure_leaves_no_empty_fo
     cfg.write_text(SMALL)
     (tmp_path / "file").write_text("")
     called = []
-    monkeypatch.setattr(checkpoints, "simulate", lambda *a, **k: called.append(1))
+    monkeypatch.setattr(chunked, "simulate", lambda *a, **k: called.append(1))
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "file" / "out"), "--quiet", "--no-check"]) == 1
     _one_line(capsys.readouterr().err, f"output.dir: cannot write into {tmp_path / 'file' / 'out'}")
     assert called == []
@@ -271,7 +273,7 @@ def test_unwritable_out_fails_before_simulating_and_a_failure_leaves_no_empty_fo
     def diverge(*args, **kwargs):
         raise eelsim.errors.SimulationDivergedError("diverged at t = 0.1 s", time=0.1, quantity="state")
 
-    monkeypatch.setattr(checkpoints, "simulate", diverge)
+    monkeypatch.setattr(chunked, "simulate", diverge)
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 1
     assert not (tmp_path / "o").exists()  # not even the checkpoint's empty directory
 
@@ -393,7 +395,7 @@ def test_no_resume_hint_without_a_checkpoint(tmp_path, capsys, monkeypatch):
     def interrupt(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(checkpoints, "simulate", interrupt)  # in the first chunk: nothing to resume
+    monkeypatch.setattr(chunked, "simulate", interrupt)  # in the first chunk: nothing to resume
     assert main(["simulate", str(cfg), "--out", str(tmp_path / "o"), "--quiet"]) == 130
     _one_line(capsys.readouterr().err, "interrupted by SIGINT")
     assert not (tmp_path / "o").exists()
@@ -442,7 +444,7 @@ def test_a_checkpoint_path_holding_other_files_is_refused_not_emptied(tmp_path, 
     (tmp_path / "thesis" / "thesis.tex").write_text("years of work")
     with pytest.raises(ValueError, match=r"holds files that are not an eelsim checkpoint's \(thesis\.tex\); "
                                          "nothing was deleted"):
-        eio.simulate_in_chunks(model, gait, 0.125, 2**-7, tmp_path / "thesis", chunk=0.0625)
+        eruns.simulate_in_chunks(model, gait, 0.125, 2**-7, tmp_path / "thesis", chunk=0.0625)
     assert (tmp_path / "thesis" / "thesis.tex").read_text() == "years of work"
 
 
@@ -456,11 +458,11 @@ def test_readers_never_change_a_checkpoint_and_a_second_writer_is_refused(tmp_pa
         if self.parts >= 2:  # the new part is on disk, meta.json does not list it yet
             seen.append(len(eio.load_checkpoint(ck)[0].time))
             with pytest.raises(ValueError, match="another eelsim run is writing this checkpoint now"):
-                eio.simulate_in_chunks(model, gait, 0.25, 2**-7, ck, chunk=0.0625, resume=True)
+                eruns.simulate_in_chunks(model, gait, 0.25, 2**-7, ck, chunk=0.0625, resume=True)
         real(self)
 
     monkeypatch.setattr(checkpoints.Checkpoint, "_write_meta", read_between_part_and_meta)
-    done = eio.simulate_in_chunks(model, gait, 0.25, 2**-7, ck, chunk=0.0625)
+    done = eruns.simulate_in_chunks(model, gait, 0.25, 2**-7, ck, chunk=0.0625)
     assert seen == [9, 17, 25] and done.time.size == 33  # every part survived the readers
 
 
@@ -477,7 +479,7 @@ def test_a_failed_version_1_conversion_keeps_the_version_1_file(tmp_path, vacuum
 
     monkeypatch.setattr(checkpoints.Checkpoint, "append", disk_full)
     with pytest.raises(OSError, match="No space left"):
-        eio.simulate_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "checkpoint", fingerprint="f", resume=True)
+        eruns.simulate_in_chunks(model, gait, 0.5, 2**-7, tmp_path / "checkpoint", fingerprint="f", resume=True)
     assert legacy.read_bytes() == before and not (tmp_path / "checkpoint" / "meta.json").exists()
 
 
@@ -492,19 +494,19 @@ def test_memory_mapped_results_are_aligned_and_analysed_like_the_in_memory_ones(
 
 def test_extending_a_checkpoint_that_ends_off_the_record_grid_is_refused(tmp_path, vacuum):
     model, gait = vacuum
-    eio.simulate_in_chunks(model, gait, 5 * 2**-7, 2**-7, tmp_path / "ck", chunk=0.5, record_every=2)
+    eruns.simulate_in_chunks(model, gait, 5 * 2**-7, 2**-7, tmp_path / "ck", chunk=0.5, record_every=2)
     with pytest.raises(ValueError, match=r"ends at step 5, the end of a shorter run and not a multiple of "
                                          r"record_every = 2"):
-        eio.simulate_in_chunks(model, gait, 10 * 2**-7, 2**-7, tmp_path / "ck", chunk=0.5, record_every=2,
+        eruns.simulate_in_chunks(model, gait, 10 * 2**-7, 2**-7, tmp_path / "ck", chunk=0.5, record_every=2,
                                resume=True)
 
 
 def test_a_signal_during_the_last_chunk_still_stops_before_assembly(tmp_path, vacuum):
     model, gait = vacuum
     with pytest.raises(eelsim.errors.Interrupted) as info:
-        eio.run_in_chunks(model, gait, 0.25, 2**-7, tmp_path / "ck", chunk=0.125, should_stop=lambda: "SIGTERM")
+        eruns.run_in_chunks(model, gait, 0.25, 2**-7, tmp_path / "ck", chunk=0.125, should_stop=lambda: "SIGTERM")
     assert info.value.signal == "SIGTERM" and info.value.steps == 16  # the first chunk, checkpointed
-    ck = eio.run_in_chunks(model, gait, 0.25, 2**-7, tmp_path / "ck", chunk=0.125, resume=True)
+    ck = eruns.run_in_chunks(model, gait, 0.25, 2**-7, tmp_path / "ck", chunk=0.125, resume=True)
     assert ck.steps == 32
 
 

@@ -10,8 +10,8 @@ import pytest
 
 import eelsim
 from eelsim import cli
+from eelsim.config import SCHEMA, load_config, model_from_config, resolve_config
 from eelsim.core import limits
-from eelsim.io.config import SCHEMA, load_config, model_from_config, resolve_config
 from eelsim.robot.gait import FunctionGait, GaitSum, SampledGait, TravellingWave
 
 NUMERIC = ("number", "integer", "numbers", "vectors", "motors")

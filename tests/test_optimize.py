@@ -8,8 +8,8 @@ import warnings
 
 import pytest
 
+from eelsim import config as C
 from eelsim.errors import ConfigError, EelsimWarning
-from eelsim.io import config as C
 from eelsim.sweep import optimize as O
 from eelsim.sweep.spec import run_id
 

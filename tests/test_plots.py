@@ -10,8 +10,8 @@ from scipy.spatial.transform import Rotation
 
 import eelsim
 from eelsim import io as eio
-from eelsim.io import figures as F
-from eelsim.io.plots import FIGURES, save_figures
+from eelsim.viz import figures as F
+from eelsim.viz.plots import FIGURES, save_figures
 
 N_MODULES = 6  # ≥ HEATMAP_MODULES: per-module series are heat maps
 

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 import eelsim
+from eelsim import config as C
 from eelsim.errors import ConfigError, EelsimWarning
-from eelsim.io import config as C
 from eelsim.sweep import expand, parse_sweep, run_sweep
 from eelsim.sweep.metrics import METRIC_COLUMNS
 from eelsim.sweep.spec import PAPER_TOTAL_LENGTH

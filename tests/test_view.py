@@ -21,7 +21,7 @@ if REQUIRE:
 else:
     pytest.importorskip("plotly")
 
-from eelsim.io.view import BODY_COLORS, DIV_ID, view, view_html  # noqa: E402
+from eelsim.viz.view import BODY_COLORS, DIV_ID, view, view_html  # noqa: E402
 
 CHROMIUM = shutil.which("chromium")
 FLAGS = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-gpu",

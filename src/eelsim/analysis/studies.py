@@ -2,7 +2,7 @@
 
 :func:`compare_fluids` swims one gait with several fluid models and returns a
 :class:`FluidComparison`: one row of swimming metrics per model (:func:`swim_metrics`) and the series
-a figure needs. :func:`eelsim.io.comparison.write_comparison` writes the table (CSV, JSON) and one
+a figure needs. :func:`eelsim.runs.comparison.write_comparison` writes the table (CSV, JSON) and one
 PNG figure atomically.
 """
 

@@ -52,7 +52,7 @@ def _refuse(report, cfg):
 
 
 def _check(args) -> int:
-    from ..io import config as C
+    from .. import config as C
 
     for name, v in (("--duration", args.duration), ("--step", args.step)):
         if v is not None and not 0 < v < float("inf"):
@@ -105,8 +105,8 @@ class _Signals:
 
 
 def _simulate(args) -> int:
-    from ..io import config as C
-    from ..io.swim import run_swim
+    from .. import config as C
+    from ..runs.swim import run_swim
 
     overrides: dict = {"simulation": {}, "output": {}}
     for name, key in (("duration", "duration"), ("dt", "dt"), ("record_every", "record_every")):
@@ -145,7 +145,7 @@ def _simulate(args) -> int:
 
 def _plot(args) -> int:
     from ..io import load_results
-    from ..io.plots import save_figures
+    from ..viz.plots import save_figures
 
     if args.snapshots < 0:
         raise _UsageError(f"--snapshots: expected an integer ≥ 0, got {args.snapshots}")
@@ -173,7 +173,7 @@ def _new_output(args, suffixes):
 
 
 def _animate(args) -> int:
-    from ..io.animate import animate
+    from ..viz.animate import animate
 
     out = _new_output(args, (".gif", ".mp4"))
     if not 0 < args.max_mb < float("inf"):
@@ -186,7 +186,7 @@ def _animate(args) -> int:
 
 
 def _view(args) -> int:
-    from ..io.view import view
+    from ..viz.view import view
 
     path = view(args.results, _new_output(args, (".html", ".htm")), frames=args.frames)
     print(f"wrote viewer: {path} ({path.stat().st_size / 1e6:.2f} MB; open it in a browser)")
@@ -194,7 +194,7 @@ def _view(args) -> int:
 
 
 def _config(args) -> int:
-    from ..io import config as C
+    from .. import config as C
 
     if args.config is None:
         text = C.preset_text("paper")
@@ -208,7 +208,7 @@ def _config(args) -> int:
 def _compare_fluids(args) -> int:
     from ..analysis.studies import compare_fluids
     from ..fluid import FLUID_MODELS
-    from ..io.comparison import write_comparison
+    from ..runs.comparison import write_comparison
 
     bad = [m for m in args.models if m not in FLUID_MODELS]
     if bad:
@@ -223,7 +223,7 @@ def _compare_fluids(args) -> int:
         raise _UsageError(f"--{exc}") from None
     kw = {}
     if args.config is not None:
-        from ..io import config as C
+        from .. import config as C
 
         cfg = C.load_config(args.config)
         kw["gait"] = C.gait_from_config(cfg)
@@ -260,8 +260,8 @@ def _export_target(args):
 
 
 def _export(args) -> int:
+    from .. import config as C
     from ..export import write_mjcf, write_urdf
-    from ..io import config as C
 
     fmt, out = _export_target(args)
     if args.mujoco_fluid and fmt != "mjcf":

@@ -32,7 +32,8 @@ from .loops import prescribed as _loop
 from .pack.model import PACKED, gait_supported, pack_gait, packed
 
 __all__ = ["head_acceleration", "head_acceleration_packed", "compiled_head_acceleration", "inverse_dynamics",
-           "forward_dynamics", "compiled_forward_kernel", "simulate", "run_rk4", "to_result", "explain_motor_failures"]
+           "forward_dynamics", "compiled_forward_kernel", "simulate", "run_rk4", "to_result", "explain_motor_failures",
+           "PACKED"]
 
 _KERNELS = {}  # entry kernels, compile-disabled after their first (canonical) compilation
 

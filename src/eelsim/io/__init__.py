@@ -1,13 +1,13 @@
-"""Layer 9, the edges that touch files: results files, checkpoints and chunked runs, atomic writes,
-configs, figures.
+"""Layer 9, the file formats: results files (.npz), checkpoints, atomic writes.
 
 Public: :func:`load_results`, :func:`save_results`, :func:`load_arrays`, :data:`RESULT_KEYS`,
-:func:`simulate_in_chunks`, :func:`load_checkpoint`, :func:`write_atomic`. The core never imports
-this package.
+:func:`load_checkpoint`, :func:`write_atomic`. The config schema is :mod:`eelsim.config`, the
+figures :mod:`eelsim.viz`, the runs that write these files :mod:`eelsim.runs`. The core never
+imports this package.
 """
 
 from .atomic import write_atomic
-from .checkpoints import Checkpoint, load_checkpoint, run_in_chunks, simulate_in_chunks
+from .checkpoints import Checkpoint, load_checkpoint
 from .results import (
     FORMAT_VERSION,
     RESULT_KEYS,
@@ -20,6 +20,6 @@ from .results import (
     save_results,
 )
 
-__all__ = ["write_atomic", "Checkpoint", "load_checkpoint", "run_in_chunks", "simulate_in_chunks", "FORMAT_VERSION",
+__all__ = ["write_atomic", "Checkpoint", "load_checkpoint", "FORMAT_VERSION",
            "RESULT_KEYS", "TORQUE_KEYS", "ResultKey", "load_arrays", "load_results", "result_arrays", "results_table",
            "save_results"]

@@ -1,4 +1,4 @@
-"""Long runs in chunks, checkpointed incrementally, and resuming from a checkpoint.
+"""The checkpoint of a long run: its files, its identity, resuming from it.
 
 A checkpoint is a directory: ``meta.json`` (the run's identity and the parts done) and one
 uncompressed ``part-NNNNNN.npz`` per chunk holding only that chunk's new samples. A checkpoint
@@ -7,10 +7,8 @@ about the size of its results. Each part is written atomically before ``meta.jso
 crash at any instant leaves the last listed state readable; unlisted parts and temporaries left
 by a killed run are removed when the checkpoint is next opened.
 
-:func:`run_in_chunks` runs :func:`eelsim.simulate` chunk by chunk into such a directory and returns
-the :class:`Checkpoint`; each chunk continues from the previous one, so the joined result equals
-one uninterrupted run bit for bit (RK4, any dt, any record rate). :func:`simulate_in_chunks`
-returns the joined :class:`~eelsim.SimulationResult`.
+:func:`eelsim.runs.run_in_chunks` runs :func:`eelsim.simulate` chunk by chunk into such a
+directory; this module only reads and writes it.
 """
 
 from __future__ import annotations
@@ -20,24 +18,17 @@ import json
 import logging
 import os
 import re
-import warnings
-from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-from ..api import simulate
-from ..core.validation import real_number
-from ..errors import Interrupted
-from ..sim.options import plan_run
-from ..sim.progress import progress_bar
 from ..sim.results import SERIES, SimulationResult
-from .atomic import TEMP, finish_writes, remove_orphans, write_atomic, write_text
+from .atomic import TEMP, remove_orphans, write_atomic, write_text
 from .npz import Pieces, read_headers, read_member, write_npz
 
-__all__ = ["Checkpoint", "run_in_chunks", "simulate_in_chunks", "load_checkpoint", "clear_checkpoint",
-           "remove_checkpoint", "lock_path", "parts_of", "CHECKPOINT_VERSION"]
+__all__ = ["Checkpoint", "load_checkpoint", "clear_checkpoint", "remove_checkpoint", "lock_path", "parts_of",
+           "resume_checkpoint", "writer_lock", "CHECKPOINT_VERSION"]
 
 log = logging.getLogger(__name__)
 
@@ -249,7 +240,7 @@ def remove_checkpoint(directory) -> None:
 
 
 @contextmanager
-def _writer_lock(directory: Path):
+def writer_lock(directory: Path):
     """An exclusive lock on the checkpoint (:func:`lock_path`, held while the run writes): a second run
     that would continue or restart the same checkpoint is refused instead of deleting its parts."""
     directory.parent.mkdir(parents=True, exist_ok=True)
@@ -308,7 +299,9 @@ def load_checkpoint(path) -> tuple[SimulationResult, dict]:
     return ck.result(), dict(ck.meta)
 
 
-def _resume(path: Path, identity: dict, total: int, duration: float) -> Checkpoint | None:
+def resume_checkpoint(path: Path, identity: dict, total: int, duration: float) -> Checkpoint | None:
+    """The checkpoint at ``path`` opened to continue a run of ``identity`` (a version-1 file is converted),
+    None if there is none; ValueError if it belongs to another run or cannot be continued."""
     legacy = path.with_suffix(".npz") if path.suffix != ".npz" else path
     parked = legacy.with_name(f".{legacy.name}.v1")
     if parked.is_file() and not legacy.exists() and not (path / META).exists():
@@ -339,111 +332,3 @@ def parts_of(path) -> int:
         return int(json.loads((path / META).read_text(encoding="utf-8"))["parts"])
     except (OSError, ValueError, KeyError, TypeError):
         return -1
-
-
-def run_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, chunk: float = 5.0,
-                  resume: bool = False, method: str = "rk4", record_every: int = 1, fingerprint: str = "",
-                  progress=False, should_stop=None, **simulate_kwargs) -> Checkpoint:
-    """:func:`eelsim.simulate` run chunk by chunk, each chunk appended to the checkpoint directory
-    ``checkpoint_path``; returns the complete :class:`Checkpoint`. At most two chunks are in memory:
-    one being written while the next one computes. Arguments as :func:`simulate_in_chunks`, and
-
-    should_stop : callable, optional  called after each chunk is handed to the writer; a signal name
-        (e.g. ``"SIGTERM"``) stops the run, once that chunk is on disk, with :class:`eelsim.errors.Interrupted`
-        (a KeyboardInterrupt): a signal costs at most one chunk's work.
-    """
-    path = Path(checkpoint_path)
-    chunk = real_number("chunk", chunk, low=0.0, strict=True, unit="s")
-    plan = plan_run(duration, dt, method=method, record_every=record_every, records=False)  # simulate's rules
-    dt, record_every = plan.dt, plan.record_every
-    per = max(record_every, int(round(chunk / dt)) // record_every * record_every)
-    identity = {"dt": float(dt), "method": method, "record_every": int(record_every), "fingerprint": fingerprint,
-                "n_modules": model.n_modules}
-    with _writer_lock(path):
-        return _run_locked(model, gait, path, identity, plan, per, duration, resume, progress, should_stop,
-                           simulate_kwargs)
-
-
-def _run_locked(model, gait, path, identity, plan, per, duration, resume, progress, should_stop, simulate_kwargs):
-    total, dt, record_every, method = plan.nsteps, plan.dt, plan.record_every, identity["method"]
-    ck = _resume(path, identity, total, duration) if resume else None
-    if resume and ck is None:
-        log.warning("no checkpoint at %s: starting at t = 0", path)
-    t0, state = (0.0, None) if ck is None or not ck.parts else (ck.last_time(), ck.final_state())
-    if ck is None:
-        ck = Checkpoint.create(path, identity)
-    elif t0 > 0:
-        log.info("resuming from %s at t = %g s", path, t0)
-    done = ck.steps
-    bar, tick = progress_bar(duration, t0) if progress is True else (None, progress or None)
-    warned: set = set()
-    writer, pending = ThreadPoolExecutor(1, "eelsim-checkpoint"), None  # appends each chunk while the next computes
-    try:
-        while done < total:
-            m = min(per, total - done)
-            with warnings.catch_warnings(record=True) as caught:  # a chunk's warnings once per run, not per chunk
-                warnings.simplefilter("always")
-                part = simulate(model, gait, m * dt, dt, method=method, record_every=record_every,
-                                initial_state=state, start_step=done, progress=tick, **simulate_kwargs)
-            for w in caught:
-                key = (w.category, str(w.message).split("(")[0])
-                if key not in warned:
-                    warned.add(key)
-                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-            done += m
-            state = part.final_state
-            # the whole torque-driven state now holds Θ, Θ̇: the initial ones were for the first chunk
-            simulate_kwargs.pop("initial_theta", None), simulate_kwargs.pop("initial_theta_dot", None)
-            if pending is not None:
-                pending.result()  # the previous chunk is on disk (or its error is raised here)
-            fp = part.info.get("model_fingerprint")
-            if fp and ck.meta.get("model_fingerprint") != fp:
-                ck.meta["model_fingerprint"] = fp
-            pending = writer.submit(ck.append, part, done)
-            sig = should_stop() if should_stop is not None else None
-            if sig:  # also after the last chunk: the caller stops before assembling (resume re-assembles)
-                pending.result()
-                raise Interrupted(sig, done)
-        if pending is not None:
-            pending.result()
-    except BaseException as exc:
-        finish_writes(writer, pending, exc)
-        raise
-    else:
-        finish_writes(writer, pending, None)
-    finally:
-        if bar is not None:
-            bar.close()
-    return ck
-
-
-def simulate_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, chunk: float = 5.0,
-                       resume: bool = False, method: str = "rk4", record_every: int = 1, fingerprint: str = "",
-                       progress=False, **simulate_kwargs) -> SimulationResult:
-    """:func:`eelsim.simulate` run chunk by chunk with a checkpoint after each chunk.
-
-    Each chunk continues from the previous one (``initial_state=final_state``, ``start_step`` = the
-    steps done, so its times are ``i dt`` of the single run); the first sample of a chunk repeats
-    the last one of the previous chunk and is dropped. With RK4 the joined result equals one
-    uninterrupted run bit for bit, for any dt. Adaptive methods restart at every chunk, so they agree
-    only to their tolerance.
-
-    Parameters
-    ----------
-    checkpoint_path : path   the checkpoint directory (``meta.json`` and one part per chunk). Without
-        ``resume`` an earlier checkpoint there is discarded.
-    chunk : float  simulated seconds per chunk (rounded to whole multiples of ``record_every`` steps).
-    resume : bool  continue from the checkpoint at ``checkpoint_path`` if there is one (a version-1
-        ``checkpoint.npz`` beside it is converted), else start at t = 0.
-    fingerprint : str  identifies the run (model, gait, options); a checkpoint written with another
-        fingerprint, dt, method, record_every or number of modules is refused.
-    progress : bool or callable  as for :func:`eelsim.simulate`, but one bar for the whole run.
-    **simulate_kwargs : rtol, atol of the adaptive methods, backend.
-
-    Raises
-    ------
-    ValueError  bad arguments, or a checkpoint that does not belong to this run.
-    """
-    return run_in_chunks(model, gait, duration, dt, checkpoint_path, chunk=chunk, resume=resume, method=method,
-                         record_every=record_every, fingerprint=fingerprint, progress=progress,
-                         **simulate_kwargs).result()

@@ -1,7 +1,7 @@
 """The paper's robot (section VI) with the defaults of docs/model.md §12: the one place they are set.
 
 :data:`PAPER` holds the numbers; :func:`paper_model` builds the model, and the config schema
-(:mod:`eelsim.io.config`) reads its defaults from here, from the fluid model's and the gait's
+(:mod:`eelsim.config`) reads its defaults from here, from the fluid model's and the gait's
 dataclass fields, and from :class:`~eelsim.mechanism.ModuleGeometry`.
 """
 

@@ -100,7 +100,7 @@ def check_memory(samples: int, bytes_per_sample: int, *, copies: int = 1, key: s
                             f"{f' × {copies}' if copies > 1 else ''} = {gigabytes(need)}, more than the "
                             f"{gigabytes(avail)} this process can allocate; "
                             + (hint or "record fewer samples (record_every), shorten the run (duration) or run "
-                               "it in chunks (eelsim.io.run_in_chunks)"), key=key, needed=need, available=avail)
+                               "it in chunks (eelsim.runs.run_in_chunks)"), key=key, needed=need, available=avail)
 
 
 def plan_run(duration, dt, *, method="rk4", record_every=1, initial_state_=None, t0=0.0, rtol=1e-9, atol=1e-12,

@@ -2,7 +2,7 @@
 
 Public: :func:`run_sweep` (``eelsim sweep``), :func:`run_optimize` (``eelsim optimize``),
 :func:`load_sweep`, :func:`load_optimization`, the metric columns :data:`METRIC_COLUMNS`. Every run is
-a config resolved by :mod:`eelsim.io.config`; rows go to a SQLite database, one transaction per
+a config resolved by :mod:`eelsim.config`; rows go to a SQLite database, one transaction per
 finished task; executors are this process, a local process pool, or a Dask cluster.
 """
 

@@ -17,8 +17,8 @@ from __future__ import annotations
 import json
 import time
 
+from ..config import build as C
 from ..core.derived import PerObject
-from ..io.config import build as C
 from .metrics import failed_metrics, run_metrics, workspace_margin
 
 __all__ = ["evaluate_runs", "row_of_error", "Task", "WorkerLost", "LOST"]

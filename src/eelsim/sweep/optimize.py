@@ -42,11 +42,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config.build import _read
+from ..config.schema import merge_tables
+from ..config.values import hint, show
 from ..errors import ConfigError
 from ..io.atomic import write_atomic, write_text
-from ..io.config.build import _read
-from ..io.config.schema import merge_tables
-from ..io.config.values import hint, show
 from .driver import booleans_of, check_memory_fits, morison_warning, prepare_directory, run_tasks, study_digest
 from .execute import make_executor
 from .metrics import METRIC_COLUMNS

@@ -32,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config.build import _read
+from ..config.schema import SCHEMA, merge_tables, resolve_config
+from ..config.values import hint, show
 from ..errors import ConfigError
-from ..io.config.build import _read
-from ..io.config.schema import SCHEMA, merge_tables, resolve_config
-from ..io.config.values import hint, show
 
 __all__ = ["Parameter", "Run", "SweepSpec", "load_sweep", "parse_sweep", "expand", "run_id", "config_key",
            "MAX_RUNS", "PAPER_TOTAL_LENGTH"]

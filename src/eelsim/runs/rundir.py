@@ -19,8 +19,8 @@ import json
 from pathlib import Path
 
 from ..errors import ConfigError
-from .atomic import remove_orphans, write_text
-from .checkpoints import META, parts_of, remove_checkpoint
+from ..io.atomic import remove_orphans, write_text
+from ..io.checkpoints import META, parts_of, remove_checkpoint
 
 __all__ = ["RunDir", "MANIFEST", "PRODUCTS"]
 
@@ -32,7 +32,7 @@ PRODUCTS = ("results.npz", "head.csv", "config.json", "summary.json", LEGACY_CHE
 
 
 def _figure_names() -> tuple[str, ...]:
-    from .plots import FIGURES
+    from ..viz.plots import FIGURES
 
     return tuple(FIGURES)
 

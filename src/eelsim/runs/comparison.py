@@ -7,8 +7,8 @@ import io
 from pathlib import Path
 
 from ..analysis.studies import COLUMNS
-from .atomic import json_text, write_bytes, write_text
-from .plots import comparison_figure
+from ..io.atomic import json_text, write_bytes, write_text
+from ..viz.plots import comparison_figure
 
 __all__ = ["comparison_csv", "comparison_json", "write_comparison"]
 

@@ -3,8 +3,8 @@ through ``pyplot`` (no global figure state, safe in threads and headless runs).
 
 ``common``: figures, heat maps, legends off the data, the head's attitude, the 3-D test; ``head``: the
 head's path, velocity and attitude; ``modules``: per-module series; ``body``: snapshots and the body
-surface shared by :mod:`eelsim.io.animate` and :mod:`eelsim.io.view`. :mod:`eelsim.io.plots` draws
-and writes them all (:func:`eelsim.io.plots.save_figures`).
+surface shared by :mod:`eelsim.viz.animate` and :mod:`eelsim.viz.view`. :mod:`eelsim.viz.plots` draws
+and writes them all (:func:`eelsim.viz.plots.save_figures`).
 """
 
 from .body import BodyMesh, backbone, body_mesh, snapshot_figure

@@ -2,7 +2,7 @@
 with the legs modelled the motor torques, the motor power and the workspace margin of each module,
 and for a 3-D run a side view beside the top view and the head's roll, pitch and yaw.
 
-The figures themselves are drawn by :mod:`eelsim.io.figures` (on Agg figures, never through
+The figures themselves are drawn by :mod:`eelsim.viz.figures` (on Agg figures, never through
 ``pyplot``); this module names them, draws those whose data are present and writes them.
 """
 
@@ -15,7 +15,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .atomic import write_atomic
+from ..io.atomic import write_atomic
+from ..io.results import result_arrays
 from .figures import is_3d
 from .figures.body import snapshot_figure
 from .figures.head import attitude_figure, trajectory_figure, velocity_figure
@@ -27,7 +28,6 @@ from .figures.modules import (
     motor_torque_figure,
     workspace_margin_figure,
 )
-from .results import result_arrays
 
 __all__ = ["save_figures", "FIGURES", "trajectory_figure", "velocity_figure", "attitude_figure", "joint_angle_figure",
            "joint_moment_figure", "snapshot_figure", "motor_torque_figure", "motor_power_figure",

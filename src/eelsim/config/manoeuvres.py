@@ -7,9 +7,9 @@ turns, dives and rolls with C² transitions.
 
 from __future__ import annotations
 
-from ...core import limits as lim
-from ...errors import ConfigError
-from ...robot.manoeuvres import OFFSET_BOUNDS
+from ..core import limits as lim
+from ..errors import ConfigError
+from ..robot.manoeuvres import OFFSET_BOUNDS
 from .values import Key
 
 __all__ = ["MANOEUVRE", "MAX_MODULE", "check_manoeuvres"]

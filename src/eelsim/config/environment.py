@@ -9,9 +9,9 @@ lighter), so robot.density = fluid.density keeps every body neutrally buoyant.
 
 from __future__ import annotations
 
-from ...core import limits as lim
-from ...errors import ConfigError
-from ...robot.model import MAX_BALLAST, MAX_GRAVITY
+from ..core import limits as lim
+from ..errors import ConfigError
+from ..robot.model import MAX_BALLAST, MAX_GRAVITY
 from .values import Key
 
 __all__ = ["ENVIRONMENT", "check_environment", "ballast_arguments"]
@@ -53,7 +53,7 @@ def ballast_arguments(cfg) -> dict:
     body density they imply: ρ_b,k = robot.density − m_b / V_k on the ballasted bodies."""
     import numpy as np
 
-    from ...robot.bodies import Ballast, body_segments, mass_properties
+    from ..robot.bodies import Ballast, body_segments, mass_properties
 
     e, r = cfg["environment"], cfg["robot"]
     nb = r["n_modules"] + 1

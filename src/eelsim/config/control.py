@@ -9,8 +9,8 @@ from __future__ import annotations
 import inspect
 import math
 
-from ...control import CPG, PD, Actuators, ComputedTorque, Heading, Passive, TurnBias
-from ...errors import ConfigError
+from ..control import CPG, PD, Actuators, ComputedTorque, Heading, Passive, TurnBias
+from ..errors import ConfigError
 from .values import Key
 
 __all__ = ["CONTROL", "check_control", "controller_from_config", "TYPES"]

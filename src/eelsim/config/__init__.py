@@ -1,4 +1,4 @@
-"""Configuration files: the TOML schema (:mod:`.schema`), the kinds of values (:mod:`.values`) and
+"""Layer 9, configuration files: the TOML schema (:mod:`.schema`), the kinds of values (:mod:`.values`) and
 the builders of model, gait and run options (:mod:`.build`)."""
 
 from .build import (

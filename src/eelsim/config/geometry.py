@@ -9,8 +9,8 @@ from __future__ import annotations
 import json
 import re
 
-from ...errors import ConfigError
-from ...mechanism import ModuleGeometry
+from ..errors import ConfigError
+from ..mechanism import ModuleGeometry
 
 __all__ = ["geometries"]
 

@@ -4,7 +4,7 @@ The page carries plotly.js inside it (no ``<script src=...>`` at all, so it open
 network): the body's elliptic sections as one mesh, the head's whole path and its path so far, a time
 slider and play/pause buttons (Plotly frames), orbit and zoom with the mouse, axes to scale (equal
 aspect). The body at each frame is placed from the recorded head pose and Θ(t) through the model's
-kinematics (:class:`~eelsim.io.figures.body.BodyMesh`). Needs ``plotly`` (the ``view`` extra).
+kinematics (:class:`~eelsim.viz.figures.body.BodyMesh`). Needs ``plotly`` (the ``view`` extra).
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.atomic import write_text
 from .animate import MissingExtraError
-from .atomic import write_text
 from .figures.body import body_mesh
 
 __all__ = ["view", "view_html", "MAX_FRAMES", "DIV_ID", "BODY_COLORS"]
@@ -46,7 +46,7 @@ def _triangles(mesh):
 
 def view_html(results, *, frames: int = MAX_FRAMES, around: int = 16) -> str:
     """The page of :func:`view` as text (arguments as there)."""
-    from .results import load_arrays
+    from ..io.results import load_arrays
 
     if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or frames < 2:
         raise ValueError(f"frames: expected an integer ≥ 2, got {frames!r}")

@@ -8,7 +8,7 @@ In order, and nothing written before step 4:
    :func:`eelsim.check_gait` report only when asked or when the pre-check fails;
 3. compilation of the fast path, announced once when it happens (``on_compile``), so that the
    progress bar's ETA is measured on the run itself;
-4. the output directory (:class:`~eelsim.io.rundir.RunDir`: orphans removed, no silent overwrite);
+4. the output directory (:class:`~eelsim.runs.rundir.RunDir`: orphans removed, no silent overwrite);
 5. the run: in chunks with a checkpoint after each (memory: one chunk; results assembled from the
    parts) or, without checkpoints, in one call;
 6. ``results.npz``, ``head.csv``, ``config.json``, then ``summary.json`` from the written results.
@@ -26,14 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import config as C
 from ..api import backend_for, simulate, workspace_report
 from ..errors import ConfigError, ResourceError
+from ..io.checkpoints import remove_checkpoint
+from ..io.results import load_results, save_results
 from ..sim.options import check_memory, sample_count
 from ..sim.progress import progress_bar
 from ..sim.resources import file_sample_bytes, free_disk, gigabytes, sample_bytes
-from . import config as C
-from .checkpoints import remove_checkpoint, run_in_chunks
-from .results import load_results, save_results
+from .chunked import run_in_chunks
 from .rundir import RunDir
 
 __all__ = ["Swim", "run_swim", "check_bounds", "fingerprint"]
@@ -118,7 +119,7 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
 
     refuse(report) -> Exception  builds the error of a gait that leaves the workspace.
     on_compile(path)  called once if the fast path compiles, with numba's cache directory.
-    should_stop() -> str | None  polled after each chunk (see :func:`eelsim.io.run_in_chunks`).
+    should_stop() -> str | None  polled after each chunk (see :func:`eelsim.runs.run_in_chunks`).
     on_start(rundir)  called once the output directory is prepared (before the run).
     on_chunks_done()  called when the last chunk is checkpointed, before the results are assembled.
     """
@@ -146,7 +147,7 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
         raise
     elapsed = time.perf_counter() - start
     from ..analysis.metrics import swim_summary
-    from .atomic import json_text, write_text
+    from ..io.atomic import json_text, write_text
 
     summary = swim_summary(result, C.gait_period(cfg))
     if actuators is not None:
@@ -159,7 +160,7 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
     files["summary.json"] = write_text(out.path / "summary.json", json_text(summary))
     out.record("summary.json")
     if cfg["output"]["figures"]:
-        from .plots import save_figures
+        from ..viz.plots import save_figures
 
         figs = save_figures(result, out.path, model=model, workspace=report if full_report else None,
                             snapshots=cfg["output"]["snapshots"], dpi=cfg["output"]["dpi"],

@@ -8,9 +8,9 @@ are read from the classes they configure (:data:`eelsim.robot.paper.PAPER`, :cla
 :class:`~eelsim.fluid.StripFluid`, :class:`~eelsim.TravellingWave`, :func:`eelsim.simulate`), never
 repeated; each key says where its value comes from (``paper: …`` or ``assumed: …``), which the generated preset shows.
 
-:data:`SCHEMA` maps section → key → :class:`~eelsim.io.config.values.Key`. Adding a section means
+:data:`SCHEMA` maps section → key → :class:`~eelsim.config.values.Key`. Adding a section means
 adding one entry there, a cross-check to :data:`CHECKS` if keys depend on each other, and reading it
-in :mod:`eelsim.io.config.build`. Keys that moved are listed in :data:`MOVED`. Every problem raises
+in :mod:`eelsim.config.build`. Keys that moved are listed in :data:`MOVED`. Every problem raises
 :class:`eelsim.errors.ConfigError` whose message starts with the dotted key path (``fluid.C2: …``).
 """
 
@@ -21,15 +21,15 @@ import math
 from collections.abc import Callable
 from dataclasses import fields, replace
 
-from ...api import simulate
-from ...core import limits as lim
-from ...errors import ConfigError
-from ...fluid import FLUID_MODELS, StripFluid
-from ...mechanism.geometry import ModuleGeometry
-from ...robot.gait import WAVE_BOUNDS, TravellingWave
-from ...robot.paper import PAPER
-from ...sim.options import INTEGRATORS
-from ...sim.resources import MAX_STEPS
+from ..api import simulate
+from ..core import limits as lim
+from ..errors import ConfigError
+from ..fluid import FLUID_MODELS, StripFluid
+from ..mechanism.geometry import ModuleGeometry
+from ..robot.gait import WAVE_BOUNDS, TravellingWave
+from ..robot.paper import PAPER
+from ..sim.options import INTEGRATORS
+from ..sim.resources import MAX_STEPS
 from .control import CONTROL, check_control
 from .environment import ENVIRONMENT, check_environment
 from .geometry import geometries

@@ -26,7 +26,7 @@ def _path(ax, p, t, i, j, names):
 
 def trajectory_figure(d: dict) -> Figure:
     """Fig. 5: the head (nose tip O_0) path in the x_w–y_w plane, equal aspect; for a 3-D run
-    (:func:`~eelsim.io.figures.common.is_3d`) the side view x_w–z_w beside it."""
+    (:func:`~eelsim.viz.figures.common.is_3d`) the side view x_w–z_w beside it."""
     p, t = d["head_position"], d["time"]
     if not is_3d(d):
         fig, (ax,) = new_figure(size=(7.0, 4.0))
@@ -71,7 +71,7 @@ _ATTITUDE = ("roll", "pitch", "yaw")
 
 def attitude_figure(d: dict) -> Figure:
     """Head roll, pitch and yaw [deg] against time: the Z-Y-X Tait–Bryan angles of the head frame Σ_0
-    in the world frame, R_w0 = Rz(yaw) Ry(pitch) Rx(roll) (:func:`~eelsim.io.figures.common.head_attitude`);
+    in the world frame, R_w0 = Rz(yaw) Ry(pitch) Rx(roll) (:func:`~eelsim.viz.figures.common.head_attitude`);
     roll and yaw unwrapped. An angle identically 0 gets no panel (the title says so)."""
     t = d["time"]
     rpy = np.degrees(head_attitude(d["head_orientation"]))

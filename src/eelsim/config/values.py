@@ -10,7 +10,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from ...errors import ConfigError
+from ..errors import ConfigError
 
 __all__ = ["Key", "section", "hint", "show", "per_module", "unknown", "KINDS", "bounds"]
 

@@ -1,6 +1,6 @@
 """Loading configs, building the model, gait and run options from them, and writing them back.
 
-Everything here goes through :func:`~eelsim.io.config.schema.resolve_config`, so a value reaches the
+Everything here goes through :func:`~eelsim.config.schema.resolve_config`, so a value reaches the
 physics only after the schema has checked it.
 """
 
@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import ConfigError
-from ...fluid import FLUID_MODELS
-from ...robot.gait import GaitSum, TravellingWave
-from ...robot.manoeuvres import AsymmetricWave, JointOffset
-from ...robot.model import build_model
-from ...sim.options import default_record_every
+from ..errors import ConfigError
+from ..fluid import FLUID_MODELS
+from ..robot.gait import GaitSum, TravellingWave
+from ..robot.manoeuvres import AsymmetricWave, JointOffset
+from ..robot.model import build_model
+from ..sim.options import default_record_every
 from .control import controller_from_config
 from .environment import ballast_arguments
 from .schema import SCHEMA, SECTION_NOTES, WAVE, module_geometries, resolve_config
@@ -55,7 +55,7 @@ def _read(path: Path, label: str) -> dict:
 def preset_text(name: str = "paper") -> str:
     """The text of a bundled preset, comments included (what ``eelsim config`` prints).
 
-    Generated from :data:`~eelsim.io.config.schema.SCHEMA`: every key that has a source, with its
+    Generated from :data:`~eelsim.config.schema.SCHEMA`: every key that has a source, with its
     default value and that source as a comment (the keys computed from others are described in the
     section notes instead).
     """

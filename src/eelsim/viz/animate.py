@@ -3,7 +3,7 @@ view that follows it, beside a top view (x_w–y_w) and a side view (x_w–z_w) 
 the head's path and the time.
 
 The body at each frame is placed from the recorded head pose and Θ(t) through the model's
-kinematics (:class:`~eelsim.io.figures.body.BodyMesh`), with the model's lengths and section
+kinematics (:class:`~eelsim.viz.figures.body.BodyMesh`), with the model's lengths and section
 semi-axes stored in ``results.npz``. Frames are drawn on one Agg figure. Pillow writes the GIF as
 matplotlib's ``PillowWriter`` does, except that each frame is reduced to a 256-colour palette as it
 is drawn (``PillowWriter`` keeps every frame as RGBA: 200 frames of 800 × 448 px would hold 290 MB);
@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from ..errors import EelsimError
-from .atomic import temp_name, write_bytes
+from ..io.atomic import temp_name, write_bytes
 from .figures.body import body_mesh
 
 __all__ = ["animate", "save_frame", "MissingExtraError", "FORMATS", "MAX_FRAMES", "MAX_MB", "MIN_DPI"]
@@ -218,7 +218,7 @@ def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, f
     ValueError  a bad argument (named), or a results file eelsim cannot read.
     MissingExtraError  an .mp4 without imageio-ffmpeg.
     """
-    from .results import load_arrays
+    from ..io.results import load_arrays
 
     path = Path(out)
     if path.suffix.lower() not in FORMATS:
@@ -275,7 +275,7 @@ def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, f
 def save_frame(results, out, *, time: float | None = None, dpi: int = 100) -> Path:
     """Write one frame of the animation, at the recorded sample nearest ``time`` (default: the last),
     as a PNG (atomically)."""
-    from .results import load_arrays
+    from ..io.results import load_arrays
 
     d = load_arrays(results, mmap=True) if not isinstance(results, dict) else results
     t = np.asarray(d["time"])

@@ -1,7 +1,7 @@
 """Figures of per-module series: joint angles, joint moments, motor torques and power, workspace
 margin and the tracking of a torque-driven run.
 
-A series of n modules is one line per module below :data:`~eelsim.io.figures.common.HEATMAP_MODULES`
+A series of n modules is one line per module below :data:`~eelsim.viz.figures.common.HEATMAP_MODULES`
 modules and a heat map (module × time) from there on. A component identically zero over the run
 (a motor that never moves, a joint axis the gait does not drive) gets no panel; the title says so.
 """
