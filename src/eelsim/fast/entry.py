@@ -8,8 +8,6 @@ code; only when it fails does the readable check run, to raise the reference's e
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 
 from ..core.validation import check_joint_arrays, check_out, joint_arrays
@@ -21,6 +19,7 @@ from ..sim.options import is_controller, prescribed_only
 from ..sim.progress import progress_callback
 from ..sim.reference import prepare
 from ..sim.results import SimulationResult
+from ..sim.rk4 import rk4
 from ..sim.state import ORIENTATION, POSITION, TWIST, check_state
 from ..sim.torque import simulate_torque
 from .arrays import c_array as _c
@@ -29,7 +28,9 @@ from .forward_entry import TORQUE_BACKEND, compiled_forward_kernel, forward_dyna
 from .kernels import passes as _k
 from .kernels import workspace as _workspace
 from .loops import prescribed as _loop
+from .loops.pipeline import run_chunks
 from .pack.model import PACKED, gait_supported, pack_gait, packed
+from .runtime.threads import pipelined
 
 __all__ = ["head_acceleration", "head_acceleration_packed", "compiled_head_acceleration", "inverse_dynamics",
            "forward_dynamics", "compiled_forward_kernel", "simulate", "run_rk4", "to_result", "explain_motor_failures",
@@ -203,7 +204,7 @@ def run_rk4(model, gait, plan, tick=None) -> SimulationResult:
         st = _run_compiled(pk, waves, amps, y, plan.t0, plan.dt, s0, end, rec, ptr, out, fail, tick)
         gait_kind = "compiled"
     else:
-        st = _run_python_gait(model, gait, pk, y, plan.t0, plan.dt, s0, end, rec, ptr, out, fail, tick)
+        ptr[0], st = _run_python_gait(model, gait, pk, plan, out, tick), 0
         gait_kind = "python"
     explain_motor_failures(model, out, int(ptr[0]))
     if st != 0:
@@ -216,39 +217,23 @@ def run_rk4(model, gait, plan, tick=None) -> SimulationResult:
     return result
 
 
-_CHUNK_STEPS = 500  # small: the second thread finishes the last chunk after the loop
-
-
 def _run_compiled(pk, waves, amps, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tick):
-    """The compiled loop in chunks; with two threads, a second thread adds the world poses and the
-    motor terms to the samples one chunk behind the integration (``complete_records``)."""
-    from .runtime.threads import pipelined
-
+    """The compiled loop in chunks (:func:`eelsim.fast.loops.pipeline.run_chunks`); with two threads,
+    a second thread adds the world poses and the motor terms to the samples one chunk behind the
+    integration (``complete_records``), and first faults in fresh output memory."""
     pipeline = pipelined(len(rec))
-    chunk = _CHUNK_STEPS if (pipeline or tick is not None) else nsteps - s0 + 1
-    if tick is not None:
-        chunk = min(chunk, max(1, (nsteps - s0 + 1) // 100))
-    pool = ThreadPoolExecutor(max_workers=1) if pipeline else None
-    # fresh memory: the arrays the loop writes are faulted in ahead of it by the second thread
-    jobs = [pool.submit(_populate, out[:9])] if pipeline and not _loop.allocate.reused else []
-    st, i0, r_done = 0, s0, 0
-    try:
-        while st == 0 and i0 <= nsteps:
-            i1 = min(i0 + chunk, nsteps + 1)
-            st = _loop.run(pk.buf, pk.hdr, waves, amps, y, t0, dt, i0, i1, nsteps, rec, ptr, 1 if pipeline else 2,
-                           out, fail)
-            if pipeline and int(ptr[0]) > r_done:
-                jobs.append(pool.submit(_loop.complete_records, pk.buf, pk.hdr, r_done, int(ptr[0]), out))
-                r_done = int(ptr[0])
-            if tick is not None and st == 0:
-                tick(dt * (min(i1, nsteps) - i0))
-            i0 = i1
-    finally:
-        for job in jobs:
-            job.result()
-        if pool is not None:
-            pool.shutdown()
-    return st
+    level = 1 if pipeline else 2  # 1: the loop stores the samples, the second thread completes them
+
+    def advance(a, b, last):  # the loop's steps are global: s0 + a … s0 + b, its last one recorded
+        st = _loop.run(pk.buf, pk.hdr, waves, amps, y, t0, dt, s0 + a, s0 + b + last, nsteps, rec, ptr, level, out,
+                       fail)
+        return st, int(ptr[0])
+
+    def complete(r0, r1):
+        _loop.complete_records(pk.buf, pk.hdr, r0, r1, out)
+
+    prefault = None if _loop.allocate.reused else (lambda: _populate(out[:9]))
+    return run_chunks(nsteps - s0, dt, tick, advance, complete if pipeline else None, prefault)[0]
 
 
 _MADV_POPULATE_WRITE = 23
@@ -279,12 +264,14 @@ def _populate(arrays):
         madvise(ctypes.c_void_p(start), ctypes.c_size_t(a.nbytes + a.ctypes.data - start), _MADV_POPULATE_WRITE)
 
 
-def _run_python_gait(model, gait, pk, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tick):
-    """RK4 in Python around the compiled stage, for motion laws the loop cannot compile."""
+def _run_python_gait(model, gait, pk, plan, out, tick):
+    """The Python RK4 (:func:`eelsim.sim.rk4.rk4`) around the compiled stage, for motion laws the loop
+    cannot compile; the recorded steps go straight into ``out``. Returns how many were recorded (a
+    diverged state raises the reference's SimulationDivergedError)."""
     n = pk.n
     wk = _k.work_views(_k.new_work(pk.hdr), pk.hdr)
     R0 = np.empty((3, 3))
-    ks = [np.empty(13) for _ in range(4)]
+    written = [0]
 
     def motion(t):
         m = gait.evaluate(t, model)
@@ -294,28 +281,25 @@ def _run_python_gait(model, gait, pk, y, t0, dt, s0, nsteps, rec, ptr, out, fail
             check_joint_arrays(n, np.zeros(6), *m)
         return arrs
 
-    for i in range(s0, nsteps + 1):
-        t = t0 + i * dt
-        if _loop.check_state(y) != 0:
-            fail[0] = i
-            return 1
-        r = int(ptr[0])
-        rec_now = r < len(rec) and rec[r] == i
-        th = motion(t)
-        _loop.stage(pk.buf, pk.hdr, y, *th, wk, R0, ks[0], rec_now)
-        if rec_now:
-            _loop.record(pk.buf, pk.hdr, r, t, y, *th, wk, R0, 2, out)
-            ptr[0] = r + 1
-        if i == nsteps:
-            break
-        for j, (h, tt) in enumerate(((dt / 2, t + dt / 2), (dt / 2, t + dt / 2), (dt, t0 + (i + 1) * dt))):
-            _loop.stage(pk.buf, pk.hdr, y + h * ks[j], *motion(tt), wk, R0, ks[j + 1], False)
-        k1, k2, k3, k4 = ks
-        y[:] = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        y[ORIENTATION] /= np.linalg.norm(y[ORIENTATION])
-        if tick is not None:
-            tick(dt)
-    return 0
+    def first(t, y, record):
+        th, k = motion(t), np.empty_like(y)
+        _loop.stage(pk.buf, pk.hdr, y, *th, wk, R0, k, record)
+        if record:
+            _loop.record(pk.buf, pk.hdr, written[0], t, y, *th, wk, R0, 2, out)
+            written[0] += 1
+        return k, None
+
+    def stage(t, y):
+        k = np.empty_like(y)
+        _loop.stage(pk.buf, pk.hdr, y, *motion(t), wk, R0, k, False)
+        return k
+
+    try:
+        rk4(plan, np.array(plan.y0, dtype=np.float64), first, stage, check_state, tick)
+    except SimulationDivergedError:
+        explain_motor_failures(model, out, written[0])  # a leg that failed before the divergence is first
+        raise
+    return written[0]
 
 
 def explain_motor_failures(model, out, n_rec):

@@ -4,8 +4,6 @@ controllers it runs, their packing, the chunks (for the progress bar) and the sa
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 
 from ..control.base import gains
@@ -17,6 +15,7 @@ from ..robot.gait import AXES, TravellingWave
 from ..sim.torque import assemble
 from .loops import samples as _ts
 from .loops import torque as _tl
+from .loops.pipeline import run_chunks
 from .pack.model import gait_supported, pack_gait, packed
 from .runtime.threads import pipelined
 
@@ -112,44 +111,26 @@ def compiled_loop(system, plan, y, tick):
     return assemble(model, out_t, out_y, fields, out_cmd, out_app, out_ref, poses=(out_rot, out_pos))
 
 
-_CHUNK_STEPS = 500  # with a second thread: the samples it completes trail the loop by one chunk
-
-
 def _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor, outs):
-    """The compiled loop over the plan, in chunks (for the progress bar and, when
-    :func:`eelsim.fast.runtime.threads.pipelined`, for a second thread that completes the samples one chunk
-    behind, as a prescribed swim's). False when the loop or a sample fails."""
+    """The compiled loop over the plan, in chunks (:func:`eelsim.fast.loops.pipeline.run_chunks`: for the
+    progress bar and, when :func:`eelsim.fast.runtime.threads.pipelined`, a second thread that completes
+    the samples one chunk behind, as a prescribed swim's). False when the loop or a sample fails."""
     out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot = outs
-    total = plan.nsteps
     pipeline = pipelined(len(plan.records))
-    chunk = total if tick is None else max(1, total // 100)
-    if pipeline:
-        chunk = min(chunk, _CHUNK_STEPS)
-    pool = ThreadPoolExecutor(max_workers=1) if pipeline else None
-    jobs = []
-    a, r0, fail = 0, 0, np.zeros(1, dtype=np.int64)
-    try:
-        while True:
-            b = min(a + chunk, total)
-            last = b == total
-            rec = plan.records[(plan.records >= a) & ((plan.records <= b) if last else (plan.records < b))] - a
-            sl = slice(r0, r0 + len(rec))
-            st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan.t0, plan.dt,
-                                plan.start_step + a, b - a, rec, out_t[sl], out_y[sl], out_cmd[sl], out_app[sl],
-                                out_ref[sl], out_fwd[sl], out_gam[sl], out_pos[sl], out_rot[sl], fail, pipeline)
-            if st != 0:
-                return False
-            if pipeline and len(rec):
-                jobs.append(pool.submit(_ts.complete_samples, pk.buf, pk.hdr, r0, r0 + len(rec), out_y, out_fwd,
-                                        out_gam, out_pos, out_rot, motor))
-            r0 += len(rec)
-            if tick is not None and b > a:
-                tick(plan.dt * (b - a))
-            if last:
-                break
-            a = b
-    finally:
-        codes = [job.result() for job in jobs]
-        if pool is not None:
-            pool.shutdown()
-    return not any(codes)
+    records, fail, r0 = plan.records, np.zeros(1, dtype=np.int64), [0]
+
+    def advance(a, b, last):
+        rec = records[(records >= a) & ((records <= b) if last else (records < b))] - a
+        sl = slice(r0[0], r0[0] + len(rec))
+        st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan.t0, plan.dt,
+                            plan.start_step + a, b - a, rec, out_t[sl], out_y[sl], out_cmd[sl], out_app[sl],
+                            out_ref[sl], out_fwd[sl], out_gam[sl], out_pos[sl], out_rot[sl], fail, pipeline)
+        if st == 0:
+            r0[0] += len(rec)
+        return st, r0[0]
+
+    def complete(r_a, r_b):
+        return _ts.complete_samples(pk.buf, pk.hdr, r_a, r_b, out_y, out_fwd, out_gam, out_pos, out_rot, motor)
+
+    st, code = run_chunks(plan.nsteps, plan.dt, tick, advance, complete if pipeline else None)
+    return st == 0 and code == 0

@@ -20,6 +20,7 @@ from .options import check_model_and_gait, is_controller, plan_run, prescribed_o
 from .progress import progress_callback
 from .resources import sample_bytes
 from .results import SimulationResult
+from .rk4 import rk4
 from .state import ORIENTATION, POSITION, TWIST, check_state, state_rate
 from .torque import simulate_torque
 
@@ -87,27 +88,17 @@ def simulate(model, driver, duration: float = 20.0, dt: float = 5e-3, *, method:
 
 
 def _rk4(model, gait, plan, tick):
-    """Fixed-step RK4; stage 4 is at the next step's own time t0 + (i+1)·dt, so it equals that step's
-    first stage (the compiled loop reuses it)."""
-    t0, dt, s0, y = plan.t0, plan.dt, plan.start_step, plan.y0.copy()
-    rec = set(plan.records.tolist())
-    records = []
-    for i in range(plan.nsteps + 1):
-        t = t0 + (s0 + i) * dt
-        check_state(t, y)
+    """RK4 (:func:`eelsim.sim.rk4.rk4`) of the prescribed swim; a recorded step keeps the inverse
+    dynamics of its first stage and the joint motion."""
+
+    def first(t, y, record):
         k1, res, m = head_state_derivative(model, gait, t, y)
-        if i in rec:
-            records.append((t, y.copy(), res, m))
-        if i == plan.nsteps:
-            break
-        k2 = head_state_derivative(model, gait, t + dt / 2, y + dt / 2 * k1, motors=False)[0]
-        k3 = head_state_derivative(model, gait, t + dt / 2, y + dt / 2 * k2, motors=False)[0]
-        k4 = head_state_derivative(model, gait, t0 + (s0 + i + 1) * dt, y + dt * k3, motors=False)[0]
-        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        y[ORIENTATION] /= np.linalg.norm(y[ORIENTATION])  # stay on the unit sphere
-        if tick is not None:
-            tick(dt)
-    return records
+        return k1, (res, m)
+
+    def stage(t, y):
+        return head_state_derivative(model, gait, t, y, motors=False)[0]
+
+    return rk4(plan, plan.y0.copy(), first, stage, check_state, tick)
 
 
 def _scipy(model, gait, plan, method, rtol, atol, tick):
@@ -132,15 +123,15 @@ def _scipy(model, gait, plan, method, rtol, atol, tick):
         y = y.copy()
         y[ORIENTATION] /= np.linalg.norm(y[ORIENTATION])
         _, res, m = head_state_derivative(model, gait, t, y)
-        out.append((t, y, res, m))
+        out.append((t, y, (res, m)))
     return out
 
 
 def _assemble(model, records) -> SimulationResult:
     t = np.array([r[0] for r in records])
     Y = np.array([r[1] for r in records])
-    res = [r[2] for r in records]
-    mot = [r[3] for r in records]
+    res = [r[2][0] for r in records]
+    mot = [r[2][1] for r in records]
     theta = np.array([m.theta for m in mot])
     Rw, pw = body_poses(model.joint_offsets, theta, quat_to_matrix(Y[:, ORIENTATION]), Y[:, POSITION])
 

@@ -31,6 +31,7 @@ from .options import check_model, plan_run
 from .progress import progress_callback
 from .resources import sample_bytes
 from .results import SimulationResult
+from .rk4 import rk4
 from .state import MAX_JOINT_RATE, ORIENTATION, POSITION, STATE_SIZE, TWIST, check_state, state_rate
 
 __all__ = ["TorqueSystem", "simulate_torque", "assemble", "MAX_JOINT_RATE"]
@@ -264,26 +265,9 @@ def simulate_torque(model, controller, duration=20.0, dt=5e-3, *, record_every=1
 
 
 def _rk4(system, plan, y, tick):
-    t0, dt, s0 = plan.t0, plan.dt, plan.start_step
-    rec = set(plan.records.tolist())
-    out = []
-    for i in range(plan.nsteps + 1):
-        t = t0 + (s0 + i) * dt
-        system.check(t, y)
-        record = i in rec
-        k1, sample = system.evaluate(t, y, record=record, legs_check=True)
-        if record:
-            out.append((t, y.copy(), sample))
-        if i == plan.nsteps:
-            break
-        k2 = system.evaluate(t + dt / 2, y + dt / 2 * k1)[0]
-        k3 = system.evaluate(t + dt / 2, y + dt / 2 * k2)[0]
-        k4 = system.evaluate(t0 + (s0 + i + 1) * dt, y + dt * k3)[0]
-        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        y[ORIENTATION] /= np.linalg.norm(y[ORIENTATION])
-        if tick is not None:
-            tick(dt)
-    return out
+    """RK4 (:func:`eelsim.sim.rk4.rk4`) of the torque-driven state; the legs are checked at stage 1."""
+    return rk4(plan, y, lambda t, y, record: system.evaluate(t, y, record=record, legs_check=True),
+               lambda t, y: system.evaluate(t, y)[0], system.check, tick)
 
 
 def _assemble(system, records) -> SimulationResult:
