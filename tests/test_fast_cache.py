@@ -218,3 +218,28 @@ def test_an_edit_of_a_kernel_in_a_subfolder_recompiles(tmp_path):
         path = src / "eelsim" / "fast" / edited
         path.write_text(path.read_text(encoding="utf-8") + "# edited\n", encoding="utf-8")
         assert [compiles(), compiles()] == [1, 0], edited
+
+
+def test_no_compiled_function_is_specialised_on_a_literal_or_an_omitted_argument():
+    # numba compiles a callee once more for each literal argument value (True, 0) and for each omitted
+    # default: the prescribed stage called with a literal False compiled twice (10 s of a 46 s cold
+    # start). Calls between compiled functions pass runtime.cache.ON / OFF / ZERO instead.
+    from numba import types
+
+    import eelsim
+    from eelsim.control import CPG, PD, ComputedTorque, Heading
+
+    eelsim.fast.warmup()
+    m = eelsim.paper_model(3)
+    gait = eelsim.TravellingWave()
+    for ctrl in (PD(gait), PD(gait, output="motor"), ComputedTorque(gait), CPG.from_gait(gait, m), Heading(PD(gait))):
+        eelsim.simulate(m, ctrl, 0.02, 5e-3)
+    bad = []
+    for d in _dispatchers():
+        if d.targetoptions.get("inline") == "always":  # inlined into each caller: its own signatures are not code
+            continue
+        for sig in d.signatures:
+            odd = [f"{i}: {a}" for i, a in enumerate(sig) if isinstance(a, (types.Literal, types.Omitted))]
+            if odd:
+                bad.append(f"{d.__module__}.{d.__name__} ({', '.join(odd)})")
+    assert bad == []

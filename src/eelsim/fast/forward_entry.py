@@ -113,7 +113,7 @@ def compiled_actuation(model, theta, theta_dot, time=None) -> JointActuation:
     n = pk.n
     th, thd = _c(theta), _c(theta_dot)
     q, qd, qdd0, g0, H = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
-    if _fwd.motor_jacobian(pk.buf, pk.hdr, th, thd, pk.zero_rows, q, qd, qdd0, H, g0) != 0:
+    if _fwd.motor_jacobian(pk.buf, pk.hdr, th, thd, pk.zero_rows, q, qd, qdd0, H, g0, True) != 0:
         return joint_actuation(model.modules, th, thd, time=time)
     Ia = geometry_arrays(model.modules, n).Ia
     return JointActuation(q, qd, H, qdd0, np.einsum("kji,kj,kjl->kil", H, Ia, H), np.einsum("kji,kj->ki", H, Ia * qdd0),

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from ..pack.model import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_IA, LEG_WIDTH
-from ..runtime.cache import INLINE, JIT, KERNEL
+from ..runtime.cache import INLINE, JIT, KERNEL, ON, ZERO
 from .fluid import fluid_full
 from .motors import motor_terms_jacobian
 from .passes import (
@@ -106,7 +106,7 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thd
 
 
 @njit(**KERNEL)
-def motor_jacobian(buf, hdr, th, thd, zero, q, qd, qdd0, H, g0, want_q=True):
+def motor_jacobian(buf, hdr, th, thd, zero, q, qd, qdd0, H, g0, want_q):
     """q, q̇, q̈⁰ (n, 3), H (n, 3, 3) with q̇ = H Θ̇, and Γ⁰ = I_a q̈⁰ + friction (n, 3), by the motor kernel
     at Θ̈ = 0 (``zero``: (n, 3) zeros, only read), H from the legs' rate map in the same pass
     (:func:`~eelsim.fast.kernels.motors.motor_terms_jacobian`; it was the difference of q̈ at the unit Θ̈ of each
@@ -121,7 +121,7 @@ def joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H):
     M_r = H^T I_a H, q, q̇, q̈⁰, H (n, 3, 3). Returns the motor kernel's failure code (0 = fine)."""
     n = hdr[H_N]
     g0 = np.empty((n, 3))
-    code = motor_jacobian(buf, hdr, th, thd, np.zeros((n, 3)), q, qd, qdd0, H, g0)
+    code = motor_jacobian(buf, hdr, th, thd, np.zeros((n, 3)), q, qd, qdd0, H, g0, ON)
     if code != 0:
         return code
     reflect_motors(buf, hdr, gamma, g0, H, tau, Mr)
@@ -245,7 +245,7 @@ def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
         code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H)
         if code != 0:
             return 10 + code
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, pA, Dinv, u, thdd, Oi, quat, 0)
+    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, pA, Dinv, u, thdd, Oi, quat, ZERO)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, fluid_out)
     for k in range(n + 1):
         for i in range(6):

@@ -17,7 +17,7 @@ from numba import njit
 from ...mechanism.friction import COULOMB_VELOCITY
 from ...mechanism.geometry import SINGULAR_TOL
 from ..pack.model import H_LANES, H_LEG, H_LEGS, H_N, LANE_PARAMS, LANES, LEG_FS, LEG_FV, LEG_IA, LEG_WIDTH
-from ..runtime.cache import INLINE, KERNEL
+from ..runtime.cache import INLINE, KERNEL, OFF, ON
 from .rotations import cos_sin, omega_parent_dot_times, omega_parent_times, rpy_matrix
 
 __all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "LANE_SCRATCH", "lean_motors", "loop_equation", "OK",
@@ -112,7 +112,7 @@ def motor_terms(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque):
     singularity |u_i·B_i'| < 1e-3 L c. Rows of failing modules hold NaN.
     """
     no_h = q.reshape((q.shape[0], 3, 1))  # never written (want_h False): numba types the branch, so a 3-D view
-    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, no_h, False, True)
+    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, no_h, OFF, ON)
 
 
 @njit(**KERNEL)
@@ -121,7 +121,7 @@ def motor_terms_jacobian(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H
     J⁻¹ ^{k−1}Ω(Θ) (eq. 13, 46–52, the rates' own map), row 3 picks θ̇ (the roll motor turns the
     module directly). One pass of the legs instead of one per column of H. Without ``want_q`` the
     two legs' motor angles are NaN (a torque-driven stage needs only their rates)."""
-    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, True, want_q)
+    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, ON, want_q)
 
 
 @njit(**INLINE)

@@ -35,7 +35,7 @@ from ..pack.model import (
     H_WORK,
     PASS_FIELDS,
 )
-from ..runtime.cache import INLINE, JIT, KERNEL
+from ..runtime.cache import INLINE, JIT, KERNEL, OFF, ON
 from .fluid import fluid_full, fluid_velocity
 from .gravity import gravity_biases
 from .inertia import set_transformed_inertia
@@ -365,13 +365,13 @@ def check_inputs(n, nu, th, thd, thdd, finite):
 @njit(**INLINE)
 def _head_acceleration(buf, hdr, nu, th, thd, thdd, quat, out):
     n = hdr[H_N]
-    if check_inputs(n, nu, th, thd, thdd, False) != 0 or out.shape[0] != 6 or quat.shape[0] != 4:
+    if check_inputs(n, nu, th, thd, thdd, OFF) != 0 or out.shape[0] != 6 or quat.shape[0] != 4:
         return 2
     finite = True
     for i in range(6):  # the head's linear velocity does not reach the result in vacuum: check it here
         finite = finite and math.isfinite(nu[i])
     wk = work_views(new_work(hdr), hdr)
-    st = passes(buf, hdr, nu, th, thd, thdd, wk, False, False, quat)
+    st = passes(buf, hdr, nu, th, thd, thdd, wk, OFF, OFF, quat)
     for i in range(6):
         out[i] = wk.body_accelerations[0, i]
         finite = finite and math.isfinite(out[i])
@@ -416,7 +416,7 @@ def _inverse_dynamics(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors):
         return 2
     w = work_groups(flat, hdr)
     wk, ex = work_views(w, hdr), extra_views(w, hdr)
-    st = passes(buf, hdr, nu, th, thd, thdd, wk, True, False, quat)
+    st = passes(buf, hdr, nu, th, thd, thdd, wk, ON, OFF, quat)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, ex.fluid_wrenches)
     R, f, T, P, tau = wk.R_child_parent, wk.wrenches, ex.T, ex.offsets, ex.generalized_forces
     for j in range(n):

@@ -22,7 +22,7 @@ from ..kernels.motors import motor_terms
 from ..kernels.passes import joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
 from ..kernels.rotations import quat_matrix
 from ..pack.model import H_D, H_LEGS, H_N, H_X
-from ..runtime.cache import INLINE, JIT, KERNEL
+from ..runtime.cache import INLINE, JIT, KERNEL, OFF, ZERO
 from ..runtime.memory import carve
 
 __all__ = ["Records", "allocate", "gait_eval", "run", "run_batch", "complete_records", "tail_speeds", "stage", "record",
@@ -120,9 +120,9 @@ def head_rates(y, acc6, dy):
 
 
 @njit(**KERNEL)
-def stage(buf, hdr, y, th, thd, thdd, wk, R0, dy, full, same_joints=False):
+def stage(buf, hdr, y, th, thd, thdd, wk, R0, dy, full):
     """One RK4 stage: the three passes at (y, Θ, Θ̇, Θ̈) and the state rate dy (13,)."""
-    passes(buf, hdr, y[_V:_W + 3], th, thd, thdd, wk, full, same_joints, y[_Q:_Q + 4])
+    passes(buf, hdr, y[_V:_W + 3], th, thd, thdd, wk, full, OFF, y[_Q:_Q + 4])
     state_rates(y, wk.body_accelerations, R0, dy)
 
 
@@ -259,13 +259,13 @@ def _steps(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, r
             break
         for m in range(STATE_SIZE):
             yt[m] = y[m] + h2 * k1[m]
-        tj = _stage_at(buf, hdr, waves, amps, X, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k2, False)
+        tj = _stage_at(buf, hdr, waves, amps, X, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k2, OFF)
         for m in range(STATE_SIZE):
             yt[m] = y[m] + h2 * k2[m]
-        tj = _stage_at(buf, hdr, waves, amps, X, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k3, False)
+        tj = _stage_at(buf, hdr, waves, amps, X, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k3, OFF)
         for m in range(STATE_SIZE):
             yt[m] = y[m] + dt * k3[m]
-        tj = _stage_at(buf, hdr, waves, amps, X, t0 + (i + 1) * dt, tj, yt, th, thd, thdd, wk, R0, k4, False)
+        tj = _stage_at(buf, hdr, waves, amps, X, t0 + (i + 1) * dt, tj, yt, th, thd, thdd, wk, R0, k4, OFF)
         rk4_update(y, k1, k2, k3, k4, h6)
     return 0
 
@@ -308,7 +308,7 @@ def run_batch(bufs, hdrs, waves, nwaves, amps, Y, t0, dt, nsteps, rec_step, leve
                            out.body_positions[b], out.body_rotations[b], out.motor_angles[b], out.motor_rates[b],
                            out.motor_accelerations[b], out.motor_torques[b], out.motor_status[b])
         w = nwaves[b]
-        status[b] = run(bufs[b], hdrs[b], waves[b, :w], amps[b, :w], Y[b], t0, dt, 0, nsteps + 1, nsteps,
+        status[b] = run(bufs[b], hdrs[b], waves[b, :w], amps[b, :w], Y[b], t0, dt, ZERO, nsteps + 1, nsteps,
                               rec_step, ptr, level, ob, fl)
         fail[b] = fl[0]
 

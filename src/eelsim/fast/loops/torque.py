@@ -34,7 +34,7 @@ from ..kernels.passes import (
 )
 from ..kernels.spherical import joint_torque_from_rotation
 from ..pack.model import H_LEG, H_LEGS, H_N, H_X, LEG_IA, LEG_WIDTH
-from ..runtime.cache import INLINE, JIT, KERNEL
+from ..runtime.cache import INLINE, JIT, KERNEL, OFF, ON, ZERO
 from .prescribed import _ramp, check_state, gait_eval, rk4_update, state_rates
 from .samples import completion_scratch, record
 
@@ -180,8 +180,7 @@ def _limit(cmd, speed, ctl, passive, out):
 
 
 @njit(**KERNEL)
-def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, y, dy, w, first=False,
-           recording=False):
+def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, y, dy, w, first, recording):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. ``first``: a step's first
     stage (the legs must reach Θ there, as in the Python loop); ``recording``: its sample is recorded
     (then the sample's own pass of the legs, in eelsim.fast.loops.samples, is that check). ``lean``:
@@ -215,13 +214,13 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
     rotors = motor and not lean
     if motor:  # q̇ and H at this state (also refuses a pose the legs cannot reach); q̈⁰ and Γ⁰ with rotors
         if lean:
-            code = legs_rate_map(buf, hdr, R, trig, thd, H, qd, True, lanes)
+            code = legs_rate_map(buf, hdr, R, trig, thd, H, qd, ON, lanes)
         else:
-            code = motor_jacobian(buf, hdr, th, thd, thdd, q, qd, qdd0, H, scratch[3], False)  # thdd: zeros here
+            code = motor_jacobian(buf, hdr, th, thd, thdd, q, qd, qdd0, H, scratch[3], OFF)  # thdd: zeros here
         if code != 0:
             return 10 + code
     elif first and not recording and hdr[H_LEGS] != 0:  # as the Python loop: the legs must reach Θ at every step
-        code = legs_rate_map(buf, hdr, R, trig, thd, H, qd, False, lanes)
+        code = legs_rate_map(buf, hdr, R, trig, thd, H, qd, OFF, lanes)
         if code != 0:
             return 10 + code
     for j in range(n):
@@ -379,7 +378,7 @@ def _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, y, 
     size = y.shape[0]
     k1, k2, k3, k4, yt = ks
     h2, h6 = dt / 2, dt / 6
-    r = 0
+    r = ZERO
     for i in range(nsteps + 1):
         t = step_time(t0, s0 + i, dt)
         st = _check(y, n)
@@ -387,7 +386,7 @@ def _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, y, 
             fail[0] = i
             return st
         recording = r < rec_step.shape[0] and rec_step[r] == i
-        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, y, k1, w, True, recording)
+        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, y, k1, w, ON, recording)
         if st != 0:
             fail[0] = i
             return 20 + st
@@ -401,14 +400,15 @@ def _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, y, 
             break
         for m in range(size):
             yt[m] = y[m] + h2 * k1[m]
-        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t + dt / 2, yt, k2, w)
+        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t + dt / 2, yt, k2, w, OFF, OFF)
         for m in range(size):
             yt[m] = y[m] + h2 * k2[m]
-        st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t + dt / 2, yt, k3, w)
+        st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t + dt / 2, yt, k3, w, OFF,
+                          OFF)
         for m in range(size):
             yt[m] = y[m] + dt * k3[m]
         st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean,
-                          step_time(t0, s0 + i + 1, dt), yt, k4, w)
+                          step_time(t0, s0 + i + 1, dt), yt, k4, w, OFF, OFF)
         if st != 0:
             fail[0] = i
             return 20 + st

@@ -20,9 +20,12 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+import numpy as np
+
 from . import compat
 
-__all__ = ["JIT", "INLINE", "KERNEL", "SOURCES", "SOURCE_HASH", "CACHED", "source_hash", "compile_notice"]
+__all__ = ["JIT", "INLINE", "KERNEL", "ON", "OFF", "ZERO", "SOURCES", "SOURCE_HASH", "CACHED", "source_hash",
+           "compile_notice"]
 
 _HERE = Path(__file__).resolve().parent.parent  # eelsim/fast
 _PKG = _HERE.parent
@@ -62,6 +65,12 @@ def compile_notice(callback):
 
     return compat.compile_listener(on_start)
 
+
+# Flags and counts for calls between compiled functions. numba types a literal argument (True, 0) by
+# its value and an omitted default as Omitted, and compiles the callee once more for each: the
+# prescribed stage, called with a literal False, compiled twice (10 of a 46 s cold start). Globals of
+# numpy scalar types are typed by their kind alone (bool, int64), so every call shares one compile.
+ON, OFF, ZERO = np.bool_(True), np.bool_(False), np.int64(0)
 
 # fused multiply-adds and reordered sums only: NaN and inf keep their IEEE meaning (the checks rely on it)
 JIT = dict(cache=CACHED, nogil=True, fastmath={"contract", "reassoc"}, error_model="numpy")
