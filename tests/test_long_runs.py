@@ -529,3 +529,70 @@ def test_simulate_batch_names_bad_members_and_threads(kw, error, match):
                 dt=5e-3) | kw
     with pytest.raises(error, match=match):
         eelsim.simulate_batch(**args)
+
+
+class _FakeDispatcher:
+    def __init__(self, module, name):
+        def f():
+            pass
+
+        f.__module__, f.__name__ = module, name
+        self.py_func = f
+
+
+def test_the_compile_progress_warns_once_then_informs_at_most_5_s_apart(caplog, monkeypatch):
+    # the real heartbeat on a 50 ms schedule (its 4.5 s one, shrunk), driven by fake compile events
+    import logging
+    import time
+
+    from eelsim.fast.runtime import notice
+
+    monkeypatch.setattr(notice, "EVERY", 0.05)
+    monkeypatch.setattr(notice, "_EARLY", 0.0)
+    progress = notice._Progress()
+    caplog.set_level(logging.INFO, logger="eelsim.compile")
+    theirs = _FakeDispatcher("scipy.something", "f")
+    progress.on_start(theirs)  # another package's compilation: nothing
+    progress.on_end(theirs)
+    assert caplog.records == [] and progress.depth == 0
+    outer, inner = _FakeDispatcher("eelsim.fast.loops.prescribed", "run"), _FakeDispatcher("eelsim.fast.kernels.x", "y")
+    progress.on_start(outer)
+    progress.on_start(inner)  # nested: one burst, one heartbeat thread
+    time.sleep(0.32)
+    progress.on_end(inner)
+    progress.on_end(outer)
+    time.sleep(0.15)
+    done = len(caplog.records)
+    time.sleep(0.15)
+    assert len(caplog.records) == done  # the heartbeat stopped with the burst
+    first, *beats = caplog.records
+    assert first.levelno == logging.WARNING and first.getMessage().startswith("compiling the fast path: once per")
+    assert "cached in" in first.getMessage()
+    assert all(b.levelno == logging.INFO and b.getMessage().startswith("still compiling the fast path: ")
+               for b in beats)
+    assert 4 <= len(beats) <= 7 and "(now kernels.x.y)" in beats[0].getMessage()
+    stamps = [r.created for r in caplog.records]
+    assert max(b - a for a, b in zip(stamps, stamps[1:], strict=False)) < 0.05 + 0.04  # one EVERY apart, ± jitter
+    progress.on_start(outer)  # a later burst: INFO again, no second WARNING
+    time.sleep(0.08)
+    progress.on_end(outer)
+    assert sum(r.levelno == logging.WARNING for r in caplog.records) == 1 and len(caplog.records) > done
+
+
+def test_the_cli_shows_the_compile_progress_unless_quiet(tmp_path, capsys):
+    import logging
+
+    from eelsim.fast.runtime import notice
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(SMALL)
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "a"), "--no-figures"]) == 0
+    assert notice.log.getEffectiveLevel() == logging.INFO
+    capsys.readouterr()
+    notice.log.warning("compiling the fast path: test")
+    notice.log.info("still compiling the fast path: 5 s so far (now test)")
+    err = capsys.readouterr().err
+    assert "eelsim: WARNING: compiling the fast path: test" in err
+    assert "eelsim: INFO: still compiling the fast path: 5 s so far" in err
+    assert main(["simulate", str(cfg), "--out", str(tmp_path / "b"), "--no-figures", "--quiet"]) == 0
+    assert notice.log.getEffectiveLevel() == logging.ERROR

@@ -119,6 +119,8 @@ def _simulate(args) -> int:
     if args.resume and args.force:
         raise _UsageError("--resume and --force exclude each other: continue the run in --out, or replace it")
     cfg = C.load_config(args.config, overrides)
+    # the compile notice (eelsim.fast.runtime.notice): its WARNING and the INFO every 5 s, unless --quiet
+    logging.getLogger("eelsim.compile").setLevel(logging.ERROR if args.quiet else logging.INFO)
     again = [a for a in args.argv if a != "--force"]  # the command that continues it (--force would refuse)
     resume_cmd = shlex.join(["eelsim", *again, *([] if args.resume else ["--resume"])])
 
@@ -126,13 +128,10 @@ def _simulate(args) -> int:
         args.interrupt_hint = lambda: (f"to continue: {resume_cmd}" if out.has_checkpoint() else None)
         signals.defer = cfg["output"]["checkpoint_every"] > 0
 
-    def compiling(path):
-        print(f"eelsim: compiling the fast path (once, ≈30 s; cached in {path})", file=sys.stderr, flush=True)
-
     with _Signals() as signals:
         swim = run_swim(cfg, resume=args.resume, force=args.force, progress=not args.quiet, check=not args.no_check,
                         full_report=args.workspace_report, refuse=lambda r: _refuse(r, cfg),
-                        on_compile=None if args.quiet else compiling, should_stop=signals.poll, on_start=started,
+                        should_stop=signals.poll, on_start=started,
                         on_chunks_done=lambda: setattr(signals, "defer", False))  # assembling: stop at once
     if not args.quiet:
         from ..analysis.metrics import format_summary

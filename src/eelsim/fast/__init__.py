@@ -19,7 +19,9 @@ Compilation. Kernels compile on first use (a few seconds per entry point) and ar
 (:mod:`eelsim.fast.runtime.cache`): in ``__pycache__`` next to these files, or, where that is not
 writable, in numba's per-user cache directory; ``NUMBA_CACHE_DIR`` chooses the place. The cache
 is keyed on a hash of every source compiled into the kernels, so an edit recompiles. A later
-process loads it in milliseconds. :func:`warmup` compiles every entry point ahead of time.
+process loads it in milliseconds. :func:`warmup` compiles every entry point ahead of time. While
+compiling, the ``eelsim.compile`` logger says so once (WARNING) and then every 5 s (INFO):
+:mod:`eelsim.fast.runtime.notice`.
 """
 
 from __future__ import annotations
@@ -27,6 +29,9 @@ from __future__ import annotations
 from .batch import BatchResult, simulate_batch
 from .entry import forward_dynamics, head_acceleration, inverse_dynamics, simulate
 from .pack.model import gait_supported, unsupported_reason
+from .runtime import notice as _notice
+
+_notice.install()  # one WARNING, then INFO every 5 s, whenever the fast path compiles
 
 __all__ = ["forward_dynamics", "head_acceleration", "inverse_dynamics", "simulate", "simulate_batch", "BatchResult",
            "unsupported_reason", "gait_supported", "warmup"]

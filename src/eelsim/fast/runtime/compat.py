@@ -30,7 +30,7 @@ from pathlib import Path
 import numba
 
 __all__ = ["NEWEST_TESTED", "VERSION", "INTERNALS", "reason", "install_cache", "no_refcount_option", "gnu_openmp",
-           "compile_listener", "cache_directory"]
+           "compile_listener", "register_compile_listener", "cache_directory"]
 
 log = logging.getLogger("eelsim")
 
@@ -181,6 +181,25 @@ def compile_listener(on_start):
             pass
 
     return ev.install_listener("numba:compile", Listener())
+
+
+def register_compile_listener(on_start, on_end) -> None:
+    """Call ``on_start(dispatcher)`` and ``on_end(dispatcher)`` around every compilation, for the rest of
+    the process."""
+    from numba.core import event as ev
+
+    class Listener(ev.Listener):
+        def on_start(self, event):
+            disp = (event.data or {}).get("dispatcher")
+            if disp is not None:
+                on_start(disp)
+
+        def on_end(self, event):
+            disp = (event.data or {}).get("dispatcher")
+            if disp is not None:
+                on_end(disp)
+
+    ev.register("numba:compile", Listener())
 
 
 # --- compile options and threads ----------------------------------------------------------------------------------
