@@ -48,24 +48,38 @@ def supported(controller) -> bool:
     return _parts(controller) is not None
 
 
-def _pack_controller(parts, n):
-    """ctl (CTL_SIZE,) and cpar (max(2n − 1, 1),) of the compiled loop (the layout in eelsim.fast.loops.torque)."""
+def pack_control(parts, n, actuators) -> _tl.Control:
+    """The :class:`eelsim.fast.loops.torque.Control` record of a supported controller (``parts`` of
+    :func:`_parts`) on n modules under ``actuators``."""
     law, inner, _, turn, heading = parts
-    ctl = np.zeros(_tl.CTL_SIZE)
-    ctl[0], ctl[1] = law, 1.0 if inner.output == "motor" else 0.0
-    ctl[10:13] = turn
-    if heading is not None:
-        h = _tl.HEADING
-        ctl[h:h + 6] = 1.0, heading.kp, heading.ki, heading.kd, heading.max_offset, heading.period
-        ctl[h + 7] = heading.heading
-        if heading.waypoint is not None:
-            ctl[h + 6], ctl[h + 8:h + 10] = 1.0, heading.waypoint
-    cpar = np.zeros(max(2 * n - 1, 1))
-    if law == _tl.CPG_LAW:
-        d, g = inner.drive, _tl.CPG
-        ctl[g:g + 5] = d.frequency, d.offset, inner.coupling, inner.convergence, AXES[inner.axis]
-        cpar[:2 * n - 1] = np.concatenate([d.amplitudes(n), d.lags(n)])
-    return ctl, cpar
+    act = actuators
+    kp, kd = (gains(f"{type(inner).__name__}.{k}", getattr(inner, k), n) for k in ("kp", "kd"))
+    lim_t, lim_s = act.torque_limit is not None, act.speed_limit is not None
+    h = heading
+    cpg = law == _tl.CPG_LAW
+    d = inner.drive if cpg else None
+    return _tl.Control(
+        law=int(law), motor_output=inner.output == "motor", kp=kp, kd=kd,
+        torque_limited=lim_t, torque_limit=_vec3(act.torque_limit if lim_t else 0.0),
+        speed_limited=lim_s, speed_limit=_vec3(act.speed_limit if lim_s else 0.0),
+        passive=np.zeros(n, dtype=np.bool_) if act.passive is None else act.passive.mask(n),
+        stiffness=_vec3(0.0 if act.passive is None else act.passive.stiffness),
+        damping=_vec3(0.0 if act.passive is None else act.passive.damping),
+        turn_offset=float(turn[0]), turn_start=float(turn[1]), turn_ramp=float(turn[2]),
+        heading=h is not None, heading_kp=float(h.kp) if h else 0.0, heading_ki=float(h.ki) if h else 0.0,
+        heading_kd=float(h.kd) if h else 0.0, heading_max_offset=float(h.max_offset) if h else 0.0,
+        heading_period=float(h.period) if h else 0.0, waypoint_mode=h is not None and h.waypoint is not None,
+        heading_target=float(h.heading) if h and h.heading is not None else 0.0,
+        waypoint=np.array(h.waypoint if h and h.waypoint is not None else (0.0, 0.0), dtype=np.float64),
+        cpg_frequency=float(d.frequency) if cpg else 0.0, cpg_offset=float(d.offset) if cpg else 0.0,
+        cpg_coupling=float(inner.coupling) if cpg else 0.0, cpg_convergence=float(inner.convergence) if cpg else 0.0,
+        cpg_axis=int(AXES[inner.axis]) if cpg else 0,
+        cpg_amplitudes=np.array(d.amplitudes(n), dtype=np.float64) if cpg else np.zeros(n),
+        cpg_lags=np.array(d.lags(n), dtype=np.float64).reshape(-1)[:max(n - 1, 1)] if cpg and n > 1 else np.zeros(1))
+
+
+def _vec3(x) -> np.ndarray:
+    return np.broadcast_to(np.asarray(x, dtype=np.float64), (3,)).copy()
 
 
 def compiled_loop(system, plan, y, tick):
@@ -75,19 +89,11 @@ def compiled_loop(system, plan, y, tick):
     model, n, act = system.model, system.n, system.actuators
     if parts is None or system.m != (3 if parts[4] is not None else 0) + (3 * n if parts[0] == _tl.CPG_LAW else 0):
         return None
-    inner, gait = parts[1], parts[2]
+    gait = parts[2]
     pk = packed(model)
     waves, amps = pack_gait(TravellingWave() if gait is None else gait, model)  # the CPG reads no gait
-    ctl, cpar = _pack_controller(parts, n)
-    if act.torque_limit is not None:
-        ctl[2], ctl[4:7] = 1.0, act.torque_limit
-    if act.speed_limit is not None:
-        ctl[3], ctl[7:10] = 1.0, act.speed_limit
-    kp, kd = (gains(f"{type(inner).__name__}.{k}", getattr(inner, k), n) for k in ("kp", "kd"))
-    motor = inner.output == "motor"
-    passive = np.zeros(n, dtype=np.bool_) if act.passive is None else act.passive.mask(n)
-    K = np.zeros(3) if act.passive is None else np.asarray(act.passive.stiffness, dtype=float)
-    C = np.zeros(3) if act.passive is None else np.asarray(act.passive.damping, dtype=float)
+    ctl = pack_control(parts, n, act)
+    motor = ctl.motor_output
     N = len(plan.records)
     out_t, out_y = np.empty(N), np.empty((N, len(y)))
     out_cmd, out_app, out_ref = np.empty((N, n, 3)), np.empty((N, n, 3)), np.empty((N, n, 3))
@@ -95,7 +101,7 @@ def compiled_loop(system, plan, y, tick):
     out_gam = np.full((N, n, 3), np.nan)
     out_pos, out_rot = np.empty((N, n + 1, 3)), np.empty((N, n + 1, 3, 3))
     y = np.array(y, dtype=float)
-    if not _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor,
+    if not _run(pk, waves, amps, ctl, y, plan, tick, motor,
                 (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)):
         return None
     layout = forward_layout(n)[0]
@@ -111,7 +117,7 @@ def compiled_loop(system, plan, y, tick):
     return assemble(model, out_t, out_y, fields, out_cmd, out_app, out_ref, poses=(out_rot, out_pos))
 
 
-def _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor, outs):
+def _run(pk, waves, amps, ctl, y, plan, tick, motor, outs):
     """The compiled loop over the plan, in chunks (:func:`eelsim.fast.loops.pipeline.run_chunks`: for the
     progress bar and, when :func:`eelsim.fast.runtime.threads.pipelined`, a second thread that completes
     the samples one chunk behind, as a prescribed swim's). False when the loop or a sample fails."""
@@ -122,9 +128,9 @@ def _run(pk, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan, tick, motor
     def advance(a, b, last):
         rec = records[(records >= a) & ((records <= b) if last else (records < b))] - a
         sl = slice(r0[0], r0[0] + len(rec))
-        st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, plan.t0, plan.dt,
-                            plan.start_step + a, b - a, rec, out_t[sl], out_y[sl], out_cmd[sl], out_app[sl],
-                            out_ref[sl], out_fwd[sl], out_gam[sl], out_pos[sl], out_rot[sl], fail, pipeline)
+        st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, y, plan.t0, plan.dt, plan.start_step + a, b - a, rec,
+                            out_t[sl], out_y[sl], out_cmd[sl], out_app[sl], out_ref[sl], out_fwd[sl], out_gam[sl],
+                            out_pos[sl], out_rot[sl], fail, pipeline)
         if st == 0:
             r0[0] += len(rec)
         return st, r0[0]

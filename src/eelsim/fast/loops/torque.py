@@ -16,6 +16,7 @@ Failures return a status; the caller re-runs the Python loop, which raises the e
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -38,27 +39,35 @@ from ..runtime.cache import INLINE, JIT, KERNEL, OFF, ON, ZERO
 from .prescribed import _ramp, check_state, gait_eval, rk4_update, state_rates
 from .samples import completion_scratch, record
 
-__all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "CTL_SIZE",
-           "HEADING", "CPG"]
+__all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "Control", "CONTROL_FIELDS"]
 
 PD_LAW, COMPUTED_TORQUE, CPG_LAW = 0, 1, 2
-# ctl (float64): [law, motor output, has torque limit, has speed limit, Γmax (3), q̇max (3),
-#                 turn offset, turn start, turn ramp,
-#                 heading on, K_p, K_i, K_d, max offset, filter period, waypoint mode, target heading, waypoint (2),
-#                 CPG frequency, CPG offset, coupling w, convergence a, CPG axis]
-# cpar (float64, 2n − 1): the CPG's amplitudes R (n) and phase lags (n − 1)
-CTL_SIZE = 28
-HEADING, CPG = 13, 23  # the first slots of the heading PID's and the CPG's parameters in ctl
+CONTROL_FIELDS = (
+    "law",  # int: PD_LAW, COMPUTED_TORQUE or CPG_LAW
+    "motor_output",  # bool: the command is the motors' Γ (else the joints' τ_Θ)
+    "kp", "kd",  # (n, 3) gains of the PD (the inner controller's)
+    "torque_limited", "torque_limit",  # bool, (3,) Γmax per axis (control.actuators.Actuators)
+    "speed_limited", "speed_limit",  # bool, (3,) q̇max per axis (the DC motor's envelope)
+    "passive", "stiffness", "damping",  # (n,) bool: unpowered modules; (3,), (3,) their springs and dampers
+    "turn_offset", "turn_start", "turn_ramp",  # TurnBias: δ f(t − start) on every yaw, f ramped over turn_ramp
+    "heading",  # bool: a Heading PID steers the inner controller
+    "heading_kp", "heading_ki", "heading_kd", "heading_max_offset", "heading_period",
+    "waypoint_mode", "heading_target", "waypoint",  # bool, float, (2,): steer to a point, else to a heading
+    "cpg_frequency", "cpg_offset", "cpg_coupling", "cpg_convergence", "cpg_axis",  # CPG (control.cpg.CPG)
+    "cpg_amplitudes", "cpg_lags",  # (n,) R, (max(n − 1, 1),) phase lags
+)
+Control = namedtuple("Control", CONTROL_FIELDS)
+"""The controller of a compiled torque-driven swim (packed by :func:`eelsim.fast.torque_run.pack_control`)."""
 _S = STATE_SIZE
 
 
 @njit(**KERNEL)
-def _reference(waves, amps, X, ctl, t, thr, thdr, thddr):
+def _reference(waves, amps, X, c, t, thr, thdr, thddr):
     gait_eval(waves, amps, X, t, thr, thdr, thddr)
-    off = ctl[10]
+    off = c.turn_offset
     if off != 0.0:  # TurnBias: δ f(t − start) on every yaw (0 before the start)
-        s = t - ctl[11]
-        f, fd, fdd = (0.0, 0.0, 0.0) if s < 0.0 else _ramp(s, ctl[12])
+        s = t - c.turn_start
+        f, fd, fdd = (0.0, 0.0, 0.0) if s < 0.0 else _ramp(s, c.turn_ramp)
         for j in range(thr.shape[0]):
             thr[j, 2] += off * f
             thdr[j, 2] += off * fd
@@ -72,36 +81,34 @@ def _wrap(a):
 
 
 @njit(**KERNEL)
-def _heading(ctl, y, m0, dy):
+def _heading(c, y, m0, dy):
     """Heading's PID (control.heading.Heading._pid): its three rates into dy[m0:m0 + 3]; returns δ."""
-    h = HEADING
     f1, f2, integral = y[m0], y[m0 + 1], y[m0 + 2]
-    tau_f = ctl[h + 5] / 2
+    tau_f = c.heading_period / 2
     x, yq, z, w = y[3], y[4], y[5], y[6]  # control.base.nose_heading of the head quaternion
     yaw = math.atan2(-2.0 * (x * yq + w * z) + 0.0, -(1.0 - 2.0 * (yq * yq + z * z)))
     d1 = _wrap(yaw - f1) / tau_f
     d2 = (f1 - f2) / tau_f
-    target = ctl[h + 7] if ctl[h + 6] == 0.0 else math.atan2(ctl[h + 9] - y[1], ctl[h + 8] - y[0])
+    target = math.atan2(c.waypoint[1] - y[1], c.waypoint[0] - y[0]) if c.waypoint_mode else c.heading_target
     e = _wrap(target - f2)
-    raw = ctl[h + 1] * e + ctl[h + 2] * integral - ctl[h + 3] * d2
-    turn = min(max(raw, -ctl[h + 4]), ctl[h + 4])
+    raw = c.heading_kp * e + c.heading_ki * integral - c.heading_kd * d2
+    turn = min(max(raw, -c.heading_max_offset), c.heading_max_offset)
     saturated = raw != turn and (raw > 0) == (e > 0)
     dy[m0], dy[m0 + 1], dy[m0 + 2] = d1, d2, 0.0 if saturated else e
     return -turn
 
 
 @njit(**KERNEL)
-def _cpg(ctl, cpar, y, c0, delta, thr, thdr, thddr, dy):
+def _cpg(c, y, c0, delta, thr, thdr, thddr, dy):
     """The CPG (control.cpg.CPG) at its state y[c0:c0 + 3n] = [φ, r, ṙ]: the setpoints Θ_ref, Θ̇_ref (Θ̈_ref = 0)
     on its axis, with the turn offset δ, and its rates [φ̇, ṙ, r̈] into dy[c0:c0 + 3n]."""
     n = thr.shape[0]
-    g = CPG
-    wgt, a, ax = ctl[g + 2], ctl[g + 3], int(ctl[g + 4])
-    off = ctl[g + 1] + delta
+    wgt, a, ax, lags = c.cpg_coupling, c.cpg_convergence, c.cpg_axis, c.cpg_lags
+    off = c.cpg_offset + delta
     for j in range(n):  # φ̇_j = 2πf + the head-side pull, then the tail-side pull (CPG.phase_rates' order)
-        dy[c0 + j] = 2 * np.pi * ctl[g]
+        dy[c0 + j] = 2 * np.pi * c.cpg_frequency
     for j in range(1, n):  # pair (j − 1, j): its sine pulls j, and (sine being odd) minus it pulls j − 1
-        sn = math.sin(y[c0 + j - 1] - y[c0 + j] - cpar[n + j - 1])
+        sn = math.sin(y[c0 + j - 1] - y[c0 + j] - lags[j - 1])
         dy[c0 + j] += wgt * y[c0 + n + j - 1] * sn
         thdr[j - 1, 0] = sn  # kept until the tail-side pulls are added (thdr is rewritten below)
     for j in range(n - 1):
@@ -114,7 +121,7 @@ def _cpg(ctl, cpar, y, c0, delta, thr, thdr, thddr, dy):
         thr[j, ax] = r * cph + off
         thdr[j, ax] = rd * cph - r * sph * dy[c0 + j]
         dy[c0 + n + j] = rd
-        dy[c0 + 2 * n + j] = a * (a / 4 * (cpar[j] - r) - rd)
+        dy[c0 + 2 * n + j] = a * (a / 4 * (c.cpg_amplitudes[j] - r) - rd)
 
 
 @njit(**INLINE)
@@ -159,17 +166,17 @@ def _shared_inverse(buf, hdr, nu, trig, acc_cmd, quat, wk, wk2):
 
 
 @njit(**KERNEL)
-def _limit(cmd, speed, ctl, passive, out):
+def _limit(cmd, speed, ctl, out):
     """The actuators (control.actuators.Actuators.apply): passive modules unpowered, then the DC envelope."""
     n = cmd.shape[0]
     for j in range(n):
         for i in range(3):
-            c = 0.0 if passive[j] else cmd[j, i]
-            if ctl[2] != 0.0 or ctl[3] != 0.0:
-                hi = ctl[4 + i] if ctl[2] != 0.0 else math.inf
+            c = 0.0 if ctl.passive[j] else cmd[j, i]
+            if ctl.torque_limited or ctl.speed_limited:
+                hi = ctl.torque_limit[i] if ctl.torque_limited else math.inf
                 top, bottom = hi, hi
-                if ctl[3] != 0.0:
-                    drive = min(max(1.0 - abs(speed[j, i]) / ctl[7 + i], 0.0), 1.0)
+                if ctl.speed_limited:
+                    drive = min(max(1.0 - abs(speed[j, i]) / ctl.speed_limit[i], 0.0), 1.0)
                     cut = hi * drive if math.isfinite(hi) else (math.inf if drive > 0 else 0.0)
                     if speed[j, i] > 0:
                         top = cut
@@ -180,7 +187,7 @@ def _limit(cmd, speed, ctl, passive, out):
 
 
 @njit(**KERNEL)
-def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, y, dy, w, first, recording):
+def _stage(buf, hdr, waves, amps, X, ctl, lean, t, y, dy, w, first, recording):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. ``first``: a step's first
     stage (the legs must reach Θ there, as in the Python loop); ``recording``: its sample is recorded
     (then the sample's own pass of the legs, in eelsim.fast.loops.samples, is that check). ``lean``:
@@ -188,18 +195,19 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
     stage needs). Returns 0 or a failure code."""
     thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, pA, Dinv, u, thdd, Oi, acc_cmd, wk, wk2 = w[:21]
     trig, R0, lanes = w[21], w[22], w[23]
-    tcmd = scratch[0] if ctl[0] == COMPUTED_TORQUE else acc_cmd  # the τ_Θ a motor-output command is solved from
+    kp, kd, passive = ctl.kp, ctl.kd, ctl.passive
+    tcmd = scratch[0] if ctl.law == COMPUTED_TORQUE else acc_cmd  # the τ_Θ a motor-output command is solved from
     n = hdr[H_N]
     th = y[_S:_S + 3 * n].reshape((n, 3))
     thd = y[_S + 3 * n:_S + 6 * n].reshape((n, 3))
     nu = y[7:13]
     quat = y[3:7]  # the head's attitude, for gravity (docs/model.md §21)
     c0, delta = _S + 6 * n, 0.0  # the controller's state; the turn offset a Heading asks for
-    if ctl[HEADING] != 0.0:
+    if ctl.heading:
         delta = _heading(ctl, y, c0, dy)
         c0 += 3
-    if ctl[0] == CPG_LAW:
-        _cpg(ctl, cpar, y, c0, delta, thr, thdr, thddr, dy)
+    if ctl.law == CPG_LAW:
+        _cpg(ctl, y, c0, delta, thr, thdr, thddr, dy)
     else:
         _reference(waves, amps, X, ctl, t, thr, thdr, thddr)
         if delta != 0.0:  # control.tracking.offset_reference: δ on every yaw setpoint (not its rates)
@@ -210,7 +218,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
         for i in range(3):
             thdd[j, i] = 0.0
     joint_terms(th, thd, thdd, R, wk.rel_omega, wk.rel_omega_dot, trig)  # R, w, ẇ at Θ̈ = 0: γ_k = c_k
-    motor = ctl[1] != 0.0
+    motor = ctl.motor_output
     rotors = motor and not lean
     if motor:  # q̇ and H at this state (also refuses a pose the legs cannot reach); q̈⁰ and Γ⁰ with rotors
         if lean:
@@ -226,7 +234,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
     for j in range(n):
         for i in range(3):
             acc_cmd[j, i] = kp[j, i] * (thr[j, i] - th[j, i]) + kd[j, i] * (thdr[j, i] - thd[j, i])
-    ct = ctl[0] == COMPUTED_TORQUE
+    ct = ctl.law == COMPUTED_TORQUE
     if ct:
         for j in range(n):
             for i in range(3):
@@ -255,7 +263,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
         for j in range(n):
             for i in range(3):
                 cmd[j, i] = acc_cmd[j, i]
-    _limit(cmd, qd if motor else thd, ctl, passive, app)
+    _limit(cmd, qd if motor else thd, ctl, app)
     if ct and _delivered(cmd, app, passive):
         # the actuators deliver the computed torque: its forward dynamics is the inverse dynamics it came
         # from (forward ∘ inverse = identity, docs/model.md §18), Θ̈ = Θ̈_cmd and wk2's V̇_k and f_k
@@ -266,7 +274,7 @@ def _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, 
     else:
         for j in range(n):  # the passive springs act on the joints directly
             for i in range(3):
-                tau[j, i] = -(K[i] * th[j, i] + C[i] * thd[j, i]) if passive[j] else 0.0
+                tau[j, i] = -(ctl.stiffness[i] * th[j, i] + ctl.damping[i] * thd[j, i]) if passive[j] else 0.0
                 if not motor:
                     tau[j, i] += app[j, i]
         if rotors:  # H and Γ⁰ from the start of the stage (the state has not changed since)
@@ -346,8 +354,8 @@ def _check(y, n):
 
 
 @njit(**JIT)
-def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, dt, s0, nsteps, rec_step, out_t,
-               out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot, fail, defer):
+def run_torque(buf, hdr, waves, amps, ctl, y, t0, dt, s0, nsteps, rec_step, out_t, out_y, out_cmd, out_app, out_ref,
+               out_fwd, out_gam, out_pos, out_rot, fail, defer):
     """RK4 steps 0 … nsteps (times t0 + (s0 + i) dt); y (13 + 6n + m,) updated in place. Sample r (at step
     rec_step[r]) stores t, y, the commanded and applied torques, Θ_ref, the forward dynamics' flat
     output (the layout of eelsim.dynamics.results.forward_layout) and the motor torques (the applied
@@ -366,13 +374,12 @@ def run_torque(buf, hdr, waves, amps, ctl, cpar, kp, kd, passive, K, C, y, t0, d
          np.empty((3, 3)), np.empty(LANE_SCRATCH))
     ks = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
     outs = (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)
-    return _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean_motors(buf, hdr), y, t0, dt, s0,
-                  nsteps, rec_step, outs, fail, defer, w, ks, completion_scratch(n))
+    return _steps(buf, hdr, waves, amps, X, ctl, lean_motors(buf, hdr), y, t0, dt, s0, nsteps, rec_step, outs, fail,
+                  defer, w, ks, completion_scratch(n))
 
 
 @njit(**KERNEL)
-def _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, y, t0, dt, s0, nsteps, rec_step, outs,
-           fail, defer, w, ks, cs):
+def _steps(buf, hdr, waves, amps, X, ctl, lean, y, t0, dt, s0, nsteps, rec_step, outs, fail, defer, w, ks, cs):
     """The steps of :func:`run_torque` in the work arrays it allocated (no reference counting here)."""
     n = hdr[H_N]
     size = y.shape[0]
@@ -386,12 +393,12 @@ def _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, y, 
             fail[0] = i
             return st
         recording = r < rec_step.shape[0] and rec_step[r] == i
-        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t, y, k1, w, ON, recording)
+        st = _stage(buf, hdr, waves, amps, X, ctl, lean, t, y, k1, w, ON, recording)
         if st != 0:
             fail[0] = i
             return 20 + st
         if recording:
-            st = record(buf, hdr, r, t, y, w, ctl[1] != 0.0, outs, cs, defer)
+            st = record(buf, hdr, r, t, y, w, ctl.motor_output, outs, cs, defer)
             if st != 0:
                 fail[0] = i
                 return 20 + st
@@ -400,14 +407,14 @@ def _steps(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, y, 
             break
         for m in range(size):
             yt[m] = y[m] + h2 * k1[m]
-        st = _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t + dt / 2, yt, k2, w, OFF, OFF)
+        st = _stage(buf, hdr, waves, amps, X, ctl, lean, t + dt / 2, yt, k2, w, OFF, OFF)
         for m in range(size):
             yt[m] = y[m] + h2 * k2[m]
-        st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean, t + dt / 2, yt, k3, w, OFF,
+        st = st or _stage(buf, hdr, waves, amps, X, ctl, lean, t + dt / 2, yt, k3, w, OFF,
                           OFF)
         for m in range(size):
             yt[m] = y[m] + dt * k3[m]
-        st = st or _stage(buf, hdr, waves, amps, X, ctl, cpar, kp, kd, passive, K, C, lean,
+        st = st or _stage(buf, hdr, waves, amps, X, ctl, lean,
                           step_time(t0, s0 + i + 1, dt), yt, k4, w, OFF, OFF)
         if st != 0:
             fail[0] = i
