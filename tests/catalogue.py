@@ -22,7 +22,7 @@ import numpy as np
 import eelsim
 from eelsim import control
 
-GaitSequence = getattr(eelsim, "GaitSequence", None) or eelsim.Sequence
+GaitSequence = eelsim.GaitSequence
 
 # quantities compared, and the relative bound of each case kind
 FIELDS = ("final_state", "head_position", "theta", "head_acceleration", "applied_torques", "motor_torques")

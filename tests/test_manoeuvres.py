@@ -15,7 +15,7 @@ from eelsim.analysis.metrics import fit_turn
 from eelsim.control import TurnBias
 from eelsim.robot.gait import quintic_ramp
 from eelsim.robot.gait_check import require_inside
-from eelsim.robot.manoeuvres import AsymmetricWave, JointOffset, Sequence
+from eelsim.robot.manoeuvres import AsymmetricWave, GaitSequence, JointOffset
 
 WAVE = TravellingWave()
 TURN = GaitSum((WAVE, JointOffset("yaw", 0.2, ramp_time=0)))
@@ -25,7 +25,7 @@ LAWS = {
     "roll offset": JointOffset("roll", 0.15, start=0.5, ramp_time=3.0),
     "asymmetric yaw wave": AsymmetricWave(asymmetry=0.4, phase=0.3),
     "asymmetric pitch wave, no ramp": AsymmetricWave(axis="pitch", amplitude=0.05, asymmetry=-1.0, ramp_time=0.0),
-    "sequence swim, turn, asymmetric": Sequence([(0.0, WAVE), (3.0, TURN), (6.0, AsymmetricWave(asymmetry=0.5))],
+    "sequence swim, turn, asymmetric": GaitSequence([(0.0, WAVE), (3.0, TURN), (6.0, AsymmetricWave(asymmetry=0.5))],
                                                 blend=1.5),
 }
 
@@ -93,7 +93,7 @@ def test_sequence_blends_are_c2(model):
     # before t_1 the first law, after t_i + blend law i, exactly; Θ, Θ̇, Θ̈ continuous at both ends of a
     # blend (one-sided values 1e-9 s apart differ by ≤ 1e-7 · max|Θ'''| scale)
     turn = GaitSum((WAVE, JointOffset("yaw", 0.2, ramp_time=0.0)))
-    seq = Sequence([(0, WAVE), (10.0, turn)], blend=2.0)
+    seq = GaitSequence([(0, WAVE), (10.0, turn)], blend=2.0)
     for t in (3.0, 9.999):
         assert all(np.array_equal(a, b) for a, b in zip(seq.evaluate(t, model), WAVE.evaluate(t, model), strict=True))
     for t in (12.0, 15.0):
@@ -115,11 +115,11 @@ def test_sequence_blends_are_c2(model):
     (lambda: JointOffset("yaw", 0.1, modules=()), "JointOffset.modules"),
     (lambda: AsymmetricWave(asymmetry=1.5), "AsymmetricWave.asymmetry"),
     (lambda: AsymmetricWave(period=0.0), "gait.period"),
-    (lambda: Sequence([]), "Sequence.steps"),
-    (lambda: Sequence([(1.0, WAVE)]), r"Sequence.steps\[0\].start"),
-    (lambda: Sequence([(0.0, WAVE), (0.5, WAVE)], blend=1.0), r"Sequence.steps\[1\].start"),
-    (lambda: Sequence([(0.0, WAVE)], blend=0.0), "Sequence.blend"),
-    (lambda: Sequence([(0.0, WAVE), 3.0]), r"Sequence.steps\[1\]"),
+    (lambda: GaitSequence([]), "GaitSequence.steps"),
+    (lambda: GaitSequence([(1.0, WAVE)]), r"GaitSequence.steps\[0\].start"),
+    (lambda: GaitSequence([(0.0, WAVE), (0.5, WAVE)], blend=1.0), r"GaitSequence.steps\[1\].start"),
+    (lambda: GaitSequence([(0.0, WAVE)], blend=0.0), "GaitSequence.blend"),
+    (lambda: GaitSequence([(0.0, WAVE), 3.0]), r"GaitSequence.steps\[1\]"),
 ])
 def test_bad_arguments_are_refused_by_name(make, match):
     with pytest.raises(ValueError, match=match):
@@ -127,8 +127,8 @@ def test_bad_arguments_are_refused_by_name(make, match):
 
 
 def test_bad_law_and_missing_module_are_refused(model):
-    with pytest.raises(TypeError, match=r"Sequence.steps\[0\]"):
-        Sequence([(0.0, "swim")])
+    with pytest.raises(TypeError, match=r"GaitSequence.steps\[0\]"):
+        GaitSequence([(0.0, "swim")])
     with pytest.raises(ValueError, match="module 13 does not exist"):
         JointOffset("yaw", 0.1, modules=(13,)).evaluate(1.0, model)
 
@@ -189,7 +189,7 @@ def test_pitch_offset_dives_monotonically_and_planar_laws_stay_in_the_plane(mode
     assert np.all(np.diff(zbar) < 0) and zbar[-1] < -0.1
     # yaw-only laws (wave, bias, asymmetric wave, sequence): z of every body is 0.0 exactly
     for law in (FAST, GaitSum((FAST, JointOffset("yaw", 0.1, ramp_time=1.0))), AsymmetricWave(asymmetry=0.3),
-                Sequence([(0, FAST), (2.0, GaitSum((FAST, JointOffset("yaw", -0.1, ramp_time=0))))], blend=1.0)):
+                GaitSequence([(0, FAST), (2.0, GaitSum((FAST, JointOffset("yaw", -0.1, ramp_time=0))))], blend=1.0)):
         res = simulate(model, law, 4.0, 1e-2)
         assert np.all(res.head_position[:, 2] == 0.0) and np.all(res.body_positions[..., 2] == 0.0)
 
@@ -199,7 +199,7 @@ VACUUM_LAWS = {
     "dive": GaitSum((WAVE, JointOffset("pitch", 0.1, modules=(1, 2, 3), ramp_time=2.0))),
     "roll": GaitSum((WAVE, JointOffset("roll", 0.1, ramp_time=2.0, stop=3.0))),
     "asymmetric pitch wave": GaitSum((WAVE, AsymmetricWave(axis="pitch", amplitude=0.05, asymmetry=0.5))),
-    "sequence": Sequence([(0, WAVE), (2.0, GaitSum((WAVE, JointOffset("pitch", -0.1, ramp_time=0))))], blend=1.0),
+    "sequence": GaitSequence([(0, WAVE), (2.0, GaitSum((WAVE, JointOffset("pitch", -0.1, ramp_time=0))))], blend=1.0),
 }
 
 

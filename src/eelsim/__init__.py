@@ -44,7 +44,7 @@ from .mechanism import ModuleGeometry, module_geometries
 from .robot.bodies import Ballast
 from .robot.gait import FunctionGait, GaitSum, JointMotion, SampledGait, TravellingWave
 from .robot.gait_check import check_gait
-from .robot.manoeuvres import AsymmetricWave, JointOffset, Sequence
+from .robot.manoeuvres import AsymmetricWave, GaitSequence, JointOffset
 from .robot.model import EelModel, build_model
 from .robot.paper import paper_model
 from .sim.results import SimulationResult
@@ -57,7 +57,7 @@ __all__ = [
     "FunctionGait", "GaitSum", "head_acceleration",
     "inverse_dynamics", "InverseDynamicsResult", "JointMotion", "JointOffset", "Kirchhoff", "Lighthill",
     "mass_matrix", "ModuleGeometry",
-    "module_geometries", "Morison", "paper_model", "SampledGait", "Sequence", "simulate", "simulate_batch",
+    "module_geometries", "Morison", "paper_model", "SampledGait", "GaitSequence", "simulate", "simulate_batch",
     "SimulationDivergedError", "SimulationResult", "SingularityError", "swim_summary", "TravellingWave",
     "WorkspaceError",
 ]

@@ -7,8 +7,8 @@ Each law has ``evaluate(t, model) -> JointMotion`` with analytic Θ̇, Θ̈ and 
   chosen or all modules, ramped in from rest by the quintic f(t) of eq. (41) and optionally ramped
   out again; ``GaitSum((TravellingWave(), JointOffset("yaw", 0.1)))`` swims in a circle.
 - :class:`AsymmetricWave`: the travelling wave with unequal half-strokes, Q = f A e^{αs}(sin a + κ sin² a).
-- :class:`Sequence`: laws one after another, each taking over from the previous one by a quintic
-  (C²) blend, e.g. ``Sequence([(0, swim), (10, turn), (20, dive)], blend=1.0)``.
+- :class:`GaitSequence`: laws one after another, each taking over from the previous one by a quintic
+  (C²) blend, e.g. ``GaitSequence([(0, swim), (10, turn), (20, dive)], blend=1.0)``.
 
 A pitch or roll *wave* is :class:`~eelsim.TravellingWave` with ``axis="pitch"`` or ``"roll"``.
 Signs (measured by simulation, tests/test_manoeuvres.py): a positive yaw offset turns the robot
@@ -39,7 +39,7 @@ from .gait import (
     set_wave_fields,
 )
 
-__all__ = ["JointOffset", "AsymmetricWave", "Sequence", "ramp_series", "OFFSET_BOUNDS"]
+__all__ = ["JointOffset", "AsymmetricWave", "GaitSequence", "ramp_series", "OFFSET_BOUNDS"]
 
 # JointOffset field → (low, high, unit, reason)
 OFFSET_BOUNDS = {
@@ -202,7 +202,7 @@ class AsymmetricWave:
 
 
 @dataclass(frozen=True)
-class Sequence:
+class GaitSequence:
     """Motion laws one after another: ``steps`` = [(t_0 = 0, law_0), (t_1, law_1), …], t_i increasing.
 
     Law 0 holds until t_1; over [t_i, t_i + blend] law i takes over from law i−1 by the quintic
@@ -217,26 +217,27 @@ class Sequence:
 
     def __post_init__(self):
         if not isinstance(self.steps, (tuple, list)) or not self.steps:
-            raise ValueError(f"Sequence.steps: expected a non-empty sequence of (start, law) pairs, got {self.steps!r}")
+            raise ValueError(f"GaitSequence.steps: expected a non-empty sequence of (start, law) pairs, "
+                             f"got {self.steps!r}")
         steps = []
         for i, step in enumerate(self.steps):
             if not isinstance(step, (tuple, list)) or len(step) != 2:
-                raise ValueError(f"Sequence.steps[{i}]: expected a (start [s], motion law) pair, got {step!r}")
-            start = real_number(f"Sequence.steps[{i}].start", step[0], low=0.0, high=lim.MAX_TIME, unit="s",
+                raise ValueError(f"GaitSequence.steps[{i}]: expected a (start [s], motion law) pair, got {step!r}")
+            start = real_number(f"GaitSequence.steps[{i}].start", step[0], low=0.0, high=lim.MAX_TIME, unit="s",
                                 why=lim.REASONS["time"])
             if not callable(getattr(step[1], "evaluate", None)):
-                raise TypeError(f"Sequence.steps[{i}]: expected a motion law with evaluate(t, model), got "
+                raise TypeError(f"GaitSequence.steps[{i}]: expected a motion law with evaluate(t, model), got "
                                 f"{type(step[1]).__name__}")
             steps.append((start, step[1]))
         if steps[0][0] != 0.0:
-            raise ValueError(f"Sequence.steps[0].start: expected 0 (the first law holds from the start of the run), "
-                             f"got {steps[0][0]!r}")
-        blend = real_number("Sequence.blend", self.blend, low=0.0, strict=True, high=lim.MAX_TIME, unit="s",
+            raise ValueError(f"GaitSequence.steps[0].start: expected 0 (the first law holds from the start of the "
+                             f"run), got {steps[0][0]!r}")
+        blend = real_number("GaitSequence.blend", self.blend, low=0.0, strict=True, high=lim.MAX_TIME, unit="s",
                             why="a blend of 0 s would jump Θ (an impulse)")
         for i in range(1, len(steps)):
             gap = steps[i][0] - steps[i - 1][0]
             if gap < blend:
-                raise ValueError(f"Sequence.steps[{i}].start: expected ≥ steps[{i - 1}].start + blend = "
+                raise ValueError(f"GaitSequence.steps[{i}].start: expected ≥ steps[{i - 1}].start + blend = "
                                  f"{steps[i - 1][0] + blend:g} s (blends must not overlap), got {steps[i][0]!r}")
         object.__setattr__(self, "steps", tuple(steps))
         object.__setattr__(self, "blend", blend)
@@ -246,7 +247,7 @@ class Sequence:
         return max(i for i, (s, _) in enumerate(self.steps) if i == 0 or t >= s)
 
     def evaluate(self, t: float, model) -> JointMotion:
-        _check_time(t, "Sequence.evaluate")
+        _check_time(t, "GaitSequence.evaluate")
         i = self._active(t)
         cur = self.steps[i][1].evaluate(t, model)
         if i == 0 or t >= self.steps[i][0] + self.blend:
