@@ -13,6 +13,15 @@ import eelsim
 sys.path.insert(0, str(Path(__file__).parent))  # tests/brute_force.py
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_fast_path():
+    """Every compiled entry point loaded (or, on a cold cache, compiled) once before the first test, so
+    that ``--durations`` reports the tests' own time and not numba's (a cold cache costs ≈1–2 min here)."""
+    import eelsim.fast
+
+    eelsim.fast.warmup()
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20240611)
