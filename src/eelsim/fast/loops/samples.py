@@ -27,7 +27,7 @@ def record(buf, hdr, r, t, y, w, motor, outs, cs, defer):
     """Sample r from the work arrays ``w`` of the step's first stage (torque_loop._stage): t, y, the
     commanded and applied torques, Θ_ref and the forward dynamics' outputs; the rest with
     :func:`_complete` now, or later on the second thread with ``defer``."""
-    thr, cmd, app, thdd, wk = w[0], w[3], w[4], w[16], w[19]
+    thr, cmd, app, thdd, wk = w.thr, w.cmd, w.app, w.thdd, w.wk  # a loops.torque.TorqueWork
     out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot = outs
     n = hdr[H_N]
     out_t[r] = t

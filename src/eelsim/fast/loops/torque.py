@@ -39,7 +39,8 @@ from ..runtime.cache import INLINE, JIT, KERNEL, OFF, ON, ZERO
 from .prescribed import _ramp, check_state, gait_eval, rk4_update, state_rates
 from .samples import completion_scratch, record
 
-__all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "Control", "CONTROL_FIELDS"]
+__all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "Control", "CONTROL_FIELDS",
+           "TorqueWork"]
 
 PD_LAW, COMPUTED_TORQUE, CPG_LAW = 0, 1, 2
 CONTROL_FIELDS = (
@@ -57,6 +58,16 @@ CONTROL_FIELDS = (
     "cpg_amplitudes", "cpg_lags",  # (n,) R, (max(n − 1, 1),) phase lags
 )
 Control = namedtuple("Control", CONTROL_FIELDS)
+TorqueWork = namedtuple("TorqueWork", [
+    "thr", "thdr", "thddr",  # (n, 3) the reference Θ_ref, Θ̇_ref, Θ̈_ref
+    "cmd", "app", "tau", "Mr",  # (n, 3) commanded and applied torques, τ_Θ; (n, 3, 3) reflected rotor inertia
+    "q", "qd", "qdd0", "H",  # (n, 3) motor angles, rates, q̈ at Θ̈ = 0; (n, 3, 3) the legs' rate map
+    "scratch",  # (4, n, 3): [0] τ_cmd of a motor-output computed torque, [3] Γ⁰
+    "IA", "pA", "Dinv", "u", "thdd", "Oi",  # the articulated-body pass and its Θ̈, ^kΩ⁻¹
+    "acc_cmd",  # (n, 3) the PD's (or computed torque's) commanded Θ̈
+    "wk", "wk2",  # the passes' work (kernels.passes.Work): this stage's, and the inverse dynamics at Θ̈_cmd
+    "trig", "R0", "lanes"])  # (n, 4) cos/sin of θ, φ; (3, 3) scratch; the legs' SIMD lane scratch
+"""The work arrays of one compiled torque-driven swim, allocated once by :func:`run_torque`."""
 """The controller of a compiled torque-driven swim (packed by :func:`eelsim.fast.torque_run.pack_control`)."""
 _S = STATE_SIZE
 
@@ -193,8 +204,10 @@ def _stage(buf, hdr, waves, amps, X, ctl, lean, t, y, dy, w, first, recording):
     (then the sample's own pass of the legs, in eelsim.fast.loops.samples, is that check). ``lean``:
     :func:`eelsim.fast.kernels.motors.lean_motors` (Γ⁰ = 0, M_r = 0: the legs' rate map H is all a motor-output
     stage needs). Returns 0 or a failure code."""
-    thr, thdr, thddr, cmd, app, tau, Mr, q, qd, qdd0, H, scratch, IA, pA, Dinv, u, thdd, Oi, acc_cmd, wk, wk2 = w[:21]
-    trig, R0, lanes = w[21], w[22], w[23]
+    thr, thdr, thddr, cmd, app, tau, Mr = w.thr, w.thdr, w.thddr, w.cmd, w.app, w.tau, w.Mr
+    q, qd, qdd0, H, scratch, acc_cmd = w.q, w.qd, w.qdd0, w.H, w.scratch, w.acc_cmd
+    IA, pA, Dinv, u, thdd, Oi, wk, wk2 = w.IA, w.pA, w.Dinv, w.u, w.thdd, w.Oi, w.wk, w.wk2
+    trig, R0, lanes = w.trig, w.R0, w.lanes
     kp, kd, passive = ctl.kp, ctl.kd, ctl.passive
     tcmd = scratch[0] if ctl.law == COMPUTED_TORQUE else acc_cmd  # the τ_Θ a motor-output command is solved from
     n = hdr[H_N]
@@ -366,12 +379,12 @@ def run_torque(buf, hdr, waves, amps, ctl, y, t0, dt, s0, nsteps, rec_step, out_
     n = hdr[H_N]
     X = buf[hdr[H_X]:hdr[H_X] + n + 1]
     size = y.shape[0]
-    w = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
-         np.empty((n, 3)), np.zeros((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
-         np.empty((n, 3, 3)), np.empty((4, n, 3)), np.empty((n + 1, 6, 6)),
-         np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)),
-         np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr), np.empty((n, 4)),
-         np.empty((3, 3)), np.empty(LANE_SCRATCH))
+    w = TorqueWork(np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+                   np.empty((n, 3)), np.zeros((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+                   np.empty((n, 3, 3)), np.empty((4, n, 3)), np.empty((n + 1, 6, 6)),
+                   np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)),
+                   np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr), np.empty((n, 4)),
+                   np.empty((3, 3)), np.empty(LANE_SCRATCH))
     ks = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
     outs = (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)
     return _steps(buf, hdr, waves, amps, X, ctl, lean_motors(buf, hdr), y, t0, dt, s0, nsteps, rec_step, outs, fail,
