@@ -183,14 +183,22 @@ def _compile_notice(on_compile):
     return compile_notice(on_compile)
 
 
-WARM_UP_STEPS = 300  # more records than fast.threads.PIPELINE_MIN_RECORDS, so its pipelined path compiles too
+
+
+def _warm_up_steps() -> int:
+    """More records than a pipelined swim needs, so that its second thread's kernels compile too."""
+    try:
+        from ..fast.runtime.threads import PIPELINE_MIN_RECORDS
+    except ImportError:  # no numba: the reference path, nothing to compile
+        return 2
+    return PIPELINE_MIN_RECORDS + 44
 
 
 def _warm_up(model, driver, opts, actuators=None):
     """A few hundred steps of the run (a few ms), so that every kernel it uses is compiled (or loaded
     from numba's cache) before the progress bar starts (a torque-driven run: a few steps)."""
     dt = opts["dt"]
-    steps = min(WARM_UP_STEPS if actuators is None else 3, int(round(opts["duration"] / dt)))
+    steps = min(_warm_up_steps() if actuators is None else 3, int(round(opts["duration"] / dt)))
     if opts["method"] == "rk4" and steps >= 2:
         simulate(model, driver, steps * dt, dt, check_workspace=False, actuators=actuators)
 
