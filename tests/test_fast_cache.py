@@ -189,9 +189,9 @@ def test_the_fallback_on_public_numba_only_computes_the_same_numbers_without_a_d
     assert list((tmp_path / "1").rglob("*.nbi"))
 
 
-_EDIT_SCRIPT = ("from eelsim.fast.runtime import cache\n"
+_EDIT_SCRIPT = ("from eelsim.fast.runtime import notice\n"
                 "seen = []\n"
-                "with cache.compile_notice(seen.append):\n"
+                "with notice.compile_notice(seen.append):\n"
                 "    from eelsim.fast.kernels import rotations\n"
                 "    rotations.cos_sin(0.25)\n"
                 "print(len(seen), rotations.__file__)\n")

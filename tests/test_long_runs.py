@@ -370,7 +370,7 @@ def test_sigkill_at_a_random_instant_leaves_no_orphan_after_the_next_run(tmp_pat
 def test_the_compile_notice_fires_once_and_only_for_the_fast_path():
     import numba
 
-    from eelsim.fast.runtime.cache import compile_notice
+    from eelsim.fast.runtime.notice import compile_notice
 
     def ours(x):
         return x + 1

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..sim.options import check_model
-from .pack.model import PACKED, packed
+from .pack.model import packed
 
 __all__ = ["c_array", "packed_model"]
 
@@ -22,7 +22,7 @@ def c_array(x):
 def packed_model(model):
     """The PackedModel of ``model``; for anything but an EelModel, the TypeError of the reference API."""
     try:
-        return PACKED.get(model) or packed(model)
+        return packed(model)
     except (AttributeError, TypeError):
         check_model(model)
         raise

@@ -204,7 +204,7 @@ def run_rk4(model, gait, plan, tick=None) -> SimulationResult:
         st = _run_compiled(pk, waves, amps, y, plan.t0, plan.dt, s0, end, rec, ptr, out, fail, tick)
         gait_kind = "compiled"
     else:
-        ptr[0], st = _run_python_gait(model, gait, pk, plan, out, tick), 0
+        ptr[0], st = _run_python_gait(model, gait, pk, plan, y, out, tick), 0
         gait_kind = "python"
     explain_motor_failures(model, out, int(ptr[0]))
     if st != 0:
@@ -264,10 +264,10 @@ def _populate(arrays):
         madvise(ctypes.c_void_p(start), ctypes.c_size_t(a.nbytes + a.ctypes.data - start), _MADV_POPULATE_WRITE)
 
 
-def _run_python_gait(model, gait, pk, plan, out, tick):
+def _run_python_gait(model, gait, pk, plan, y, out, tick):
     """The Python RK4 (:func:`eelsim.sim.rk4.rk4`) around the compiled stage, for motion laws the loop
-    cannot compile; the recorded steps go straight into ``out``. Returns how many were recorded (a
-    diverged state raises the reference's SimulationDivergedError)."""
+    cannot compile, from the state ``y``; the recorded steps go straight into ``out``. Returns how many
+    were recorded (a diverged state raises the reference's SimulationDivergedError)."""
     n = pk.n
     wk = _k.work_views(_k.new_work(pk.hdr), pk.hdr)
     R0 = np.empty((3, 3))
@@ -295,7 +295,7 @@ def _run_python_gait(model, gait, pk, plan, out, tick):
         return k
 
     try:
-        rk4(plan, np.array(plan.y0, dtype=np.float64), first, stage, check_state, tick)
+        rk4(plan, y, first, stage, check_state, tick)
     except SimulationDivergedError:
         explain_motor_failures(model, out, written[0])  # a leg that failed before the divergence is first
         raise

@@ -50,36 +50,39 @@ def supported(controller) -> bool:
 
 def pack_control(parts, n, actuators) -> _tl.Control:
     """The :class:`eelsim.fast.loops.torque.Control` record of a supported controller (``parts`` of
-    :func:`_parts`) on n modules under ``actuators``."""
+    :func:`_parts`) on n modules under ``actuators`` (whose limits and springs are per-axis (3,) arrays
+    already, control.actuators)."""
     law, inner, _, turn, heading = parts
-    act = actuators
+    act, passive, zero3 = actuators, actuators.passive, np.zeros(3)
     kp, kd = (gains(f"{type(inner).__name__}.{k}", getattr(inner, k), n) for k in ("kp", "kd"))
-    lim_t, lim_s = act.torque_limit is not None, act.speed_limit is not None
-    h = heading
-    cpg = law == _tl.CPG_LAW
-    d = inner.drive if cpg else None
-    return _tl.Control(
-        law=int(law), motor_output=inner.output == "motor", kp=kp, kd=kd,
-        torque_limited=lim_t, torque_limit=_vec3(act.torque_limit if lim_t else 0.0),
-        speed_limited=lim_s, speed_limit=_vec3(act.speed_limit if lim_s else 0.0),
-        passive=np.zeros(n, dtype=np.bool_) if act.passive is None else act.passive.mask(n),
-        stiffness=_vec3(0.0 if act.passive is None else act.passive.stiffness),
-        damping=_vec3(0.0 if act.passive is None else act.passive.damping),
-        turn_offset=float(turn[0]), turn_start=float(turn[1]), turn_ramp=float(turn[2]),
-        heading=h is not None, heading_kp=float(h.kp) if h else 0.0, heading_ki=float(h.ki) if h else 0.0,
-        heading_kd=float(h.kd) if h else 0.0, heading_max_offset=float(h.max_offset) if h else 0.0,
-        heading_period=float(h.period) if h else 0.0, waypoint_mode=h is not None and h.waypoint is not None,
-        heading_target=float(h.heading) if h and h.heading is not None else 0.0,
-        waypoint=np.array(h.waypoint if h and h.waypoint is not None else (0.0, 0.0), dtype=np.float64),
-        cpg_frequency=float(d.frequency) if cpg else 0.0, cpg_offset=float(d.offset) if cpg else 0.0,
-        cpg_coupling=float(inner.coupling) if cpg else 0.0, cpg_convergence=float(inner.convergence) if cpg else 0.0,
-        cpg_axis=int(AXES[inner.axis]) if cpg else 0,
-        cpg_amplitudes=np.array(d.amplitudes(n), dtype=np.float64) if cpg else np.zeros(n),
-        cpg_lags=np.array(d.lags(n), dtype=np.float64).reshape(-1)[:max(n - 1, 1)] if cpg and n > 1 else np.zeros(1))
-
-
-def _vec3(x) -> np.ndarray:
-    return np.broadcast_to(np.asarray(x, dtype=np.float64), (3,)).copy()
+    f = dict(law=int(law), motor_output=inner.output == "motor", kp=kp, kd=kd,
+             torque_limited=act.torque_limit is not None,
+             torque_limit=zero3 if act.torque_limit is None else np.asarray(act.torque_limit, dtype=np.float64),
+             speed_limited=act.speed_limit is not None,
+             speed_limit=zero3 if act.speed_limit is None else np.asarray(act.speed_limit, dtype=np.float64),
+             passive=np.zeros(n, dtype=np.bool_) if passive is None else passive.mask(n),
+             stiffness=zero3 if passive is None else np.asarray(passive.stiffness, dtype=np.float64),
+             damping=zero3 if passive is None else np.asarray(passive.damping, dtype=np.float64),
+             turn_offset=float(turn[0]), turn_start=float(turn[1]), turn_ramp=float(turn[2]),
+             heading=False, heading_kp=0.0, heading_ki=0.0, heading_kd=0.0, heading_max_offset=0.0,
+             heading_period=0.0, waypoint_mode=False, heading_target=0.0, waypoint=np.zeros(2),
+             cpg_frequency=0.0, cpg_offset=0.0, cpg_coupling=0.0, cpg_convergence=0.0, cpg_axis=0,
+             cpg_amplitudes=np.zeros(n), cpg_lags=np.zeros(1))
+    if heading is not None:
+        h = heading
+        f.update(heading=True, heading_kp=float(h.kp), heading_ki=float(h.ki), heading_kd=float(h.kd),
+                 heading_max_offset=float(h.max_offset), heading_period=float(h.period),
+                 heading_target=0.0 if h.heading is None else float(h.heading))
+        if h.waypoint is not None:
+            f.update(waypoint_mode=True, waypoint=np.array(h.waypoint, dtype=np.float64))
+    if law == _tl.CPG_LAW:
+        d = inner.drive
+        f.update(cpg_frequency=float(d.frequency), cpg_offset=float(d.offset), cpg_coupling=float(inner.coupling),
+                 cpg_convergence=float(inner.convergence), cpg_axis=int(AXES[inner.axis]),
+                 cpg_amplitudes=np.array(d.amplitudes(n), dtype=np.float64))
+        if n > 1:
+            f.update(cpg_lags=np.array(d.lags(n), dtype=np.float64))
+    return _tl.Control(**f)
 
 
 def compiled_loop(system, plan, y, tick):

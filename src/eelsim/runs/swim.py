@@ -177,7 +177,7 @@ def _compile_notice(on_compile):
     if on_compile is None:
         return contextlib.nullcontext()
     try:
-        from ..fast.runtime.cache import compile_notice
+        from ..fast.runtime.notice import compile_notice
     except ImportError:  # no numba: nothing compiles
         return contextlib.nullcontext()
     return compile_notice(on_compile)

@@ -24,8 +24,7 @@ import numpy as np
 
 from . import compat
 
-__all__ = ["JIT", "INLINE", "KERNEL", "ON", "OFF", "ZERO", "SOURCES", "SOURCE_HASH", "CACHED", "source_hash",
-           "compile_notice"]
+__all__ = ["JIT", "INLINE", "KERNEL", "ON", "OFF", "ZERO", "SOURCES", "SOURCE_HASH", "CACHED", "source_hash"]
 
 _HERE = Path(__file__).resolve().parent.parent  # eelsim/fast
 _PKG = _HERE.parent
@@ -49,21 +48,6 @@ SOURCE_HASH = source_hash()
 CACHED = compat.install_cache(SOURCE_HASH, _HERE)
 """Whether the fast path caches its machine code on disk (False on public numba only: see
 :mod:`.compat`)."""
-
-
-def compile_notice(callback):
-    """Context manager: ``callback(cache_dir)`` once, at the first compilation of a function of
-    eelsim.fast inside it (none when every entry loads from the disk cache)."""
-    fired = []
-
-    def on_start(disp):
-        py = getattr(disp, "py_func", None)
-        if fired or not getattr(py, "__module__", "").startswith("eelsim.fast."):
-            return
-        fired.append(True)
-        callback(compat.cache_directory(disp) or "numba's cache directory")
-
-    return compat.compile_listener(on_start)
 
 
 # Flags and counts for calls between compiled functions. numba types a literal argument (True, 0) by

@@ -166,9 +166,8 @@ def cache_directory(dispatcher) -> str | None:
 # --- compile events (numba's documented event API) ---------------------------------------------------------------
 
 
-def compile_listener(on_start):
-    """A context manager calling ``on_start(dispatcher)`` at each compilation start (numba raises
-    "numba:compile" only when the disk cache had no valid entry)."""
+def _listener(on_start, on_end=None):
+    """A numba:compile listener calling ``on_start(dispatcher)`` (and ``on_end(dispatcher)``)."""
     from numba.core import event as ev
 
     class Listener(ev.Listener):
@@ -178,9 +177,19 @@ def compile_listener(on_start):
                 on_start(disp)
 
         def on_end(self, event):
-            pass
+            disp = (event.data or {}).get("dispatcher")
+            if disp is not None and on_end is not None:
+                on_end(disp)
 
-    return ev.install_listener("numba:compile", Listener())
+    return Listener()
+
+
+def compile_listener(on_start):
+    """A context manager calling ``on_start(dispatcher)`` at each compilation start (numba raises
+    "numba:compile" only when the disk cache had no valid entry)."""
+    from numba.core import event as ev
+
+    return ev.install_listener("numba:compile", _listener(on_start))
 
 
 def register_compile_listener(on_start, on_end) -> None:
@@ -188,18 +197,7 @@ def register_compile_listener(on_start, on_end) -> None:
     the process."""
     from numba.core import event as ev
 
-    class Listener(ev.Listener):
-        def on_start(self, event):
-            disp = (event.data or {}).get("dispatcher")
-            if disp is not None:
-                on_start(disp)
-
-        def on_end(self, event):
-            disp = (event.data or {}).get("dispatcher")
-            if disp is not None:
-                on_end(disp)
-
-    ev.register("numba:compile", Listener())
+    ev.register("numba:compile", _listener(on_start, on_end))
 
 
 # --- compile options and threads ----------------------------------------------------------------------------------

@@ -17,11 +17,31 @@ import time
 
 from . import compat
 
-__all__ = ["EVERY", "log", "install"]
+__all__ = ["EVERY", "log", "install", "compile_notice"]
 
 EVERY = 4.5  # seconds between two INFO lines while compiling (GIL delays of ≈0.5 s keep them ≤ 5 s apart)
 _EARLY = 0.2  # woken this much before each EVERY
 log = logging.getLogger("eelsim.compile")
+
+
+def _fast_name(disp) -> str | None:
+    """``folder.module.function`` of a compiled function of eelsim.fast, None for anyone else's."""
+    py = getattr(disp, "py_func", None)
+    module = getattr(py, "__module__", "") or ""
+    return f"{module.removeprefix('eelsim.fast.')}.{py.__name__}" if module.startswith("eelsim.fast.") else None
+
+
+def compile_notice(callback):
+    """Context manager: ``callback(cache_dir)`` once, at the first compilation of a function of
+    eelsim.fast inside it (none when every entry loads from the disk cache)."""
+    fired = []
+
+    def on_start(disp):
+        if not fired and _fast_name(disp) is not None:
+            fired.append(True)
+            callback(compat.cache_directory(disp) or "numba's cache directory")
+
+    return compat.compile_listener(on_start)
 
 
 class _Progress:
@@ -34,14 +54,8 @@ class _Progress:
         self.started = 0.0  # the first compilation of this process
         self.stop: threading.Event | None = None
 
-    @staticmethod
-    def _name(disp) -> str | None:
-        py = getattr(disp, "py_func", None)
-        module = getattr(py, "__module__", "") or ""
-        return f"{module.removeprefix('eelsim.fast.')}.{py.__name__}" if module.startswith("eelsim.fast.") else None
-
     def on_start(self, disp):
-        name = self._name(disp)
+        name = _fast_name(disp)
         if name is None:
             return
         with self.lock:
@@ -58,7 +72,7 @@ class _Progress:
             threading.Thread(target=self._beat, args=(self.stop,), name="eelsim-compile-notice", daemon=True).start()
 
     def on_end(self, disp):
-        if self._name(disp) is None:
+        if _fast_name(disp) is None:
             return
         with self.lock:
             self.depth -= 1
