@@ -27,6 +27,9 @@ GaitSequence = eelsim.GaitSequence
 # quantities compared, and the relative bound of each case kind
 FIELDS = ("final_state", "head_position", "theta", "head_acceleration", "applied_torques", "motor_torques")
 TIGHT, SATURATED = 1e-12, 1e-9
+# a computed-torque swim whose law moved from the Python loop to the compiled one (issue 21): the two loops
+# agree to 2e-12 of the head acceleration's scale on the plain wave too (tests/test_laws.py shows it)
+LOOPS = 5e-12
 
 
 def _wave(**kw):
@@ -106,7 +109,7 @@ def cases():
         out[f"pd_{output}"] = (pm, lambda o=output: control.PD(wave(), output=o), {}, TIGHT)
         out[f"ct_{output}"] = (pm, lambda o=output: control.ComputedTorque(wave(), output=o), {}, TIGHT)
         out[f"cpg_{output}"] = (pm, lambda o=output: control.CPG(output=o), {}, TIGHT)
-    out["ct_own_model"] = (pm, lambda: control.ComputedTorque(wave(), model=pm(C1=0.02)), {}, TIGHT)
+    out["ct_own_model"] = (pm, lambda: control.ComputedTorque(wave(), model=pm(C1=0.02)), {}, LOOPS)
     out["heading_pd"] = (pm, lambda: control.Heading(control.PD(wave()), heading=3.0, kp=0.3, ki=0.05), {}, TIGHT)
     out["heading_cpg_waypoint"] = (pm, lambda: control.Heading(control.CPG(), waypoint=(-2.0, 1.0)), {}, TIGHT)
     out["heading_ct_motor"] = (pm, lambda: control.Heading(control.ComputedTorque(wave(), output="motor"),
@@ -115,7 +118,7 @@ def cases():
     out["pd_sequence"] = (pm, lambda: control.PD(_sequence()), {}, TIGHT)
     out["pd_asymmetric_motor"] = (pm, lambda: control.PD(eelsim.AsymmetricWave(asymmetry=0.3), output="motor"), {},
                                   TIGHT)
-    out["ct_offset"] = (pm, lambda: control.ComputedTorque(_turn_offset()), {}, TIGHT)
+    out["ct_offset"] = (pm, lambda: control.ComputedTorque(_turn_offset()), {}, LOOPS)
     out["pd_sampled"] = (lambda: pm(leg_length=None), lambda: control.PD(_sampled(12)), {}, TIGHT)
     out["pd_subclass"] = (pm, lambda: MyPD(wave()), {}, TIGHT)
     out["pd_gravity"] = (lambda: pm(gravity=9.81, ballast_mass=0.05), lambda: control.PD(wave(), output="motor"),

@@ -335,8 +335,8 @@ def test_compiled_formulas_equal_their_reference(rng):
     from eelsim.dynamics.kinematics import joint_terms as ref_joint_terms
     from eelsim.fast.kernels import passes as kernels
     from eelsim.fast.kernels import rotations
-    from eelsim.fast.loops import prescribed as loop
-    from eelsim.fast.pack.model import pack_gait
+    from eelsim.fast.kernels.laws import law_eval, new_law
+    from eelsim.fast.pack.laws import pack_law
 
     @njit
     def rpy(t):
@@ -371,10 +371,10 @@ def test_compiled_formulas_equal_their_reference(rng):
         np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-14)
     model = paper_model(7)
     gait = GaitSum((TravellingWave(phase=0.4), TravellingWave(axis="pitch", amplitude=0.05, period=2.0)))
-    waves, amps = pack_gait(gait, model)
+    law = new_law(*pack_law(gait, model))
     out = [np.empty((7, 3)) for _ in range(3)]
     for t in (0.0, 1.3, 4.0, 37.7):
-        loop.gait_eval(waves, amps, model.joint_positions, t, *out)
+        law_eval(law, t, *out)
         for mine, ref in zip(out, gait.evaluate(t, model), strict=True):
             np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-13)
 

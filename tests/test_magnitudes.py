@@ -172,10 +172,10 @@ def test_a_wave_envelope_past_a_full_turn_is_refused_on_both_backends():
     for call in (lambda: wave.evaluate(1.0, model), lambda: wave.angles([1.0], model)):
         with pytest.raises(ValueError, match=r"^gait\.alpha: the wave envelope .* expected ≤ 2π rad"):
             call()
-    from eelsim.fast.pack.model import pack_gait
+    from eelsim.fast.pack.laws import pack_law
 
     with pytest.raises(ValueError, match=r"^gait\.alpha: the wave envelope"):
-        pack_gait(GaitSum((TravellingWave(), wave)), model)
+        pack_law(GaitSum((TravellingWave(), wave)), model)
 
 
 @pytest.mark.parametrize("laws, kind", [((), ValueError), ([], ValueError), (TravellingWave(), TypeError),

@@ -318,7 +318,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     Parameters
     ----------
     models : EelModel or sequence of B   (same number of modules; fluid with a compiled form).
-    gaits : TravellingWave / GaitSum of them, or a sequence of B.
+    gaits : any built-in motion law, or a sequence of B.
     duration, dt, record_every, t0 : as :func:`simulate` (RK4).
     initial_states : (13,) or (B, 13), optional.
     full : bool   False: a compact :class:`~eelsim.fast.BatchResult` (head trajectories); True: a list

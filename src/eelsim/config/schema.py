@@ -100,7 +100,7 @@ WAVE = {
                 source=f"{_PAPER_VI} (planar motion: theta_k = phi_k = 0, psi_k from eq. 42)"),
     "phase": _wave_key("phase", "phase added inside the sine", f"{_PAPER_VI} (eq. 41 has no phase)"),
     "asymmetry": Key("number", 0.0, "κ of the asymmetric wave Q = f A e^{αs}(sin a + κ sin² a): half-strokes A(1 ± κ) "
-                     "(0: the paper's wave; ≠ 0 runs on the fast path's Python-gait loop)", low=-1.0, high=1.0,
+                     "(0: the paper's wave)", low=-1.0, high=1.0,
                      why="beyond ±1 both half-strokes bend one way",
                      source="assumed: the paper's wave is symmetric (docs/model.md §20)"),
 }

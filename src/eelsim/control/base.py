@@ -75,9 +75,10 @@ class Controller:
     output : "joint" | "motor"   what :meth:`torques` returns: τ_Θ (n, 3) or Γ (n, 3).
 
     A controller that tracks a motion law returns it from :meth:`reference` (the tracking error and
-    the default initial Θ, Θ̇ use it). PD, ComputedTorque, CPG and Heading run in a compiled loop; other
-    controllers run a Python RK4 loop around the compiled dynamics (≈25–60× a prescribed step;
-    docs/control.md §6).
+    the default initial Θ, Θ̇ use it). PD, ComputedTorque, CPG and Heading (and their subclasses that
+    override none of these methods) run in a compiled loop, through their ``primitive()`` records
+    (:mod:`eelsim.control.primitives`); other controllers run a Python RK4 loop around the compiled
+    dynamics (≈25–60× a prescribed step; docs/control.md §6).
     """
 
     output: str = "joint"

@@ -23,6 +23,7 @@ import numpy as np
 from ..core.validation import real_array, real_number
 from ..robot.gait import AXES, JointMotion, TravellingWave
 from .base import Controller
+from .primitives import Oscillators
 from .tracking import Gains, _output, _Tuned, pd_law, to_output
 
 __all__ = ["CPG", "CPGDrive"]
@@ -155,6 +156,10 @@ class CPG(_Tuned, Controller):
     def torques(self, t, state):
         kp, kd = self.gains(state.model.n_modules)
         return to_output(self.output, pd_law(kp, kd, self.reference(t, state, state.model), state), state, t)
+
+    def primitive(self) -> Oscillators:
+        """The compiled loop's record of this controller (:mod:`eelsim.control.primitives`)."""
+        return Oscillators(self.drive, self.coupling, self.convergence, AXES[self.axis], self.gains, self.output)
 
     def __repr__(self):
         d = self.drive

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..core.validation import real_array, real_number
 from .base import Controller, nose_heading
+from .primitives import Steering
 
 __all__ = ["Heading", "wrap_angle"]
 
@@ -115,6 +116,11 @@ class Heading(Controller):
 
     def torques(self, t, state):
         return self.inner.torques(t, self._inner_state(state, self._pid(state)[0]))
+
+    def primitive(self) -> Steering:
+        """The compiled loop's record of this controller (:mod:`eelsim.control.primitives`)."""
+        return Steering(self.kp, self.ki, self.kd, self.max_offset, self.period, self.heading, self.waypoint,
+                        self.inner)
 
     def __repr__(self):
         goal = f"waypoint={tuple(self.waypoint)}" if self.waypoint is not None else f"heading={self.heading:g}"

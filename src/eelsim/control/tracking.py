@@ -16,8 +16,11 @@ import numpy as np
 from ..core.validation import real_number
 from ..dynamics.passes import inverse_dynamics
 from ..mechanism.actuation import joint_actuation
-from ..robot.gait import AXES, JointMotion, quintic_ramp
+from ..robot.gait import AXES, JointMotion, quintic_ramp, sample_angles
+from ..robot.manoeuvres import ramp_series
+from ..robot.primitives import Offset, Sum
 from .base import OUTPUTS, Controller, gains
+from .primitives import Tracking
 
 __all__ = ["PD", "ComputedTorque", "TurnBias", "offset_reference", "Gains", "pd_law", "to_output", "MotorCommand"]
 
@@ -139,6 +142,10 @@ class PD(_Tuned, Controller):
         kp, kd = self.gains(state.model.n_modules)
         return to_output(self.output, pd_law(kp, kd, self.reference(t, state, state.model), state), state, t)
 
+    def primitive(self) -> Tracking:
+        """The compiled loop's record of this controller (:mod:`eelsim.control.primitives`)."""
+        return Tracking(False, self.gait, self.gains, self.output)
+
     def __repr__(self):
         return f"PD(kp={self.kp!r}, kd={self.kd!r}, output={self.output!r})"
 
@@ -186,6 +193,10 @@ class ComputedTorque(_Tuned, Controller):
             return np.array(res.generalized_forces)
         return MotorCommand(res.motor_torques, res.generalized_forces)
 
+    def primitive(self) -> Tracking:
+        """The compiled loop's record of this controller (:mod:`eelsim.control.primitives`)."""
+        return Tracking(True, self.gait, self.gains, self.output, self.model)
+
     def __repr__(self):
         return f"ComputedTorque(kp={self.kp!r}, kd={self.kd!r}, output={self.output!r})"
 
@@ -219,3 +230,15 @@ class TurnBias:
         for arr, v in zip(out, (f, fd, fdd), strict=True):
             arr[:, _YAW] += self.offset * v
         return JointMotion(*out)
+
+    def angles(self, times, model) -> np.ndarray:
+        """Θ at many times at once, (N, n, 3) (as :meth:`evaluate`'s Θ)."""
+        t = np.asarray(times, dtype=float)
+        out = np.array(sample_angles(self.gait, t, model))
+        out[:, :, _YAW] += self.offset * ramp_series(t - self.start, self.ramp_time)[0][:, None]
+        return out
+
+    def primitive(self) -> Sum:
+        """The compiled engine's record: the gait plus a yaw offset on every module (bit for bit the same
+        sums as :meth:`evaluate`; :mod:`eelsim.robot.primitives`)."""
+        return Sum((self.gait, Offset(_YAW, self.offset, None, self.start, self.ramp_time, None)))

@@ -28,13 +28,14 @@ from __future__ import annotations
 
 from .batch import BatchResult, simulate_batch
 from .entry import forward_dynamics, head_acceleration, inverse_dynamics, simulate
-from .pack.model import gait_supported, unsupported_reason
+from .pack.laws import law_supported
+from .pack.model import unsupported_reason
 from .runtime import notice as _notice
 
 _notice.install()  # one WARNING, then INFO every 5 s, whenever the fast path compiles
 
 __all__ = ["forward_dynamics", "head_acceleration", "inverse_dynamics", "simulate", "simulate_batch", "BatchResult",
-           "unsupported_reason", "gait_supported", "warmup"]
+           "unsupported_reason", "law_supported", "warmup"]
 
 
 def warmup() -> None:

@@ -1,7 +1,7 @@
 """Many swims in one compiled call: gait sweeps and robot families on all cores.
 
 :func:`simulate_batch` runs B independent RK4 swims of robots with the same number of modules,
-each under its own travelling-wave gait, in a numba ``prange`` over the members (one compiled
+each under its own motion law (any built-in law), in a numba ``prange`` over the members (one compiled
 call, no Python in the loop, no pickling). Every member is exactly the swim
 :func:`eelsim.simulate` computes for it (same kernel, bit for bit).
 """
@@ -23,7 +23,8 @@ from ..sim.state import check_state
 from .entry import explain_motor_failures, to_result
 from .kernels.workspace import search
 from .loops import prescribed as _loop
-from .pack.model import gait_supported, pack_gait, packed, unsupported_reason
+from .pack.laws import law_supported, pack_law, pad_laws
+from .pack.model import packed, unsupported_reason
 from .runtime import threads as _threads
 
 __all__ = ["BatchResult", "simulate_batch"]
@@ -82,9 +83,10 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     ----------
     models : EelModel or sequence of B EelModel  all with the same number of modules n and a fluid
         that the fast path supports (None, Morison, Kirchhoff or Lighthill); one model is shared by every member.
-    gaits : gait or sequence of B gaits  :class:`~eelsim.TravellingWave` or :class:`~eelsim.GaitSum`
-        of them; one gait is shared. B is the length of whichever argument is a sequence (models,
-        gaits or a 2-D ``initial_states``; several: equal lengths).
+    gaits : gait or sequence of B gaits  any built-in motion law (TravellingWave, AsymmetricWave,
+        JointOffset, SampledGait, GaitSum, GaitSequence, TurnBias); one gait is shared. B is the length
+        of whichever argument is a sequence (models, gaits or a 2-D ``initial_states``; several: equal
+        lengths).
     duration, dt, record_every, t0 : as :func:`eelsim.simulate` (RK4).
     initial_states : (13,) or (B, 13), optional  [p_0, q_0 (xyzw), v, ω]; default at rest.
     full : bool  False (default): return a compact :class:`BatchResult` (head trajectories only,
@@ -136,8 +138,8 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         why = unsupported_reason(m)
         if why is not None:
             raise ValueError(f"models[{b}]: simulate_batch needs the fast path, which does not support {why}")
-        if not gait_supported(g):
-            raise ValueError(f"gaits[{b}]: simulate_batch compiles TravellingWave and GaitSum of them, got "
+        if not law_supported(g):
+            raise ValueError(f"gaits[{b}]: simulate_batch compiles the built-in motion laws, got "
                              f"{type(g).__name__}; run eelsim.simulate for each member instead")
     Y = _initial_states(states, B, y0)
     pks = [packed(m) for m in mlist]
@@ -147,12 +149,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     for b, p in enumerate(pks):
         bufs[b, :p.buf.size] = p.buf
     hdrs = np.ascontiguousarray([p.hdr for p in pks])
-    wa = [pack_gait(g, m) for m, g in zip(mlist, glist, strict=True)]
-    W = max(w[0].shape[0] for w in wa)
-    waves, amps = np.zeros((B, W, wa[0][0].shape[1])), np.zeros((B, W, 3, n + 1))
-    nwaves = np.array([w[0].shape[0] for w in wa], dtype=np.int64)
-    for b, (w, a) in enumerate(wa):
-        waves[b, :len(w)], amps[b, :len(w)] = w, a
+    ops, vals = pad_laws([pack_law(g, m) for m, g in zip(mlist, glist, strict=True)])
     rec = plan.records
     legs = any(p.has_legs for p in pks)
     per = sample_bytes(n, legs and bool(full)) if full else 8 * 20  # compact: the head's 20 values
@@ -160,7 +157,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     out = _loop.allocate(n, len(rec), bool(full), legs and bool(full), batch=(B,))
     status, fail = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
     with _threads.parallel_region(threads) as old:  # a fork-safe layer, one thread at a time on workqueue
-        _loop.run_batch(bufs, hdrs, waves, nwaves, amps, Y, float(t0), float(dt), nsteps, rec, 2 if full else 0,
+        _loop.run_batch(bufs, hdrs, ops, vals, Y, float(t0), float(dt), nsteps, rec, 2 if full else 0,
                         out, status, fail)
     failed = (status != 0) | np.array([r is not None for r in refused])
     if failed.any() and errors == "raise":

@@ -29,7 +29,8 @@ from .kernels import passes as _k
 from .kernels import workspace as _workspace
 from .loops import prescribed as _loop
 from .loops.pipeline import run_chunks
-from .pack.model import PACKED, gait_supported, pack_gait, packed
+from .pack.laws import law_supported, pack_law
+from .pack.model import PACKED, packed
 from .runtime.threads import pipelined
 
 __all__ = ["head_acceleration", "head_acceleration_packed", "compiled_head_acceleration", "inverse_dynamics",
@@ -199,9 +200,9 @@ def run_rk4(model, gait, plan, tick=None) -> SimulationResult:
     y = np.array(plan.y0, dtype=np.float64)
     fail, ptr = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
     end = s0 + plan.nsteps
-    if gait_supported(gait):
-        waves, amps = pack_gait(gait, model)
-        st = _run_compiled(pk, waves, amps, y, plan.t0, plan.dt, s0, end, rec, ptr, out, fail, tick)
+    if law_supported(gait):
+        ops, vals = pack_law(gait, model)
+        st = _run_compiled(pk, ops, vals, y, plan.t0, plan.dt, s0, end, rec, ptr, out, fail, tick)
         gait_kind = "compiled"
     else:
         ptr[0], st = _run_python_gait(model, gait, pk, plan, y, out, tick), 0
@@ -217,7 +218,7 @@ def run_rk4(model, gait, plan, tick=None) -> SimulationResult:
     return result
 
 
-def _run_compiled(pk, waves, amps, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tick):
+def _run_compiled(pk, ops, vals, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tick):
     """The compiled loop in chunks (:func:`eelsim.fast.loops.pipeline.run_chunks`); with two threads,
     a second thread adds the world poses and the motor terms to the samples one chunk behind the
     integration (``complete_records``), and first faults in fresh output memory."""
@@ -225,7 +226,7 @@ def _run_compiled(pk, waves, amps, y, t0, dt, s0, nsteps, rec, ptr, out, fail, t
     level = 1 if pipeline else 2  # 1: the loop stores the samples, the second thread completes them
 
     def advance(a, b, last):  # the loop's steps are global: s0 + a … s0 + b, its last one recorded
-        st = _loop.run(pk.buf, pk.hdr, waves, amps, y, t0, dt, s0 + a, s0 + b + last, nsteps, rec, ptr, level, out,
+        st = _loop.run(pk.buf, pk.hdr, ops, vals, y, t0, dt, s0 + a, s0 + b + last, nsteps, rec, ptr, level, out,
                        fail)
         return st, int(ptr[0])
 

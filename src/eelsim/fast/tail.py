@@ -12,18 +12,17 @@ import numpy as np
 from ..sim.state import I_ANGULAR_VELOCITY, I_VELOCITY
 from ..sim.tail import check_tail_speed, has_tail_term, tail_backflow
 from .loops.prescribed import tail_speeds
-from .pack.model import pack_gait
+from .pack.laws import pack_law
 
 __all__ = ["check_batch_tails", "tail_speed"]
 
 
 def tail_speed(model, gait, time, head_twist):
     """u = V_T·x_n (N,) of the tail at ``time`` (N,), from the head twists (N, 6) of a swim under ``gait``."""
-    waves, amps = pack_gait(gait, model)
+    ops, vals = pack_law(gait, model)
     u = np.empty(len(time))
-    tail_speeds(waves, amps, np.ascontiguousarray(model.joint_positions, dtype=float),
-                np.ascontiguousarray(model.joint_offsets, dtype=float), np.ascontiguousarray(time, dtype=float),
-                np.ascontiguousarray(head_twist, dtype=float), u)
+    tail_speeds(ops, vals, np.ascontiguousarray(model.joint_offsets, dtype=float),
+                np.ascontiguousarray(time, dtype=float), np.ascontiguousarray(head_twist, dtype=float), u)
     return u
 
 

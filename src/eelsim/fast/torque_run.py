@@ -4,58 +4,69 @@ controllers it runs, their packing, the chunks (for the progress bar) and the sa
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from ..control.base import gains
-from ..control.cpg import CPG
-from ..control.heading import Heading
-from ..control.tracking import PD, ComputedTorque, TurnBias
+from ..control.primitives import Oscillators, Steering, Tracking, compiled_controller
 from ..dynamics.results import forward_layout
-from ..robot.gait import AXES, TravellingWave
+from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
+from ..sim.rk4 import rk4
 from ..sim.torque import assemble
+from .kernels.motors import OUT_OF_WORKSPACE
 from .loops import samples as _ts
 from .loops import torque as _tl
 from .loops.pipeline import run_chunks
-from .pack.model import gait_supported, pack_gait, packed
+from .pack.laws import law_supported, no_law, pack_law
+from .pack.model import packed, unsupported_reason
 from .runtime.threads import pipelined
 
-__all__ = ["compiled_loop", "supported"]
+__all__ = ["compiled_loop", "supported", "raise_failure"]
 
 
 def _parts(controller):
-    """(law, inner controller, gait, turn (offset, start, ramp), Heading or None) of a supported controller,
-    else None. Exact types: a subclass may change any method, so it runs the Python loop."""
-    heading = None
-    if type(controller) is Heading:
-        heading, controller = controller, controller.inner
-    if type(controller) is CPG:
-        return _tl.CPG_LAW, controller, None, (0.0, 0.0, 0.0), heading
-    if type(controller) is PD:
-        law = _tl.PD_LAW
-    elif type(controller) is ComputedTorque and controller.model is None:
-        law = _tl.COMPUTED_TORQUE
-    else:
+    """(tracking or oscillators record, steering record or None) of a controller the compiled loop runs
+    (:func:`eelsim.control.primitives.compiled_controller`: by its ``primitive`` hook), else None."""
+    p = compiled_controller(controller)
+    steer = None
+    if isinstance(p, Steering):
+        steer, p = p, p.inner
+    if p is None or (isinstance(p, Tracking) and not law_supported(p.gait)):
         return None
-    gait, turn = controller.gait, (0.0, 0.0, 0.0)
-    if type(gait) is TurnBias:
-        gait, turn = gait.gait, (gait.offset, gait.start, gait.ramp_time)
-    return (law, controller, gait, turn, heading) if gait_supported(gait) else None
+    return p, steer
+
+
+def _own_model(tracking, model):
+    """The computed torque's own model when the compiled loop can run it: the same modules at the same
+    abscissae (the reference is one law on both), legs on both or neither, a fluid the fast path runs."""
+    own = tracking.model
+    if own is None or own is model:
+        return None
+    same = (own.n_modules == model.n_modules and np.array_equal(own.joint_positions, model.joint_positions)
+            and bool(own.modules) == bool(model.modules) and unsupported_reason(own) is None)
+    return own if same else False
 
 
 def supported(controller) -> bool:
-    """Whether the compiled loop runs ``controller``: PD or ComputedTorque tracking a packed gait, the CPG,
-    and Heading steering any of them."""
+    """Whether the compiled loop runs ``controller``: PD or ComputedTorque tracking any built-in motion law,
+    the CPG, and Heading steering any of them."""
     return _parts(controller) is not None
 
 
-def pack_control(parts, n, actuators) -> _tl.Control:
+def pack_control(parts, model, actuators) -> _tl.Control:
     """The :class:`eelsim.fast.loops.torque.Control` record of a supported controller (``parts`` of
-    :func:`_parts`) on n modules under ``actuators`` (whose limits and springs are per-axis (3,) arrays
+    :func:`_parts`) on ``model`` under ``actuators`` (whose limits and springs are per-axis (3,) arrays
     already, control.actuators)."""
-    law, inner, _, turn, heading = parts
+    inner, steer = parts
+    n = model.n_modules
     act, passive, zero3 = actuators, actuators.passive, np.zeros(3)
-    kp, kd = (gains(f"{type(inner).__name__}.{k}", getattr(inner, k), n) for k in ("kp", "kd"))
-    f = dict(law=int(law), motor_output=inner.output == "motor", kp=kp, kd=kd,
+    cpg = isinstance(inner, Oscillators)
+    kp, kd = inner.gains(n)
+    law = _tl.CPG_LAW if cpg else _tl.COMPUTED_TORQUE if inner.computed else _tl.PD_LAW
+    own = None if cpg else _own_model(inner, model)
+    pk = packed(own if own else model)
+    f = dict(law=int(law), motor_output=inner.output == "motor", kp=kp, kd=kd, own_model=bool(own), ct_buf=pk.buf,
+             ct_hdr=pk.hdr, ct_flat_size=pk.work_size if own else 1,
              torque_limited=act.torque_limit is not None,
              torque_limit=zero3 if act.torque_limit is None else np.asarray(act.torque_limit, dtype=np.float64),
              speed_limited=act.speed_limit is not None,
@@ -63,39 +74,49 @@ def pack_control(parts, n, actuators) -> _tl.Control:
              passive=np.zeros(n, dtype=np.bool_) if passive is None else passive.mask(n),
              stiffness=zero3 if passive is None else np.asarray(passive.stiffness, dtype=np.float64),
              damping=zero3 if passive is None else np.asarray(passive.damping, dtype=np.float64),
-             turn_offset=float(turn[0]), turn_start=float(turn[1]), turn_ramp=float(turn[2]),
              heading=False, heading_kp=0.0, heading_ki=0.0, heading_kd=0.0, heading_max_offset=0.0,
              heading_period=0.0, waypoint_mode=False, heading_target=0.0, waypoint=np.zeros(2),
              cpg_frequency=0.0, cpg_offset=0.0, cpg_coupling=0.0, cpg_convergence=0.0, cpg_axis=0,
              cpg_amplitudes=np.zeros(n), cpg_lags=np.zeros(1))
-    if heading is not None:
-        h = heading
+    if steer is not None:
+        h = steer
         f.update(heading=True, heading_kp=float(h.kp), heading_ki=float(h.ki), heading_kd=float(h.kd),
                  heading_max_offset=float(h.max_offset), heading_period=float(h.period),
-                 heading_target=0.0 if h.heading is None else float(h.heading))
+                 heading_target=float(h.heading))
         if h.waypoint is not None:
             f.update(waypoint_mode=True, waypoint=np.array(h.waypoint, dtype=np.float64))
-    if law == _tl.CPG_LAW:
+    for name in inner._fields:  # an option named as a Control field travels by its name (docs/control.md §6)
+        if name in _tl.CONTROL_FIELDS and name not in f:
+            f[name] = _field(getattr(inner, name))
+    if cpg:
         d = inner.drive
         f.update(cpg_frequency=float(d.frequency), cpg_offset=float(d.offset), cpg_coupling=float(inner.coupling),
-                 cpg_convergence=float(inner.convergence), cpg_axis=int(AXES[inner.axis]),
+                 cpg_convergence=float(inner.convergence), cpg_axis=int(inner.axis),
                  cpg_amplitudes=np.array(d.amplitudes(n), dtype=np.float64))
         if n > 1:
             f.update(cpg_lags=np.array(d.lags(n), dtype=np.float64))
     return _tl.Control(**f)
 
 
+def _field(value):
+    """A record value as the loop reads it: bool, int and float as they are, anything else a float64 array."""
+    return value if isinstance(value, (bool, int, float)) else np.ascontiguousarray(value, dtype=np.float64)
+
+
 def compiled_loop(system, plan, y, tick):
-    """The SimulationResult of the RK4 run of ``plan``, or None when the controller is not supported or
-    the run fails (the Python loop then re-runs it and raises the exact error)."""
+    """The SimulationResult of the RK4 run of ``plan``, or None when the controller is not supported. A
+    failure raises from the loop's code (:func:`raise_failure`), without re-running the swim."""
     parts = _parts(system.controller)
     model, n, act = system.model, system.n, system.actuators
-    if parts is None or system.m != (3 if parts[4] is not None else 0) + (3 * n if parts[0] == _tl.CPG_LAW else 0):
+    if parts is None:
         return None
-    gait = parts[2]
+    cpg = isinstance(parts[0], Oscillators)
+    if system.m != (3 if parts[1] is not None else 0) + (3 * n if cpg else 0) or (
+            not cpg and _own_model(parts[0], model) is False):
+        return None  # a computed torque's own model of another layout runs the Python loop
     pk = packed(model)
-    waves, amps = pack_gait(TravellingWave() if gait is None else gait, model)  # the CPG reads no gait
-    ctl = pack_control(parts, n, act)
+    ops, vals = no_law(n) if cpg else pack_law(parts[0].gait, model)  # the CPG reads no gait
+    ctl = pack_control(parts, model, act)
     motor = ctl.motor_output
     N = len(plan.records)
     out_t, out_y = np.empty(N), np.empty((N, len(y)))
@@ -104,9 +125,12 @@ def compiled_loop(system, plan, y, tick):
     out_gam = np.full((N, n, 3), np.nan)
     out_pos, out_rot = np.empty((N, n + 1, 3)), np.empty((N, n + 1, 3, 3))
     y = np.array(y, dtype=float)
-    if not _run(pk, waves, amps, ctl, y, plan, tick, motor,
-                (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)):
-        return None
+    outs = (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)
+    code, step, r_fail = _run(pk, ops, vals, ctl, y, plan, tick, motor, outs)
+    if code != 0:
+        if r_fail is not None:  # a sample the second thread completed: replay its step from its state
+            step, y = int(plan.records[r_fail]), out_y[r_fail]
+        raise_failure(system, plan, step, y, code)
     layout = forward_layout(n)[0]
     fields = {}
     for name, (o, rows, cols) in layout.items():  # the forward dynamics' series: views of the samples
@@ -120,18 +144,21 @@ def compiled_loop(system, plan, y, tick):
     return assemble(model, out_t, out_y, fields, out_cmd, out_app, out_ref, poses=(out_rot, out_pos))
 
 
-def _run(pk, waves, amps, ctl, y, plan, tick, motor, outs):
+def _run(pk, ops, vals, ctl, y, plan, tick, motor, outs):
     """The compiled loop over the plan, in chunks (:func:`eelsim.fast.loops.pipeline.run_chunks`: for the
     progress bar and, when :func:`eelsim.fast.runtime.threads.pipelined`, a second thread that completes
-    the samples one chunk behind, as a prescribed swim's). False when the loop or a sample fails."""
+    the samples one chunk behind, as a prescribed swim's). Returns (code, step, sample): 0 when the run
+    completed; else the failure code, and the step (from the plan's start) whose state ``y`` holds, or the
+    first sample whose completion failed (then ``y`` is past it)."""
     out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot = outs
     pipeline = pipelined(len(plan.records))
-    records, fail, r0 = plan.records, np.zeros(1, dtype=np.int64), [0]
+    records, fail, r0, at = plan.records, np.zeros(1, dtype=np.int64), [0], [0]
 
     def advance(a, b, last):
+        at[0] = a
         rec = records[(records >= a) & ((records <= b) if last else (records < b))] - a
         sl = slice(r0[0], r0[0] + len(rec))
-        st = _tl.run_torque(pk.buf, pk.hdr, waves, amps, ctl, y, plan.t0, plan.dt, plan.start_step + a, b - a, rec,
+        st = _tl.run_torque(pk.buf, pk.hdr, ops, vals, ctl, y, plan.t0, plan.dt, plan.start_step + a, b - a, rec,
                             out_t[sl], out_y[sl], out_cmd[sl], out_app[sl], out_ref[sl], out_fwd[sl], out_gam[sl],
                             out_pos[sl], out_rot[sl], fail, pipeline)
         if st == 0:
@@ -142,4 +169,29 @@ def _run(pk, waves, amps, ctl, y, plan, tick, motor, outs):
         return _ts.complete_samples(pk.buf, pk.hdr, r_a, r_b, out_y, out_fwd, out_gam, out_pos, out_rot, motor)
 
     st, code = run_chunks(plan.nsteps, plan.dt, tick, advance, complete if pipeline else None)
-    return st == 0 and code == 0
+    if st != 0:
+        return st, at[0] + int(fail[0]), None
+    if code != 0:
+        r = next(r for r in range(len(records)) if complete(r, r + 1) != 0)
+        return code, None, r
+    return 0, None, None
+
+
+def raise_failure(system, plan, step, y, code):
+    """Raise the error of the compiled loop's failure ``code`` at ``step`` (state ``y``): that one step
+    replayed by the Python loop (the reference's exact message and data), or, if rounding lets it pass
+    there, an error built from the code itself; the compiled loop's decision stands either way."""
+    sub = replace(plan, y0=np.array(y), nsteps=0 if step >= plan.nsteps else 1, start_step=plan.start_step + step,
+                  records=np.array([0]))
+    t = plan.t0 + (plan.start_step + step) * plan.dt
+    rk4(sub, np.array(y), lambda t, y, record: system.evaluate(t, y, record=record, legs_check=True),
+        lambda t, y: system.evaluate(t, y)[0], system.check)
+    # codes: 1–3 the state check; 20 + the stage's (1 head inertia, 2 RPY singularity, 10 + a leg code);
+    # 10 + a leg code from a sample's completion
+    leg = code - 30 if code >= 30 else code - 10 if 10 <= code < 20 else None
+    if code in (1, 2, 3, 21):
+        what = {1: "state", 2: "head speed", 3: "theta_dot", 21: "head articulated inertia"}[code]
+        raise SimulationDivergedError(f"simulation diverged at t = {t:.6g} s: {what}", time=t, quantity=what)
+    if leg == OUT_OF_WORKSPACE:
+        raise WorkspaceError(f"a module left its legs' workspace in the step from t = {t:.6g} s", time=t)
+    raise SingularityError(f"a module reached a singular pose in the step from t = {t:.6g} s", time=t)

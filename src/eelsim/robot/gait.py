@@ -17,6 +17,7 @@ import numpy as np
 
 from ..core import limits as lim
 from ..core.validation import integer, real_array, real_number
+from .primitives import Samples, Sum, Wave
 
 __all__ = ["JointMotion", "MotionLaw", "TravellingWave", "FunctionGait", "SampledGait", "GaitSum", "quintic_ramp",
            "sample_angles", "AXES", "WAVE_BOUNDS", "check_envelope", "check_axis", "set_wave_fields"]
@@ -188,6 +189,11 @@ class TravellingWave:
         out[:, :, AXES[self.axis]] = q[:, 1:] - q[:, :-1]
         return out
 
+    def primitive(self) -> Wave:
+        """The compiled engine's record of this law (:mod:`eelsim.robot.primitives`)."""
+        return Wave(self.amplitude, self.alpha, self.wavelength, self.period, self.ramp_time, AXES[self.axis],
+                    self.phase)
+
 
 @dataclass(frozen=True)
 class GaitSum:
@@ -215,6 +221,10 @@ class GaitSum:
     def angles(self, times, model) -> np.ndarray:
         """Θ at many times at once, (N, n, 3) (see :meth:`TravellingWave.angles`)."""
         return sum(sample_angles(law, times, model) for law in self.laws)
+
+    def primitive(self) -> Sum:
+        """The compiled engine's record of this law (:mod:`eelsim.robot.primitives`)."""
+        return Sum(self.laws)
 
 
 def sample_angles(law, times, model) -> np.ndarray:
@@ -255,7 +265,8 @@ class FunctionGait:
 
 class SampledGait:
     """Joint angles sampled at times ``t`` (N,), ``theta`` (N, n, 3), interpolated by a quintic
-    B-spline (C⁴), so Θ̇ and Θ̈ are smooth and analytic. Outside [t_0, t_{N−1}] the end angles are
+    spline (C⁴; scipy's interpolating B-spline, evaluated as polynomials on its pieces by Horner's rule),
+    so Θ̇ and Θ̈ are smooth and analytic. Outside [t_0, t_{N−1}] the end angles are
     held with zero rates; samples that should start at rest must be given so (e.g. repeated values).
 
     ``degree`` ≥ 2 (Θ̈ is the spline's second derivative; continuous from 3), at most len(t) − 1;
@@ -285,9 +296,9 @@ class SampledGait:
         self.t0, self.t1 = float(t[0]), float(t[-1])
         self.n = th.shape[1]
         with np.errstate(all="ignore"):  # samples too close for their angles overflow Θ̈: refused below
-            self._spl = make_interp_spline(t, th, k=degree)
-            self._d1, self._d2 = self._spl.derivative(1), self._spl.derivative(2)
-        if not all(np.all(np.isfinite(s.c)) for s in (self._spl, self._d1, self._d2)):
+            spl = make_interp_spline(t, th, k=degree)
+            self.breaks, self.coefficients = _pieces(spl, self.n)
+        if not np.all(np.isfinite(self.coefficients)):
             raise ValueError("SampledGait.t: the samples are too close in time for their angles (the spline's "
                              f"Θ̇ or Θ̈ overflows); got time steps down to {np.diff(t).min():.3g} s")
 
@@ -297,5 +308,40 @@ class SampledGait:
             raise ValueError(f"SampledGait: samples are for {self.n} modules, the model has {model.n_modules}")
         tc = min(max(t, self.t0), self.t1)
         inside = self.t0 <= t <= self.t1
+        i = min(int(np.searchsorted(self.breaks, tc, side="right")) - 1, len(self.breaks) - 2)
+        x, c = tc - self.breaks[i], self.coefficients[i]
+        p, d1, d2 = np.array(c[0]), np.zeros((self.n, 3)), np.zeros((self.n, 3))
+        for d in range(1, len(c)):  # Horner for p, p′ and p″/2
+            d2 = d2 * x + d1
+            d1 = d1 * x + p
+            p = p * x + c[d]
         z = np.zeros((self.n, 3))
-        return JointMotion(self._spl(tc), self._d1(tc) if inside else z, self._d2(tc) if inside else z)
+        return JointMotion(p, d1 if inside else z, 2 * d2 if inside else z)
+
+    def angles(self, times, model) -> np.ndarray:
+        """Θ at many times at once, (N, n, 3): equal to ``evaluate(t, model).theta`` for each t."""
+        if model.n_modules != self.n:
+            raise ValueError(f"SampledGait: samples are for {self.n} modules, the model has {model.n_modules}")
+        tc = np.clip(np.asarray(times, dtype=float), self.t0, self.t1)
+        i = np.minimum(np.searchsorted(self.breaks, tc, side="right") - 1, len(self.breaks) - 2)
+        x, c = (tc - self.breaks[i])[:, None, None], self.coefficients[i]
+        p = c[:, 0]
+        for d in range(1, c.shape[1]):
+            p = p * x + c[:, d]
+        return p
+
+    def primitive(self) -> Samples:
+        """The compiled engine's record of this law (:mod:`eelsim.robot.primitives`)."""
+        return Samples(self.breaks, self.coefficients, self.t0, self.t1)
+
+
+def _pieces(spl, n):
+    """(breaks (P + 1,), coefficients (P, k + 1, n, 3)) of a spline as polynomials on its pieces: on piece i,
+    Θ(t) = Σ_d c[i, d] (t − breaks[i])^{k−d}, c[i, d] the (k − d)-th derivative at breaks[i] over (k − d)!
+    (scipy's PPoly layout; evaluated by Horner here and in the compiled loop alike)."""
+    k = spl.k
+    breaks = np.unique(spl.t[k:len(spl.t) - k])
+    m = len(breaks) - 1
+    coef = np.stack([spl(breaks[:-1], nu=k - d).reshape(m, n, 3) / math.factorial(k - d) for d in range(k + 1)],
+                    axis=1)
+    return breaks, coef

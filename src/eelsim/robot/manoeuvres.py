@@ -15,9 +15,8 @@ Signs (measured by simulation, tests/test_manoeuvres.py): a positive yaw offset 
 clockwise seen from +z_w (as :class:`eelsim.control.TurnBias`, which adds the same offset to
 every module, bit for bit), a positive pitch offset makes it dive (towards −z_w).
 
-The compiled fast path evaluates only :class:`~eelsim.TravellingWave` and sums of them inside its
-loop; these laws run on its Python-gait loop (the compiled RK4 stage around ``evaluate`` in
-Python: 6–15× the compiled loop's time for the paper's robot, still ≈35× faster than the reference).
+Every law here compiles: its ``primitive()`` record (:mod:`eelsim.robot.primitives`) is packed into
+the compiled loops' table of primitives (docs/control.md §6).
 """
 
 from __future__ import annotations
@@ -38,6 +37,7 @@ from .gait import (
     sample_angles,
     set_wave_fields,
 )
+from .primitives import Blend, Offset, Wave
 
 __all__ = ["JointOffset", "AsymmetricWave", "GaitSequence", "ramp_series", "OFFSET_BOUNDS"]
 
@@ -142,6 +142,10 @@ class JointOffset:
         out[:, self._rows(model.n_modules), AXES[self.axis]] = self._delta(t)[0][:, None]
         return out
 
+    def primitive(self) -> Offset:
+        """The compiled engine's record of this law (:mod:`eelsim.robot.primitives`)."""
+        return Offset(AXES[self.axis], self.offset, self.modules, self.start, self.ramp_time, self.stop)
+
 
 @dataclass(frozen=True)
 class AsymmetricWave:
@@ -199,6 +203,11 @@ class AsymmetricWave:
     def angles(self, times, model) -> np.ndarray:
         """Θ at many times at once, (N, n, 3)."""
         return self._motion(times, model)[0]
+
+    def primitive(self) -> Wave:
+        """The compiled engine's record of this law (:mod:`eelsim.robot.primitives`)."""
+        return Wave(self.amplitude, self.alpha, self.wavelength, self.period, self.ramp_time, AXES[self.axis],
+                    self.phase, self.asymmetry)
 
 
 @dataclass(frozen=True)
@@ -276,3 +285,7 @@ class GaitSequence:
                 cur[blending] = prev + g * (cur[blending] - prev)
             out[sel] = cur
         return out
+
+    def primitive(self) -> Blend:
+        """The compiled engine's record of this law (:mod:`eelsim.robot.primitives`)."""
+        return Blend(tuple(s for s, _ in self.steps), self.blend, tuple(law for _, law in self.steps))

@@ -253,14 +253,15 @@ def simulate_torque(model, controller, duration=20.0, dt=5e-3, *, record_every=1
     bar, tick = progress_callback(progress, plan.nsteps * plan.dt)
     try:
         result = None if system.loop is None else system.loop(system, plan, y, tick)
-        if result is None:  # not supported, or a failure the Python loop raises exactly
+        loop = "compiled" if result is not None else "python"
+        if result is None:  # a controller the compiled loop does not run
             result = _assemble(system, _rk4(system, plan, y, tick))
     finally:
         if bar is not None:
             bar.close()
     result.info.update(method="rk4", dt=plan.dt, backend=system.backend, record_every=plan.record_every,
                        model_fingerprint=model.fingerprint, driver="controller", controller=repr(controller),
-                       control_output=controller.output, controller_state_size=m)
+                       control_output=controller.output, controller_state_size=m, loop=loop)
     return result
 
 

@@ -98,10 +98,11 @@ class _Prepared:
         self.margin = None
 
     def batchable(self) -> bool:
-        from ..fast.pack.model import gait_supported, unsupported_reason
+        from ..fast.pack.laws import law_supported
+        from ..fast.pack.model import unsupported_reason
 
         return (self.actuators is None and self.driver is self.gait and self.opts["method"] == "rk4"
-                and unsupported_reason(self.model) is None and gait_supported(self.gait))
+                and unsupported_reason(self.model) is None and law_supported(self.gait))
 
     def group(self):
         o = self.opts

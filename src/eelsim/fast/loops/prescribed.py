@@ -3,9 +3,9 @@
 The loop is :func:`eelsim.simulate`'s ``method="rk4"`` (docs/model.md §14) step for step: the same
 state y (:mod:`eelsim.sim.state`), the same stages at the same times, the same quaternion
 renormalisation, samples at t0 + i·dt taken at the first RK4 stage, and the same divergence test.
-The gait is evaluated inside the loop for :class:`~eelsim.TravellingWave` and
-:class:`~eelsim.GaitSum` of them (rows of :func:`eelsim.fast.pack.model.pack_gait`); any other motion law
-runs through :func:`eelsim.fast.entry` 's Python RK4 loop around the compiled :func:`stage`.
+The gait is evaluated inside the loop for every built-in motion law (its table,
+:mod:`eelsim.fast.pack.laws`, evaluated by :func:`eelsim.fast.kernels.laws.law_eval`); any other motion
+law runs through :func:`eelsim.fast.entry` 's Python RK4 loop around the compiled :func:`stage`.
 """
 
 from __future__ import annotations
@@ -18,14 +18,15 @@ from numba import njit, prange
 
 from ...sim.state import I_ANGULAR_VELOCITY, I_ORIENTATION, I_VELOCITY, MAX_SPEED, STATE_SIZE
 from ..kernels.fluid import fluid_full
+from ..kernels.laws import law_eval, new_law
 from ..kernels.motors import motor_terms
 from ..kernels.passes import joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
 from ..kernels.rotations import quat_matrix
-from ..pack.model import H_D, H_LEGS, H_N, H_X
+from ..pack.model import H_D, H_LEGS, H_N
 from ..runtime.cache import INLINE, JIT, KERNEL, OFF, ZERO
 from ..runtime.memory import carve
 
-__all__ = ["Records", "allocate", "gait_eval", "run", "run_batch", "complete_records", "tail_speeds", "stage", "record",
+__all__ = ["Records", "allocate", "run", "run_batch", "complete_records", "tail_speeds", "stage", "record",
            "check_state", "head_rates", "state_rates", "rk4_update", "world_poses"]
 
 Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", "theta_dot", "theta_ddot", "wrenches",
@@ -34,61 +35,7 @@ Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", 
 """The sampled series of a run, by name (leading member axis in a batch); ``motor_status`` holds the
 motor kernel's code of each sample (0 = fine)."""
 
-_TWO_PI = 2 * np.pi
 _V, _W, _Q = I_VELOCITY, I_ANGULAR_VELOCITY, I_ORIENTATION
-
-
-@njit(**JIT)
-def _ramp(t, tf):
-    """f, ḟ, f̈ of the quintic ramp (robot.gait.quintic_ramp), with CPython's pow for the powers."""
-    if tf <= 0 or t >= tf:
-        return 1.0, 0.0, 0.0
-    if t <= 0:
-        return 0.0, 0.0, 0.0
-    u = t / tf
-    f = math.pow(u, 3.0) * (10 - 15 * u + 6 * math.pow(u, 2.0))
-    fd = 30 * math.pow(u, 2.0) * math.pow(1 - u, 2.0) / tf
-    fdd = 60 * u * (1 - 3 * u + 2 * math.pow(u, 2.0)) / math.pow(tf, 2.0)
-    return f, fd, fdd
-
-
-@njit(**KERNEL)
-def gait_eval(waves, amps, X, t, th, thd, thdd):
-    """Θ, Θ̇, Θ̈ (n, 3) of a sum of travelling waves (41)–(42) at time t (TravellingWave.evaluate).
-
-    ``waves`` (W, 8) rows [A, α, λ, T, t_f, axis, phase, ·]; ``amps`` (W, 3, n+1) = [A e^{α X_k},
-    sin a_k, cos a_k] with a_k = 2π X_k/λ + phase; ``X`` (n+1,) = X_1..X_{n+1}.
-    Θ_k[axis] = Q(X_{k+1}) − Q(X_k), summed over the waves. The phase 2π(X_k/λ − t/T) + phase is
-    a_k − ωt, so sin and cos of it come from those of a_k (fixed) and of ωt (two calls per wave
-    instead of two per body).
-    """
-    n = th.shape[0]
-    for j in range(n):
-        for i in range(3):
-            th[j, i] = 0.0
-            thd[j, i] = 0.0
-            thdd[j, i] = 0.0
-    for w in range(waves.shape[0]):
-        period, tf = waves[w, 3], waves[w, 4]
-        ax = int(waves[w, 5])
-        f, fd, fdd = _ramp(t, tf)
-        om = _TWO_PI / period
-        om2 = math.pow(om, 2.0)
-        b = _TWO_PI * (t / period)
-        sb, cb = math.sin(b), math.cos(b)
-        q0 = qd0 = qdd0 = 0.0
-        for k in range(n + 1):
-            sa, ca = amps[w, 1, k], amps[w, 2, k]
-            S, C = sa * cb - ca * sb, ca * cb + sa * sb  # sin, cos of a_k − ωt
-            amp = amps[w, 0, k]
-            q = f * amp * S
-            qd = amp * (fd * S - f * om * C)
-            qdd = amp * (fdd * S - 2 * fd * om * C - f * om2 * S)
-            if k > 0:
-                th[k - 1, ax] += q - q0
-                thd[k - 1, ax] += qd - qd0
-                thdd[k - 1, ax] += qdd - qdd0
-            q0, qd0, qdd0 = q, qd, qdd
 
 
 @njit(**KERNEL)
@@ -127,11 +74,11 @@ def stage(buf, hdr, y, th, thd, thdd, wk, R0, dy, full):
 
 
 @njit(**KERNEL)
-def _stage_at(buf, hdr, waves, amps, X, ts, tj, y, th, thd, thdd, wk, R0, dy, full):
+def _stage_at(buf, hdr, law, ts, tj, y, th, thd, thdd, wk, R0, dy, full):
     """RK4 stage at time ts; the gait and the joint-only terms are kept when ts equals tj, the time
     they were last computed at (RK4 stages 2–3, and stage 4 → the next stage 1). Returns the new tj."""
     if ts != tj:
-        gait_eval(waves, amps, X, ts, th, thd, thdd)
+        law_eval(law, ts, th, thd, thdd)
         joint_stage(buf, hdr, th, thd, thdd, wk)
     velocity_stage(buf, hdr, y[_V:_W + 3], wk, full, y[_Q:_Q + 4])  # the attitude: gravity's (§21)
     state_rates(y, wk.body_accelerations, R0, dy)
@@ -217,7 +164,7 @@ def _poses_motors(buf, hdr, r, y, th, thd, thdd, Rk, f, R0, out):
 
 
 @njit(**JIT)
-def run(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out, fail):
+def run(buf, hdr, ops, vals, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out, fail):
     """RK4 steps i_start ≤ i < i_end (i ≤ nsteps) of simulate(method="rk4"); y (13,) is updated in place.
 
     Step i is at t0 + i·dt and its fourth stage at t0 + (i+1)·dt, the next step's own time, so the
@@ -229,16 +176,14 @@ def run(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_
     wk = work_views(new_work(hdr), hdr)
     joints = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)))
     ks = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE))
-    return _steps(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out, fail, wk,
-                  joints, np.empty((3, 3)), ks)
+    return _steps(buf, hdr, new_law(ops, vals), y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out,
+                  fail, wk, joints, np.empty((3, 3)), ks)
 
 
 @njit(**KERNEL)
-def _steps(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out, fail, wk, joints,
-           R0, ks):
+def _steps(buf, hdr, law, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out, fail, wk, joints, R0,
+           ks):
     """The steps of :func:`run` in the work arrays it allocated (no reference counting here)."""
-    n = hdr[H_N]
-    X = buf[hdr[H_X]:hdr[H_X] + n + 1]
     th, thd, thdd = joints
     k1, k2, k3, k4, yt = ks
     h2, h6 = dt / 2, dt / 6
@@ -251,7 +196,7 @@ def _steps(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, r
             return st
         r = rec_ptr[0]
         rec = r < rec_step.shape[0] and rec_step[r] == i
-        tj = _stage_at(buf, hdr, waves, amps, X, t, tj, y, th, thd, thdd, wk, R0, k1, rec and level >= 1)
+        tj = _stage_at(buf, hdr, law, t, tj, y, th, thd, thdd, wk, R0, k1, rec and level >= 1)
         if rec:
             record(buf, hdr, r, t, y, th, thd, thdd, wk, R0, level, out)
             rec_ptr[0] = r + 1
@@ -259,13 +204,13 @@ def _steps(buf, hdr, waves, amps, y, t0, dt, i_start, i_end, nsteps, rec_step, r
             break
         for m in range(STATE_SIZE):
             yt[m] = y[m] + h2 * k1[m]
-        tj = _stage_at(buf, hdr, waves, amps, X, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k2, OFF)
+        tj = _stage_at(buf, hdr, law, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k2, OFF)
         for m in range(STATE_SIZE):
             yt[m] = y[m] + h2 * k2[m]
-        tj = _stage_at(buf, hdr, waves, amps, X, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k3, OFF)
+        tj = _stage_at(buf, hdr, law, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k3, OFF)
         for m in range(STATE_SIZE):
             yt[m] = y[m] + dt * k3[m]
-        tj = _stage_at(buf, hdr, waves, amps, X, t0 + (i + 1) * dt, tj, yt, th, thd, thdd, wk, R0, k4, OFF)
+        tj = _stage_at(buf, hdr, law, t0 + (i + 1) * dt, tj, yt, th, thd, thdd, wk, R0, k4, OFF)
         rk4_update(y, k1, k2, k3, k4, h6)
     return 0
 
@@ -298,7 +243,7 @@ def complete_records(buf, hdr, r0, r1, out):
 
 
 @njit(**dict(JIT, parallel=True, nogil=False))
-def run_batch(bufs, hdrs, waves, nwaves, amps, Y, t0, dt, nsteps, rec_step, level, out, status, fail):
+def run_batch(bufs, hdrs, ops, vals, Y, t0, dt, nsteps, rec_step, level, out, status, fail):
     """:func:`run` for every member b of a batch, in parallel over b; status/fail (B,) as run's."""
     for b in prange(Y.shape[0]):
         ptr = np.zeros(1, dtype=np.int64)
@@ -307,21 +252,22 @@ def run_batch(bufs, hdrs, waves, nwaves, amps, Y, t0, dt, nsteps, rec_step, leve
                            out.theta_ddot[b], out.wrenches[b], out.fluid_wrenches[b], out.body_twists[b],
                            out.body_positions[b], out.body_rotations[b], out.motor_angles[b], out.motor_rates[b],
                            out.motor_accelerations[b], out.motor_torques[b], out.motor_status[b])
-        w = nwaves[b]
-        status[b] = run(bufs[b], hdrs[b], waves[b, :w], amps[b, :w], Y[b], t0, dt, ZERO, nsteps + 1, nsteps,
-                              rec_step, ptr, level, ob, fl)
+        status[b] = run(bufs[b], hdrs[b], ops[b], vals[b], Y[b], t0, dt, ZERO, nsteps + 1, nsteps, rec_step, ptr,
+                        level, ob, fl)
         fail[b] = fl[0]
 
 
 @njit(**JIT)
-def tail_speeds(waves, amps, X, d, times, head_twist, u):
+def tail_speeds(ops, vals, d, times, head_twist, u):
     """u[r] = V_n·x_n, the tail body's axial speed, at times[r] from the head twists (N, 6) and a packed
-    gait (:func:`gait_eval`); d (n,) = d_k. For the check of Lighthill's tail term (:mod:`eelsim.fast.tail`)."""
+    gait (:mod:`eelsim.fast.pack.laws`); d (n,) = d_k. For the check of Lighthill's tail term
+    (:mod:`eelsim.fast.tail`)."""
     n = d.shape[0]
+    law = new_law(ops, vals)
     th, thd, thdd = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     R, wr, wdr = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
     for r in range(times.shape[0]):
-        gait_eval(waves, amps, X, times[r], th, thd, thdd)
+        law_eval(law, times[r], th, thd, thdd)
         joint_terms(th, thd, thdd, R, wr, wdr)
         vx, vy, vz = head_twist[r, 0], head_twist[r, 1], head_twist[r, 2]
         ox, oy, oz = head_twist[r, 3], head_twist[r, 4], head_twist[r, 5]

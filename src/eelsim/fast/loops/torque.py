@@ -1,16 +1,16 @@
 """Compiled RK4 loop of a torque-driven swim under a built-in tracking controller (docs/control.md §6).
 
 The loop of :mod:`eelsim.sim.torque` step for step — the same state y = [head (13), Θ (3n), Θ̇ (3n), c (m)],
-the same stages at the same times, the same quaternion renormalisation — for ``PD`` and
-``ComputedTorque`` tracking a packed gait (TravellingWave, GaitSum of them; optionally a
-``TurnBias``), for the ``CPG`` (its oscillators integrated with the robot), and for ``Heading``
-steering any of them; joint or motor output, with the actuators' limits and passive modules. Every
-stage: the heading PID (:func:`_heading`), the reference (:func:`eelsim.fast.loops.prescribed.gait_eval` or
-:func:`_cpg`), the controller law, the actuators, then the forward dynamics
+the same stages at the same times, the same quaternion renormalisation — for ``PD`` and ``ComputedTorque``
+tracking any built-in motion law (its table, :mod:`eelsim.fast.pack.laws`), for the ``CPG`` (its oscillators
+integrated with the robot), and for ``Heading`` steering any of them; joint or motor output, with the
+actuators' limits and passive modules. Every stage: the heading PID
+(:func:`eelsim.fast.kernels.control.heading_pid`), the reference (:func:`eelsim.fast.kernels.laws.law_eval` or
+:func:`eelsim.fast.kernels.control.cpg`), the controller law, the actuators, then the forward dynamics
 (:func:`eelsim.fast.kernels.articulated.articulated`). The controller's state sits after Θ̇ in y, as in the
 Python loop: [ψ̄₁, ψ̄₂, ∫e] of the heading PID, then the CPG's [φ (n), r (n), ṙ (n)]. Samples
-(:mod:`eelsim.fast.loops.samples`) keep what :func:`eelsim.sim.torque.assemble` needs for the result.
-Failures return a status; the caller re-runs the Python loop, which raises the exact error.
+(:mod:`eelsim.fast.loops.samples`) keep what :func:`eelsim.sim.torque.assemble` needs for the result. Failures
+return a code, from which :func:`eelsim.fast.torque_run.raise_failure` raises the error.
 """
 
 from __future__ import annotations
@@ -23,20 +23,25 @@ from numba import njit
 
 from ...sim.state import MAX_JOINT_RATE, STATE_SIZE
 from ..kernels.articulated import articulated, motor_jacobian, reflect_motors
+from ..kernels.control import cpg, heading_pid, limit
+from ..kernels.laws import law_eval, new_law
 from ..kernels.motors import LANE_SCRATCH, lean_motors, legs_rate_map
 from ..kernels.passes import (
     Work,
     composite_inertias,
     composite_stage,
+    extra_views,
+    inverse_dynamics_oriented_entry,
     joint_terms,
     new_work,
     twists_biases,
+    work_groups,
     work_views,
 )
 from ..kernels.spherical import joint_torque_from_rotation
-from ..pack.model import H_LEG, H_LEGS, H_N, H_X, LEG_IA, LEG_WIDTH
+from ..pack.model import H_LEG, H_LEGS, H_N, LEG_IA, LEG_WIDTH
 from ..runtime.cache import INLINE, JIT, KERNEL, OFF, ON, ZERO
-from .prescribed import _ramp, check_state, gait_eval, rk4_update, state_rates
+from .prescribed import check_state, rk4_update, state_rates
 from .samples import completion_scratch, record
 
 __all__ = ["run_torque", "step_time", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "Control", "CONTROL_FIELDS",
@@ -50,12 +55,12 @@ CONTROL_FIELDS = (
     "torque_limited", "torque_limit",  # bool, (3,) Γmax per axis (control.actuators.Actuators)
     "speed_limited", "speed_limit",  # bool, (3,) q̇max per axis (the DC motor's envelope)
     "passive", "stiffness", "damping",  # (n,) bool: unpowered modules; (3,), (3,) their springs and dampers
-    "turn_offset", "turn_start", "turn_ramp",  # TurnBias: δ f(t − start) on every yaw, f ramped over turn_ramp
     "heading",  # bool: a Heading PID steers the inner controller
     "heading_kp", "heading_ki", "heading_kd", "heading_max_offset", "heading_period",
     "waypoint_mode", "heading_target", "waypoint",  # bool, float, (2,): steer to a point, else to a heading
     "cpg_frequency", "cpg_offset", "cpg_coupling", "cpg_convergence", "cpg_axis",  # CPG (control.cpg.CPG)
     "cpg_amplitudes", "cpg_lags",  # (n,) R, (max(n − 1, 1),) phase lags
+    "own_model", "ct_buf", "ct_hdr", "ct_flat_size",  # a computed torque's own model: bool, packed, work size
 )
 Control = namedtuple("Control", CONTROL_FIELDS)
 TorqueWork = namedtuple("TorqueWork", [
@@ -66,73 +71,11 @@ TorqueWork = namedtuple("TorqueWork", [
     "IA", "pA", "Dinv", "u", "thdd", "Oi",  # the articulated-body pass and its Θ̈, ^kΩ⁻¹
     "acc_cmd",  # (n, 3) the PD's (or computed torque's) commanded Θ̈
     "wk", "wk2",  # the passes' work (kernels.passes.Work): this stage's, and the inverse dynamics at Θ̈_cmd
-    "trig", "R0", "lanes"])  # (n, 4) cos/sin of θ, φ; (3, 3) scratch; the legs' SIMD lane scratch
+    "trig", "R0", "lanes",  # (n, 4) cos/sin of θ, φ; (3, 3) scratch; the legs' SIMD lane scratch
+    "ct_flat"])  # the inverse-dynamics work of a computed torque's own model (control.ct_hdr)
 """The work arrays of one compiled torque-driven swim, allocated once by :func:`run_torque`."""
 """The controller of a compiled torque-driven swim (packed by :func:`eelsim.fast.torque_run.pack_control`)."""
 _S = STATE_SIZE
-
-
-@njit(**KERNEL)
-def _reference(waves, amps, X, c, t, thr, thdr, thddr):
-    gait_eval(waves, amps, X, t, thr, thdr, thddr)
-    off = c.turn_offset
-    if off != 0.0:  # TurnBias: δ f(t − start) on every yaw (0 before the start)
-        s = t - c.turn_start
-        f, fd, fdd = (0.0, 0.0, 0.0) if s < 0.0 else _ramp(s, c.turn_ramp)
-        for j in range(thr.shape[0]):
-            thr[j, 2] += off * f
-            thdr[j, 2] += off * fd
-            thddr[j, 2] += off * fdd
-
-
-@njit(**JIT)
-def _wrap(a):
-    """a wrapped to (−π, π] (control.heading.wrap_angle; numba's float % floors as Python's)."""
-    return math.pi - (math.pi - a) % (2 * math.pi)
-
-
-@njit(**KERNEL)
-def _heading(c, y, m0, dy):
-    """Heading's PID (control.heading.Heading._pid): its three rates into dy[m0:m0 + 3]; returns δ."""
-    f1, f2, integral = y[m0], y[m0 + 1], y[m0 + 2]
-    tau_f = c.heading_period / 2
-    x, yq, z, w = y[3], y[4], y[5], y[6]  # control.base.nose_heading of the head quaternion
-    yaw = math.atan2(-2.0 * (x * yq + w * z) + 0.0, -(1.0 - 2.0 * (yq * yq + z * z)))
-    d1 = _wrap(yaw - f1) / tau_f
-    d2 = (f1 - f2) / tau_f
-    target = math.atan2(c.waypoint[1] - y[1], c.waypoint[0] - y[0]) if c.waypoint_mode else c.heading_target
-    e = _wrap(target - f2)
-    raw = c.heading_kp * e + c.heading_ki * integral - c.heading_kd * d2
-    turn = min(max(raw, -c.heading_max_offset), c.heading_max_offset)
-    saturated = raw != turn and (raw > 0) == (e > 0)
-    dy[m0], dy[m0 + 1], dy[m0 + 2] = d1, d2, 0.0 if saturated else e
-    return -turn
-
-
-@njit(**KERNEL)
-def _cpg(c, y, c0, delta, thr, thdr, thddr, dy):
-    """The CPG (control.cpg.CPG) at its state y[c0:c0 + 3n] = [φ, r, ṙ]: the setpoints Θ_ref, Θ̇_ref (Θ̈_ref = 0)
-    on its axis, with the turn offset δ, and its rates [φ̇, ṙ, r̈] into dy[c0:c0 + 3n]."""
-    n = thr.shape[0]
-    wgt, a, ax, lags = c.cpg_coupling, c.cpg_convergence, c.cpg_axis, c.cpg_lags
-    off = c.cpg_offset + delta
-    for j in range(n):  # φ̇_j = 2πf + the head-side pull, then the tail-side pull (CPG.phase_rates' order)
-        dy[c0 + j] = 2 * np.pi * c.cpg_frequency
-    for j in range(1, n):  # pair (j − 1, j): its sine pulls j, and (sine being odd) minus it pulls j − 1
-        sn = math.sin(y[c0 + j - 1] - y[c0 + j] - lags[j - 1])
-        dy[c0 + j] += wgt * y[c0 + n + j - 1] * sn
-        thdr[j - 1, 0] = sn  # kept until the tail-side pulls are added (thdr is rewritten below)
-    for j in range(n - 1):
-        dy[c0 + j] += wgt * y[c0 + n + j + 1] * -thdr[j, 0]
-    for j in range(n):
-        phi, r, rd = y[c0 + j], y[c0 + n + j], y[c0 + 2 * n + j]
-        for i in range(3):
-            thr[j, i] = thdr[j, i] = thddr[j, i] = 0.0
-        cph, sph = math.cos(phi), math.sin(phi)
-        thr[j, ax] = r * cph + off
-        thdr[j, ax] = rd * cph - r * sph * dy[c0 + j]
-        dy[c0 + n + j] = rd
-        dy[c0 + 2 * n + j] = a * (a / 4 * (c.cpg_amplitudes[j] - r) - rd)
 
 
 @njit(**INLINE)
@@ -177,28 +120,24 @@ def _shared_inverse(buf, hdr, nu, trig, acc_cmd, quat, wk, wk2):
 
 
 @njit(**KERNEL)
-def _limit(cmd, speed, ctl, out):
-    """The actuators (control.actuators.Actuators.apply): passive modules unpowered, then the DC envelope."""
-    n = cmd.shape[0]
-    for j in range(n):
+def _own_inverse(ctl, nu, th, thd, acc_cmd, quat, flat, motor, cmd, tcmd):
+    """A computed torque with a model of its own (control.tracking.ComputedTorque.torques): that model's
+    inverse dynamics at Θ̈_cmd gives the command, τ_Θ, or with motor output its Γ (its legs, rotors and
+    friction) with τ_Θ into ``tcmd``. Returns 0, 1 (its J^c_0 not SPD) or 10 + a leg code."""
+    hdr = ctl.ct_hdr
+    st = inverse_dynamics_oriented_entry(ctl.ct_buf, hdr, nu, th, thd, acc_cmd, quat, flat, OFF, motor)
+    if st != 0:
+        return st
+    ex = extra_views(work_groups(flat, hdr), hdr)
+    for j in range(th.shape[0]):
         for i in range(3):
-            c = 0.0 if ctl.passive[j] else cmd[j, i]
-            if ctl.torque_limited or ctl.speed_limited:
-                hi = ctl.torque_limit[i] if ctl.torque_limited else math.inf
-                top, bottom = hi, hi
-                if ctl.speed_limited:
-                    drive = min(max(1.0 - abs(speed[j, i]) / ctl.speed_limit[i], 0.0), 1.0)
-                    cut = hi * drive if math.isfinite(hi) else (math.inf if drive > 0 else 0.0)
-                    if speed[j, i] > 0:
-                        top = cut
-                    if speed[j, i] < 0:
-                        bottom = cut
-                c = min(max(c, -bottom), top)
-            out[j, i] = c
+            tcmd[j, i] = ex.generalized_forces[j, i]
+            cmd[j, i] = ex.motor_torques[j, i] if motor else tcmd[j, i]
+    return 0
 
 
 @njit(**KERNEL)
-def _stage(buf, hdr, waves, amps, X, ctl, lean, t, y, dy, w, first, recording):
+def _stage(buf, hdr, law, ctl, lean, t, y, dy, w, first, recording):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w``. ``first``: a step's first
     stage (the legs must reach Θ there, as in the Python loop); ``recording``: its sample is recorded
     (then the sample's own pass of the legs, in eelsim.fast.loops.samples, is that check). ``lean``:
@@ -217,12 +156,12 @@ def _stage(buf, hdr, waves, amps, X, ctl, lean, t, y, dy, w, first, recording):
     quat = y[3:7]  # the head's attitude, for gravity (docs/model.md §21)
     c0, delta = _S + 6 * n, 0.0  # the controller's state; the turn offset a Heading asks for
     if ctl.heading:
-        delta = _heading(ctl, y, c0, dy)
+        delta = heading_pid(ctl, y, c0, dy)
         c0 += 3
     if ctl.law == CPG_LAW:
-        _cpg(ctl, y, c0, delta, thr, thdr, thddr, dy)
+        cpg(ctl, y, c0, delta, thr, thdr, thddr, dy)
     else:
-        _reference(waves, amps, X, ctl, t, thr, thdr, thddr)
+        law_eval(law, t, thr, thdr, thddr)
         if delta != 0.0:  # control.tracking.offset_reference: δ on every yaw setpoint (not its rates)
             for j in range(n):
                 thr[j, 2] += delta
@@ -248,7 +187,14 @@ def _stage(buf, hdr, waves, amps, X, ctl, lean, t, y, dy, w, first, recording):
         for i in range(3):
             acc_cmd[j, i] = kp[j, i] * (thr[j, i] - th[j, i]) + kd[j, i] * (thdr[j, i] - thd[j, i])
     ct = ctl.law == COMPUTED_TORQUE
-    if ct:
+    if ct and ctl.own_model:
+        for j in range(n):
+            for i in range(3):
+                acc_cmd[j, i] += thddr[j, i]
+        code = _own_inverse(ctl, nu, th, thd, acc_cmd, quat, w.ct_flat, motor, cmd, tcmd)
+        if code != 0:
+            return code
+    elif ct:
         for j in range(n):
             for i in range(3):
                 acc_cmd[j, i] += thddr[j, i]
@@ -276,8 +222,8 @@ def _stage(buf, hdr, waves, amps, X, ctl, lean, t, y, dy, w, first, recording):
         for j in range(n):
             for i in range(3):
                 cmd[j, i] = acc_cmd[j, i]
-    _limit(cmd, qd if motor else thd, ctl, app)
-    if ct and _delivered(cmd, app, passive):
+    limit(cmd, qd if motor else thd, ctl, app)
+    if ct and not ctl.own_model and _delivered(cmd, app, passive):
         # the actuators deliver the computed torque: its forward dynamics is the inverse dynamics it came
         # from (forward ∘ inverse = identity, docs/model.md §18), Θ̈ = Θ̈_cmd and wk2's V̇_k and f_k
         for j in range(n):
@@ -305,7 +251,8 @@ def _stage(buf, hdr, waves, amps, X, ctl, lean, t, y, dy, w, first, recording):
                 tau[j, 0] += (H[j, 0, 0] * app[j, 0] + H[j, 1, 0] * app[j, 1]) + app[j, 2]
                 for a in (1, 2):
                     tau[j, a] += H[j, 0, a] * app[j, 0] + H[j, 1, a] * app[j, 1]
-        st = articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thdd, Oi, quat, 2 if ct else 1)
+        st = articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thdd, Oi, quat,
+                         2 if ct and not ctl.own_model else 1)
         if st != 0:
             return st
     state_rates(y, wk.body_accelerations, R0, dy)  # ẏ of the head from V̇_0 (R0: scratch)
@@ -367,7 +314,7 @@ def _check(y, n):
 
 
 @njit(**JIT)
-def run_torque(buf, hdr, waves, amps, ctl, y, t0, dt, s0, nsteps, rec_step, out_t, out_y, out_cmd, out_app, out_ref,
+def run_torque(buf, hdr, ops, vals, ctl, y, t0, dt, s0, nsteps, rec_step, out_t, out_y, out_cmd, out_app, out_ref,
                out_fwd, out_gam, out_pos, out_rot, fail, defer):
     """RK4 steps 0 … nsteps (times t0 + (s0 + i) dt); y (13 + 6n + m,) updated in place. Sample r (at step
     rec_step[r]) stores t, y, the commanded and applied torques, Θ_ref, the forward dynamics' flat
@@ -377,22 +324,21 @@ def run_torque(buf, hdr, waves, amps, ctl, y, t0, dt, s0, nsteps, rec_step, out_
     terms) to :func:`eelsim.fast.loops.samples.complete_samples`, which a second thread runs one chunk
     behind. Returns 0 or a failure code, with fail[0] the step."""
     n = hdr[H_N]
-    X = buf[hdr[H_X]:hdr[H_X] + n + 1]
     size = y.shape[0]
     w = TorqueWork(np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
                    np.empty((n, 3)), np.zeros((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
                    np.empty((n, 3, 3)), np.empty((4, n, 3)), np.empty((n + 1, 6, 6)),
                    np.empty((n + 1, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 9)),
                    np.empty((n, 3)), work_views(new_work(hdr), hdr), work_views(new_work(hdr), hdr), np.empty((n, 4)),
-                   np.empty((3, 3)), np.empty(LANE_SCRATCH))
+                   np.empty((3, 3)), np.empty(LANE_SCRATCH), np.empty(ctl.ct_flat_size))
     ks = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
     outs = (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)
-    return _steps(buf, hdr, waves, amps, X, ctl, lean_motors(buf, hdr), y, t0, dt, s0, nsteps, rec_step, outs, fail,
+    return _steps(buf, hdr, new_law(ops, vals), ctl, lean_motors(buf, hdr), y, t0, dt, s0, nsteps, rec_step, outs, fail,
                   defer, w, ks, completion_scratch(n))
 
 
 @njit(**KERNEL)
-def _steps(buf, hdr, waves, amps, X, ctl, lean, y, t0, dt, s0, nsteps, rec_step, outs, fail, defer, w, ks, cs):
+def _steps(buf, hdr, law, ctl, lean, y, t0, dt, s0, nsteps, rec_step, outs, fail, defer, w, ks, cs):
     """The steps of :func:`run_torque` in the work arrays it allocated (no reference counting here)."""
     n = hdr[H_N]
     size = y.shape[0]
@@ -406,7 +352,7 @@ def _steps(buf, hdr, waves, amps, X, ctl, lean, y, t0, dt, s0, nsteps, rec_step,
             fail[0] = i
             return st
         recording = r < rec_step.shape[0] and rec_step[r] == i
-        st = _stage(buf, hdr, waves, amps, X, ctl, lean, t, y, k1, w, ON, recording)
+        st = _stage(buf, hdr, law, ctl, lean, t, y, k1, w, ON, recording)
         if st != 0:
             fail[0] = i
             return 20 + st
@@ -420,14 +366,14 @@ def _steps(buf, hdr, waves, amps, X, ctl, lean, y, t0, dt, s0, nsteps, rec_step,
             break
         for m in range(size):
             yt[m] = y[m] + h2 * k1[m]
-        st = _stage(buf, hdr, waves, amps, X, ctl, lean, t + dt / 2, yt, k2, w, OFF, OFF)
+        st = _stage(buf, hdr, law, ctl, lean, t + dt / 2, yt, k2, w, OFF, OFF)
         for m in range(size):
             yt[m] = y[m] + h2 * k2[m]
-        st = st or _stage(buf, hdr, waves, amps, X, ctl, lean, t + dt / 2, yt, k3, w, OFF,
+        st = st or _stage(buf, hdr, law, ctl, lean, t + dt / 2, yt, k3, w, OFF,
                           OFF)
         for m in range(size):
             yt[m] = y[m] + dt * k3[m]
-        st = st or _stage(buf, hdr, waves, amps, X, ctl, lean,
+        st = st or _stage(buf, hdr, law, ctl, lean,
                           step_time(t0, s0 + i + 1, dt), yt, k4, w, OFF, OFF)
         if st != 0:
             fail[0] = i

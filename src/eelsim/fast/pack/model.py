@@ -28,11 +28,10 @@ import numpy as np
 
 from ...core.derived import PerObject
 from ...dynamics.results import RESULT_FIELDS, buffer_size, forward_layout, result_layout
-from ...robot.gait import AXES, GaitSum, TravellingWave, check_envelope
 from ...sim.options import check_model
 
-__all__ = ["PackedModel", "packed", "pack_model", "pack_gait", "gait_supported", "unsupported_reason",
-           "WORK_FIELDS", "PASS_FIELDS", "EXTRA_FIELDS", "work_layout", "REACTIVE", "LEG_WIDTH", "WAVE_WIDTH",
+__all__ = ["PackedModel", "packed", "pack_model", "unsupported_reason",
+           "WORK_FIELDS", "PASS_FIELDS", "EXTRA_FIELDS", "work_layout", "REACTIVE", "LEG_WIDTH",
            "LEG_IA", "LEG_FV", "LEG_FS", "LANES", "LANE_PARAMS"]
 
 REACTIVE = {"morison": 1, "kirchhoff": 2}  # FastFluid.reactive → hdr[H_REACTIVE]; 0 = no fluid
@@ -42,7 +41,6 @@ LEG_IA, LEG_FV, LEG_FS = 17, 20, 23
 # modules per block of the legs' lane table (LLVM's loop vectoriser leaves loops of under 16 trips
 # alone) and the parameters of each: the leg row's geometry, before the motors'
 LANES, LANE_PARAMS = 16, LEG_IA
-WAVE_WIDTH = 8  # A, α, λ, T, t_f, axis, phase, unused
 SCRATCH_FIELDS = (("betac", 0, "b"), ("Jc", 3, "b"), ("L", 3, 1))  # (name, buffer, rows)
 # the arrays of the three passes (kernels.Work), then those only the full inverse dynamics fills (kernels.Extra)
 PASS_FIELDS = ("R_child_parent", "body_twists", "gamma", "rel_omega", "rel_omega_dot", "fluid_velocity_wrenches",
@@ -167,35 +165,3 @@ def packed(model) -> PackedModel:
     if pk is None:
         pk = PACKED[model] = pack_model(model)
     return pk
-
-
-def _waves(gait, out):
-    if type(gait) is TravellingWave:
-        out.append([gait.amplitude, gait.alpha, gait.wavelength, gait.period, gait.ramp_time, AXES[gait.axis],
-                    gait.phase, 0.0])
-        return True
-    if type(gait) is GaitSum:
-        return all(_waves(law, out) for law in gait.laws)
-    return False
-
-
-def gait_supported(gait) -> bool:
-    """True when the gait can be evaluated inside the compiled loop (TravellingWave, GaitSum of them)."""
-    return _waves(gait, [])
-
-
-def pack_gait(gait, model):
-    """(waves (W, 8), amps (W, 3, n+1)): rows [A, α, λ, T, t_f, axis, phase, 0] of the travelling waves
-    of ``gait`` in sum order, and at X_1..X_{n+1} the amplitudes A e^{α X_k} and sin a_k, cos a_k of
-    the phases a_k = 2π X_k/λ + phase (see :func:`eelsim.fast.loops.prescribed.gait_eval`)."""
-    rows: list = []
-    if not _waves(gait, rows):
-        raise ValueError(f"gait: the compiled loop supports TravellingWave and GaitSum of them, "
-                         f"got {type(gait).__name__}")
-    waves = np.array(rows, dtype=np.float64).reshape(-1, WAVE_WIDTH)
-    X = model.joint_positions
-    for w in waves:  # an envelope past 2π rad (or overflowing) is refused, naming alpha
-        check_envelope(w[0], w[1], X)
-    a = [2 * np.pi * (X / w[2]) + w[6] for w in waves]
-    amps = np.array([[w[0] * np.exp(w[1] * X), np.sin(ak), np.cos(ak)] for w, ak in zip(waves, a, strict=True)])
-    return waves, np.ascontiguousarray(amps.reshape(len(waves), 3, len(X)))
