@@ -85,9 +85,8 @@ def pack_control(parts, model, actuators) -> _tl.Control:
                  heading_target=float(h.heading))
         if h.waypoint is not None:
             f.update(waypoint_mode=True, waypoint=np.array(h.waypoint, dtype=np.float64))
-    for name in inner._fields:  # an option named as a Control field travels by its name (docs/control.md §6)
-        if name in _tl.CONTROL_FIELDS and name not in f:
-            f[name] = _field(getattr(inner, name))
+    for name, default in _tl.OPTIONS.items():  # options travel by name (docs/control.md §6)
+        f[name] = _field(getattr(inner, name)) if name in inner._fields else default
     if cpg:
         d = inner.drive
         f.update(cpg_frequency=float(d.frequency), cpg_offset=float(d.offset), cpg_coupling=float(inner.coupling),
@@ -100,7 +99,9 @@ def pack_control(parts, model, actuators) -> _tl.Control:
 
 def _field(value):
     """A record value as the loop reads it: bool, int and float as they are, anything else a float64 array."""
-    return value if isinstance(value, (bool, int, float)) else np.ascontiguousarray(value, dtype=np.float64)
+    if isinstance(value, (bool, int, float)):
+        return value
+    return np.ascontiguousarray(value, dtype=np.float64)
 
 
 def compiled_loop(system, plan, y, tick):

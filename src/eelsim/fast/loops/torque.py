@@ -63,6 +63,10 @@ CONTROL_FIELDS = (
     "own_model", "ct_buf", "ct_hdr", "ct_flat_size",  # a computed torque's own model: bool, packed, work size
 )
 Control = namedtuple("Control", CONTROL_FIELDS)
+OPTIONS: dict = {}
+"""Control fields a controller's primitive record may set by name (eelsim.control.primitives), with the
+value the loop reads when the record does not: one new option is its field here, its use in the stage,
+and its field on the record."""
 TorqueWork = namedtuple("TorqueWork", [
     "thr", "thdr", "thddr",  # (n, 3) the reference Θ_ref, Θ̇_ref, Θ̈_ref
     "cmd", "app", "tau", "Mr",  # (n, 3) commanded and applied torques, τ_Θ; (n, 3, 3) reflected rotor inertia
