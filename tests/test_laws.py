@@ -231,3 +231,24 @@ def test_a_computed_torque_with_its_own_model_runs_compiled_and_agrees_with_the_
         x, y = getattr(a, name), getattr(b, name)
         assert np.abs(x - y).max() <= 5e-12 * np.abs(y).max(), name
     assert np.abs(a.applied_torques - c.applied_torques).max() > 1e-6  # the model error shows
+
+
+def test_the_pd_velocity_feed_forward_compiles_and_agrees_with_its_python_twin():
+    class Python(control.PD):
+        def torques(self, t, state):
+            return super().torques(t, state)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", EelsimWarning)
+        a = eelsim.simulate(MODEL, control.PD(W, kv=(0.1, 0.1, 0.05), output="motor"), 1.0, 5e-3)
+        b = eelsim.simulate(MODEL, Python(W, kv=(0.1, 0.1, 0.05), output="motor"), 1.0, 5e-3)
+    plain = eelsim.simulate(MODEL, control.PD(W, output="motor"), 1.0, 5e-3)
+    assert (a.info["loop"], b.info["loop"]) == ("compiled", "python")
+    for name in ("head_position", "theta", "applied_torques"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.abs(x - y).max() <= 1e-12 * np.abs(y).max(), name
+    # the fluid loads the joints roughly viscously: feeding Θ̇_ref forward tracks the wave more closely
+    assert np.abs(a.tracking_error).max() < 0.99 * np.abs(plain.tracking_error).max()
+    for bad in (-0.1, (1.0, 2.0), np.nan, np.ones((N, 3))):
+        with pytest.raises(ValueError, match=r"^PD\.kv: expected a number or 3 per-axis values"):
+            control.PD(W, kv=bad)

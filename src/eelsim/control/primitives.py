@@ -21,13 +21,15 @@ CONTROLLER_METHODS = ("torques", "reference", "controller_rate", "state_size", "
 
 class Tracking(NamedTuple):
     """PD (``computed=False``) or computed torque tracking the motion law ``gait`` with gains kp, kd
-    (each (n, 3) by ``gains(n)``); ``model``: the computed torque's own model (None: the simulated one)."""
+    (each (n, 3) by ``gains(n)``); ``model``: the computed torque's own model (None: the simulated one);
+    ``kv`` (3,): the PD's velocity feed-forward."""
 
     computed: bool
     gait: object
     gains: object
     output: str
     model: object = None
+    kv: object = (0.0, 0.0, 0.0)
 
 
 class Oscillators(NamedTuple):

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.validation import real_number
+from ..core.validation import real_array, real_number
 from ..dynamics.passes import inverse_dynamics
 from ..mechanism.actuation import joint_actuation
 from ..robot.gait import AXES, JointMotion, quintic_ramp, sample_angles
@@ -120,19 +120,25 @@ def offset_reference(ref: JointMotion, offset: float) -> JointMotion:
 
 
 class PD(_Tuned, Controller):
-    """Joint PD tracking without a model: τ_Θ = K_p (Θ_ref − Θ) + K_d (Θ̇_ref − Θ̇).
+    """Joint PD tracking without a model: τ_Θ = K_p (Θ_ref − Θ) + K_d (Θ̇_ref − Θ̇) + K_v Θ̇_ref.
 
     Parameters
     ----------
     gait : motion law tracked.
     kp [N m/rad], kd [N m s/rad] : a number, per axis (3,) or per module (n, 3), ≥ 0.
     output : "joint" (default) or "motor" (Γ = H^{−T} τ_Θ through the legs' statics).
+    kv [N m s/rad] : velocity feed-forward, a number or per axis (3,), ≥ 0 (default 0): cancels a viscous
+        load K_v Θ̇ on the joints (friction, the fluid's damping) without waiting for a tracking error.
     """
 
-    def __init__(self, gait, kp=20.0, kd=0.5, *, output: str = "joint"):
+    def __init__(self, gait, kp=20.0, kd=0.5, *, output: str = "joint", kv=0.0):
         self.gait = _law("PD", gait)
         self.output = _output("PD", output)
         self.gains = Gains("PD", kp, kd)
+        kv = real_array("PD.kv", kv, "a number or 3 per-axis values [N m s/rad]")
+        if kv.shape not in ((), (3,)) or not np.all(np.isfinite(kv)) or np.any(kv < 0) or np.any(kv > 1e9):
+            raise ValueError(f"PD.kv: expected a number or 3 per-axis values, finite, ≥ 0 and ≤ 1e9, got {kv!r}")
+        self.kv = np.broadcast_to(kv, (3,)).copy() if np.any(kv) else None
 
     def reference(self, t, state, model):
         ref = self.gait.evaluate(t, model)
@@ -140,11 +146,15 @@ class PD(_Tuned, Controller):
 
     def torques(self, t, state):
         kp, kd = self.gains(state.model.n_modules)
-        return to_output(self.output, pd_law(kp, kd, self.reference(t, state, state.model), state), state, t)
+        ref = self.reference(t, state, state.model)
+        tau = pd_law(kp, kd, ref, state)
+        if self.kv is not None:  # the velocity feed-forward
+            tau = tau + self.kv * ref.theta_dot
+        return to_output(self.output, tau, state, t)
 
     def primitive(self) -> Tracking:
         """The compiled loop's record of this controller (:mod:`eelsim.control.primitives`)."""
-        return Tracking(False, self.gait, self.gains, self.output)
+        return Tracking(False, self.gait, self.gains, self.output, kv=np.zeros(3) if self.kv is None else self.kv)
 
     def __repr__(self):
         return f"PD(kp={self.kp!r}, kd={self.kd!r}, output={self.output!r})"

@@ -61,9 +61,10 @@ CONTROL_FIELDS = (
     "cpg_frequency", "cpg_offset", "cpg_coupling", "cpg_convergence", "cpg_axis",  # CPG (control.cpg.CPG)
     "cpg_amplitudes", "cpg_lags",  # (n,) R, (max(n − 1, 1),) phase lags
     "own_model", "ct_buf", "ct_hdr", "ct_flat_size",  # a computed torque's own model: bool, packed, work size
+    "kv",  # (3,) the PD's velocity feed-forward K_v Θ̇_ref (control.tracking.PD)
 )
 Control = namedtuple("Control", CONTROL_FIELDS)
-OPTIONS: dict = {}
+OPTIONS: dict = {"kv": np.zeros(3)}
 """Control fields a controller's primitive record may set by name (eelsim.control.primitives), with the
 value the loop reads when the record does not: one new option is its field here, its use in the stage,
 and its field on the record."""
@@ -190,6 +191,8 @@ def _stage(buf, hdr, law, ctl, lean, t, y, dy, w, first, recording):
     for j in range(n):
         for i in range(3):
             acc_cmd[j, i] = kp[j, i] * (thr[j, i] - th[j, i]) + kd[j, i] * (thdr[j, i] - thd[j, i])
+            if ctl.law == PD_LAW:
+                acc_cmd[j, i] += ctl.kv[i] * thdr[j, i]
     ct = ctl.law == COMPUTED_TORQUE
     if ct and ctl.own_model:
         for j in range(n):
