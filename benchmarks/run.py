@@ -194,7 +194,7 @@ def bench_scaling(q):
         out[f"eelsim_fast_fluid_n{n}"] = median_call(lambda m=m, a=args: eelsim.head_acceleration(m, *a),
                                                      1000 if q else 5000, 5 if q else 11)
         if has("pinocchio"):
-            ph = peers.PinocchioHead(m.with_fluid(None))
+            ph = peers.PinocchioHead(m.replace(fluid=None))
             pose = np.array([0, 0, 0, 0, 0, 0, 1.0])
             out[f"pinocchio_vacuum_n{n}"] = median_call(lambda ph=ph, a=args, p=pose: ph.spatial(p, *a), 200, 5)
     return out

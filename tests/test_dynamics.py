@@ -46,7 +46,7 @@ def test_head_acceleration_matches_brute_force(rng, fluid):
 def test_fluid_brute_force_is_not_trivially_zero(fluid_model, rng):
     # guard: the fluid terms are a sizeable part of the head acceleration at these states
     nu, th, thd, thdd = bf.random_state(rng, fluid_model.n_modules)
-    vac = fluid_model.with_fluid(None)
+    vac = fluid_model.replace(fluid=None)
     a1 = inverse_dynamics(fluid_model, nu, th, thd, thdd).head_acceleration
     a0 = inverse_dynamics(vac, nu, th, thd, thdd).head_acceleration
     assert rel(a1, a0) > 0.1

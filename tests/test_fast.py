@@ -183,7 +183,8 @@ def test_batch_equals_single_runs():
     one = fast.simulate_batch(model, gaits, 0.6, 5e-3, threads=1)
     assert np.array_equal(one.head_position, batch.head_position)
     full = fast.simulate_batch(model, gaits, 0.6, 5e-3, full=True)
-    for r, s in zip(full, singles, strict=True):
+    assert np.array_equal(full.head_position, batch.head_position)
+    for r, s in zip(full.results, singles, strict=True):
         assert_same_result(r, s, tol=0.0)
 
 
@@ -542,3 +543,21 @@ def test_a_changed_strip_model_runs_on_the_reference_path():
 def test_a_registered_custom_model_by_name_is_refused_in_one_line():
     with pytest.raises(ValueError, match="not a strip model.*pass an instance"):
         paper_model(3, fluid="linear-drag-test")
+
+
+def test_one_public_gait_check_and_one_batch_result_type():
+    import eelsim
+    from eelsim.robot.gait_check import pre_check
+
+    model = paper_model(6)
+    for gait in (TravellingWave(), TravellingWave(amplitude=1.0, axis="pitch")):
+        quick = eelsim.check_gait(model, gait, 4.0, quick=True)
+        ref = pre_check(model, gait, 4.0)
+        assert quick.ok == ref.ok and (quick.first is None) == (ref.first is None)
+        assert eelsim.check_gait(model, gait, 4.0).ok == quick.ok  # the full report agrees on the verdict
+    with pytest.raises(TypeError, match=r"^check_gait: quick=True takes no \['s_max'\]"):
+        eelsim.check_gait(model, TravellingWave(), 1.0, quick=True, s_max=2.0)
+    full = eelsim.simulate_batch(model, [TravellingWave(), TravellingWave(amplitude=0.1)], 0.1, 5e-3, full=True)
+    compact = eelsim.simulate_batch(model, [TravellingWave(), TravellingWave(amplitude=0.1)], 0.1, 5e-3)
+    assert type(full) is type(compact) is eelsim.BatchResult and len(full.results) == 2 and compact.results == ()
+    np.testing.assert_array_equal(full.head_position, compact.head_position)

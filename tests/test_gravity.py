@@ -247,7 +247,7 @@ def test_backends_agree_on_a_ballasted_swim():
     c = eelsim.simulate(m, law, 0.5, 5e-3, backend="fast")
     assert c.info["gait"] == "python" and np.max(np.abs(a.head_position - c.head_position)) <= 1e-12
     batch = eelsim.simulate_batch([m, m], [GAIT_3D, GAIT_3D], 0.5, 5e-3, full=True)
-    assert np.array_equal(batch[1].head_position, b.head_position)
+    assert np.array_equal(batch.results[1].head_position, b.head_position)
     for ctl in (PD(GAIT_3D), ComputedTorque(GAIT_3D)):  # the computed torque's inverse dynamics sees gravity too
         a = eelsim.simulate(m, ctl, 0.3, 2e-3, backend="reference")
         b = eelsim.simulate(m, ctl, 0.3, 2e-3, backend="fast")

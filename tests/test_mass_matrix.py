@@ -62,7 +62,7 @@ def test_half_u_M_u_is_the_body_and_fluid_kinetic_energy(model, rng):
     print(f"\nMEASURED ½uᵀMu vs body + fluid kinetic energy ({model.fluid and model.fluid.name}): {worst:.3g}")
     assert worst <= 1e-12
     if model.fluid is not None:  # the fluid's share is not negligible: the check sees J^a
-        rigid = 0.5 * u @ eelsim.mass_matrix(model.with_fluid(None), th) @ u
+        rigid = 0.5 * u @ eelsim.mass_matrix(model.replace(fluid=None), th) @ u
         assert abs(rigid - ke) / ke > 0.05
 
 

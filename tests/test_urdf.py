@@ -42,7 +42,7 @@ def urdf_path(model, tmp_path_factory):
 
 
 def vacuum_mass_matrix(model, theta):
-    return eelsim.mass_matrix(model.with_fluid(None), theta)
+    return eelsim.mass_matrix(model.replace(fluid=None), theta)
 
 
 def mujoco_full_m(mj, mm, d):

@@ -29,7 +29,15 @@ from __future__ import annotations
 
 from .analysis.energy import energy_budget
 from .analysis.metrics import swim_summary
-from .api import forward_dynamics, head_acceleration, inverse_dynamics, mass_matrix, simulate, simulate_batch
+from .api import (
+    check_gait,
+    forward_dynamics,
+    head_acceleration,
+    inverse_dynamics,
+    mass_matrix,
+    simulate,
+    simulate_batch,
+)
 from .dynamics.results import ForwardDynamicsResult, InverseDynamicsResult
 from .errors import (
     ConfigError,
@@ -43,15 +51,14 @@ from .fluid import FLUID_MODELS, FluidModel, FluidTerms, Kirchhoff, Lighthill, M
 from .mechanism import ModuleGeometry, module_geometries
 from .robot.bodies import Ballast
 from .robot.gait import FunctionGait, GaitSum, JointMotion, SampledGait, TravellingWave
-from .robot.gait_check import check_gait
 from .robot.manoeuvres import AsymmetricWave, GaitSequence, JointOffset
 from .robot.model import EelModel, build_model
 from .robot.paper import paper_model
-from .sim.results import SimulationResult
+from .sim.results import BatchResult, SimulationResult
 from .version import __version__
 
 __all__ = [
-    "__version__", "AsymmetricWave", "Ballast", "build_model", "check_gait",
+    "__version__", "AsymmetricWave", "Ballast", "BatchResult", "build_model", "check_gait",
     "ConfigError", "EelModel", "EelsimError", "EelsimWarning",
     "energy_budget", "FLUID_MODELS", "forward_dynamics", "ForwardDynamicsResult", "FluidModel", "FluidTerms",
     "FunctionGait", "GaitSum", "head_acceleration",

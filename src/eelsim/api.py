@@ -27,7 +27,7 @@ from .sim.tail import check_tail_speed
 
 __all__ = ["BACKENDS", "inverse_dynamics", "head_acceleration", "forward_dynamics", "mass_matrix", "simulate",
            "simulate_batch", "backend_for",
-           "workspace_report"]
+           "check_gait"]
 
 BACKENDS = ("auto", "fast", "reference")
 _fast = None  # eelsim.fast.entry, imported on first use (importing numba costs ≈0.4 s)
@@ -343,20 +343,26 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
                  full=full, errors=errors, threads=threads, check_workspace=check_workspace)
 
 
-def workspace_report(model, gait, duration: float, *, t0: float = 0.0, full: bool = False, dt: float = 0.01,
-                     backend: str = "auto"):
-    """The gait's workspace report on [t0, t0 + duration], with the compiled margin search when the
-    fast path can run the model (the same margins as the reference's, see :mod:`eelsim.fast.kernels.workspace`).
+def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.0, quick: bool = False,
+               backend: str = "auto", **search_options):
+    """Workspace margins of every module along ``gait`` on [t0, t0 + duration]: a
+    :class:`~eelsim.robot.gait_check.GaitWorkspaceReport` (docs/model.md §9).
 
-    ``full=False``: the pre-check :func:`simulate` runs (:func:`eelsim.robot.gait_check.pre_check`:
-    ``ok`` and the first exit, at the least cost); ``full=True``: :func:`eelsim.check_gait` sampled
-    every ``dt`` with the margins up to 10.
+    ``quick=False`` (default): sampled every ``dt`` with the margins up to ``s_max`` (10) —
+    :func:`eelsim.robot.gait_check.check_gait`, whose ``s_max``, ``samples`` and ``iterations`` pass
+    through. ``quick=True``: the pre-check :func:`simulate` runs before every swim (``ok`` and the
+    first exit at the least cost, margins capped at 1.05; ``dt`` is then chosen from the gait).
+    ``backend``: "auto" uses the compiled margin search when the fast path runs the model (the same
+    margins as the reference's, :mod:`eelsim.fast.kernels.workspace`), "reference" the reference's.
     """
-    from .robot.gait_check import check_gait, pre_check
+    from .robot.gait_check import check_gait as sampled
+    from .robot.gait_check import pre_check
 
     search = None
     if getattr(model, "modules", ()) and backend_for(model, backend) == "fast":
         search = _fast_entry().workspace_search(model)
-    if full:
-        return check_gait(model, gait, duration, dt=dt, t0=t0, search=search)
-    return pre_check(model, gait, duration, t0=t0, search=search)
+    if quick:
+        if search_options:
+            raise TypeError(f"check_gait: quick=True takes no {sorted(search_options)} (its search is fixed)")
+        return pre_check(model, gait, duration, t0=t0, search=search)
+    return sampled(model, gait, duration, dt=dt, t0=t0, search=search, **search_options)

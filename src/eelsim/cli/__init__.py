@@ -63,9 +63,9 @@ def _check(args) -> int:
         raise ConfigError("modules.legs: is false, so the model has no legs and no workspace to check; "
                           "set modules.legs = true", key="modules.legs", value=False)
     duration = cfg["simulation"]["duration"] if args.duration is None else args.duration
-    from ..api import workspace_report
+    from ..api import check_gait
 
-    report = workspace_report(model, gait, duration, full=True, dt=min(args.step, duration))
+    report = check_gait(model, gait, duration, dt=min(args.step, duration))
     print(report.summary())
     print(f"largest amplitude scale that stays inside: {_scale_advice(report, cfg)}")
     return 0 if report.ok else EXIT_OUTSIDE

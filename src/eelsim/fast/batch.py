@@ -9,16 +9,15 @@ call, no Python in the loop, no pickling). Every member is exactly the swim
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.rotations import quat_to_matrix
 from ..core.validation import integer, real_array
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
 from ..sim.options import check_memory, check_model, initial_state, plan_run
 from ..sim.reference import workspace_pre_check
 from ..sim.resources import sample_bytes
+from ..sim.results import BatchResult
 from ..sim.state import check_state
 from .entry import explain_motor_failures, to_result
 from .kernels.workspace import search
@@ -28,46 +27,6 @@ from .pack.model import packed, unsupported_reason
 from .runtime import threads as _threads
 
 __all__ = ["BatchResult", "simulate_batch"]
-
-
-@dataclass
-class BatchResult:
-    """Head trajectories of B swims sampled at the same N instants (member b = row b).
-
-    Attributes
-    ----------
-    time : (N,)                   [s]
-    head_position : (B, N, 3)     world position of O_0 [m]
-    head_orientation : (B, N, 4)  quaternion Σ_w ← Σ_0, scalar-last (x, y, z, w)
-    head_twist : (B, N, 6)        [v_0; ω_0] in Σ_0
-    head_acceleration : (B, N, 6) classical [v̇_0; ω̇_0] in Σ_0
-    failed : (B,) bool            members that failed (only with ``errors="nan"``): their samples
-                                  from the failure on are NaN (all of them for a refused gait)
-    reasons : tuple of B str | None  why each failed member failed (divergence or workspace), one line
-    info : dict                   method, dt, backend, threads
-    """
-
-    time: np.ndarray
-    head_position: np.ndarray
-    head_orientation: np.ndarray
-    head_twist: np.ndarray
-    head_acceleration: np.ndarray
-    failed: np.ndarray
-    reasons: tuple = ()
-    info: dict = field(default_factory=dict)
-
-    def __len__(self) -> int:
-        return self.head_position.shape[0]
-
-    @property
-    def head_velocity_world(self) -> np.ndarray:
-        """(B, N, 3) velocity of O_0 in Σ_w."""
-        return np.einsum("bnij,bnj->bni", quat_to_matrix(self.head_orientation), self.head_twist[..., :3])
-
-    @property
-    def final_states(self) -> np.ndarray:
-        """(B, 13) [p_0, q_0, v, ω] at the last sample (``initial_states`` to continue)."""
-        return np.concatenate([self.head_position[:, -1], self.head_orientation[:, -1], self.head_twist[:, -1]], axis=1)
 
 
 def _members(value):
@@ -89,8 +48,8 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         lengths).
     duration, dt, record_every, t0 : as :func:`eelsim.simulate` (RK4).
     initial_states : (13,) or (B, 13), optional  [p_0, q_0 (xyzw), v, ω]; default at rest.
-    full : bool  False (default): return a compact :class:`BatchResult` (head trajectories only,
-        4 arrays of (B, N, ·)). True: return a list of B :class:`~eelsim.SimulationResult`, each
+    full : bool  False (default): a compact :class:`BatchResult` (head trajectories only, 4 arrays
+        of (B, N, ·)). True: also ``BatchResult.results``, B :class:`~eelsim.SimulationResult`, each
         equal to ``eelsim.simulate(models[b], gaits[b], ...)`` (memory: about 5 kB per sample per
         member for n = 12).
     errors : "raise" (default) or "nan"  what a failing member does: raise its error
@@ -104,7 +63,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
 
     Returns
     -------
-    BatchResult or list of SimulationResult
+    BatchResult
     """
     mlist, glist = _members(models), _members(gaits)
     states = None if initial_states is None else real_array("initial_states", initial_states,
@@ -183,7 +142,11 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
             res.info.update(info, gait="compiled", record_every=plan.record_every,
                             model_fingerprint=mlist[b].fingerprint)
             results.append(res)
-        return results
+        return BatchResult(time=results[0].time, head_position=np.stack([r.head_position for r in results]),
+                           head_orientation=np.stack([r.head_orientation for r in results]),
+                           head_twist=np.stack([r.head_twist for r in results]),
+                           head_acceleration=np.stack([r.head_acceleration for r in results]),
+                           failed=np.zeros(B, dtype=bool), reasons=(None,) * B, info=info, results=tuple(results))
     t_rec, Yr, acc = t0 + rec * dt, out.state, out.head_acceleration  # as the loop forms them (any member may fail)
     reasons = []
     for b in range(B):  # samples at and after the failing step are undefined

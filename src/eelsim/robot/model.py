@@ -173,10 +173,6 @@ class EelModel:
             h.update(repr((float(self.gravity), tuple(self.ballast))).encode())
         return h.hexdigest()[:16]
 
-    def with_fluid(self, fluid) -> EelModel:
-        """The same robot with another fluid model (None for vacuum)."""
-        return self.replace(fluid=fluid)
-
     def replace(self, **changes) -> EelModel:
         """A copy with some description fields changed (derived quantities recomputed)."""
         kw = dict(lengths=self.lengths, semi_y=self.semi_y, semi_z=self.semi_z, nose_length=self.nose_length,

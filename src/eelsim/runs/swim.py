@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import config as C
-from ..api import backend_for, simulate, workspace_report
+from ..api import backend_for, check_gait, simulate
 from ..errors import ConfigError, ResourceError
 from ..io.checkpoints import remove_checkpoint
 from ..io.results import load_results, save_results
@@ -105,9 +105,9 @@ def _workspace(model, gait, duration, *, check: bool, full: bool):
     if not model.modules or not (check or full):
         return None
     start = time.perf_counter()
-    report = workspace_report(model, gait, duration, full=full)
+    report = check_gait(model, gait, duration, quick=not full)
     if not report.ok and not full:
-        report = workspace_report(model, gait, duration, full=True)  # the details of the refusal
+        report = check_gait(model, gait, duration)  # the details of the refusal
     log.info("workspace check: %d samples in %.2f s", len(report.time), time.perf_counter() - start)
     return report
 

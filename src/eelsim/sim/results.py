@@ -8,7 +8,7 @@ import numpy as np
 
 from ..core.rotations import quat_to_matrix
 
-__all__ = ["SimulationResult", "SERIES"]
+__all__ = ["SimulationResult", "SERIES", "BatchResult"]
 
 
 @dataclass
@@ -96,3 +96,45 @@ class SimulationResult:
 
 SERIES = tuple(f.name for f in fields(SimulationResult) if f.name not in ("info", "extras"))
 """The names of the time-series fields, in order."""
+
+
+@dataclass
+class BatchResult:
+    """Head trajectories of B swims sampled at the same N instants (member b = row b).
+
+    Attributes
+    ----------
+    time : (N,)                   [s]
+    head_position : (B, N, 3)     world position of O_0 [m]
+    head_orientation : (B, N, 4)  quaternion Σ_w ← Σ_0, scalar-last (x, y, z, w)
+    head_twist : (B, N, 6)        [v_0; ω_0] in Σ_0
+    head_acceleration : (B, N, 6) classical [v̇_0; ω̇_0] in Σ_0
+    failed : (B,) bool            members that failed (only with ``errors="nan"``): their samples
+                                  from the failure on are NaN (all of them for a refused gait)
+    reasons : tuple of B str | None  why each failed member failed (divergence or workspace), one line
+    info : dict                   method, dt, backend, threads
+    results : tuple of B SimulationResult  every field of each member's swim (``full=True`` only; else empty)
+    """
+
+    time: np.ndarray
+    head_position: np.ndarray
+    head_orientation: np.ndarray
+    head_twist: np.ndarray
+    head_acceleration: np.ndarray
+    failed: np.ndarray
+    reasons: tuple = ()
+    info: dict = field(default_factory=dict)
+    results: tuple = ()
+
+    def __len__(self) -> int:
+        return self.head_position.shape[0]
+
+    @property
+    def head_velocity_world(self) -> np.ndarray:
+        """(B, N, 3) velocity of O_0 in Σ_w."""
+        return np.einsum("bnij,bnj->bni", quat_to_matrix(self.head_orientation), self.head_twist[..., :3])
+
+    @property
+    def final_states(self) -> np.ndarray:
+        """(B, 13) [p_0, q_0, v, ω] at the last sample (``initial_states`` to continue)."""
+        return np.concatenate([self.head_position[:, -1], self.head_orientation[:, -1], self.head_twist[:, -1]], axis=1)

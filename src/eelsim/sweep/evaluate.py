@@ -114,9 +114,9 @@ class _Prepared:
 
         self.margin = workspace_margin(self.model, self.gait, self.opts["duration"], search=_search(self.model))
         if self.margin is not None and self.margin < 1:
-            from ..api import workspace_report
+            from ..api import check_gait
 
-            require_inside(workspace_report(self.model, self.gait, self.opts["duration"]))
+            require_inside(check_gait(self.model, self.gait, self.opts["duration"], quick=True))
 
     def swim(self):
         from ..api import simulate
@@ -145,7 +145,7 @@ def _batch(members: list[_Prepared]) -> list[dict]:
     except Exception:  # noqa: BLE001 — find which run failed, and why
         return [_single(m) for m in members]
     share = (time.perf_counter() - start) / len(members)
-    return [_row_timed(m, r, share) for m, r in zip(members, results, strict=True)]
+    return [_row_timed(m, r, share) for m, r in zip(members, results.results, strict=True)]
 
 
 def _row_timed(m: _Prepared, result, share: float) -> dict:
