@@ -121,3 +121,12 @@ def test_interrupted_optimisation_resumes_to_the_same_history(tmp_path, optimise
     monkeypatch.setattr(O, "run_tasks", real)
     res = _run(tmp_path, resume=True)
     assert res.ran == 6 and _strip(res.history) == _strip(ref.history)  # wall times differ, nothing else
+
+
+@pytest.mark.parametrize("objective, warned", [("speed", False), ("cost_of_transport", True)])
+def test_the_morison_cost_of_transport_warning_comes_only_when_it_is_optimised(tmp_path, objective, warned):
+    raw = {**RAW, "objective": objective, "duration": 0.5, "budget": 2, "popsize": 2}
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        O.run_optimize(O.parse_optimization(raw), tmp_path, workers=1, progress=False)
+    assert any("cost of transport optimised under the Morison" in str(w.message) for w in seen) == warned

@@ -30,9 +30,14 @@ def control_summary(result, actuators=None, *, output: str | None = None) -> dic
     driven actuator's applied torque differs from its command (passive modules excluded);
     saturated_fraction_motor (3,): the same per motor label (or joint axis).
     """
+    if actuators is not None and not hasattr(actuators, "passive"):
+        raise TypeError(f"actuators: expected the run's eelsim.control.Actuators or None, got "
+                        f"{type(actuators).__name__} (control_summary needs no model)")
     cmd, app = _get(result, "commanded_torques"), _get(result, "applied_torques")
     if cmd is None or app is None:
         return {}
+    if output is None:  # the result says what its commands are
+        output = getattr(result, "info", {}).get("control_output")
     cmd, app = np.asarray(cmd), np.asarray(app)
     diff = saturated(cmd, app, actuators)
     out = {"control_output": output or "", "peak_commanded_torque": float(np.max(np.abs(cmd))),

@@ -124,6 +124,8 @@ def check_output(controller, t: float, value, n: int, field: str = "torques") ->
     """``value`` as a finite (n, 3) float array, or a one-line ValueError naming the controller, the
     time and the field."""
     who = type(controller).__name__
+    if np.iscomplexobj(value):
+        raise ValueError(f"{who}.{field} at t = {t:.6g} s: expected real torques, got complex values")
     if not isinstance(value, (np.ndarray, list, tuple)) or isinstance(value, str):
         raise ValueError(f"{who}.{field} at t = {t:.6g} s: expected an array of shape ({n}, 3), "
                          f"got {type(value).__name__}")

@@ -81,12 +81,14 @@ class CPG(_Tuned, Controller):
     axis : "yaw" (default), "pitch" or "roll": the axis the setpoints drive.
     output : "joint" or "motor" (as PD).
 
-    The internal state is [φ (n), r (n), ṙ (n)]; it starts phase-locked (φ_i = −Σ lags) at r = ṙ = 0,
-    so the swim starts from rest and the amplitude grows by the amplitude dynamics.
+    phase : φ_1 at the start [rad] (default 0); :meth:`from_gait` starts it on the gait's own phase.
+
+    The internal state is [φ (n), r (n), ṙ (n)]; it starts phase-locked (φ_i = phase − Σ lags) at
+    r = ṙ = 0, so the swim starts from rest and the amplitude grows by the amplitude dynamics.
     """
 
     def __init__(self, drive: CPGDrive | None = None, *, coupling: float = 10.0, convergence: float = 4.0,
-                 kp=20.0, kd=0.5, axis: str = "yaw", output: str = "joint"):
+                 kp=20.0, kd=0.5, axis: str = "yaw", output: str = "joint", phase: float = 0.0):
         self.drive = CPGDrive() if drive is None else drive
         if not isinstance(self.drive, CPGDrive):
             raise TypeError(f"CPG.drive: expected a CPGDrive, got {type(drive).__name__}")
@@ -95,19 +97,24 @@ class CPG(_Tuned, Controller):
         if axis not in AXES:
             raise ValueError(f"CPG.axis: expected one of {list(AXES)}, got {axis!r}")
         self.axis, self.output = axis, _output("CPG", output)
+        self.phase = real_number("CPG.phase", phase, low=-2 * np.pi, high=2 * np.pi, unit="rad")
         self.gains = Gains("CPG", kp, kd)
 
     @classmethod
     def from_gait(cls, gait: TravellingWave, model, **options) -> CPG:
         """The CPG whose locked, converged output is ``gait``'s steady wave on ``model`` (its ramp
         aside): each module's angle Q(X_{k+1}) − Q(X_k) is one sinusoid of amplitude |c_k| and phase
-        arg c_k, c_k = A (e^{(α + 2πi/λ) X_{k+1}} − e^{(α + 2πi/λ) X_k}) e^{i·phase}."""
+        arg c_k, c_k = A (e^{(α + 2πi/λ) X_{k+1}} − e^{(α + 2πi/λ) X_k}) e^{i·phase}. The oscillators
+        start on the gait's phase (``phase`` = π/2 − arg c_1), so once the amplitudes have grown the
+        setpoints are the gait's angles at the same times."""
         if not isinstance(gait, TravellingWave):
             raise TypeError(f"CPG.from_gait: expected a TravellingWave, got {type(gait).__name__}")
         X = np.asarray(model.joint_positions, dtype=float)
         z = gait.amplitude * np.exp((gait.alpha + 2j * np.pi / gait.wavelength) * X + 1j * gait.phase)
         c = z[1:] - z[:-1]
         lags = np.angle(c[1:] / c[:-1])
+        # Θ_k = |c_k| sin(arg c_k − ωt) = |c_k| cos(ωt + π/2 − arg c_k): oscillator 1 starts at π/2 − arg c_1
+        options.setdefault("phase", float(np.angle(1j * np.conj(c[0]))))
         return cls(CPGDrive(1.0 / gait.period, np.abs(c), lags, 0.0), axis=gait.axis, **options)
 
     def state_size(self, model) -> int:
@@ -117,7 +124,8 @@ class CPG(_Tuned, Controller):
         n = model.n_modules
         lags = self.drive.lags(n)
         y = np.zeros(3 * n)
-        y[1:n] = -np.cumsum(lags)
+        y[0] = self.phase
+        y[1:n] = self.phase - np.cumsum(lags)
         return y
 
     @staticmethod

@@ -130,6 +130,12 @@ def plan_run(duration, dt, *, method="rk4", record_every=1, initial_state_=None,
     nsteps = int(round(ratio))
     if abs(nsteps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(f"dt: duration {duration} s is not a whole number of steps of {dt} s")
+    t_end = t0 + (start_step + nsteps) * dt
+    tick = float(np.spacing(max(abs(t0), abs(t_end))))
+    if tick > 1e-6 * dt:  # the clock t0 + k dt would round by more than a millionth of a step
+        raise ValueError(f"t0: at t = {t_end:.6g} s consecutive times are {tick:.3g} s apart in double precision, "
+                         f"too coarse for steps of dt = {dt:g} s; expected |t0| and the end time within "
+                         f"{1e-6 * dt / np.finfo(float).eps:.3g} s (10⁶ steps per rounding unit)")
     if sample_bytes:
         check_memory(sample_count(nsteps, record_every), int(sample_bytes) + 8)  # + the int64 record index
     if not records:

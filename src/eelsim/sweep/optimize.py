@@ -226,7 +226,8 @@ def run_optimize(spec, out, *, workers=None, scheduler=None, resume=False, force
     except BaseException:
         executor.close()
         raise
-    morison_warning([first.config], "optimised" if spec.objective == "cost_of_transport" else "reported")
+    if spec.objective == "cost_of_transport":  # a speed objective only reports it: no warning then
+        morison_warning([first.config], "optimised")
     history, ran = [], 0
     bar = None
     if progress:
