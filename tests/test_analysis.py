@@ -206,6 +206,13 @@ def test_head_angles_are_the_zyx_angles_and_yaw_is_unwrapped():
     assert np.max(np.abs(ang - np.column_stack([roll, pitch, yaw]))) < 1e-12
 
 
+def test_the_summary_counts_the_roll_turns_its_wrapped_range_hides():
+    t = np.linspace(0.0, 10.0, 2001)
+    s = swim_summary(_posed(t, np.zeros((t.size, 3)), 1.5 * t, 0 * t, 0 * t), 2.0)  # 15 rad: 2.39 turns
+    np.testing.assert_allclose(s["head_roll_range"], [-np.pi, np.pi], atol=1e-2)  # wrapped: says little
+    assert s["head_roll_turns"] == pytest.approx(15.0 / (2 * np.pi), rel=1e-12)
+
+
 def test_attitude_ranges_and_rolled_over():
     t = np.linspace(0.0, 10.0, 2001)
     s = swim_summary(_posed(t, np.zeros((t.size, 3)), 1.4 * np.sin(t), 0.1 * np.cos(t), 0.3 + 0 * t), 2.0)

@@ -306,7 +306,10 @@ def test_motor_and_margin_figures_content(small):
     d = eio.result_arrays(result, model)
     fig = plots.motor_torque_figure(d)
     axes = fig.get_axes()
-    assert len(axes) == 3 and [ax.get_title() for ax in axes][2] == "motor 3 (roll shaft)"  # side by side
+    # side by side; the planar swim's roll shaft carries rounding only (≈1e-31 N m), said and not drawn
+    assert np.abs(result.motor_torques[..., 2]).max() <= 1e-12 * np.abs(result.motor_torques).max()
+    assert [ax.get_title() for ax in axes] == ["motor 1 (crank, leg 1)", "motor 2 (crank, leg 2)"]
+    assert "(rounding), not drawn: motor 3 (roll shaft)" in fig.get_suptitle()
     assert all(len(ax.get_lines()) == 3 for ax in axes)  # one curve per module
     np.testing.assert_array_equal(axes[1].get_lines()[2].get_ydata(), result.motor_torques[:, 2, 1])
     top, bottom = plots.motor_power_figure(d).get_axes()

@@ -149,6 +149,10 @@ def test_a_motor_that_never_moves_gets_no_panel(spatial):
     panels = [ax for ax in fig.get_axes() if not _colorbar(ax)]
     assert [ax.get_title() for ax in panels] == ["motor 1 (crank, leg 1)", "motor 2 (crank, leg 2)"]
     assert "identically 0, not drawn: motor 3 (roll shaft)" in fig.get_suptitle()
+    g[:, :, 2] = 1e-31 * np.sin(np.arange(g.shape[0]))[:, None]  # a planar swim's roll motor: rounding
+    fig = F.motor_torque_figure({**spatial, "motor_torques": g})
+    assert len([ax for ax in fig.get_axes() if not _colorbar(ax)]) == 2
+    assert "within 1e-12 of the largest (rounding), not drawn: motor 3 (roll shaft)" in fig.get_suptitle()
     fig = F.motor_torque_figure({**spatial, "motor_torques": 0 * g})
     ax, = fig.get_axes()
     assert not ax.axison and "identically 0" in ax.texts[0].get_text()

@@ -49,3 +49,4 @@ def test_control_summary_reads_the_output_from_the_result_and_refuses_a_model():
     with pytest.raises(TypeError, match=r"^actuators: expected the run's eelsim.control.Actuators or None, got "
                                         r"EelModel"):
         control_summary(r, model)
+

@@ -214,6 +214,7 @@ def _attitude_metrics(s: _Series, period: float) -> dict:
         ang = head_angles(q)
         for j, name in enumerate(("roll", "pitch", "yaw")):
             out[f"head_{name}_range"] = np.array([ang[:, j].min(), ang[:, j].max()])
+        out["head_roll_turns"] = float((np.unwrap(ang[:, 0])[-1] - ang[0, 0]) / (2 * math.pi))
         out["max_abs_roll"] = float(np.abs(ang[:, 0]).max())
         out["rolled_over"] = bool(out["max_abs_roll"] > math.pi / 2)
     span = TURN_PERIODS * period
@@ -276,7 +277,8 @@ METRIC_INFO: dict[str, tuple[str, str, str, float]] = {
     "settled": ("settled (speed change < 0.1 %)", "", "", 1),
     "depth_change": ("depth change z(end) − z(0) of the head (z_w up)", "m", ".4f", 1.0),
     "dive_rate": ("dive rate: change of the period-averaged z over the last period / T", "m/s", ".4g", 1.0),
-    "head_roll_range": ("head roll range [min, max] (Z-Y-X angles)", "deg", ".2f", 180 / math.pi),
+    "head_roll_range": ("head roll range [min, max] (Z-Y-X angles, wrapped to ±180°)", "deg", ".2f", 180 / math.pi),
+    "head_roll_turns": ("net head roll, unwrapped (end − start; the figure's curve)", "turns", ".2f", 1.0),
     "head_pitch_range": ("head pitch range [min, max]", "deg", ".2f", 180 / math.pi),
     "head_yaw_range": ("head yaw range [min, max] (unwrapped)", "deg", ".2f", 180 / math.pi),
     "rolled_over": ("rolled over (|roll| > 90° at some time)", "", "", 1),
@@ -332,7 +334,8 @@ def swim_summary(result, period: float) -> dict:
         period_depth_change = z̄(last period) − z̄(first period) and dive_rate = (z̄(last) − z̄(previous
         period)) / T [m/s], z̄ the time average over a period (None under two periods);
         head_roll_range, head_pitch_range, head_yaw_range (2,) [min, max] of :func:`head_angles`
-        [rad]; max_abs_roll [rad]; rolled_over = |roll| > π/2 at some sample; turn_radius [m]
+        [rad] (roll wrapped to (−π, π]); head_roll_turns, the net roll unwrapped in time (end − start)
+        in turns; max_abs_roll [rad]; rolled_over = |roll| > π/2 at some sample; turn_radius [m]
         (inf when straight), turn_centre (2,), turn_direction, turn_rate = swept angle / window
         [rad/s] (> 0 counterclockwise) of :func:`fit_turn` over the last ``turn_window`` = 3T [s]
         (None when the run is shorter).

@@ -30,15 +30,23 @@ def _lines(ax, t, a, *, legend: bool):
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
 
 
+ROUNDING = 1e-12  # a component this small against the largest is rounding noise, not a signal
+
+
 def _empty_text(ax, text):
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)
     ax.set_axis_off()
 
 
 def _series(d, t, a, names, unit, title, *, signed=None, row=False):
-    """Panels of ``a`` (N, n, c), one per non-zero component ``names[c]``: lines or heat maps."""
-    keep = [c for c in range(a.shape[2]) if np.any(a[..., c] != 0)]
-    skipped = [names[c] for c in range(a.shape[2]) if c not in keep]
+    """Panels of ``a`` (N, n, c), one per component ``names[c]`` above rounding: lines or heat maps. A
+    component identically 0, or within :data:`ROUNDING` of the largest (a planar swim's roll motor: ≈1e-31
+    N m), gets no panel; the title says which."""
+    peak = float(np.max(np.abs(a))) if a.size else 0.0
+    zero = [c for c in range(a.shape[2]) if not np.any(a[..., c] != 0)]
+    tiny = [c for c in range(a.shape[2]) if c not in zero and float(np.max(np.abs(a[..., c]))) <= ROUNDING * peak]
+    keep = [c for c in range(a.shape[2]) if c not in zero and c not in tiny]
+    skipped = [names[c] for c in zero]
     m, heat = max(len(keep), 1), use_heatmap(a.shape[1])
     if row:
         fig, axes = new_figure(1, m, size=(4.0 * m + 1.5, 4.0))
@@ -57,7 +65,9 @@ def _series(d, t, a, names, unit, title, *, signed=None, row=False):
             ax.set(title=names[c], xlabel="time [s]")
     if not row:
         axes[-1].set_xlabel("time [s]")
-    note = zero_note(skipped)
+    notes = [zero_note(skipped)] + ([f"within {ROUNDING:g} of the largest (rounding), not drawn: "
+                                     f"{', '.join(names[c] for c in tiny)}"] if tiny else [])
+    note = "; ".join(x for x in notes if x)
     full = title + (f"\n({note})" if note else "")
     fig.suptitle(full) if row else axes[0].set_title(full)
     return fig
