@@ -50,3 +50,21 @@ def test_control_summary_reads_the_output_from_the_result_and_refuses_a_model():
                                         r"EelModel"):
         control_summary(r, model)
 
+
+
+def test_a_denser_robot_in_a_config_with_gravity_is_heavier_and_ballast_means_one_thing():
+    from eelsim import config
+
+    heavy = config.resolve_config({"robot": {"density": 1100.0}, "environment": {"gravity": 9.81}})
+    assert heavy["fluid"]["density"] == 1000.0  # water: the robot sinks, as robot.density > fluid.density says
+    m = config.model_from_config(heavy)
+    assert m.net_mass.sum() == pytest.approx(m.total_mass / 11, rel=1e-12)  # (ρ_b − ρ_f)/ρ_b: not buoyed
+    assert config.resolve_config({"robot": {"density": 1100.0}})["fluid"]["density"] == 1100.0  # g = 0: neutral
+    # the ballast is inside the body in Python as in a config: body_density is the bodies' mean density
+    kw = dict(gravity=9.81, ballast_mass=0.05, ballast_offset=(0.0, -0.01))
+    neutral = eelsim.paper_model(**kw)
+    assert eelsim.paper_model(body_density=1000.0, **kw).fingerprint == neutral.fingerprint
+    toml = config.model_from_config(config.resolve_config(
+        {"environment": {"gravity": 9.81, "ballast_mass": 0.05, "ballast_z": -0.01}}))
+    assert toml.total_mass == pytest.approx(neutral.total_mass, rel=1e-14)
+    assert np.abs(neutral.net_mass).max() < 1e-15 * neutral.total_mass

@@ -195,6 +195,11 @@ _C_DOCS = ("axial drag coefficient", "normal drag coefficient along y", "normal 
            "roll drag coefficient", "added-mass coefficient along y", "added-mass coefficient along z",
            "roll added-inertia coefficient")
 
+def _fluid_density(cfg):
+    """The robot's density without gravity (neutral: there is no buoyancy), else water's."""
+    return cfg["robot"]["density"] if cfg["environment"]["gravity"] == 0.0 else PAPER.density
+
+
 SCHEMA: dict[str, dict[str, Key]] = {
     "robot": {
         "n_modules": Key("integer", PAPER.n_modules, "n, number of parallel modules (n + 1 bodies)", low=1,
@@ -213,14 +218,16 @@ SCHEMA: dict[str, dict[str, Key]] = {
                         'one" only divides the torques by 1000', **_DENSITY),
     },
     "modules": MODULES,
+    "environment": ENVIRONMENT,  # before the fluid: the fluid's density defaults by gravity
     "fluid": {
         "model": Key("string", PAPER.fluid, "fluid model: morison (the paper's, section V), another strip model "
                      "of eelsim.FLUID_MODELS, or none (vacuum)",
                      choices=(*(k for k, c in FLUID_MODELS.items() if issubclass(c, StripFluid)), "none"),
                      source="paper: section V (Morison strip model)"),
-        "density": Key("number", lambda cfg: cfg["robot"]["density"], "ρ, fluid density; must equal robot.density "
-                       "unless environment.gravity > 0", "kg/m³", low=0.0, strict=True, **_DENSITY,
-                       source="assumed: equal to the robot density (neutral buoyancy; the paper has no gravity)"),
+        "density": Key("number", _fluid_density, "ρ, fluid density; default robot.density when environment.gravity = "
+                       "0 (it must equal it then: no buoyancy), else water's 1000, so a robot.density above it sinks",
+                       "kg/m³", low=0.0, strict=True, **_DENSITY,
+                       source="assumed: neutral buoyancy without gravity (the paper has none); water with gravity"),
         **{f"C{i}": _nonneg(doc, _field(StripFluid, f"C{i}"), source=_PAPER_VI, high=lim.MAX_COEFFICIENT,
                             why=lim.REASONS["coefficient"]) for i, doc in enumerate(_C_DOCS, 1)},
         "points": Key("integer", _field(StripFluid, "points"), "Gauss–Legendre points per body for the drag", low=1,
@@ -229,7 +236,6 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "drag": Key("boolean", _field(StripFluid, "drag"), "include the drag wrench (false: added mass only)",
                     source="paper: section V (drag and added mass)"),
     },
-    "environment": ENVIRONMENT,
     "gait": {**WAVE, "waves": Key("tables", [], "superposed waves; each omitted key is taken from [gait]",
                                   schema=_WAVE_ENTRY),
              "manoeuvres": Key("tables", [], "joint offsets added to the waves, each ramped in at start (and out at "

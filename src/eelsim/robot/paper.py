@@ -79,8 +79,9 @@ def paper_model(n_modules: int = PAPER.n_modules, *, fluid: object = PAPER.fluid
     density : float     ρ of the water [kg/m³] (and of the robot unless ``body_density`` is given).
     leg_length : float | None  L_k of every module's legs (docs/model.md §9.1); None: no legs.
     gravity : float     g [m/s²] along −z_w, e.g. 9.81; 0 (the default, the paper's): no gravity, no buoyancy.
-    body_density : float | (n+1,) | None  ρ_b of the bodies [kg/m³]; None (default): neutrally buoyant,
-                        each body's mass with its ballast equal to its displaced water (``density`` in vacuum).
+    body_density : float | (n+1,) | None  ρ_b of the bodies [kg/m³], their mean density with the ballast
+                        inside (as ``robot.density`` in a config); None (default): neutrally buoyant, each
+                        body's mass with its ballast equal to its displaced water (``density`` in vacuum).
     ballast_mass : float  m_b [kg] of a point mass in each of ``ballast_bodies`` (0: none).
     ballast_offset : (y, z)  its place in the section through the body's centre of buoyancy, in Σ_k [m]
                         (z < 0 puts the centre of mass below the centre of buoyancy: a roll-restoring moment).
@@ -108,10 +109,22 @@ def paper_model(n_modules: int = PAPER.n_modules, *, fluid: object = PAPER.fluid
     if body_density is None:  # neutral: ρ_f − m_b / V_k, exactly ρ_f without ballast (``density`` in vacuum)
         rho_f = getattr(fluid, "density", None) if fluid is not None else None
         body_density = density if rho_f is None else rho_f
-        if ballast:
-            body_density = neutral_density(lengths, semi_y, semi_z, c, body_density, ballast)
+    if ballast:  # the ballast is inside the body: ρ_b is the mean density, ballast included (as in a config)
+        body_density = _inside(lengths, semi_y, semi_z, c, body_density, ballast)
     return build_model(lengths, semi_y, semi_z, nose_length=c, density=body_density, fluid=fluid, modules=modules,
                        gravity=gravity, ballast=ballast)
+
+
+def _inside(lengths, semi_y, semi_z, nose_length, rho, ballast):
+    """ρ_b,k − Σ m_b / V_k: the density of the body around its ballast, for a mean density ρ (n+1,) or scalar."""
+    rho = np.broadcast_to(np.asarray(rho, dtype=float), (len(lengths),))
+    out = np.array([neutral_density(lengths, semi_y, semi_z, nose_length, r, ballast)[k] for k, r in enumerate(rho)])
+    bad = np.flatnonzero(out <= 0)
+    if bad.size:
+        k = int(bad[0])
+        raise ValueError(f"ballast_mass: the ballast of body {k} weighs more than the body at its density "
+                         f"{float(rho[k]):g} kg/m³ (the ballast is inside the body); lower ballast_mass")
+    return out
 
 
 def _ballast(n_modules, mass, offset, bodies):
