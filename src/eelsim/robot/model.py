@@ -219,7 +219,9 @@ def _ballast(ballast, lengths, semi_y, semi_z, segs):
 
 def neutral_density(lengths, semi_y, semi_z, nose_length, fluid_density_, ballast=()) -> np.ndarray:
     """ρ_b (n+1,) that makes each body's mass with its ballast equal its displaced fluid mass ρ_f V_k
-    (a neutrally buoyant robot, docs/model.md §21): ρ_f − Σ m_b / V_k. Without ballast exactly ρ_f."""
+    (a neutrally buoyant robot, docs/model.md §21): ρ_f − Σ m_b / V_k. Without ballast exactly ρ_f.
+    More generally, the density around the ballast of bodies whose mean density (ballast included) is
+    ``fluid_density_`` (a number or one per body)."""
     lengths = _float_array("lengths", lengths)
     nb = lengths.size
     size = dict(high=lim.MAX_LENGTH, unit="m", why=lim.REASONS["length"])
@@ -227,14 +229,16 @@ def neutral_density(lengths, semi_y, semi_z, nose_length, fluid_density_, ballas
     a, b = _per_body("semi_y", semi_y, nb, **size), _per_body("semi_z", semi_z, nb, **size)
     segs = body_segments(lengths, float(nose_length))
     V = mass_properties(segs, a, b, np.ones(nb))[0]
-    rho = np.full(nb, float(fluid_density_))
+    mean = np.broadcast_to(np.asarray(fluid_density_, dtype=float), (nb,))
+    rho = mean.copy()
     for bl in _ballast(ballast, lengths, a, b, segs):
         rho[bl.body] -= bl.mass / V[bl.body]
     bad = np.flatnonzero(rho <= 0)
     if bad.size:
         k = int(bad[0])
         raise ValueError(f"ballast: the ballast of body {k} weighs more than the fluid it displaces "
-                         f"({float(fluid_density_) * V[k]:.6g} kg), so no body density makes it neutrally buoyant")
+                         f"({float(mean[k]) * V[k]:.6g} kg at {float(mean[k]):g} kg/m³), so no body density gives "
+                         "that mean")
     return rho
 
 

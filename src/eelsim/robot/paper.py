@@ -110,21 +110,9 @@ def paper_model(n_modules: int = PAPER.n_modules, *, fluid: object = PAPER.fluid
         rho_f = getattr(fluid, "density", None) if fluid is not None else None
         body_density = density if rho_f is None else rho_f
     if ballast:  # the ballast is inside the body: ρ_b is the mean density, ballast included (as in a config)
-        body_density = _inside(lengths, semi_y, semi_z, c, body_density, ballast)
+        body_density = neutral_density(lengths, semi_y, semi_z, c, body_density, ballast)
     return build_model(lengths, semi_y, semi_z, nose_length=c, density=body_density, fluid=fluid, modules=modules,
                        gravity=gravity, ballast=ballast)
-
-
-def _inside(lengths, semi_y, semi_z, nose_length, rho, ballast):
-    """ρ_b,k − Σ m_b / V_k: the density of the body around its ballast, for a mean density ρ (n+1,) or scalar."""
-    rho = np.broadcast_to(np.asarray(rho, dtype=float), (len(lengths),))
-    out = np.array([neutral_density(lengths, semi_y, semi_z, nose_length, r, ballast)[k] for k, r in enumerate(rho)])
-    bad = np.flatnonzero(out <= 0)
-    if bad.size:
-        k = int(bad[0])
-        raise ValueError(f"ballast_mass: the ballast of body {k} weighs more than the body at its density "
-                         f"{float(rho[k]):g} kg/m³ (the ballast is inside the body); lower ballast_mass")
-    return out
 
 
 def _ballast(n_modules, mass, offset, bodies):
