@@ -410,6 +410,7 @@ def test_a_pickled_model_packs_afresh():
     assert model in PACKED and "cache" not in vars(model)
     copy = pickle.loads(pickle.dumps(model))
     assert copy not in PACKED
+    gc.collect()  # models other tests left in reference cycles go now, not during the count below
     before = len(PACKED)
     gone = paper_model(2)
     simulate(gone, TravellingWave(), 0.02, 5e-3)

@@ -53,10 +53,10 @@ def _from(t, tf):
 
 
 @njit(**KERNEL)
-def _wave(v, a, asym, t, out):
+def _wave(v, a, asym, t, o0, o1, o2):
     """Θ_k[axis] = Q(X_{k+1}) − Q(X_k) of a wave (TravellingWave, or AsymmetricWave with ``asym``) into out.
     sin, cos of a_k − ωt come from those of a_k (packed) and of ωt: two calls per wave, not two per body."""
-    n = out.shape[1]
+    n = o0.shape[0]
     period, ax, kap = v[a + 3], int(v[a + 5]), v[a + 7]
     f, fd, fdd = ramp(t, v[a + 4])
     om = _TWO_PI / period
@@ -79,32 +79,32 @@ def _wave(v, a, asym, t, out):
             qd = E * (fd * S - f * om * C)
             qdd = E * (fdd * S - 2 * fd * om * C - f * om2 * S)
         if k > 0:
-            out[0, k - 1, ax] = q - q0
-            out[1, k - 1, ax] = qd - qd0
-            out[2, k - 1, ax] = qdd - qdd0
+            o0[k - 1, ax] = q - q0
+            o1[k - 1, ax] = qd - qd0
+            o2[k - 1, ax] = qdd - qdd0
         q0, qd0, qdd0 = q, qd, qdd
 
 
 @njit(**KERNEL)
-def _offset(v, a, t, out):
+def _offset(v, a, t, o0, o1, o2):
     """JointOffset._delta_at on the weighted modules' ``axis`` into out."""
     ax, delta = int(v[a]), v[a + 1]
     f, fd, fdd = _from(t - v[a + 2], v[a + 3])
     if v[a + 4] != 0.0:
         g, gd, gdd = _from(t - v[a + 5], v[a + 3])
         f, fd, fdd = f - g, fd - gd, fdd - gdd
-    for j in range(out.shape[1]):
+    for j in range(o0.shape[0]):
         if v[a + 6 + j] != 0.0:
-            out[0, j, ax] = delta * f
-            out[1, j, ax] = delta * fd
-            out[2, j, ax] = delta * fdd
+            o0[j, ax] = delta * f
+            o1[j, ax] = delta * fd
+            o2[j, ax] = delta * fdd
 
 
 @njit(**KERNEL)
-def _samples(v, a, t, out):
+def _samples(v, a, t, o0, o1, o2):
     """SampledGait.evaluate from the spline's pieces: held (zero rates) outside [t0, t1]."""
     t0, t1, k, m = v[a], v[a + 1], int(v[a + 2]), int(v[a + 3])
-    n3 = 3 * out.shape[1]
+    n3 = 3 * o0.shape[0]
     inside = t0 <= t <= t1
     tc = min(max(t, t0), t1)
     br = a + 4
@@ -125,9 +125,9 @@ def _samples(v, a, t, out):
             d1 = d1 * x + p
             p = p * x + v[c0 + d * n3 + col]
         j, i = col // 3, col % 3
-        out[0, j, i] = p
-        out[1, j, i] = d1 if inside else 0.0
-        out[2, j, i] = 2 * d2 if inside else 0.0
+        o0[j, i] = p
+        o1[j, i] = d1 if inside else 0.0
+        o2[j, i] = 2 * d2 if inside else 0.0
 
 
 @njit(**KERNEL)
@@ -172,9 +172,27 @@ def _add(src, dst):
 
 
 @njit(**KERNEL)
+def _primitive(code, v, a, t, o0, o1, o2):
+    """One primitive into o0, o1, o2 (Θ, Θ̇, Θ̈, (n, 3)), zeroed first."""
+    for j in range(o0.shape[0]):
+        for i in range(3):
+            o0[j, i] = o1[j, i] = o2[j, i] = 0.0
+    if code == WAVE or code == ASYMMETRIC:
+        _wave(v, a, code == ASYMMETRIC, t, o0, o1, o2)
+    elif code == OFFSET:
+        _offset(v, a, t, o0, o1, o2)
+    elif code == SAMPLES:
+        _samples(v, a, t, o0, o1, o2)
+
+
+@njit(**KERNEL)
 def law_eval(law, t, th, thd, thdd):
-    """Θ, Θ̇, Θ̈ (n, 3) of the packed law at time t (row by row of its postfix table)."""
+    """Θ, Θ̇, Θ̈ (n, 3) of the packed law at time t (row by row of its postfix table; a law of one
+    primitive, the plain wave among them, straight into the outputs)."""
     ops, v, st = law.ops, law.vals, law.stack
+    if ops[0, 0] == 2:
+        _primitive(ops[1, 0], v, ops[1, 1], t, th, thd, thdd)
+        return
     sp = 0
     for r in range(1, ops[0, 0]):
         code, a = ops[r, 0], ops[r, 1]
@@ -187,13 +205,7 @@ def law_eval(law, t, th, thd, thdd):
             _blend(st, sp - a, a, v, ops[r, 2], t)
             sp = sp - a + 1
         else:
-            _copy(st[sp], st[sp], 0.0)
-            if code == WAVE or code == ASYMMETRIC:
-                _wave(v, a, code == ASYMMETRIC, t, st[sp])
-            elif code == OFFSET:
-                _offset(v, a, t, st[sp])
-            elif code == SAMPLES:
-                _samples(v, a, t, st[sp])
+            _primitive(code, v, a, t, st[sp, 0], st[sp, 1], st[sp, 2])
             sp += 1
     if sp == 0:
         return
