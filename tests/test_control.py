@@ -435,7 +435,16 @@ def test_review_regressions(legged_model, tmp_path):
         def torques(self, t, state):
             return np.asfortranarray(-0.1 * state.theta_dot)
 
-    assert np.isfinite(eelsim.simulate(legged_model, Fortran(), 0.05, 5e-3).head_position).all()
+    class Contiguous(Fortran):
+        def torques(self, t, state):
+            return np.ascontiguousarray(super().torques(t, state))
+
+    spin = np.full((12, 3), 0.2)  # moving joints, so the damping torques are not all zero
+    f = eelsim.simulate(legged_model, Fortran(), 0.05, 5e-3, initial_theta_dot=spin)
+    c = eelsim.simulate(legged_model, Contiguous(), 0.05, 5e-3, initial_theta_dot=spin)
+    assert np.abs(f.applied_torques).max() > 1e-3  # a Fortran-ordered command is read as the same numbers
+    np.testing.assert_array_equal(f.head_position, c.head_position)
+    np.testing.assert_array_equal(f.applied_torques, c.applied_torques)
     pitch = ComputedTorque(eelsim.TravellingWave(amplitude=0.42, axis="pitch"))
     for every in (1, 10000):
         with pytest.raises(eelsim.WorkspaceError, match="module 12"):

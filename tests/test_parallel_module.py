@@ -443,6 +443,19 @@ def test_bad_inputs():
         motor_accelerations(g, np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((3, 3)))
 
 
-def test_motor_motion_result():
-    mm = motor_motion(ModuleGeometry(), np.zeros((3, 3)), np.ones((3, 3)), np.zeros((3, 3)))
-    assert isinstance(mm, MotorMotion) and mm.q.shape == mm.q_dot.shape == mm.q_ddot.shape == (3, 3)
+def test_motor_motion_is_the_time_derivative_of_the_motor_angles():
+    # q̇ and q̈ against central differences of q along Θ(t) = Θ + Θ̇ t + ½ Θ̈ t², h = 1e-4 s (truncation
+    # ≈ h² |d³q/dt³| ≈ 1e-8, rounding ≈ 1e-16 / h² = 1e-8 for q̈)
+    g = ModuleGeometry()
+    rng = np.random.default_rng(3)
+    th, thd, thdd = rng.uniform(-0.2, 0.2, (3, 3)), rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+    mm = motor_motion(g, th, thd, thdd)
+    assert isinstance(mm, MotorMotion)
+
+    def q(t):
+        return motor_angles(g, th + thd * t + 0.5 * thdd * t**2)
+
+    h = 1e-4
+    np.testing.assert_array_equal(mm.q, q(0.0))
+    np.testing.assert_allclose(mm.q_dot, (q(h) - q(-h)) / (2 * h), rtol=0, atol=1e-7)
+    np.testing.assert_allclose(mm.q_ddot, (q(h) - 2 * q(0.0) + q(-h)) / h**2, rtol=0, atol=1e-5)
