@@ -126,7 +126,14 @@ def test_compare_fluids_table_and_files(tmp_path):
     assert [r["model"] for r in comp.rows] == ["morison", "kirchhoff", "lighthill"]
     for r in comp.rows:
         assert len(r["period_speed"]) == 2 and r["settled_speed"] > 0 and r["lateral_amplitude"] > 0
-        assert np.isfinite(r["net_cost_of_transport"])
+    # a row is what the same swim run by hand gives (its metrics to 1e-12, the cost by its definition)
+    m = eelsim.paper_model(fluid="kirchhoff", leg_length=None)
+    own = swim_metrics(m, eelsim.simulate(m, gait, 2.0, 0.01), gait)
+    row = comp.rows[1]
+    for key in ("settled_speed", "mean_motor_power", "net_cost_of_transport", "lateral_amplitude", "drag_power"):
+        assert row[key] == pytest.approx(own[key], rel=1e-12, abs=1e-15), key
+    assert row["net_cost_of_transport"] == pytest.approx(row["mean_motor_power"] / (m.total_mass
+                                                                                   * row["settled_speed"]), rel=1e-15)
     assert "net_cost_of_transport" in comp.table()
     paths = write_comparison(comp, tmp_path)
     assert json.loads(paths["json"].read_text())["rows"][1]["model"] == "kirchhoff"

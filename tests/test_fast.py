@@ -509,8 +509,10 @@ def test_review_fixes_of_the_fast_entries():
             eelsim.head_acceleration(vac, np.zeros(6), z, z, z, out=np.zeros(6, np.float32), backend=backend)
     # numpy booleans mean what Python booleans mean
     legged = paper_model(4)
-    r = eelsim.inverse_dynamics(legged, np.zeros(6), z, z, z, motors=np.True_, check=np.True_)
-    assert np.isfinite(r.motor_torques).all()
+    w = z + 0.1  # moving joints: non-zero motor torques
+    r = eelsim.inverse_dynamics(legged, np.zeros(6), z, w, w, motors=np.True_, check=np.True_)
+    plain = eelsim.inverse_dynamics(legged, np.zeros(6), z, w, w, motors=True, check=True)
+    assert np.abs(plain.motor_torques).max() > 1e-3 and np.array_equal(r.motor_torques, plain.motor_torques)
     with pytest.raises(ValueError, match="theta"):
         eelsim.inverse_dynamics(legged, np.zeros(6), z + np.nan, z, z, check=np.True_)
     # the compact batch's times do not depend on which member failed
