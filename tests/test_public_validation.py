@@ -185,7 +185,13 @@ def test_energy_budget_rejects_objects_that_are_not_a_model_and_a_result(swim6):
 def test_energy_budget_still_works_on_the_matching_model(swim6):
     m6, r6 = swim6
     b = energy_budget(m6, r6)
-    assert b.joint_work.shape == (6,) and np.all(np.isfinite(b.joint_work))
+    # its joint power n_k · ^kw_k is τ_Θ · Θ̇ of the inverse dynamics at every sample (Ωᵀn · Θ̇ = n · ΩΘ̇)
+    tau = np.array([eelsim.inverse_dynamics(m6, r6.head_twist[i], r6.theta[i], r6.theta_dot[i],
+                                            r6.theta_ddot[i]).generalized_forces for i in range(len(r6.time))])
+    P = np.einsum("nka,nka->n", tau, r6.theta_dot)
+    assert np.abs(P).max() > 0
+    np.testing.assert_allclose(b.joint_power, P, rtol=1e-12, atol=1e-13 * np.abs(P).max())
+    assert b.joint_work.shape == (6,) and b.joint_work[0] == 0.0
 
 
 # --- shared read-only arrays --------------------------------------------------------------------
