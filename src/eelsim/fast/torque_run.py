@@ -182,7 +182,7 @@ def raise_failure(system, plan, step, y, code):
     """Raise the error of the compiled loop's failure ``code`` at ``step`` (state ``y``): that one step
     replayed by the Python loop (the reference's exact message and data), or, if rounding lets it pass
     there, an error built from the code itself; the compiled loop's decision stands either way."""
-    sub = replace(plan, y0=np.array(y), nsteps=0 if step >= plan.nsteps else 1, start_step=plan.start_step + step,
+    sub = replace(plan, y0=y, nsteps=0 if step >= plan.nsteps else 1, start_step=plan.start_step + step,
                   records=np.array([0]))
     t = plan.t0 + (plan.start_step + step) * plan.dt
     rk4(sub, np.array(y), lambda t, y, record: system.evaluate(t, y, record=record, legs_check=True),

@@ -20,7 +20,8 @@ from ..core.validation import integer, real_array, real_number
 from .primitives import Samples, Sum, Wave
 
 __all__ = ["JointMotion", "MotionLaw", "TravellingWave", "FunctionGait", "SampledGait", "GaitSum", "quintic_ramp",
-           "sample_angles", "AXES", "WAVE_BOUNDS", "check_envelope", "check_axis", "set_wave_fields"]
+           "sample_angles", "AXES", "WAVE_BOUNDS", "check_envelope", "check_axis", "set_wave_fields",
+           "check_sample_modules"]
 
 AXES = {"roll": 0, "pitch": 1, "yaw": 2}  # column of Θ_k driven by a wave
 
@@ -304,35 +305,40 @@ class SampledGait:
 
     def evaluate(self, t: float, model) -> JointMotion:
         _check_time(t, "SampledGait.evaluate")
-        if model.n_modules != self.n:
-            raise ValueError(f"SampledGait: samples are for {self.n} modules, the model has {model.n_modules}")
-        tc = min(max(t, self.t0), self.t1)
+        check_sample_modules(self.n, model.n_modules)
         inside = self.t0 <= t <= self.t1
-        i = min(int(np.searchsorted(self.breaks, tc, side="right")) - 1, len(self.breaks) - 2)
-        x, c = tc - self.breaks[i], self.coefficients[i]
-        p, d1, d2 = np.array(c[0]), np.zeros((self.n, 3)), np.zeros((self.n, 3))
-        for d in range(1, len(c)):  # Horner for p, p′ and p″/2
-            d2 = d2 * x + d1
-            d1 = d1 * x + p
-            p = p * x + c[d]
+        p, d1, d2 = self._horner(np.array(float(t)))
         z = np.zeros((self.n, 3))
         return JointMotion(p, d1 if inside else z, 2 * d2 if inside else z)
 
     def angles(self, times, model) -> np.ndarray:
         """Θ at many times at once, (N, n, 3): equal to ``evaluate(t, model).theta`` for each t."""
-        if model.n_modules != self.n:
-            raise ValueError(f"SampledGait: samples are for {self.n} modules, the model has {model.n_modules}")
-        tc = np.clip(np.asarray(times, dtype=float), self.t0, self.t1)
+        check_sample_modules(self.n, model.n_modules)
+        return self._horner(np.asarray(times, dtype=float), rates=False)[0]
+
+    def _horner(self, t, rates=True):
+        """p, p′, p″/2 (each t.shape + (n, 3); the rates only with ``rates``) of the piece holding each time
+        t (clamped to [t0, t1])."""
+        tc = np.clip(t, self.t0, self.t1)
         i = np.minimum(np.searchsorted(self.breaks, tc, side="right") - 1, len(self.breaks) - 2)
-        x, c = (tc - self.breaks[i])[:, None, None], self.coefficients[i]
-        p = c[:, 0]
-        for d in range(1, c.shape[1]):
-            p = p * x + c[:, d]
-        return p
+        x, c = (tc - self.breaks[i])[..., None, None], np.moveaxis(self.coefficients[i], -3, 0)
+        p, d1, d2 = c[0], np.zeros_like(c[0]), np.zeros_like(c[0])
+        for d in range(1, len(c)):  # Horner for p, p′ and p″/2
+            if rates:
+                d2 = d2 * x + d1
+                d1 = d1 * x + p
+            p = p * x + c[d]
+        return p, d1, d2
 
     def primitive(self) -> Samples:
         """The compiled engine's record of this law (:mod:`eelsim.robot.primitives`)."""
         return Samples(self.breaks, self.coefficients, self.t0, self.t1)
+
+
+def check_sample_modules(n_samples: int, n_model: int) -> None:
+    """Refuse a SampledGait on a model of another number of modules."""
+    if n_samples != n_model:
+        raise ValueError(f"SampledGait: samples are for {n_samples} modules, the model has {n_model}")
 
 
 def _pieces(spl, n):

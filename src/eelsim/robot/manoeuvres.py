@@ -39,7 +39,7 @@ from .gait import (
 )
 from .primitives import Blend, Offset, Wave
 
-__all__ = ["JointOffset", "AsymmetricWave", "GaitSequence", "ramp_series", "OFFSET_BOUNDS"]
+__all__ = ["JointOffset", "AsymmetricWave", "GaitSequence", "ramp_series", "OFFSET_BOUNDS", "check_offset_modules"]
 
 # JointOffset field → (low, high, unit, reason)
 OFFSET_BOUNDS = {
@@ -58,6 +58,13 @@ def ramp_series(t, t_f):
     u = np.clip(t / t_f, 0.0, 1.0)
     return (u**3 * (10 - 15 * u + 6 * u**2), 30 * u**2 * (1 - u) ** 2 / t_f,
             60 * u * (1 - 3 * u + 2 * u**2) / t_f**2)
+
+
+def check_offset_modules(modules, n: int) -> None:
+    """Refuse a JointOffset whose ``modules`` (sorted, 1-based; None: all) name one past the model's n."""
+    if modules is not None and modules[-1] > n:
+        raise ValueError(f"JointOffset.modules: module {modules[-1]} does not exist, the model has {n} "
+                         f"modules (k = 1..{n})")
 
 
 @dataclass(frozen=True)
@@ -102,12 +109,8 @@ class JointOffset:
             object.__setattr__(self, "modules", tuple(sorted({int(k) for k in mods})))
 
     def _rows(self, n):
-        if self.modules is None:
-            return slice(None)
-        if self.modules[-1] > n:
-            raise ValueError(f"JointOffset.modules: module {self.modules[-1]} does not exist, the model has {n} "
-                             f"modules (k = 1..{n})")
-        return np.array(self.modules) - 1
+        check_offset_modules(self.modules, n)
+        return slice(None) if self.modules is None else np.array(self.modules) - 1
 
     def _delta(self, t):
         """δ, δ̇, δ̈ at the times t (array)."""

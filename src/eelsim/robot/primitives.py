@@ -82,28 +82,32 @@ _LAW_METHODS = ("evaluate", "angles")
 _WARNED: set = set()
 
 
+def _owner(cls, hook: str) -> type | None:
+    """The class in ``cls``'s MRO that defines ``hook`` (None if none does)."""
+    return next((c for c in cls.__mro__ if hook in vars(c)), None)
+
+
+def _changed(cls, owner, methods) -> list:
+    """The names of ``methods`` that ``cls`` does not inherit unchanged from ``owner``."""
+    return [m for m in methods if getattr(cls, m, None) is not getattr(owner, m, None)]
+
+
 def unchanged_methods(obj, hook: str, methods) -> type | None:
     """The class in type(obj)'s MRO that defines ``hook``, if ``obj``'s class inherits that class's
     ``methods`` unchanged; else None (the object computes something the hook does not describe)."""
-    cls = type(obj)
-    owner = next((c for c in cls.__mro__ if hook in vars(c)), None)
-    if owner is None:
-        return None
-    for name in methods:
-        if getattr(cls, name, None) is not getattr(owner, name, None):
-            return None
-    return owner
+    owner = _owner(type(obj), hook)
+    return None if owner is None or _changed(type(obj), owner, methods) else owner
 
 
 def fallback_warning(obj, hook: str, methods, cost: str) -> None:
     """One EelsimWarning per class when a subclass of an eelsim built-in that has ``hook`` overrides one
     of ``methods`` (it then runs the Python loop, at ``cost``); nothing for a user's own classes."""
     cls = type(obj)
-    owner = next((c for c in cls.__mro__ if hook in vars(c)), None)
+    owner = _owner(cls, hook)
     if owner is None or not owner.__module__.startswith("eelsim.") or cls in _WARNED:
         return
     _WARNED.add(cls)
-    changed = [m for m in methods if getattr(cls, m, None) is not getattr(owner, m, None)]
+    changed = _changed(cls, owner, methods)
     warnings.warn(f"{cls.__name__} overrides {owner.__name__}.{', '.join(changed)}: the compiled loop cannot "
                   f"evaluate it, so this swim runs the Python loop ({cost})", EelsimWarning, stacklevel=4)
 

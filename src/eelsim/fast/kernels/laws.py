@@ -54,7 +54,8 @@ def _from(t, tf):
 
 @njit(**KERNEL)
 def _wave(v, a, asym, t, o0, o1, o2):
-    """Θ_k[axis] = Q(X_{k+1}) − Q(X_k) of a wave (TravellingWave, or AsymmetricWave with ``asym``) into out.
+    """Θ_k[axis] = Q(X_{k+1}) − Q(X_k) of a wave (TravellingWave, or AsymmetricWave with ``asym``) into o0,
+    o1, o2 (Θ, Θ̇, Θ̈).
     sin, cos of a_k − ωt come from those of a_k (packed) and of ωt: two calls per wave, not two per body."""
     n = o0.shape[0]
     period, ax, kap = v[a + 3], int(v[a + 5]), v[a + 7]
@@ -140,7 +141,7 @@ def _blend(st, base, m, v, b, t):
     cur = st[base + i]
     if i == 0 or t >= v[b + 1 + i] + v[b]:
         if i > 0:
-            _copy(cur, st[base], 1.0)
+            _copy(cur, st[base])
         return
     g, gd, gdd = ramp(t - v[b + 1 + i], v[b])
     prev = st[base + i - 1]
@@ -154,12 +155,12 @@ def _blend(st, base, m, v, b, t):
 
 
 @njit(**KERNEL)
-def _copy(src, dst, scale):
-    """dst = src (scale 1) or 0 (scale 0), entry by entry."""
+def _copy(src, dst):
+    """dst = src, entry by entry."""
     for e in range(3):
         for j in range(src.shape[1]):
             for i in range(3):
-                dst[e, j, i] = src[e, j, i] if scale != 0.0 else 0.0
+                dst[e, j, i] = src[e, j, i]
 
 
 @njit(**KERNEL)

@@ -194,17 +194,16 @@ def _stage(buf, hdr, law, ctl, lean, t, y, dy, w, first, recording):
             if ctl.law == PD_LAW:
                 acc_cmd[j, i] += ctl.kv[i] * thdr[j, i]
     ct = ctl.law == COMPUTED_TORQUE
-    if ct and ctl.own_model:
+    shared = ct and not ctl.own_model  # its inverse dynamics shares step i with this stage's forward dynamics
+    if ct:
         for j in range(n):
             for i in range(3):
                 acc_cmd[j, i] += thddr[j, i]
+    if ct and ctl.own_model:
         code = _own_inverse(ctl, nu, th, thd, acc_cmd, quat, w.ct_flat, motor, cmd, tcmd)
         if code != 0:
             return code
-    elif ct:
-        for j in range(n):
-            for i in range(3):
-                acc_cmd[j, i] += thddr[j, i]
+    elif shared:
         _shared_inverse(buf, hdr, nu, trig, acc_cmd, quat, wk, wk2)
         for j in range(n):  # τ_Θ = Ωᵀ n_k of the inverse dynamics at Θ̈_cmd
             joint_torque_from_rotation(R, trig[j, 2], wk2.wrenches, j, cmd[j])
@@ -230,7 +229,7 @@ def _stage(buf, hdr, law, ctl, lean, t, y, dy, w, first, recording):
             for i in range(3):
                 cmd[j, i] = acc_cmd[j, i]
     limit(cmd, qd if motor else thd, ctl, app)
-    if ct and not ctl.own_model and _delivered(cmd, app, passive):
+    if shared and _delivered(cmd, app, passive):
         # the actuators deliver the computed torque: its forward dynamics is the inverse dynamics it came
         # from (forward ∘ inverse = identity, docs/model.md §18), Θ̈ = Θ̈_cmd and wk2's V̇_k and f_k
         for j in range(n):
@@ -258,8 +257,8 @@ def _stage(buf, hdr, law, ctl, lean, t, y, dy, w, first, recording):
                 tau[j, 0] += (H[j, 0, 0] * app[j, 0] + H[j, 1, 0] * app[j, 1]) + app[j, 2]
                 for a in (1, 2):
                     tau[j, a] += H[j, 0, a] * app[j, 0] + H[j, 1, a] * app[j, 1]
-        st = articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thdd, Oi, quat,
-                         2 if ct and not ctl.own_model else 1)
+        ready = 2 if shared else 1  # what of step i wk holds already (articulated's ``ready``)
+        st = articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thdd, Oi, quat, ready)
         if st != 0:
             return st
     state_rates(y, wk.body_accelerations, R0, dy)  # ẏ of the head from V̇_0 (R0: scratch)

@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...robot.gait import check_envelope
+from ...robot.gait import check_envelope, check_sample_modules
+from ...robot.manoeuvres import check_offset_modules
 from ...robot.primitives import Blend, Offset, Samples, Sum, Wave, compiled_primitive
 
 __all__ = ["WAVE", "ASYMMETRIC", "OFFSET", "SAMPLES", "SUM", "BLEND", "law_supported", "pack_law", "no_law",
@@ -64,16 +65,13 @@ def _emit(p, model, ops, vals):
                  p.amplitude * np.exp(p.alpha * X), np.sin(ak), np.cos(ak)]
         ops.append([WAVE if p.asymmetry is None else ASYMMETRIC, a, 0, 0])
     elif isinstance(p, Offset):
-        if p.modules is not None and p.modules[-1] > n:
-            raise ValueError(f"JointOffset.modules: module {p.modules[-1]} does not exist, the model has {n} "
-                             f"modules (k = 1..{n})")
+        check_offset_modules(p.modules, n)
         w = np.ones(n) if p.modules is None else np.isin(np.arange(1, n + 1), p.modules).astype(float)
         vals += [[p.axis, p.offset, p.start, p.ramp_time, p.stop is not None, 0.0 if p.stop is None else p.stop], w]
         ops.append([OFFSET, a, 0, 0])
     elif isinstance(p, Samples):
         m, k1 = p.coefficients.shape[:2]
-        if p.coefficients.shape[2] != n:
-            raise ValueError(f"SampledGait: samples are for {p.coefficients.shape[2]} modules, the model has {n}")
+        check_sample_modules(p.coefficients.shape[2], n)
         vals += [[p.t0, p.t1, k1 - 1, m], p.breaks, np.ravel(p.coefficients)]
         ops.append([SAMPLES, a, 0, 0])
     elif isinstance(p, Sum):
