@@ -23,6 +23,9 @@ def test_cpg_from_gait_starts_on_the_gait_s_phase():
         assert np.abs(setpoint - wave.evaluate(t, model).theta[:, 2]).max() <= 1e-15
     assert cpg.phase == pytest.approx(-0.8238, abs=1e-4)  # it used to start at 0, 0.82 rad off
     assert control.CPG.from_gait(wave, model, phase=0.0).phase == 0.0  # still chosen at will
+    for bad in (10.0, np.nan, "a"):
+        with pytest.raises(ValueError, match=r"^CPG\.phase: expected a finite number ≥ -6\.28319 and ≤ 6\.28319"):
+            control.CPG(phase=bad)
 
 
 def test_a_controller_returning_complex_torques_is_refused():
