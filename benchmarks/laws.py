@@ -11,11 +11,8 @@ compiles or loads the loops. Writes benchmarks/results/laws.json (atomically).
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -27,6 +24,9 @@ try:
 except ImportError:  # a source checkout without installing
     sys.path.insert(0, str(HERE.parent / "src"))
     import eelsim
+sys.path.insert(0, str(HERE))
+import record  # noqa: E402
+
 from eelsim import control  # noqa: E402
 
 
@@ -76,17 +76,11 @@ def main(argv=None):
     for name in laws(eelsim.paper_model()):
         p, c = med[("prescribed", name)], med[("pd", name)]
         rp, rc = p / med[("prescribed", "wave")], c / med[("pd", "wave")]
-        rows.append({"law": name, "prescribed_s": p, "prescribed_ratio": rp, "pd_s": c, "pd_ratio": rc})
+        rows.append(record.row(f"{name}, prescribed", p, "s", rp, "× the wave, prescribed (goal ≤ 1.3)"))
+        rows.append(record.row(f"{name}, PD", c, "s", rc, "× the wave under PD (goal ≤ 1.3)"))
         print(f"{name:20s} {p:15.4f} {rp:6.2f} {c:9.4f} {rc:6.2f}")
-    out = HERE / "results" / "laws.json"
-    out.parent.mkdir(exist_ok=True)
-    doc = {"benchmark": "laws", "date": time.strftime("%Y-%m-%d"), "duration_s": duration, "rounds": rounds,
-           "load_average": os.getloadavg()[0], "rows": rows}
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=".laws-", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(doc, f, indent=1)
-    os.replace(tmp, out)
-
+    record.write("laws", f"Motion laws against the travelling wave, a {duration:g} s swim (benchmarks/laws.py)",
+                 rows, {"duration_s": duration, "rounds": rounds})
 
 if __name__ == "__main__":
     main()

@@ -9,7 +9,7 @@ counts), the bytes of checkpoints among them (all writes minus the final files) 
 resident memory (``VmHWM``) are measured by a wrapper in that process. The same swim through
 ``eelsim.simulate`` (same record rate, compiled and warm, in this process) gives the reference
 time of the ratio "CLI / API". ``--repeat N`` runs both N times, interleaved, and compares medians.
-Writes benchmarks/results/long_runs.json atomically.
+Writes benchmarks/results/long_runs.json atomically (``record.write``).
 """
 
 from __future__ import annotations
@@ -31,6 +31,8 @@ try:
 except ImportError:  # a source checkout without installing
     sys.path.insert(0, str(SRC))
     import eelsim
+sys.path.insert(0, str(HERE))
+import record  # noqa: E402
 
 # runs in the child: the CLI, then its own I/O counters and peak memory as one JSON line on stderr
 _WRAPPER = r"""
@@ -111,12 +113,15 @@ def main(argv=None):
               f"{rec['ratio']:>6.2f} {rec['wchar'] * mb:>8.1f}MB {rec['checkpoint_bytes'] * mb:>10.1f}MB "
               f"{rec['results_bytes'] * mb:>8.1f}MB {rec['checkpoint_bytes'] / rec['results_bytes']:>8.2f} "
               f"{rec['rss'] * mb:>7.0f}MB", flush=True)
-    path = Path(args.json)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps({"eelsim": eelsim.__version__, "load": os.getloadavg(), "runs": rows}, indent=2))
-    os.replace(tmp, path)
-
+    table = []
+    for r in rows:
+        label = f"eelsim simulate, {r['duration']:g} s at dt = {r['dt']:g} s"
+        table.append(record.row(label, r["wall"], "s", r["ratio"], "× the same swim through the API"))
+        table.append(record.row(f"  same, bytes written ({r['checkpoint_bytes'] / r['results_bytes']:.2f} × "
+                                "the results in checkpoints)", r["wchar"] * 1e-6, "MB", None, ""))
+        table.append(record.row("  same, peak resident memory", r["rss"] * 1e-6, "MB", None, ""))
+    record.write("long_runs", "Long runs from the command line (benchmarks/long_runs.py)", table, {"runs": rows},
+                 out=args.json)
 
 if __name__ == "__main__":
     main()

@@ -2,7 +2,8 @@
 
     python benchmarks/run.py            # full run, a few minutes; add --quick for a smoke run
 
-Prints a table with the ratios and writes it as JSON to benchmarks/results/latest.json (atomically).
+Prints a table with the ratios and writes it as JSON to benchmarks/results/peers.json (atomically, stamped with
+the commit, the CPU and the date; ``benchmarks/table.py`` makes docs/benchmarks.md of it).
 Every time is the median over repeated runs; the machine's load average is recorded with them,
 since other processes on a 2-core machine change absolute times (the ratios are taken in the same
 run). Pinocchio and MuJoCo come from the ``bench`` extra; a missing peer is reported as absent.
@@ -32,6 +33,7 @@ except ImportError:  # running from a source checkout without installing
     import eelsim
 sys.path.insert(0, str(HERE))
 import peers  # noqa: E402
+import record  # noqa: E402
 
 from eelsim import export, fast  # noqa: E402
 
@@ -275,7 +277,8 @@ def ratios(res) -> dict:
     return out
 
 
-def table(res):
+def rows_of(res):
+    """The run's table as :func:`record.row` records."""
     h, s, sc, b, c = res["head_acceleration"], res["swim"], res["scaling"], res["batch"], res.get("compile", {})
     pin_call = h.get("pinocchio_vacuum")
     pin_step = s.get("pinocchio_python_loop_step_vacuum")
@@ -335,10 +338,14 @@ def table(res):
                          k["first_head_acceleration"], "s", None,
                          f"{k['import']:.2f} / {k['first_head_acceleration']:.2f} / {k['first_simulate']:.2f} / "
                          f"{k['first_simulate_batch']:.2f} s"))
+    return [record.row(name, val, unit, r, note) for name, val, unit, r, note in rows if np.isfinite(val)]
+
+
+def table(res):
     lines = [f"{'measure':58s} {'value':>10s} {'unit':9s} {'ratio':>8s}  note", "-" * 100]
-    for name, val, unit, r, note in rows:
-        rs = "" if r is None else f"{r:8.3f}"
-        lines.append(f"{name:58s} {val:10.3f} {unit:9s} {rs:>8s}  {note}")
+    for r in rows_of(res):
+        rs = "" if r["ratio"] is None else f"{r['ratio']:8.3f}"
+        lines.append(f"{r['measure']:58s} {r['value']:10.3f} {r['unit']:9s} {rs:>8s}  {r['note']}")
     lines.append("goals: " + "; ".join(f"{k} {v['ratio']:.3g} ({v['goal']}: {'met' if v['met'] else 'NOT met'})"
                                        for k, v in ratios(res).items() if v["ratio"] is not None))
     return "\n".join(lines)
@@ -348,7 +355,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats and shorter swims (a smoke run)")
     ap.add_argument("--no-compile", action="store_true", help="skip the cold/warm compilation measurement")
-    ap.add_argument("--out", default=str(HERE / "results" / "latest.json"), help="JSON output path")
+    ap.add_argument("--out", default=str(record.RESULTS / "peers.json"), help="JSON output path")
     a = ap.parse_args(argv)
     fast.warmup()
     res = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform(),
@@ -366,15 +373,10 @@ def main(argv=None):
         res["compile"] = bench_compile()
     res["machine"]["load_average_end"] = os.getloadavg()
     res["ratios"] = ratios(res)
-    res["table"] = table(res)
-    print(res["table"])
+    print(table(res))
     print(f"load average at start {res['machine']['load_average_start']}, end {res['machine']['load_average_end']}")
-    out = Path(a.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=out.parent, delete=False, suffix=".tmp") as f:
-        json.dump(res, f, indent=2)
-    os.replace(f.name, out)
-    print(f"written {out}")
+    record.write("peers", "eelsim against Pinocchio and MuJoCo (benchmarks/run.py)", rows_of(res), res,
+                 out=a.out)
 
 
 if __name__ == "__main__":

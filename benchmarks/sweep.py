@@ -14,11 +14,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
+import sys
 import tempfile
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import record  # noqa: E402
 
 
 def main(argv=None):
@@ -60,6 +65,11 @@ def main(argv=None):
     print(f"  simulate_batch(full=True): {b:.3f} s  ({robot_s / b:.0f} robot-s/s)")
     print(f"  run_sweep ({out.executor}): {s:.3f} s  ({robot_s / s:.0f} robot-s/s)")
     print(f"  ratio sweep / batch throughput: {b / s:.3f}  (goal ≥ 0.8)")
+    record.write("sweep", f"Sweep throughput, 64 swims of {args.duration:g} s on {args.workers} cores "
+                 "(benchmarks/sweep.py)",
+                 [record.row("simulate_batch(full=True)", robot_s / b, "robot-s/s", 1.0, ""),
+                  record.row(f"run_sweep ({out.executor})", robot_s / s, "robot-s/s", b / s,
+                             "× the batch's throughput (goal ≥ 0.8)")])
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ except ImportError:  # a source checkout without installing
     sys.path.insert(0, str(HERE.parent / "src"))
     import eelsim
 sys.path.insert(0, str(HERE))
+import record  # noqa: E402
 from run import has, interleaved  # noqa: E402
 
 from eelsim import export  # noqa: E402
@@ -121,16 +122,20 @@ def main(argv=None):
             ("eelsim.forward_dynamics(motor_torques=), legs", "forward_dynamics_motors", ha, "× head_acceleration"),
             ("eelsim.inverse_dynamics(motors=False), fluid", "inverse_dynamics_fluid", ha, "× head_acceleration"),
             ("Pinocchio aba, vacuum", "pinocchio_aba_vacuum", None, "")]
+    out = []
     for label, key, den, note in rows:
         if key in c:
-            r = "" if den is None else f"{c[key] / den:8.3f}"
-            print(f"{label:44s} {c[key] * 1e6:9.2f} {r:>8s}  {note}")
+            r = None if den is None else c[key] / den
+            out.append(record.row(label, c[key] * 1e6, "µs", r, note))
+            print(f"{label:44s} {c[key] * 1e6:9.2f} {'' if r is None else f'{r:8.3f}':>8s}  {note}")
     p, p1 = s["prescribed"], s["prescribed_one_thread"]
     print(f"\n{'per RK4 step, dt = 5 ms, legs, Morison':44s} {'µs':>9s} {'ratio':>8s} {'1 thread':>9s}  note")
     for k, v in s.items():
         note = "× prescribed (goal ≤ 2); × its one-thread step" if k.startswith(("pd", "comp", "cpg", "head")) else ""
+        out.append(record.row(k, v * 1e6, "µs", v / p, f"RK4 step × the prescribed step ({v / p1:.2f} × its "
+                              "one-thread step)"))
         print(f"{k:44s} {v * 1e6:9.1f} {v / p:8.2f} {v / p1:9.2f}  {note}")
-
+    record.write("torque", "Forward dynamics and torque-driven swims (benchmarks/torque.py)", out)
 
 if __name__ == "__main__":
     main()

@@ -11,7 +11,9 @@ import pytest
 import eelsim
 from eelsim import cli
 from eelsim.config import SCHEMA, load_config, model_from_config, resolve_config
+from eelsim.config.values import bounds
 from eelsim.core import limits
+from eelsim.errors import ConfigError
 from eelsim.robot.gait import FunctionGait, GaitSum, SampledGait, TravellingWave
 
 NUMERIC = ("number", "integer", "numbers", "vectors", "motors")
@@ -54,14 +56,39 @@ def _run_config(tmp_path, capsys, text):
     return status, capsys.readouterr().err.strip().splitlines()
 
 
+def _refusal(tmp_path, text) -> ConfigError:
+    f = tmp_path / "c.toml"
+    f.write_text(text, encoding="utf-8")
+    with pytest.raises(ConfigError) as info:
+        load_config(f)
+    return info.value
+
+
+def _same(a, b) -> bool:
+    return (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b)) or a == b
+
+
 @pytest.mark.parametrize("head, path, name, key, value", list(_cases()))
-def test_an_absurd_value_of_any_numeric_key_is_refused_in_one_line(tmp_path, capsys, head, path, name, key, value):
+def test_an_absurd_value_of_any_numeric_key_is_refused_naming_the_key_the_value_and_the_bound(
+        tmp_path, head, path, name, key, value):
     one = f"[{_toml(value)}, 0.0, 0.0]" if key.kind == "vectors" else _toml(value)
-    status, err = _run_config(tmp_path, capsys, f"{head}\n{name} = {one}\n")
-    where = f"{path}[0]" if key.kind == "vectors" else path
+    exc = _refusal(tmp_path, f"{head}\n{name} = {one}\n")
+    assert exc.key == (f"{path}[0]" if key.kind == "vectors" else path)
+    assert _same(exc.value, value), (exc.value, value)
+    assert bounds(key) in str(exc) and "\n" not in str(exc), str(exc)  # the allowed range, in one line
+
+
+@pytest.mark.parametrize("text, where, value", [
+    ("[robot]\nlength = nan\n", "robot.length", "nan"),
+    ("[fluid]\nC2 = 1e300\n", "fluid.C2", "1e+300"),
+    ("[robot]\nn_modules = inf\n", "robot.n_modules", "inf"),
+    ("[modules]\npivot1 = [1e300, 0.0, 0.0]\n", "modules.pivot1[0]", "1e+300"),
+    ("[[gait.waves]]\namplitude = -1e19\n", "gait.waves[0].amplitude", "-1e+19"),
+])
+def test_the_command_line_prints_a_refusal_in_one_line(tmp_path, capsys, text, where, value):
+    status, err = _run_config(tmp_path, capsys, text)
     assert status == 2 and len(err) == 1, err
-    assert err[0].startswith(f"eelsim: error: {where}: expected "), err[0]
-    assert f"got {_toml(value)}" in err[0] or (isinstance(value, int) and f"got {value}" in err[0]), err[0]
+    assert err[0].startswith(f"eelsim: error: {where}: ") and err[0].endswith(f"got {value}"), err[0]
 
 
 def test_every_numeric_key_has_an_upper_bound_or_is_left_to_the_step_and_memory_bounds():
