@@ -33,7 +33,8 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 import record  # noqa: E402
 
-# name: (what the shortcut is, the cases it is for, [(file under src/eelsim, text, replacement)])
+# name: (what the shortcut is, the cases it is for, [(file under src/eelsim, text, replacement[, count])]):
+# each text must occur ``count`` times (default once)
 VARIANTS = {
     "lanes": ("the legs 16 modules at a time in SIMD lanes (kernels/motors.py)", ("pd_motor", "prescribed"),
               [("fast/kernels/motors.py", "FEW = 6  #", "FEW = 10**9  #")]),
@@ -48,12 +49,12 @@ VARIANTS = {
                       "    if nbytes >= 0:\n        return np.empty(max(nbytes, 8), dtype=np.uint8), False\n"
                       "    with _LOCK:\n        while _RETURNED:")]),
     "per_call": ("eelsim.head_acceleration / forward_dynamics straight to the compiled entry (api.py)",
-                 ("head_acceleration", "forward_dynamics"),
+                 ("head_acceleration", "inverse_dynamics", "forward_dynamics"),
                  [("api.py", '    if backend == "auto" and _fast is not None and head_orientation is None:\n'
                    "        pk = _fast.PACKED.get(model)",
                    '    if False:\n        pk = _fast.PACKED.get(model)'),
                   ("api.py", '    if backend == "auto" and _fast is not None and model in _fast.PACKED:',
-                   "    if False:")]),
+                   "    if False:", 2)]),  # inverse_dynamics and forward_dynamics
     "no_refcount": ("kernels compiled without numba's reference counting (runtime/cache.py)",
                     ("prescribed", "pd_motor", "computed_torque"),
                     [("fast/runtime/cache.py", "KERNEL = dict(JIT, **compat.no_refcount_option())", "KERNEL = JIT")]),
@@ -69,6 +70,7 @@ CASES = {
     "pd_motor": "PD with motor output at dt = 5 ms (marginal cost of an RK4 step)",
     "computed_torque": "computed torque, joint output, at dt = 5 ms (marginal cost of an RK4 step)",
     "head_acceleration": "eelsim.head_acceleration per call, a 3-D state",
+    "inverse_dynamics": "eelsim.inverse_dynamics per call (wrenches, motors), a 3-D state",
     "forward_dynamics": "eelsim.forward_dynamics(tau=) per call, a 3-D state",
 }
 
@@ -107,6 +109,7 @@ cases = {
     "pd_motor": lambda: step(PD(wave, output="motor"), short, 5e-3),
     "computed_torque": lambda: step(ComputedTorque(wave), short, 5e-3),
     "head_acceleration": lambda: per_call(lambda: eelsim.head_acceleration(m, nu, th, thd, thdd)),
+    "inverse_dynamics": lambda: per_call(lambda: eelsim.inverse_dynamics(m, nu, th, thd, thdd)),
     "forward_dynamics": lambda: per_call(lambda: eelsim.forward_dynamics(m, nu, th, thd, tau)),
 }
 for k, fn in cases.items():
@@ -121,12 +124,13 @@ def variant_tree(tmp: Path, name: str, patches) -> Path:
     """A copy of src/ with ``patches`` applied; each text must occur exactly once."""
     src = tmp / name / "src"
     shutil.copytree(ROOT / "src", src, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-    for rel, old, new in patches:
+    for rel, old, new, *count in patches:
         p = src / "eelsim" / rel
         text = p.read_text()
-        if text.count(old) != 1:
-            raise SystemExit(f"variant {name}: the patch's text occurs {text.count(old)} times in {rel}, not once; "
-                             "update VARIANTS in benchmarks/optimisations.py")
+        want = count[0] if count else 1
+        if text.count(old) != want:
+            raise SystemExit(f"variant {name}: the patch's text occurs {text.count(old)} times in {rel}, not "
+                             f"{want}; update VARIANTS in benchmarks/optimisations.py")
         p.write_text(text.replace(old, new))
     return src
 
@@ -160,6 +164,9 @@ def main(argv=None):
     a = ap.parse_args(argv)
     rounds = a.rounds or (3 if a.quick else 15)
     names = ["base", "base, again", *a.only]
+    with tempfile.TemporaryDirectory(prefix="eelsim-ab-check-") as tmp:  # every patch applies, before compiling
+        for name in a.only:
+            variant_tree(Path(tmp), name, VARIANTS[name][2])
     workers = {}
     with tempfile.TemporaryDirectory(prefix="eelsim-ab-") as tmp:
         tmp = Path(tmp)

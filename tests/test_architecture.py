@@ -152,6 +152,34 @@ def test_no_source_file_over_450_lines():
     assert long == {}
 
 
+# called from Python once per eelsim.forward_dynamics: a record would cost its unboxing on every call
+PYTHON_FACING = {"kernels/articulated.py:forward_entry", "kernels/articulated.py:forward_oriented_entry"}
+
+
+def _compiled_functions():
+    """(file under eelsim/fast, function node, its body's length in lines without the docstring)."""
+    import ast
+
+    for p in sorted((SRC / "fast").rglob("*.py")):
+        for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef) and any(
+                    ast.unparse(d).startswith(("njit", "jit")) for d in node.decorator_list):
+                body = node.body[1:] if isinstance(node.body[0], ast.Expr) and isinstance(
+                    node.body[0].value, ast.Constant) else node.body
+                yield f"{p.relative_to(SRC / 'fast').as_posix()}:{node.name}", node, \
+                    node.end_lineno - body[0].lineno + 1
+
+
+def test_compiled_functions_are_short_and_take_few_parameters():
+    """Issue 21: the compiled ABI passes named records; no kernel takes more than 8 parameters or is longer
+    than 60 lines (the two Python-facing forward entries take the caller's arrays one by one)."""
+    fns = list(_compiled_functions())
+    assert len(fns) > 100  # the scan sees the kernels
+    many = {name: len(node.args.args) for name, node, _ in fns if len(node.args.args) > 8}
+    assert set(many) == PYTHON_FACING and max(many.values()) == 9, many
+    assert {name: n for name, _, n in fns if n > 60} == {}
+
+
 def _params(fn, drop=("backend",)):
     sig = inspect.signature(fn)
     return [(p.name, p.kind, p.default) for p in sig.parameters.values() if p.name not in drop]

@@ -347,8 +347,8 @@ def test_compiled_formulas_equal_their_reference(rng):
     @njit
     def omegas(t, td, x):
         ct, st, cp, sp = np.cos(t[0]), np.sin(t[0]), np.cos(t[1]), np.sin(t[1])
-        return (rotations.omega_parent_times(ct, st, cp, sp, x[0], x[1], x[2]),
-                rotations.omega_parent_dot_times(ct, st, cp, sp, td[0], td[1], x[0], x[1], x[2]))
+        c, v = (ct, st, cp, sp), (x[0], x[1], x[2])
+        return rotations.omega_parent_times(c, v), rotations.omega_parent_dot_times(c, td[0], td[1], v)
 
     @njit
     def quat(q):

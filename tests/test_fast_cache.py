@@ -26,7 +26,8 @@ FAST_MODULES = tuple(sorted(".".join(p.relative_to(cache._HERE).with_suffix("").
 # the header slots the kernels read, and is itself hashed)
 KERNEL_MODULES = ("runtime.cache", "kernels.fluid", "kernels.articulated", "kernels.gravity", "kernels.inertia",
                   "kernels.passes", "loops.prescribed", "kernels.motors", "kernels.rotations", "kernels.spherical",
-                  "loops.torque", "loops.samples", "kernels.workspace", "kernels.laws", "kernels.control")
+                  "loops.torque", "loops.torque_stage", "loops.samples", "kernels.workspace", "kernels.laws",
+                  "kernels.control")
 
 
 def _dispatchers():

@@ -136,11 +136,11 @@ def test_the_legs_lanes_agree_with_the_one_module_kernel(n, rng):
         R, w, wd, trig = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 4))
         joint_terms(th, thd, np.zeros((n, 3)), R, w, wd, trig)
         H, qd = np.full((n, 3, 3), np.nan), np.full((n, 3), np.nan)
-        code = motors.legs_rate_map(pk.buf, pk.hdr, R, trig, thd, H, qd, True, lanes)
+        code = motors.legs_rate_map(pk.buf, pk.hdr, (R, trig), thd, H, qd, True, lanes)
         H1, out = np.empty((n, 3, 3)), [np.empty((n, 3)) for _ in range(5)]
-        code1 = motors.motor_terms_jacobian(pk.buf, pk.hdr, th, thd, np.zeros((n, 3)), out[0], out[1], out[2],
-                                            out[3], out[4], H1, False)
-        assert code == code1 == motors.legs_rate_map(pk.buf, pk.hdr, R, trig, thd, H1, qd, False, lanes)
+        x = motors.MotorIn(th, thd, np.zeros((n, 3)), out[0])
+        code1 = motors.motor_terms_jacobian(pk.buf, pk.hdr, x, motors.MotorOut(*out[1:]), H1, False)
+        assert code == code1 == motors.legs_rate_map(pk.buf, pk.hdr, (R, trig), thd, H1, qd, False, lanes)
         codes.add(code)
         if code == motors.OK:
             ref = joint_actuation(model.modules, th, thd)

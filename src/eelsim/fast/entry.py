@@ -135,11 +135,13 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     w = np.empty(pk.work_size)
     args = (head_twist, theta, theta_dot, theta_ddot)
     check, motors = bool(check), bool(motors)
-    if head_orientation is None:  # the common entry: one argument fewer to unbox
-        st = _call("inverse_dynamics_entry", pk, args, (w, check, motors), check)
-    else:
+    flags = (_k.CHECK if check else 0) | (_k.MOTORS if motors else 0)
+    if head_orientation is None:  # the common entry: no attitude to unbox
+        st = _call("inverse_dynamics_entry", pk, args, (w, flags), check)
+    else:  # head = [q; ν], as the state's y[3:13]
         quat = _c(head_orientation_arg(head_orientation, check))
-        st = _call("inverse_dynamics_oriented_entry", pk, args, (quat, w, check, motors), check)
+        nu, th, thd, thdd = _inputs(pk.n, args, check)
+        st = _k.inverse_dynamics_oriented_entry(pk.buf, pk.hdr, np.concatenate((quat, nu)), th, thd, thdd, w, flags)
     if st == 2:
         _inputs(pk.n, args, check)  # raises the reference's error
     res = InverseDynamicsResult(w, pk.n, motors and pk.has_legs, "fast", pk.work_rows)
@@ -226,8 +228,8 @@ def _run_compiled(pk, ops, vals, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tic
     level = 1 if pipeline else 2  # 1: the loop stores the samples, the second thread completes them
 
     def advance(a, b, last):  # the loop's steps are global: s0 + a … s0 + b, its last one recorded
-        st = _loop.run(pk.buf, pk.hdr, ops, vals, y, t0, dt, s0 + a, s0 + b + last, nsteps, rec, ptr, level, out,
-                       fail)
+        st = _loop.run(pk.buf, pk.hdr, (ops, vals), y, _loop.Steps(t0, dt, s0 + a, s0 + b + last, nsteps, rec, ptr,
+                                                                    level), out, fail)
         return st, int(ptr[0])
 
     def complete(r0, r1):
@@ -283,16 +285,16 @@ def _run_python_gait(model, gait, pk, plan, y, out, tick):
         return arrs
 
     def first(t, y, record):
-        th, k = motion(t), np.empty_like(y)
-        _loop.stage(pk.buf, pk.hdr, y, *th, wk, R0, k, record)
+        w, k = _loop.SwimWork(wk, _loop.Motion(*motion(t)), R0), np.empty_like(y)
+        _loop.stage(pk.buf, pk.hdr, y, w, k, record)
         if record:
-            _loop.record(pk.buf, pk.hdr, written[0], t, y, *th, wk, R0, 2, out)
+            _loop.record(pk.buf, pk.hdr, written[0], t, y, w, 2, out)
             written[0] += 1
         return k, None
 
     def stage(t, y):
         k = np.empty_like(y)
-        _loop.stage(pk.buf, pk.hdr, y, *motion(t), wk, R0, k, False)
+        _loop.stage(pk.buf, pk.hdr, y, _loop.SwimWork(wk, _loop.Motion(*motion(t)), R0), k, False)
         return k
 
     try:

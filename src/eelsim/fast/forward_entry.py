@@ -70,7 +70,8 @@ def compiled_forward(model, pk, head_twist, theta, theta_dot, tau, motor_torques
             raise _BadInput from None
         if conv[0].ndim != 1 or any(a.ndim != 2 for a in conv[1:]):
             raise _BadInput
-        st = _fwd.forward_oriented_entry(pk.buf, pk.hdr, *conv, flags, _c(quat), flat)
+        head = np.concatenate((_c(quat), conv[0]))  # [q; ν], as the state's y[3:13]
+        st = _fwd.forward_oriented_entry(pk.buf, pk.hdr, head, *conv[1:], flags, flat)
         return _forward_result(model, st, flat, head_twist, theta, theta_dot, tau, motor_torques, time, quat)
     kernel = _FWD or _kernel_fwd()
     st = None
@@ -113,7 +114,7 @@ def compiled_actuation(model, theta, theta_dot, time=None) -> JointActuation:
     n = pk.n
     th, thd = _c(theta), _c(theta_dot)
     q, qd, qdd0, g0, H = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3, 3))
-    if _fwd.motor_jacobian(pk.buf, pk.hdr, th, thd, pk.zero_rows, q, qd, qdd0, H, g0, True) != 0:
+    if _fwd.motor_jacobian(pk.buf, pk.hdr, th, thd, pk.zero_rows, _motors.MotorOut(q, qd, qdd0, g0), H, True) != 0:
         return joint_actuation(model.modules, th, thd, time=time)
     Ia = geometry_arrays(model.modules, n).Ia
     return JointActuation(q, qd, H, qdd0, np.einsum("kji,kj,kjl->kil", H, Ia, H), np.einsum("kji,kj->ki", H, Ia * qdd0),
@@ -153,10 +154,12 @@ def _torque_inverse(model, head_twist, theta, theta_dot, theta_ddot, time, motor
     pk = packed(model)
     w = np.empty(pk.work_size)
     args = (pk.buf, pk.hdr, _c(head_twist), _c(theta), _c(theta_dot), _c(theta_ddot))
+    flags = _k.MOTORS if motors else 0
     if head_orientation is None or model.gravity == 0.0:  # the attitude is read only with gravity
-        st = _k.inverse_dynamics_entry(*args, w, False, bool(motors))
-    else:
-        st = _k.inverse_dynamics_oriented_entry(*args, _c(head_orientation), w, False, bool(motors))
+        st = _k.inverse_dynamics_entry(*args, w, flags)
+    else:  # head = [q; ν], as the state's y[3:13]
+        head = np.concatenate((_c(head_orientation), args[2]))
+        st = _k.inverse_dynamics_oriented_entry(args[0], args[1], head, *args[3:], w, flags)
     if st != 0:
         return reference_inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=False,
                                           motors=motors, head_orientation=head_orientation)
@@ -167,7 +170,8 @@ def _torque_motors(model, theta, theta_dot, theta_ddot, moments, time):
     pk = packed(model)
     n = pk.n
     out = [np.empty((n, 3)) for _ in range(4)]
-    if _motors.motor_terms(pk.buf, pk.hdr, _c(theta), _c(theta_dot), _c(theta_ddot), _c(moments), *out) != 0:
+    x = _motors.MotorIn(_c(theta), _c(theta_dot), _c(theta_ddot), _c(moments))
+    if _motors.motor_terms(pk.buf, pk.hdr, x, _motors.MotorOut(*out)) != 0:
         return reference_motor_terms(model, theta, theta_dot, theta_ddot, moments, time)  # raises
     return tuple(out)
 

@@ -151,7 +151,7 @@ def _run(pk, ops, vals, ctl, y, plan, tick, motor, outs):
     the samples one chunk behind, as a prescribed swim's). Returns (code, step, sample): 0 when the run
     completed; else the failure code, and the step (from the plan's start) whose state ``y`` holds, or the
     first sample whose completion failed (then ``y`` is past it)."""
-    out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot = outs
+    out = _ts.Samples(*outs)
     pipeline = pipelined(len(plan.records))
     records, fail, r0, at = plan.records, np.zeros(1, dtype=np.int64), [0], [0]
 
@@ -159,15 +159,14 @@ def _run(pk, ops, vals, ctl, y, plan, tick, motor, outs):
         at[0] = a
         rec = records[(records >= a) & ((records <= b) if last else (records < b))] - a
         sl = slice(r0[0], r0[0] + len(rec))
-        st = _tl.run_torque(pk.buf, pk.hdr, ops, vals, ctl, y, plan.t0, plan.dt, plan.start_step + a, b - a, rec,
-                            out_t[sl], out_y[sl], out_cmd[sl], out_app[sl], out_ref[sl], out_fwd[sl], out_gam[sl],
-                            out_pos[sl], out_rot[sl], fail, pipeline)
+        steps = _tl.Plan(plan.t0, plan.dt, plan.start_step + a, b - a, rec, pipeline)
+        st = _tl.run_torque(pk.buf, pk.hdr, (ops, vals), ctl, y, steps, _ts.Samples(*(x[sl] for x in out)), fail)
         if st == 0:
             r0[0] += len(rec)
         return st, r0[0]
 
     def complete(r_a, r_b):
-        return _ts.complete_samples(pk.buf, pk.hdr, r_a, r_b, out_y, out_fwd, out_gam, out_pos, out_rot, motor)
+        return _ts.complete_samples(pk.buf, pk.hdr, r_a, r_b, out, motor)
 
     st, code = run_chunks(plan.nsteps, plan.dt, tick, advance, complete if pipeline else None)
     if st != 0:

@@ -16,6 +16,7 @@ so q̈ = H Θ̈ + q̈⁰) from the same pass of the legs, and Γ(n = 0, Θ̈ = 0
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -23,7 +24,7 @@ from numba import njit
 from ..pack.model import H_D, H_JT, H_LEG, H_N, H_ROWS, LEG_IA, LEG_WIDTH
 from ..runtime.cache import INLINE, JIT, KERNEL, ON, ZERO
 from .fluid import fluid_full
-from .motors import motor_terms_jacobian
+from .motors import MotorIn, MotorOut, motor_terms_jacobian
 from .passes import (
     IDENTITY,
     _cholesky,
@@ -38,7 +39,19 @@ from .passes import (
 from .spherical import moment, project_free, project_rotors, solve_joint
 
 __all__ = ["forward_entry", "forward_oriented_entry", "articulated", "joint_space_motors", "motor_jacobian",
-           "reflect_motors"]
+           "reflect_motors", "Joints", "Articulated"]
+
+Joints = namedtuple("Joints", [
+    "th", "thd",  # (n, 3) Θ, Θ̇
+    "tau",  # (n, 3) the net joint forces τ_Θ
+    "Mr", "rotors"])  # (n, 3, 3) the rotors' reflected inertia, read when ``rotors`` (bool)
+"""What the forward dynamics is asked at: the joints' state and the forces on them."""
+Articulated = namedtuple("Articulated", [
+    "IA", "pA",  # (n + 1, 6, 6), (n + 1, 6) the articulated inertias and biases (step ii)
+    "Dinv", "u",  # (n, 3, 3), (n, 3) each joint's D⁻¹ and u_k
+    "thdd",  # (n, 3) Θ̈ (step iii's output)
+    "Oi"])  # (n, 9) ^kΩ⁻¹ row-major, kept from step ii for step iii
+"""The scratch and the Θ̈ of one articulated-body pass."""
 
 
 @njit(**INLINE)
@@ -55,13 +68,16 @@ def _omega_inverse(R, j, cp):
 
 
 @njit(**KERNEL)
-def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thdd, Oi, quat, ready):
-    """V̇_0 (into wk.body_accelerations[0]), V̇_k, Θ̈ (n, 3) and f_k (wk.wrenches) under the net joint
-    forces ``tau`` (n, 3), with the rotors' ``Mr`` (n, 3, 3) when ``rotors``; ``quat`` (4,) the head
-    quaternion (x, y, z, w), for gravity; ``ready``: how much of step i at Θ̈ = 0 wk already holds, 0 none,
-    1 the joint terms (R, w, ẇ: a torque-driven stage reads R for the legs first), 2 all of it (also V_k,
-    c_k, β_k: a computed-torque stage shares them with its inverse dynamics). Returns 0, 1 when the
-    head's articulated inertia is not positive definite, 2 at an RPY singularity (|cos φ| < 1e-3)."""
+def articulated(buf, hdr, nu, quat, jt, wk, ab, ready):
+    """V̇_0 (into wk.body_accelerations[0]), V̇_k, Θ̈ (ab.thdd) and f_k (wk.wrenches) under the net joint
+    forces jt.tau (:data:`Joints`), with the rotors' jt.Mr when jt.rotors; ``quat`` (4,) the head
+    quaternion (x, y, z, w), for gravity; ``ab`` (:data:`Articulated`) the pass's scratch; ``ready``: how
+    much of step i at Θ̈ = 0 wk already holds, 0 none, 1 the joint terms (R, w, ẇ: a torque-driven stage
+    reads R for the legs first), 2 all of it (also V_k, c_k, β_k: a computed-torque stage shares them with
+    its inverse dynamics). Returns 0, 1 when the head's articulated inertia is not positive definite, 2 at
+    an RPY singularity (|cos φ| < 1e-3)."""
+    th, thd, tau, Mr, rotors = jt.th, jt.thd, jt.tau, jt.Mr, jt.rotors
+    IA, pA, thdd, Oi = ab.IA, ab.pA, ab.thdd, ab.Oi
     n = hdr[H_N]
     od, ojt = hdr[H_D], hdr[H_JT]
     R, acc, f, gam = wk.R_child_parent, wk.body_accelerations, wk.wrenches, wk.gamma
@@ -89,9 +105,9 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thd
         # n_k = Ω⁻ᵀ τ and M_w = Ω⁻ᵀ M_r Ω⁻¹
         n0, n1, n2 = moment(oi, tau, j)
         if rotors:
-            project_rotors(buf, ojt, R, IA, pA, beta, gam, Dinv, u, Mr, oi, k, buf[od + j], n0, n1, n2)
+            project_rotors(buf, ojt, wk, ab, Mr, oi, k, (buf[od + j], n0, n1, n2))
         else:
-            project_free(buf, ojt, R, IA, pA, beta, gam, Dinv, u, k, buf[od + j], n0, n1, n2)
+            project_free(buf, ojt, wk, ab, k, (buf[od + j], n0, n1, n2))
     # step iii: the head (f_0 = 0), then each joint
     L = wk.L
     _cholesky(IA, L)
@@ -101,30 +117,31 @@ def articulated(buf, hdr, nu, th, thd, tau, Mr, rotors, wk, IA, pA, Dinv, u, thd
     for k in range(1, n + 1):
         j = k - 1
         transport_acceleration(R, buf[od + j], gam, acc, k)
-        solve_joint(IA, pA, Dinv, u, Oi, tau, acc, thdd, f, k, not rotors)
+        solve_joint(ab, tau, acc, f, k, not rotors)
     return 0
 
 
 @njit(**KERNEL)
-def motor_jacobian(buf, hdr, th, thd, zero, q, qd, qdd0, H, g0, want_q):
-    """q, q̇, q̈⁰ (n, 3), H (n, 3, 3) with q̇ = H Θ̇, and Γ⁰ = I_a q̈⁰ + friction (n, 3), by the motor kernel
-    at Θ̈ = 0 (``zero``: (n, 3) zeros, only read), H from the legs' rate map in the same pass
+def motor_jacobian(buf, hdr, th, thd, zero, out, H, want_q):
+    """out = (q, q̇, q̈⁰, Γ⁰) (:data:`~eelsim.fast.kernels.motors.MotorOut`, each (n, 3)) with Γ⁰ = I_a q̈⁰ +
+    friction, and H (n, 3, 3) with q̇ = H Θ̇, by the motor kernel at Θ̈ = 0 (``zero``: (n, 3) zeros, only
+    read), H from the legs' rate map in the same pass
     (:func:`~eelsim.fast.kernels.motors.motor_terms_jacobian`; it was the difference of q̈ at the unit Θ̈ of each
     axis, three more passes); without ``want_q`` the legs' motor angles are NaN. Returns the kernel's
     failure code (0 = fine)."""
-    return motor_terms_jacobian(buf, hdr, th, thd, zero, zero, q, qd, qdd0, g0, H, want_q)
+    return motor_terms_jacobian(buf, hdr, MotorIn(th, thd, zero, zero), out, H, want_q)
 
 
 @njit(**JIT)
-def joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H):
-    """The motors seen from the joints: adds H^T (Γ − I_a q̈⁰ − friction) to ``tau`` and sets
-    M_r = H^T I_a H, q, q̇, q̈⁰, H (n, 3, 3). Returns the motor kernel's failure code (0 = fine)."""
+def joint_space_motors(buf, hdr, jt, gamma, q, qd, qdd0, H):
+    """The motors seen from the joints (jt: :data:`Joints`): adds H^T (Γ − I_a q̈⁰ − friction) to jt.tau
+    and sets jt.Mr = H^T I_a H, q, q̇, q̈⁰, H (n, 3, 3). Returns the motor kernel's failure code (0 = fine)."""
     n = hdr[H_N]
     g0 = np.empty((n, 3))
-    code = motor_jacobian(buf, hdr, th, thd, np.zeros((n, 3)), q, qd, qdd0, H, g0, ON)
+    code = motor_jacobian(buf, hdr, jt.th, jt.thd, np.zeros((n, 3)), MotorOut(q, qd, qdd0, g0), H, ON)
     if code != 0:
         return code
-    reflect_motors(buf, hdr, gamma, g0, H, tau, Mr)
+    reflect_motors(buf, hdr, gamma, g0, H, jt.tau, jt.Mr)
     return 0
 
 
@@ -187,31 +204,39 @@ def _carve(out, n):
             out[g:g + 3 * n].reshape((n, 3)))
 
 
+# The two entries are called from Python once per eelsim.forward_dynamics: they take the caller's arrays
+# one by one (9 arguments, one over the kernels' limit), since a record costs its unboxing on every call
+# (a 2-tuple of arrays: +0.65 µs a call, against ≈0.14 µs per array argument, measured).
 @njit(**JIT)
 def forward_entry(buf, hdr, nu, th, thd, tau_in, gamma, flags, out):
-    """:func:`forward_oriented_entry` with the head at the identity attitude."""
+    """:func:`_forward` with the head at the identity attitude."""
     quat = np.empty(4)  # writable, as the other entry's: one compiled articulated() for both, so equal bits
     quat[:] = IDENTITY
-    return _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out)
+    return _forward(buf, hdr, (nu, quat), th, thd, (tau_in, gamma), flags, out)
 
 
 @njit(**JIT)
-def forward_oriented_entry(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
-    """:func:`_forward` with the head quaternion ``quat`` (4,) (x, y, z, w), for gravity (a separate
-    entry: one more argument costs every call of the common one its unboxing)."""
-    if quat.shape[0] != 4:
+def forward_oriented_entry(buf, hdr, head, th, thd, tau_in, gamma, flags, out):
+    """:func:`_forward` with the head's attitude: head (10,) = [q; ν], the quaternion (x, y, z, w) then the
+    twist, as y[3:13] of the state (eelsim.sim.state), for gravity (a separate entry: the common one
+    unboxes no attitude)."""
+    if head.shape[0] != 10:
         return 3
-    return _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out)
+    quat = np.empty(4)
+    quat[:] = head[0:4]
+    return _forward(buf, hdr, (head[4:10], quat), th, thd, (tau_in, gamma), flags, out)
 
 
 @njit(**INLINE)
-def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
+def _forward(buf, hdr, state, th, thd, torques, flags, out):
     """Into the flat ``out`` (the layout of :func:`eelsim.dynamics.results.forward_layout`): Θ̈, V̇ (n+1, 6), f (n, 6),
     q, q̇, q̈ (with motors), the twists V (n+1, 6), the fluid wrenches (n+1, 6) and τ_Θ = Ω^T n_k (n, 3)
-    under τ_Θ (``tau_in``) and/or the motor torques ``gamma``. ``flags``: 1 = use the motor torques,
-    2 = check finiteness (shapes always). Few arguments: numba's dispatch costs ≈0.5 µs per argument.
-    Returns 0, 1 (head inertia not SPD), 2 (RPY singularity), 3 (bad shapes, or non-finite values when
-    checked), 10 + the motor code (workspace/leg singularity)."""
+    at state = (ν (6,), q (4,)) under torques = (τ_Θ, the motor torques Γ) (n, 3) each. ``flags``: 1 = use
+    the motor torques, 2 = check finiteness (shapes always). Returns 0, 1 (head inertia not SPD), 2 (RPY
+    singularity), 3 (bad shapes, or non-finite values when checked), 10 + the motor code (workspace/leg
+    singularity)."""
+    nu, quat = state
+    tau_in, gamma = torques
     n = hdr[H_N]
     use_motors, check = (flags & 1) != 0, (flags & 2) != 0
     if out.shape[0] != 39 * n + 18 or not _inputs_ok(n, nu, th, thd, tau_in, gamma, check):
@@ -241,11 +266,12 @@ def _forward(buf, hdr, nu, th, thd, tau_in, gamma, flags, quat, out):
     # the rotors' M_r, H and q̈⁰ (every entry written by joint_space_motors; empty without motors)
     Mr, H = flat[o:o + 9 * m].reshape((m, 3, 3)), flat[o + 9 * m:o + 18 * m].reshape((m, 3, 3))
     qdd0 = flat[o + 18 * m:o + 21 * m].reshape((m, 3))
+    jt = Joints(th, thd, tau, Mr, use_motors)
     if use_motors:
-        code = joint_space_motors(buf, hdr, th, thd, gamma, tau, Mr, q, qd, qdd0, H)
+        code = joint_space_motors(buf, hdr, jt, gamma, q, qd, qdd0, H)
         if code != 0:
             return 10 + code
-    st = articulated(buf, hdr, nu, th, thd, tau, Mr, use_motors, wk, IA, pA, Dinv, u, thdd, Oi, quat, ZERO)
+    st = articulated(buf, hdr, nu, quat, jt, wk, Articulated(IA, pA, Dinv, u, thdd, Oi), ZERO)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, fluid_out)
     for k in range(n + 1):
         for i in range(6):

@@ -71,12 +71,13 @@ def fluid_velocity(buf, hdr, V, fe):
 @njit(**INLINE)
 def _kirchhoff(buf, oa, vx, vy, vz, wx, wy, wz):
     """β_K = V ×* (J^a V) − J^a [ω × v; 0] of one body, J^a at buf[oa:oa + 36] (eelsim.fluid.kirchhoff_bias)."""
-    h0 = _row6(buf, oa, 0, vx, vy, vz, wx, wy, wz)
-    h1 = _row6(buf, oa, 1, vx, vy, vz, wx, wy, wz)
-    h2 = _row6(buf, oa, 2, vx, vy, vz, wx, wy, wz)
-    h3 = _row6(buf, oa, 3, vx, vy, vz, wx, wy, wz)
-    h4 = _row6(buf, oa, 4, vx, vy, vz, wx, wy, wz)
-    h5 = _row6(buf, oa, 5, vx, vy, vz, wx, wy, wz)
+    V = (vx, vy, vz, wx, wy, wz)
+    h0 = _row6(buf, oa, 0, V)
+    h1 = _row6(buf, oa, 1, V)
+    h2 = _row6(buf, oa, 2, V)
+    h3 = _row6(buf, oa, 3, V)
+    h4 = _row6(buf, oa, 4, V)
+    h5 = _row6(buf, oa, 5, V)
     cx, cy, cz = wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx  # ω × v
     # V ×* h = [ω × p; v × p + ω × L] for h = J^a V = [p; L]
     return ((wy * h2 - wz * h1) - _row3(buf, oa, 0, cx, cy, cz),
@@ -88,8 +89,9 @@ def _kirchhoff(buf, oa, vx, vy, vz, wx, wy, wz):
 
 
 @njit(**INLINE)
-def _row6(buf, o, i, x0, x1, x2, x3, x4, x5):
-    """Row i of the 6×6 block at buf[o:o + 36] times x."""
+def _row6(buf, o, i, x):
+    """Row i of the 6×6 block at buf[o:o + 36] times the 6-tuple x."""
+    x0, x1, x2, x3, x4, x5 = x
     p = o + 6 * i
     return (((((buf[p] * x0 + buf[p + 1] * x1) + buf[p + 2] * x2) + buf[p + 3] * x3) + buf[p + 4] * x4)
             + buf[p + 5] * x5)

@@ -98,14 +98,15 @@ def set_transformed_inertia(R, d, Jc, k, buf, o):
     the lower-right block is p̂ U − U^T p̂ + p̂ A' p̂ + D' (p̂ X = d [0; −X₂; X₁] row-wise,
     X p̂ = d [0, X[:,2], −X[:,1]] column-wise). A' and D' are formed exactly symmetric.
     """
-    set_transformed_blocks(R, k - 1, d, block(Jc, k, 0, 0), block(Jc, k, 0, 3), block(Jc, k, 3, 3), Jc, buf, o)
+    set_transformed_blocks(R, k - 1, d, (block(Jc, k, 0, 0), block(Jc, k, 0, 3), block(Jc, k, 3, 3)), Jc, buf, o)
 
 
 @njit(**INLINE)
-def set_transformed_blocks(R, j, d, A, B, D, J, buf, o):
-    """J[j] = J^tot_j + ^{j+1}T_jᵀ [[A, B], [Bᵀ, D]] ^{j+1}T_j (the transform of (23)) for the 3×3 blocks given
-    as row-major 9-tuples (A, D symmetric; a general rotation reads only their upper triangles), R = R[j],
-    p = [d, 0, 0], J^tot_j at buf[o:o + 36]; see :func:`set_transformed_inertia`."""
+def set_transformed_blocks(R, j, d, blocks, J, buf, o):
+    """J[j] = J^tot_j + ^{j+1}T_jᵀ [[A, B], [Bᵀ, D]] ^{j+1}T_j (the transform of (23)) for the 3×3 blocks
+    (A, B, D) = ``blocks`` given as row-major 9-tuples (A, D symmetric; a general rotation reads only their
+    upper triangles), R = R[j], p = [d, 0, 0], J^tot_j at buf[o:o + 36]; see :func:`set_transformed_inertia`."""
+    A, B, D = blocks
     r = block(R, j, 0, 0)
     if r[2] == 0.0 and r[5] == 0.0 and r[6] == 0.0 and r[7] == 0.0:  # a pure yaw (θ = φ = 0): R about z only
         a = _symmetric(_sandwich_z(r[0], r[1], A))

@@ -11,17 +11,40 @@ instant to raise the reference's exact :class:`~eelsim.WorkspaceError` or
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 from numba import njit
 
 from ...mechanism.friction import COULOMB_VELOCITY
 from ...mechanism.geometry import SINGULAR_TOL
-from ..pack.model import H_LANES, H_LEG, H_LEGS, H_N, LANE_PARAMS, LANES, LEG_FS, LEG_FV, LEG_IA, LEG_WIDTH
+from ..pack.model import (
+    H_LANES,
+    H_LEG,
+    H_LEGS,
+    H_N,
+    LANE_PARAMS,
+    LANES,
+    LEG_BRANCH,
+    LEG_CRANK,
+    LEG_FS,
+    LEG_FV,
+    LEG_IA,
+    LEG_OPPOSED,
+    LEG_PIVOT,
+    LEG_PLATFORM,
+    LEG_ROD,
+    LEG_WIDTH,
+)
 from ..runtime.cache import INLINE, KERNEL, OFF, ON
 from .rotations import cos_sin, omega_parent_dot_times, omega_parent_times, rpy_matrix
 
 __all__ = ["motor_terms", "motor_terms_jacobian", "legs_rate_map", "LANE_SCRATCH", "lean_motors", "loop_equation", "OK",
-           "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR"]
+           "PITCH_SINGULAR", "OUT_OF_WORKSPACE", "LEG_SINGULAR", "MotorIn", "MotorOut"]
+
+MotorIn = namedtuple("MotorIn", ["th", "thd", "thdd", "moments"])
+"""What the motor terms are computed at: Θ, Θ̇, Θ̈ and the joint moments ^kn_k, each (n, 3)."""
+MotorOut = namedtuple("MotorOut", ["q", "qd", "qdd", "torque"])
+"""The motor angles, rates, accelerations and torques Γ, each (n, 3), written in place."""
 
 OK, PITCH_SINGULAR, OUT_OF_WORKSPACE, LEG_SINGULAR = 0, 1, 2, 3
 _TOL = SINGULAR_TOL
@@ -39,9 +62,9 @@ def _leg_geometry(row, i, Rm, s, co):
     """Leg i (0, 1) of the mechanism at motor angle q (s, co = sin q, cos q): the platform point P,
     B', B'' (the crank's first and second derivatives in q), u = B − P, u·B' and row i of
     ^{k−1}J_k^{−1}, (P × u)/(u·B')."""
-    c, e = row[1], 1.0 if i == 0 else -1.0
-    P = _platform_point(Rm, row, 11 + 3 * i)
-    A0, A1, A2 = row[5 + 3 * i], row[6 + 3 * i], row[7 + 3 * i]
+    c, e = row[LEG_CRANK], 1.0 if i == 0 else -1.0
+    P = _platform_point(Rm, row, LEG_PLATFORM + 3 * i)
+    A0, A1, A2 = row[LEG_PIVOT + 3 * i], row[LEG_PIVOT + 3 * i + 1], row[LEG_PIVOT + 3 * i + 2]
     B = (A0 + c * (-e * s), A1 + c * co, A2 + c * 0.0)
     B1 = (c * (-e * co), c * -s, c * 0.0)
     B2 = (c * (e * s), c * -co, c * 0.0)
@@ -72,9 +95,10 @@ def _leg_acceleration(g, qd, w, wd):
 def loop_equation(row, i, Rm):
     """(a, b, h) of leg i's loop equation a cos q + b sin q = h at the mechanism pose Rm (9-tuple)
     (mechanism.legs.loop_equation)."""
-    L, c, e = row[0], row[1], 1.0 if i == 0 else -1.0
-    P = _platform_point(Rm, row, 11 + 3 * i)
-    d0, d1, d2 = row[5 + 3 * i] - P[0], row[6 + 3 * i] - P[1], row[7 + 3 * i] - P[2]
+    L, c, e = row[LEG_ROD], row[LEG_CRANK], 1.0 if i == 0 else -1.0
+    P = _platform_point(Rm, row, LEG_PLATFORM + 3 * i)
+    o = LEG_PIVOT + 3 * i
+    d0, d1, d2 = row[o] - P[0], row[o + 1] - P[1], row[o + 2] - P[2]
     return 2 * c * d1, -2 * c * e * d0, (L**2 - ((d0 * d0 + d1 * d1) + d2 * d2)) - c**2
 
 
@@ -85,7 +109,7 @@ def _solve_legs(row, i, Rm, want_q):
     a, b, h = loop_equation(row, i, Rm)
     disc = a * a + b * b - h * h
     root = math.sqrt(max(disc, 0.0))
-    den = b - row[2 + i] * root
+    den = b - row[LEG_BRANCH + i] * root
     y, x = (h - a) * math.copysign(1.0, den), abs(den)
     # q = 2 atan2(y, x): sin q and cos q follow from tan(q/2) = y/x without two more calls
     ir2 = 1.0 / (x * x + y * y)
@@ -105,33 +129,32 @@ def _solve3t(J, b):
 
 
 @njit(**KERNEL)
-def motor_terms(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque):
-    """q, q̇, q̈ and Γ (each (n, 3), written in place) of every module; returns the first failure code.
-
-    ``moments`` (n, 3) is ^kn_k. Codes: 0 ok, 1 |cos φ| < 1e-3, 2 a leg out of reach, 3 a leg
-    singularity |u_i·B_i'| < 1e-3 L c. Rows of failing modules hold NaN.
+def motor_terms(buf, hdr, x, out):
+    """q, q̇, q̈ and Γ (:data:`MotorOut`) of every module at x (:data:`MotorIn`); returns the first failure
+    code. Codes: 0 ok, 1 |cos φ| < 1e-3, 2 a leg out of reach, 3 a leg singularity |u_i·B_i'| < 1e-3 L c.
+    Rows of failing modules hold NaN.
     """
+    q = out.q
     no_h = q.reshape((q.shape[0], 3, 1))  # never written (want_h False): numba types the branch, so a 3-D view
-    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, no_h, OFF, ON)
+    return _modules(buf, hdr, x, out, no_h, OFF, ON)
 
 
 @njit(**KERNEL)
-def motor_terms_jacobian(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, want_q):
+def motor_terms_jacobian(buf, hdr, x, out, H, want_q):
     """:func:`motor_terms`, and H (n, 3, 3) with q̇ = H Θ̇ (so q̈ = H Θ̈ + q̈⁰): rows 1, 2 are
     J⁻¹ ^{k−1}Ω(Θ) (eq. 13, 46–52, the rates' own map), row 3 picks θ̇ (the roll motor turns the
     module directly). One pass of the legs instead of one per column of H. Without ``want_q`` the
     two legs' motor angles are NaN (a torque-driven stage needs only their rates)."""
-    return _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, ON, want_q)
+    return _modules(buf, hdr, x, out, H, ON, want_q)
 
 
 @njit(**INLINE)
-def _modules(buf, hdr, th, thd, thdd, moments, q, qd, qdd, torque, H, want_h, want_q):
+def _modules(buf, hdr, x, out, H, want_h, want_q):
     """Every module's motor terms (and H with ``want_h``); the first failure code."""
     n = hdr[H_N]
     first = OK
     for j in range(n):
-        code = _module(buf, hdr[H_LEG] + LEG_WIDTH * j, j, th, thd, thdd, moments, q, qd, qdd, torque, H, want_h,
-                       want_q)
+        code = _module(buf, hdr[H_LEG] + LEG_WIDTH * j, j, x, out, H, want_h, want_q)
         if code != OK and first == OK:
             first = code
     return first
@@ -146,7 +169,7 @@ def _legs(row, Rm, cp, want_q):
         code = PITCH_SINGULAR
     qa, da, ra, sa, ca = _solve_legs(row, 0, Rm, want_q)
     qb, db, rb, sb, cb = _solve_legs(row, 1, Rm, want_q)
-    Lc = row[0] * row[1]
+    Lc = row[LEG_ROD] * row[LEG_CRANK]
     if code == OK and (da < 0 or db < 0):
         code = OUT_OF_WORKSPACE
     if code == OK and (0.5 * ra < _TOL * Lc or 0.5 * rb < _TOL * Lc):  # ra = √da here (da ≥ 0)
@@ -215,7 +238,7 @@ def _lanes(T, S):
     B = LANES
     for l in range(B):
         row = _lane_row(T, l)
-        opp = row[4] != 0.0
+        opp = row[LEG_OPPOSED] != 0.0
         sg = -1.0 if opp else 1.0
         ct, st, cp, sp = S[_TRIG * B + l], S[(_TRIG + 1) * B + l], S[(_TRIG + 2) * B + l], S[(_TRIG + 3) * B + l]
         r = (S[l], S[B + l], S[2 * B + l], S[3 * B + l], S[4 * B + l], S[5 * B + l], S[6 * B + l], S[7 * B + l],
@@ -237,7 +260,7 @@ def _one_by_one(buf, hdr, R, trig, thd, H, qd, want_h):
     for j in range(hdr[H_N]):
         o = hdr[H_LEG] + LEG_WIDTH * j
         row = buf[o:o + LEG_WIDTH]
-        opp = row[4] != 0.0
+        opp = row[LEG_OPPOSED] != 0.0
         sg = -1.0 if opp else 1.0
         ct, st, cp, sp = trig[j, 0], trig[j, 1], trig[j, 2], trig[j, 3]
         r = (R[j, 0, 0], R[j, 0, 1], R[j, 0, 2], R[j, 1, 0], R[j, 1, 1], R[j, 1, 2], R[j, 2, 0], R[j, 2, 1], R[j, 2, 2])
@@ -253,9 +276,9 @@ def _one_by_one(buf, hdr, R, trig, thd, H, qd, want_h):
 
 
 @njit(**KERNEL)
-def legs_rate_map(buf, hdr, R, trig, thd, H, qd, want_h, S):
-    """The legs of every module at the joint terms of a stage (^kR_{k−1} = R (n, 3, 3) and ``trig`` (n, 4)
-    from :func:`eelsim.fast.kernels.passes.joint_terms`: no trigonometry here): with ``want_h`` H (n, 3, 3) and
+def legs_rate_map(buf, hdr, frames, thd, H, qd, want_h, S):
+    """The legs of every module at the joint terms of a stage, frames = (^kR_{k−1} = R (n, 3, 3), ``trig``
+    (n, 4)) from :func:`eelsim.fast.kernels.passes.joint_terms` (no trigonometry here): with ``want_h`` H (n, 3, 3) and
     q̇ = H Θ̇ (n, 3), as :func:`motor_terms_jacobian` (without the accelerations, angles and torques,
     which a motor-output stage of a model without rotor inertia or friction does not need); without, only
     the check that the legs reach the pose. Returns the first failure code. ``S``: LANE_SCRATCH floats.
@@ -263,6 +286,7 @@ def legs_rate_map(buf, hdr, R, trig, thd, H, qd, want_h, S):
     LANES modules at a time (:func:`_lanes`, on the lane table hdr[H_LANES] of eelsim.fast.pack.model): their
     inputs gathered into S, the spare lanes of the last block computing the last module again. Fewer than
     FEW modules go one by one (a block of 16 lanes costs more than they do)."""
+    R, trig = frames
     n = hdr[H_N]
     B = LANES
     first = OK
@@ -296,15 +320,17 @@ def legs_rate_map(buf, hdr, R, trig, thd, H, qd, want_h, S):
 
 
 @njit(**KERNEL)
-def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h, want_q):
-    """Motor terms of module j + 1 (leg row at buf[o:o + LEG_WIDTH]); arrays indexed, not sliced;
-    with ``want_h`` also HJ[j] = ∂q̇/∂Θ̇ (n, 3, 3)."""
+def _module(buf, o, j, x, out, HJ, want_h, want_q):
+    """Motor terms of module j + 1 (leg row at buf[o:o + LEG_WIDTH]) at x (:data:`MotorIn`) into ``out``
+    (:data:`MotorOut`); arrays indexed, not sliced; with ``want_h`` also HJ[j] = ∂q̇/∂Θ̇ (n, 3, 3)."""
+    TH, THD, THDD, NK = x.th, x.thd, x.thdd, x.moments
+    Q, QD, QDD, TQ = out.q, out.qd, out.qdd, out.torque
     row = buf[o:o + LEG_WIDTH]
     th = (TH[j, 0], TH[j, 1], TH[j, 2])
     thd = (THD[j, 0], THD[j, 1], THD[j, 2])
     thdd = (THDD[j, 0], THDD[j, 1], THDD[j, 2])
     nk = (NK[j, 0], NK[j, 1], NK[j, 2])
-    opp = row[4] != 0.0
+    opp = row[LEG_OPPOSED] != 0.0
     sg = -1.0 if opp else 1.0  # S = Rx(π) = diag(1, −1, −1) on the opposed modules
     thdm = (thd[0], sg * thd[1], sg * thd[2])
     thddm = (thdd[0], sg * thdd[1], sg * thdd[2])
@@ -316,13 +342,13 @@ def _module(buf, o, j, TH, THD, THDD, NK, Q, QD, QDD, TQ, HJ, want_h, want_q):
     code, qa, qb, ga, gb = _legs(row, Rm, cp, want_q)
     # mechanism-frame rates: ^{k−1}w = Ω(Θ_m) Θ̇_m (13), ẇ = Ω̇ Θ̇_m + Ω Θ̈_m
     spm = sg * sp
-    w = omega_parent_times(ct, st, cp, spm, thdm[0], thdm[1], thdm[2])
-    wd1 = omega_parent_dot_times(ct, st, cp, spm, thdm[0], thdm[1], thdm[0], thdm[1], thdm[2])
-    wd2 = omega_parent_times(ct, st, cp, spm, thddm[0], thddm[1], thddm[2])
+    w = omega_parent_times((ct, st, cp, spm), thdm)
+    wd1 = omega_parent_dot_times((ct, st, cp, spm), thdm[0], thdm[1], thdm)
+    wd2 = omega_parent_times((ct, st, cp, spm), thddm)
     wd = (wd1[0] + wd2[0], wd1[1] + wd2[1], wd1[2] + wd2[2])
     Jr = _rate_rows(ga, gb, ct, st, cp, sp, sg, opp)
     # robot-frame ^{k−1}w_k from the unmirrored pose, then q̇ (rates first, since q̈ needs them)
-    wr = omega_parent_times(ct, st, cp, sp, thd[0], thd[1], thd[2])
+    wr = omega_parent_times((ct, st, cp, sp), thd)
     qd0 = Jr[0] * wr[0] + Jr[1] * wr[1] + Jr[2] * wr[2]
     qd1 = Jr[3] * wr[0] + Jr[4] * wr[1] + Jr[5] * wr[2]
     qd2 = thd[0]

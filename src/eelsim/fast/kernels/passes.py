@@ -39,19 +39,22 @@ from ..runtime.cache import INLINE, JIT, KERNEL, OFF, ON
 from .fluid import fluid_full, fluid_velocity
 from .gravity import gravity_biases
 from .inertia import set_transformed_inertia
-from .motors import motor_terms
+from .motors import MotorIn, MotorOut, motor_terms
 from .rotations import cos_sin, rpy_matrix
 
 __all__ = ["Work", "Extra", "new_work", "work_groups", "work_views", "extra_views", "passes", "joint_stage",
            "joint_terms", "velocity_stage", "twists_biases", "composite_inertias", "composite_stage",
            "transport_acceleration", "wrench_to_parent", "check_inputs", "generalized_force", "head_acceleration_entry",
-           "head_acceleration_oriented_entry", "inverse_dynamics_entry", "inverse_dynamics_oriented_entry", "IDENTITY"]
+           "head_acceleration_oriented_entry", "inverse_dynamics_entry", "inverse_dynamics_oriented_entry", "IDENTITY",
+           "Motion", "CHECK", "MOTORS"]
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])  # the head quaternion when none is given (a constant in compiled code)
 
 Work = namedtuple("Work", PASS_FIELDS)
 """The work arrays of the three passes, by name (views of one flat buffer)."""
 Extra = namedtuple("Extra", EXTRA_FIELDS)
+Motion = namedtuple("Motion", ["th", "thd", "thdd"])
+"""Θ, Θ̇, Θ̈ (n, 3) of the modules at one stage."""
 """The other fields of InverseDynamicsResult, filled by :func:`inverse_dynamics_entry` only."""
 
 
@@ -125,17 +128,11 @@ def joint_terms(th, thd, thdd, R, wr, wdr, trig=None):
 
 
 @njit(**KERNEL)
-def passes(buf, hdr, nu, th, thd, thdd, wk, full, same_joints, quat):
-    """Steps i–ii (and iii when ``full``) of section IV.B; the head acceleration lands in
+def passes(buf, hdr, nu, m, wk, full, quat):
+    """Steps i–ii (and iii when ``full``) of section IV.B at the :data:`Motion` m; V̇_0 lands in
     wk.body_accelerations[0]. ``quat`` (4,): the head quaternion (x, y, z, w), read only with gravity.
-
-    ``same_joints``: Θ, Θ̇, Θ̈ are those of the previous call with this ``wk`` (e.g. RK4 stages 2
-    and 3), so everything that depends on them alone is kept: ^kR_{k−1}, w_k, ẇ_k, the composite
-    inertias J^c_k (23) and the factor of J^c_0. Returns 0, or 1 when J^c_0 is not positive
-    definite (the acceleration is then NaN).
-    """
-    if not same_joints:
-        joint_stage(buf, hdr, th, thd, thdd, wk)
+    Returns 0, or 1 when J^c_0 is not positive definite (V̇_0 is then NaN)."""
+    joint_stage(buf, hdr, m.th, m.thd, m.thdd, wk)
     return velocity_stage(buf, hdr, nu, wk, full, quat)
 
 
@@ -241,7 +238,7 @@ def composite_stage(buf, hdr, wk, full):
         y0, y1, y2, y3, y4, y5 = (_row_dot(Jc, k, 0, gam, j) + betac[k, 0], _row_dot(Jc, k, 1, gam, j) + betac[k, 1],
                                   _row_dot(Jc, k, 2, gam, j) + betac[k, 2], _row_dot(Jc, k, 3, gam, j) + betac[k, 3],
                                   _row_dot(Jc, k, 4, gam, j) + betac[k, 4], _row_dot(Jc, k, 5, gam, j) + betac[k, 5])
-        w0, w1, w2, w3, w4, w5 = wrench_to_parent(R, j, dk, y0, y1, y2, y3, y4, y5)  # unpacked: no tuple indexing
+        w0, w1, w2, w3, w4, w5 = wrench_to_parent(R, j, dk, (y0, y1, y2, y3, y4, y5))
         betac[j, 0] += w0
         betac[j, 1] += w1
         betac[j, 2] += w2
@@ -256,9 +253,10 @@ def composite_stage(buf, hdr, wk, full):
 
 
 @njit(**INLINE)
-def wrench_to_parent(R, j, dk, y0, y1, y2, y3, y4, y5):
-    """^kT_{k−1}ᵀ y for a wrench y at O_k in Σ_k: [Rᵀ y_f; p̂ (Rᵀ y_f) + Rᵀ y_m] at O_{k−1} in Σ_{k−1},
-    R = R[j] = ^kR_{k−1}, p = [d_k, 0, 0]; a 6-tuple."""
+def wrench_to_parent(R, j, dk, y):
+    """^kT_{k−1}ᵀ y for a wrench y (6-tuple) at O_k in Σ_k: [Rᵀ y_f; p̂ (Rᵀ y_f) + Rᵀ y_m] at O_{k−1} in
+    Σ_{k−1}, R = R[j] = ^kR_{k−1}, p = [d_k, 0, 0]; a 6-tuple."""
+    y0, y1, y2, y3, y4, y5 = y
     f0 = R[j, 0, 0] * y0 + R[j, 1, 0] * y1 + R[j, 2, 0] * y2
     f1 = R[j, 0, 1] * y0 + R[j, 1, 1] * y1 + R[j, 2, 1] * y2
     f2 = R[j, 0, 2] * y0 + R[j, 1, 2] * y1 + R[j, 2, 2] * y2
@@ -371,7 +369,7 @@ def _head_acceleration(buf, hdr, nu, th, thd, thdd, quat, out):
     for i in range(6):  # the head's linear velocity does not reach the result in vacuum: check it here
         finite = finite and math.isfinite(nu[i])
     wk = work_views(new_work(hdr), hdr)
-    st = passes(buf, hdr, nu, th, thd, thdd, wk, OFF, OFF, quat)
+    st = passes(buf, hdr, nu, Motion(th, thd, thdd), wk, OFF, quat)
     for i in range(6):
         out[i] = wk.body_accelerations[0, i]
         finite = finite and math.isfinite(out[i])
@@ -393,22 +391,33 @@ def head_acceleration_oriented_entry(buf, hdr, nu, th, thd, thdd, quat, out):
     return _head_acceleration(buf, hdr, nu, th, thd, thdd, quat, out)
 
 
+CHECK, MOTORS = 1, 2  # the flags of the inverse-dynamics entries
+
+
 @njit(**JIT)
-def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, flat, check, motors):
+def inverse_dynamics_entry(buf, hdr, nu, th, thd, thdd, flat, flags):
     """All three passes into the flat work buffer: every field of InverseDynamicsResult (the head at the
-    identity attitude). Returns 2 for bad inputs, 1 if J^c_0 is not SPD, 10 + the motor failure code
-    (motors.py) when a module leaves its workspace or is singular, else 0."""
-    return _inverse_dynamics(buf, hdr, nu, th, thd, thdd, IDENTITY, flat, check, motors)
+    identity attitude). ``flags``: CHECK (finite inputs), MOTORS (the motor terms). Returns 2 for bad
+    inputs, 1 if J^c_0 is not SPD, 10 + the motor failure code (motors.py) when a module leaves its
+    workspace or is singular, else 0."""
+    return _inverse_dynamics(buf, hdr, (nu, IDENTITY), Motion(th, thd, thdd), flat, flags)
 
 
 @njit(**JIT)
-def inverse_dynamics_oriented_entry(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors):
-    """:func:`inverse_dynamics_entry` with the head quaternion ``quat`` (4,) (x, y, z, w), for gravity."""
-    return _inverse_dynamics(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors)
+def inverse_dynamics_oriented_entry(buf, hdr, head, th, thd, thdd, flat, flags):
+    """:func:`inverse_dynamics_entry` with the head's attitude: head (10,) = [q; ν], the quaternion (x, y,
+    z, w) then the twist, as y[3:13] of the state (eelsim.sim.state), for gravity."""
+    if head.shape[0] != 10:
+        return 2
+    return _inverse_dynamics(buf, hdr, (head[4:10], head[0:4]), Motion(th, thd, thdd), flat, flags)
 
 
 @njit(**INLINE)
-def _inverse_dynamics(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors):
+def _inverse_dynamics(buf, hdr, state, m, flat, flags):
+    """The entries' passes; state = (ν (6,), q (4,))."""
+    nu, quat = state
+    th, thd, thdd = m.th, m.thd, m.thdd
+    check, motors = (flags & CHECK) != 0, (flags & MOTORS) != 0
     n = hdr[H_N]
     r = H_ROWS
     if check_inputs(n, nu, th, thd, thdd, check) != 0 or quat.shape[0] != 4 or \
@@ -416,7 +425,7 @@ def _inverse_dynamics(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors):
         return 2
     w = work_groups(flat, hdr)
     wk, ex = work_views(w, hdr), extra_views(w, hdr)
-    st = passes(buf, hdr, nu, th, thd, thdd, wk, ON, OFF, quat)
+    st = passes(buf, hdr, nu, m, wk, ON, quat)
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, wk.body_accelerations, ex.fluid_wrenches)
     R, f, T, P, tau = wk.R_child_parent, wk.wrenches, ex.T, ex.offsets, ex.generalized_forces
     for j in range(n):
@@ -434,8 +443,8 @@ def _inverse_dynamics(buf, hdr, nu, th, thd, thdd, quat, flat, check, motors):
             T[j, i, 5] = R[j, i, 1] * d
         generalized_force(th, f, j, tau[j])
     if st == 0 and motors and hdr[H_LEGS] != 0:
-        code = motor_terms(buf, hdr, th, thd, thdd, f[:, 3:], ex.motor_angles, ex.motor_rates,
-                           ex.motor_accelerations, ex.motor_torques)
+        code = motor_terms(buf, hdr, MotorIn(th, thd, thdd, f[:, 3:]),
+                           MotorOut(ex.motor_angles, ex.motor_rates, ex.motor_accelerations, ex.motor_torques))
         if code != 0:
             return 10 + code
     return st

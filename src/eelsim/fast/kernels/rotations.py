@@ -36,14 +36,19 @@ def rpy_matrix(ct, st, cp, sp, cs, ss):
 
 
 @njit(**INLINE)
-def omega_parent_times(ct, st, cp, sp, x0, x1, x2):
-    """^{k−1}Ω x (eq. 13) for x = (x0, x1, x2), Ω = [[1, 0, Sφ], [0, Cθ, −SθCφ], [0, Sθ, CθCφ]]."""
+def omega_parent_times(c, x):
+    """^{k−1}Ω x (eq. 13) for the 3-tuple x, Ω = [[1, 0, Sφ], [0, Cθ, −SθCφ], [0, Sθ, CθCφ]], from
+    c = (cos θ, sin θ, cos φ, sin φ)."""
+    ct, st, cp, sp = c
+    x0, x1, x2 = x
     return x0 + sp * x2, ct * x1 - st * cp * x2, st * x1 + ct * cp * x2
 
 
 @njit(**INLINE)
-def omega_parent_dot_times(ct, st, cp, sp, dth, dph, x0, x1, x2):
-    """(d/dt ^{k−1}Ω) x along Θ̇ = (dth, dph, ·)."""
+def omega_parent_dot_times(c, dth, dph, x):
+    """(d/dt ^{k−1}Ω) x along Θ̇ = (dth, dph, ·), c as :func:`omega_parent_times`'s."""
+    ct, st, cp, sp = c
+    x0, x1, x2 = x
     return (cp * dph * x2, -st * dth * x1 + (-ct * cp * dth + st * sp * dph) * x2,
             ct * dth * x1 + (-st * cp * dth - ct * sp * dph) * x2)
 

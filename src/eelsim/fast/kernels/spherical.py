@@ -47,10 +47,14 @@ def inv_sym3(a, b, c, d, e, g):
 
 
 @njit(**INLINE)
-def project_free(buf, ojt, R, IA, pA, beta, gam, Dinv, u, k, dk, n0, n1, n2):
+def project_free(buf, ojt, wk, ab, k, joint):
     """Step ii at a spherical joint without rotors (M_w = 0, D = C): I^a_k = [[A − B C⁻¹ Bᵀ, 0], [0, 0]]
     and p^a_k = [p^A_f + Â c_f + B C⁻¹ u; n_k] (C C⁻¹ u = u, so its moment is the joint's own n_k), moved
-    to the parent by :func:`~eelsim.fast.kernels.inertia.set_transformed_point_inertia`."""
+    to the parent by :func:`~eelsim.fast.kernels.inertia.set_transformed_point_inertia`. ``wk``: the passes'
+    work (R, β, γ), ``ab``: kernels.articulated.Articulated, joint = (d_k, n_k (3)), J_k at buf[ojt:]."""
+    R, beta, gam = wk.R_child_parent, wk.betac, wk.gamma
+    IA, pA, Dinv, u = ab.IA, ab.pA, ab.Dinv, ab.u
+    dk, n0, n1, n2 = joint
     j = k - 1
     di = inv_sym3(IA[k, 3, 3], IA[k, 3, 4], IA[k, 3, 5], IA[k, 4, 4], IA[k, 4, 5], IA[k, 5, 5])
     for a in range(3):
@@ -81,16 +85,18 @@ def project_free(buf, ojt, R, IA, pA, beta, gam, Dinv, u, k, dk, n0, n1, n2):
     y2 = pA[k, 2] + (h02 * c0 + h12 * c1 + h22 * c2) + (e2[0] * u0 + e2[1] * u1 + e2[2] * u2)
     # parent: I^A_{k−1} = J_{k−1} + Tᵀ I^a_k T (23), p^A_{k−1} = β_{k−1} + Tᵀ p^a
     set_transformed_point_inertia(R, dk, (h00, h01, h02, h01, h11, h12, h02, h12, h22), IA, j, buf, ojt + 36 * j)
-    w0, w1, w2, w3, w4, w5 = wrench_to_parent(R, j, dk, y0, y1, y2, n0, n1, n2)
+    w0, w1, w2, w3, w4, w5 = wrench_to_parent(R, j, dk, (y0, y1, y2, n0, n1, n2))
     pA[j, 0], pA[j, 1], pA[j, 2] = beta[j, 0] + w0, beta[j, 1] + w1, beta[j, 2] + w2
     pA[j, 3], pA[j, 4], pA[j, 5] = beta[j, 3] + w3, beta[j, 4] + w4, beta[j, 5] + w5
 
 
 @njit(**INLINE)
-def solve_joint(IA, pA, Dinv, u, Oi, tau, acc, thdd, f, k, free):
+def solve_joint(ab, tau, acc, f, k, free):
     """Step iii at joint k, acc[k] = a'_k on entry: s = D⁻¹ (u − [Bᵀ, C] a'), V̇_k = a' + [0; s],
-    Θ̈ = Ω⁻¹ s and f_k = I^A_k V̇_k + p^A_k; at a ``free`` joint (no rotors) only its force rows, the
-    moment being the joint's own n_k (the joint transmits it: C s = u − [Bᵀ, C] a' gives it to rounding)."""
+    Θ̈ = Ω⁻¹ s (into ab.thdd) and f_k = I^A_k V̇_k + p^A_k; at a ``free`` joint (no rotors) only its force
+    rows, the moment being the joint's own n_k (the joint transmits it: C s = u − [Bᵀ, C] a' gives it to
+    rounding). ``ab``: kernels.articulated.Articulated."""
+    IA, pA, Dinv, u, Oi, thdd = ab.IA, ab.pA, ab.Dinv, ab.u, ab.Oi, ab.thdd
     j = k - 1
     r0, r1, r2 = u[j, 0], u[j, 1], u[j, 2]
     for m in range(6):
@@ -146,11 +152,15 @@ def _mv(a, x0, x1, x2):
 
 
 @njit(**INLINE)
-def project_rotors(buf, ojt, R, IA, pA, beta, gam, Dinv, u, Mr, oi, k, dk, n0, n1, n2):
+def project_rotors(buf, ojt, wk, ab, Mr, oi, k, joint):
     """Step ii at a spherical joint with the rotors' inertia M_w = Ω⁻ᵀ M_r Ω⁻¹ on s (D = C + M_w), in
     registers: I^a_k = [[A − B D⁻¹ Bᵀ, B X], [Xᵀ Bᵀ, C X]] with X = D⁻¹ M_w, and
     p^a_k = p^A_k + I^a_k c_k + [B; C] D⁻¹ u_k (docs/model.md §18), moved to the parent by
-    :func:`~eelsim.fast.kernels.inertia.set_transformed_blocks`. ``oi`` = Ω⁻¹ (9-tuple)."""
+    :func:`~eelsim.fast.kernels.inertia.set_transformed_blocks`. ``oi`` = Ω⁻¹ (9-tuple); the other
+    arguments as :func:`project_free`'s."""
+    R, beta, gam = wk.R_child_parent, wk.betac, wk.gamma
+    IA, pA, Dinv, u = ab.IA, ab.pA, ab.Dinv, ab.u
+    dk, n0, n1, n2 = joint
     j = k - 1
     mw = _sym(_mul(_transpose(oi), _mul(block(Mr, j, 0, 0), oi)))
     A, B, C = block(IA, k, 0, 0), block(IA, k, 0, 3), block(IA, k, 3, 3)
@@ -172,7 +182,7 @@ def project_rotors(buf, ojt, R, IA, pA, beta, gam, Dinv, u, Mr, oi, k, dk, n0, n
     m1, m2, m3 = _mv(_transpose(bx), c0, c1, c2), _mv(cx, c3, c4, c5), _mv(C, du[0], du[1], du[2])
     y = (pA[k, 0] + f1[0] + f2[0] + f3[0], pA[k, 1] + f1[1] + f2[1] + f3[1], pA[k, 2] + f1[2] + f2[2] + f3[2],
          pA[k, 3] + m1[0] + m2[0] + m3[0], pA[k, 4] + m1[1] + m2[1] + m3[1], pA[k, 5] + m1[2] + m2[2] + m3[2])
-    set_transformed_blocks(R, j, dk, ah, bx, cx, IA, buf, ojt + 36 * j)
-    w0, w1, w2, w3, w4, w5 = wrench_to_parent(R, j, dk, y[0], y[1], y[2], y[3], y[4], y[5])
+    set_transformed_blocks(R, j, dk, (ah, bx, cx), IA, buf, ojt + 36 * j)
+    w0, w1, w2, w3, w4, w5 = wrench_to_parent(R, j, dk, y)
     pA[j, 0], pA[j, 1], pA[j, 2] = beta[j, 0] + w0, beta[j, 1] + w1, beta[j, 2] + w2
     pA[j, 3], pA[j, 4], pA[j, 5] = beta[j, 3] + w3, beta[j, 4] + w4, beta[j, 5] + w5

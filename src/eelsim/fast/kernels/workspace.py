@@ -105,9 +105,10 @@ def _one_ray(buf, o, t0, t1, t2, s_max, samples, iterations):
 
 
 @njit(**dict(JIT, parallel=True, nogil=False))
-def ray_margins(buf, hdr, theta, module, s_max, samples, iterations, lo, hi, inside):
+def ray_margins(buf, hdr, theta, module, search, lo, hi, inside):
     """(lo, hi) of every ray (M,) and whether the pose itself is feasible (s = 1), in parallel over
-    rays; ray r is Θ = theta[r] on module module[r] (0-based)."""
+    rays; ray r is Θ = theta[r] on module module[r] (0-based); search = (s_max, samples, iterations)."""
+    s_max, samples, iterations = search
     o0 = hdr[H_LEG]
     for r in prange(theta.shape[0]):
         o = o0 + LEG_WIDTH * module[r]
@@ -123,7 +124,7 @@ def search(pk):
         M = len(rays)
         lo, hi, inside = np.empty(M), np.empty(M), np.empty(M, dtype=np.bool_)
         ray_margins(pk.buf, pk.hdr, np.ascontiguousarray(rays, dtype=np.float64),
-                    np.ascontiguousarray(modules, dtype=np.int64), float(s_max), int(samples), int(iterations),
+                    np.ascontiguousarray(modules, dtype=np.int64), (float(s_max), int(samples), int(iterations)),
                     lo, hi, inside)
         return lo, hi, inside
     return run

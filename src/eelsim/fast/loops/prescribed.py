@@ -19,21 +19,36 @@ from numba import njit, prange
 from ...sim.state import I_ANGULAR_VELOCITY, I_ORIENTATION, I_VELOCITY, MAX_SPEED, STATE_SIZE
 from ..kernels.fluid import fluid_full
 from ..kernels.laws import law_eval, new_law
-from ..kernels.motors import motor_terms
-from ..kernels.passes import joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
+from ..kernels.motors import MotorIn, MotorOut, motor_terms
+from ..kernels.passes import Motion, joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
 from ..kernels.rotations import quat_matrix
 from ..pack.model import H_D, H_LEGS, H_N
 from ..runtime.cache import INLINE, JIT, KERNEL, OFF, ZERO
 from ..runtime.memory import carve
 
 __all__ = ["Records", "allocate", "run", "run_batch", "complete_records", "tail_speeds", "stage", "record",
-           "check_state", "head_rates", "state_rates", "rk4_update", "world_poses"]
+           "check_state", "head_rates", "state_rates", "rk4_update", "world_poses", "Motion", "SwimWork", "Steps",
+           "Swim"]
 
 Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", "theta_dot", "theta_ddot", "wrenches",
                                  "fluid_wrenches", "body_twists", "body_positions", "body_rotations", "motor_angles",
                                  "motor_rates", "motor_accelerations", "motor_torques", "motor_status"])
 """The sampled series of a run, by name (leading member axis in a batch); ``motor_status`` holds the
 motor kernel's code of each sample (0 = fine)."""
+SwimWork = namedtuple("SwimWork", [
+    "wk",  # the passes' work (kernels.passes.Work)
+    "m",  # the stage's Motion
+    "R0"])  # (3, 3) scratch
+"""The work arrays of a prescribed swim."""
+Swim = namedtuple("Swim", ["buf", "hdr", "law"])
+"""What every stage of one compiled prescribed swim reads: the packed model and the motion law's table
+(kernels.laws.Law)."""
+Steps = namedtuple("Steps", [
+    "t0", "dt",  # step i at t0 + i dt
+    "i_start", "i_end", "nsteps",  # the steps i_start ≤ i < i_end of a run of nsteps
+    "rec_step", "rec_ptr",  # (N,) int64 the steps recorded (sorted); (1,) the next sample
+    "level"])  # what a sample holds (see record)
+"""The steps of one call of :func:`run`."""
 
 _V, _W, _Q = I_VELOCITY, I_ANGULAR_VELOCITY, I_ORIENTATION
 
@@ -67,21 +82,23 @@ def head_rates(y, acc6, dy):
 
 
 @njit(**KERNEL)
-def stage(buf, hdr, y, th, thd, thdd, wk, R0, dy, full):
-    """One RK4 stage: the three passes at (y, Θ, Θ̇, Θ̈) and the state rate dy (13,)."""
-    passes(buf, hdr, y[_V:_W + 3], th, thd, thdd, wk, full, OFF, y[_Q:_Q + 4])
-    state_rates(y, wk.body_accelerations, R0, dy)
+def stage(buf, hdr, y, w, dy, full):
+    """One RK4 stage: the three passes at (y, w.m) (:data:`SwimWork`) and the state rate dy (13,)."""
+    passes(buf, hdr, y[_V:_W + 3], w.m, w.wk, full, y[_Q:_Q + 4])
+    state_rates(y, w.wk.body_accelerations, w.R0, dy)
 
 
 @njit(**KERNEL)
-def _stage_at(buf, hdr, law, ts, tj, y, th, thd, thdd, wk, R0, dy, full):
-    """RK4 stage at time ts; the gait and the joint-only terms are kept when ts equals tj, the time
-    they were last computed at (RK4 stages 2–3, and stage 4 → the next stage 1). Returns the new tj."""
+def _stage_at(s, ts, tj, y, w, dy, full):
+    """RK4 stage at time ts of the swim ``s`` (:data:`Swim`); the gait and the joint-only terms are kept
+    when ts equals tj, the time they were last computed at (RK4 stages 2–3, and stage 4 → the next stage
+    1). Returns the new tj."""
+    buf, hdr, m, wk = s.buf, s.hdr, w.m, w.wk
     if ts != tj:
-        law_eval(law, ts, th, thd, thdd)
-        joint_stage(buf, hdr, th, thd, thdd, wk)
+        law_eval(s.law, ts, m.th, m.thd, m.thdd)
+        joint_stage(buf, hdr, m.th, m.thd, m.thdd, wk)
     velocity_stage(buf, hdr, y[_V:_W + 3], wk, full, y[_Q:_Q + 4])  # the attitude: gravity's (§21)
-    state_rates(y, wk.body_accelerations, R0, dy)
+    state_rates(y, wk.body_accelerations, w.R0, dy)
     return ts
 
 
@@ -99,13 +116,14 @@ def check_state(y):
 
 
 @njit(**KERNEL)
-def record(buf, hdr, r, t, y, th, thd, thdd, wk, R0, level, out):
-    """Store sample r of ``out`` (:data:`Records`) from the first-stage quantities in wk (passes
-    run with ``full``).
+def record(buf, hdr, r, t, y, w, level, out):
+    """Store sample r of ``out`` (:data:`Records`) from the first-stage quantities in w (:data:`SwimWork`;
+    passes run with ``full``).
 
     ``level`` 0: t, y, V̇_0; 1: also Θ, Θ̇, Θ̈, wrenches, twists and fluid wrenches; 2: also the
     world poses and the motor terms (what :func:`complete_records` adds to a level-1 sample).
     """
+    th, thd, thdd, wk = w.m.th, w.m.thd, w.m.thdd, w.wk
     n = hdr[H_N]
     out.time[r] = t
     for m in range(STATE_SIZE):
@@ -128,7 +146,7 @@ def record(buf, hdr, r, t, y, th, thd, thdd, wk, R0, level, out):
             out.body_twists[r, k, i] = V[k, i]
     fluid_full(buf, hdr, wk.fluid_velocity_wrenches, acc, out.fluid_wrenches[r])
     if level >= 2:
-        _poses_motors(buf, hdr, r, y, th, thd, thdd, wk.R_child_parent, f, R0, out)
+        _poses_motors(buf, hdr, r, y, w.m, (wk.R_child_parent, f), w.R0, out)
 
 
 @njit(**INLINE)
@@ -155,40 +173,42 @@ def world_poses(buf, hdr, y, Rk, R0, pos, rot):
 
 
 @njit(**KERNEL)
-def _poses_motors(buf, hdr, r, y, th, thd, thdd, Rk, f, R0, out):
-    """World poses and motor terms of sample r (Rk = ^kR_{k−1} (n, 3, 3), f the joint wrenches)."""
+def _poses_motors(buf, hdr, r, y, m, frames, R0, out):
+    """World poses and motor terms of sample r at the Motion m; frames = (^kR_{k−1} (n, 3, 3), the joint
+    wrenches f (n, 6))."""
+    Rk, f = frames
     world_poses(buf, hdr, y, Rk, R0, out.body_positions[r], out.body_rotations[r])
     if hdr[H_LEGS] != 0:
-        out.motor_status[r] = motor_terms(buf, hdr, th, thd, thdd, f[:, 3:], out.motor_angles[r],
-                                          out.motor_rates[r], out.motor_accelerations[r], out.motor_torques[r])
+        out.motor_status[r] = motor_terms(buf, hdr, MotorIn(m.th, m.thd, m.thdd, f[:, 3:]),
+                                          MotorOut(out.motor_angles[r], out.motor_rates[r],
+                                                   out.motor_accelerations[r], out.motor_torques[r]))
 
 
 @njit(**JIT)
-def run(buf, hdr, ops, vals, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out, fail):
-    """RK4 steps i_start ≤ i < i_end (i ≤ nsteps) of simulate(method="rk4"); y (13,) is updated in place.
+def run(buf, hdr, table, y, plan, out, fail):
+    """RK4 steps plan.i_start ≤ i < plan.i_end (i ≤ plan.nsteps; :data:`Steps`) of simulate(method="rk4")
+    under the motion law ``table`` = (ops, vals) (eelsim.fast.pack.laws); y (13,) is updated in place.
 
     Step i is at t0 + i·dt and its fourth stage at t0 + (i+1)·dt, the next step's own time, so the
     gait and the joint terms of that stage serve the next step's first. Samples are taken at the
-    steps listed in ``rec_step`` (sorted), at ``level`` (see :func:`record`); ``rec_ptr`` (1,) is the
+    steps listed in plan.rec_step (sorted), at plan.level (see :func:`record`); plan.rec_ptr (1,) is the
     next sample. Returns 0, or 1 (non-finite state) / 2 (speed above MAX_SPEED) with fail[0] = the step.
     """
     n = hdr[H_N]
-    wk = work_views(new_work(hdr), hdr)
-    joints = (np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)))
+    w = SwimWork(work_views(new_work(hdr), hdr), Motion(np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))),
+                 np.empty((3, 3)))
     ks = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE))
-    return _steps(buf, hdr, new_law(ops, vals), y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out,
-                  fail, wk, joints, np.empty((3, 3)), ks)
+    return _steps(Swim(buf, hdr, new_law(table[0], table[1])), y, plan, out, fail, w, ks)
 
 
 @njit(**KERNEL)
-def _steps(buf, hdr, law, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, level, out, fail, wk, joints, R0,
-           ks):
+def _steps(s, y, plan, out, fail, w, ks):
     """The steps of :func:`run` in the work arrays it allocated (no reference counting here)."""
-    th, thd, thdd = joints
+    t0, dt, rec_step, rec_ptr, level = plan.t0, plan.dt, plan.rec_step, plan.rec_ptr, plan.level
     k1, k2, k3, k4, yt = ks
     h2, h6 = dt / 2, dt / 6
-    tj = math.nan  # the time th, thd, thdd and the joint terms in wk belong to
-    for i in range(i_start, i_end):
+    tj = math.nan  # the time w.m and the joint terms in w.wk belong to
+    for i in range(plan.i_start, plan.i_end):
         t = t0 + i * dt
         st = check_state(y)
         if st != 0:
@@ -196,21 +216,21 @@ def _steps(buf, hdr, law, y, t0, dt, i_start, i_end, nsteps, rec_step, rec_ptr, 
             return st
         r = rec_ptr[0]
         rec = r < rec_step.shape[0] and rec_step[r] == i
-        tj = _stage_at(buf, hdr, law, t, tj, y, th, thd, thdd, wk, R0, k1, rec and level >= 1)
+        tj = _stage_at(s, t, tj, y, w, k1, rec and level >= 1)
         if rec:
-            record(buf, hdr, r, t, y, th, thd, thdd, wk, R0, level, out)
+            record(s.buf, s.hdr, r, t, y, w, level, out)
             rec_ptr[0] = r + 1
-        if i == nsteps:
+        if i == plan.nsteps:
             break
         for m in range(STATE_SIZE):
             yt[m] = y[m] + h2 * k1[m]
-        tj = _stage_at(buf, hdr, law, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k2, OFF)
+        tj = _stage_at(s, t + dt / 2, tj, yt, w, k2, OFF)
         for m in range(STATE_SIZE):
             yt[m] = y[m] + h2 * k2[m]
-        tj = _stage_at(buf, hdr, law, t + dt / 2, tj, yt, th, thd, thdd, wk, R0, k3, OFF)
+        tj = _stage_at(s, t + dt / 2, tj, yt, w, k3, OFF)
         for m in range(STATE_SIZE):
             yt[m] = y[m] + dt * k3[m]
-        tj = _stage_at(buf, hdr, law, t0 + (i + 1) * dt, tj, yt, th, thd, thdd, wk, R0, k4, OFF)
+        tj = _stage_at(s, t0 + (i + 1) * dt, tj, yt, w, k4, OFF)
         rk4_update(y, k1, k2, k3, k4, h6)
     return 0
 
@@ -238,22 +258,25 @@ def complete_records(buf, hdr, r0, r1, out):
     R0 = np.empty((3, 3))
     for r in range(r0, r1):
         joint_terms(out.theta[r], out.theta_dot[r], out.theta_ddot[r], Rk, w, wd)
-        _poses_motors(buf, hdr, r, out.state[r], out.theta[r], out.theta_dot[r], out.theta_ddot[r], Rk,
-                      out.wrenches[r], R0, out)
+        _poses_motors(buf, hdr, r, out.state[r], Motion(out.theta[r], out.theta_dot[r], out.theta_ddot[r]),
+                      (Rk, out.wrenches[r]), R0, out)
 
 
 @njit(**dict(JIT, parallel=True, nogil=False))
-def run_batch(bufs, hdrs, ops, vals, Y, t0, dt, nsteps, rec_step, level, out, status, fail):
-    """:func:`run` for every member b of a batch, in parallel over b; status/fail (B,) as run's."""
+def run_batch(models, laws, Y, plan, out, status, fail):
+    """:func:`run` for every member b of a batch, in parallel over b: models = (bufs (B, ·), hdrs (B, ·)),
+    laws = (ops, vals) (B, ·) padded tables, ``plan`` the :data:`Steps` of every member (its i_start,
+    i_end and rec_ptr are each member's own: the whole run); status/fail (B,) as run's."""
+    bufs, hdrs = models
     for b in prange(Y.shape[0]):
-        ptr = np.zeros(1, dtype=np.int64)
         fl = np.zeros(1, dtype=np.int64)
         ob = Records(out.time[b], out.state[b], out.head_acceleration[b], out.theta[b], out.theta_dot[b],
-                           out.theta_ddot[b], out.wrenches[b], out.fluid_wrenches[b], out.body_twists[b],
-                           out.body_positions[b], out.body_rotations[b], out.motor_angles[b], out.motor_rates[b],
-                           out.motor_accelerations[b], out.motor_torques[b], out.motor_status[b])
-        status[b] = run(bufs[b], hdrs[b], ops[b], vals[b], Y[b], t0, dt, ZERO, nsteps + 1, nsteps, rec_step, ptr,
-                        level, ob, fl)
+                     out.theta_ddot[b], out.wrenches[b], out.fluid_wrenches[b], out.body_twists[b],
+                     out.body_positions[b], out.body_rotations[b], out.motor_angles[b], out.motor_rates[b],
+                     out.motor_accelerations[b], out.motor_torques[b], out.motor_status[b])
+        steps = Steps(plan.t0, plan.dt, ZERO, plan.nsteps + 1, plan.nsteps, plan.rec_step,
+                      np.zeros(1, dtype=np.int64), plan.level)
+        status[b] = run(bufs[b], hdrs[b], (laws[0][b], laws[1][b]), Y[b], steps, ob, fl)
         fail[b] = fl[0]
 
 

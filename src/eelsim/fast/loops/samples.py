@@ -5,30 +5,43 @@ the bodies' world poses and the motor terms."""
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
 from ...sim.state import STATE_SIZE
 from ..kernels.fluid import fluid_full
-from ..kernels.motors import motor_terms
+from ..kernels.motors import MotorIn, MotorOut, motor_terms
 from ..kernels.passes import joint_terms
 from ..kernels.spherical import joint_torque_from_rotation
 from ..pack.model import H_LEGS, H_N
 from ..runtime.cache import INLINE, JIT, KERNEL
 from .prescribed import world_poses
 
-__all__ = ["record", "completion_scratch", "complete_samples"]
+__all__ = ["record", "completion_scratch", "complete_samples", "Samples"]
 
 _S = STATE_SIZE
 
+Samples = namedtuple("Samples", [
+    "t", "y",  # (N,), (N, 13 + 6n + m) the sample times and states
+    "cmd", "app", "ref",  # (N, n, 3) the commanded and applied torques, Θ_ref
+    "fwd",  # (N, ·) the forward dynamics' flat output (dynamics.results.forward_layout)
+    "gam",  # (N, n, 3) the motor torques
+    "pos", "rot"])  # (N, n + 1, 3), (N, n + 1, 3, 3) the bodies' world poses
+"""The recorded series of a compiled torque-driven swim, by name."""
+
 
 @njit(**KERNEL)
-def record(buf, hdr, r, t, y, w, motor, outs, cs, defer):
-    """Sample r from the work arrays ``w`` of the step's first stage (torque_loop._stage): t, y, the
-    commanded and applied torques, Θ_ref and the forward dynamics' outputs; the rest with
-    :func:`_complete` now, or later on the second thread with ``defer``."""
-    thr, cmd, app, thdd, wk = w.thr, w.cmd, w.app, w.thdd, w.wk  # a loops.torque.TorqueWork
-    out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot = outs
+def record(s, r, t, y, w, out, cs, defer):
+    """Sample r of ``out`` (:data:`Samples`) from the work arrays ``w`` of the step's first stage
+    (loops.torque._stage; ``s`` its loops.torque.Stage): t, y, the commanded and applied torques, Θ_ref and
+    the forward dynamics' outputs; the rest with :func:`_complete` now, or later on the second thread with
+    ``defer``."""
+    buf, hdr, motor = s.buf, s.hdr, s.ctl.motor_output
+    thr, cmd, app, thdd, wk = w.thr, w.cmd, w.app, w.ab.thdd, w.wk  # a loops.torque.TorqueWork
+    out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam = out.t, out.y, out.cmd, out.app, out.ref, out.fwd, \
+        out.gam
     n = hdr[H_N]
     out_t[r] = t
     for m in range(y.shape[0]):
@@ -54,7 +67,7 @@ def record(buf, hdr, r, t, y, w, motor, outs, cs, defer):
             o[e + 6 * k + i] = wk.fluid_velocity_wrenches[k, i]  # f'_e: J^a V̇ is added by _complete
     if defer:
         return 0
-    return _complete(buf, hdr, r, out_y, out_fwd, out_gam, out_pos, out_rot, motor, cs)
+    return _complete(buf, hdr, r, out, motor, cs)
 
 
 @njit(**INLINE)
@@ -66,26 +79,28 @@ def completion_scratch(n):
 
 
 @njit(**JIT)
-def complete_samples(buf, hdr, r0, r1, out_y, out_fwd, out_gam, out_pos, out_rot, motor):
-    """:func:`_complete` of samples r0 … r1 − 1 (the second thread of a pipelined run); the first failure code."""
+def complete_samples(buf, hdr, r0, r1, out, motor):
+    """:func:`_complete` of samples r0 … r1 − 1 of ``out`` (:data:`Samples`; the second thread of a pipelined
+    run); the first failure code."""
     cs = completion_scratch(hdr[H_N])
     for r in range(r0, r1):
-        code = _complete(buf, hdr, r, out_y, out_fwd, out_gam, out_pos, out_rot, motor, cs)
+        code = _complete(buf, hdr, r, out, motor, cs)
         if code != 0:
             return code
     return 0
 
 
 @njit(**INLINE)
-def _complete(buf, hdr, r, out_y, out_fwd, out_gam, out_pos, out_rot, motor, cs):
+def _complete(buf, hdr, r, out, motor, cs):
     """The rest of sample r from what :func:`record` stored: τ_Θ = Ωᵀ n_k, the fluid wrenches
     J^a V̇ + f'_e, the bodies' world poses (as a prescribed swim's samples) and, with legs, the motor
     angles, rates and accelerations of the joint motion and the motor torques that deliver its moments
     (as reference_motors); a motor-output controller keeps its applied Γ (the torques then go to the
     scratch). ``cs``: :func:`completion_scratch`. Returns 0 or 10 + the motor kernel's code."""
     spare, Rk, wr, wdr, R0, trig = cs
+    out_y, out_gam = out.y, out.gam
     n = hdr[H_N]
-    o = out_fwd[r]
+    o = out.fwd[r]
     a, b, c = 3 * n, 9 * n + 6, 15 * n + 6
     e, g = 30 * n + 12, 36 * n + 18
     th = out_y[r, _S:_S + 3 * n].reshape((n, 3))
@@ -96,11 +111,12 @@ def _complete(buf, hdr, r, out_y, out_fwd, out_gam, out_pos, out_rot, motor, cs)
         joint_torque_from_rotation(Rk, trig[j, 2], f, j, o[g + 3 * j:g + 3 * j + 3])
     fe = o[e:e + 6 * (n + 1)].reshape((n + 1, 6))
     fluid_full(buf, hdr, fe, o[a:a + 6 * (n + 1)].reshape((n + 1, 6)), fe)  # elementwise: in place is exact
-    world_poses(buf, hdr, out_y[r], Rk, R0, out_pos[r], out_rot[r])
+    world_poses(buf, hdr, out_y[r], Rk, R0, out.pos[r], out.rot[r])
     if hdr[H_LEGS] != 0:
-        code = motor_terms(buf, hdr, th, thd, o[:3 * n].reshape((n, 3)),
-                           f[:, 3:], o[c:c + 3 * n].reshape((n, 3)), o[c + 3 * n:c + 6 * n].reshape((n, 3)),
-                           o[c + 6 * n:c + 9 * n].reshape((n, 3)), spare if motor else out_gam[r])
+        x = MotorIn(th, thd, o[:3 * n].reshape((n, 3)), f[:, 3:])
+        y = MotorOut(o[c:c + 3 * n].reshape((n, 3)), o[c + 3 * n:c + 6 * n].reshape((n, 3)),
+                     o[c + 6 * n:c + 9 * n].reshape((n, 3)), spare if motor else out_gam[r])
+        code = motor_terms(buf, hdr, x, y)
         if code != 0:
             return 10 + code
     return 0

@@ -32,12 +32,16 @@ from ...sim.options import check_model
 
 __all__ = ["PackedModel", "packed", "pack_model", "unsupported_reason",
            "WORK_FIELDS", "PASS_FIELDS", "EXTRA_FIELDS", "work_layout", "REACTIVE", "LEG_WIDTH",
-           "LEG_IA", "LEG_FV", "LEG_FS", "LANES", "LANE_PARAMS"]
+           "LEG_IA", "LEG_FV", "LEG_FS", "LANES", "LANE_PARAMS", "LEG_ROD", "LEG_CRANK", "LEG_BRANCH", "LEG_OPPOSED",
+           "LEG_PIVOT", "LEG_PLATFORM"]
 
 REACTIVE = {"morison": 1, "kirchhoff": 2}  # FastFluid.reactive → hdr[H_REACTIVE]; 0 = no fluid
-# a leg row (_leg_rows): L, c, σ_1, σ_2, opposed, A_1, A_2, ^kP_C1, ^kP_C2, then the motors' I_a, F_v, F_s (3 each)
-LEG_WIDTH = 26
+# a leg row (_leg_rows), by field: the rod length L, the crank length c, the branches σ_1, σ_2, the opposed
+# mounting flag, the pivots A_1, A_2 (3 each), the platform points ^kP_C1, ^kP_C2 (3 each), then the motors'
+# I_a, F_v, F_s (3 each)
+LEG_ROD, LEG_CRANK, LEG_BRANCH, LEG_OPPOSED, LEG_PIVOT, LEG_PLATFORM = 0, 1, 2, 4, 5, 11
 LEG_IA, LEG_FV, LEG_FS = 17, 20, 23
+LEG_WIDTH = 26
 # modules per block of the legs' lane table (LLVM's loop vectoriser leaves loops of under 16 trips
 # alone) and the parameters of each: the leg row's geometry, before the motors'
 LANES, LANE_PARAMS = 16, LEG_IA
