@@ -157,15 +157,21 @@ def _plot(args) -> int:
     return 0
 
 
+def _output_file(path, args, inputs, option="--out") -> Path:
+    """A single file a command writes, by the rule of :mod:`eelsim.io.outputs` (_UsageError otherwise)."""
+    from ..io.outputs import check_output
+
+    try:
+        return check_output(path, replace=args.force, inputs=inputs, option=option)
+    except (ValueError, FileExistsError) as exc:
+        raise _UsageError(str(exc)) from None
+
+
 def _new_output(args, suffixes):
-    """--out: one of ``suffixes``, and not an existing file unless --force (as simulate's --out)."""
-    out = Path(args.out)
-    if out.suffix.lower() not in suffixes:
+    """--out: one of ``suffixes``, a regular file name that is not the results read, existing only with --force."""
+    if Path(args.out).suffix.lower() not in suffixes:
         raise _UsageError(f"--out: expected a file name ending in {' or '.join(suffixes)}, got {args.out!r}")
-    if out.is_dir():
-        raise _UsageError(f"--out: {out} is a directory; expected a file name")
-    if out.exists() and not args.force:
-        raise _UsageError(f"--out: {out} exists; pass --force to replace it")
+    out = _output_file(args.out, args, (args.results,))
     if args.frames < 2:
         raise _UsageError(f"--frames: expected an integer ≥ 2, got {args.frames}")
     return out
@@ -179,7 +185,8 @@ def _animate(args) -> int:
         raise _UsageError(f"--max-mb: expected a finite number of megabytes > 0, got {args.max_mb}")
     if args.fps is not None and not 0 < args.fps <= 100:
         raise _UsageError(f"--fps: expected a number of frames per second in (0, 100], got {args.fps}")
-    path = animate(args.results, out, frames=args.frames, max_mb=args.max_mb, fps=args.fps, progress=not args.quiet)
+    path = animate(args.results, out, frames=args.frames, max_mb=args.max_mb, fps=args.fps, progress=not args.quiet,
+                   replace=args.force)
     print(f"wrote animation: {path} ({path.stat().st_size / 1e6:.2f} MB)")
     return 0
 
@@ -187,7 +194,7 @@ def _animate(args) -> int:
 def _view(args) -> int:
     from ..viz.view import view
 
-    path = view(args.results, _new_output(args, (".html", ".htm")), frames=args.frames)
+    path = view(args.results, _new_output(args, (".html", ".htm")), frames=args.frames, replace=args.force)
     print(f"wrote viewer: {path} ({path.stat().st_size / 1e6:.2f} MB; open it in a browser)")
     return 0
 
@@ -247,11 +254,15 @@ def _export_target(args):
                               f"{args.mjcf!r} and --out {args.out!r}")
         if args.format not in (None, "mjcf"):
             raise _UsageError(f"--format: {args.format!r} contradicts --mjcf (an alias of --format mjcf --out FILE)")
+        if Path(args.mjcf).suffix.lower() not in (".xml", ".mjcf"):
+            raise _UsageError(f"--mjcf: expected a file name ending in .xml or .mjcf, got {args.mjcf!r}")
         return "mjcf", args.mjcf
     if args.out is None:
         raise _UsageError("--out: expected the file to write, e.g. --format urdf --out eel.urdf "
                           "(or --mjcf FILE for MJCF)")
     fmt = args.format or EXPORT_SUFFIXES.get(Path(args.out).suffix.lower())
+    if fmt is None and args.out == "-":
+        raise _UsageError("--format: expected one of " + ", ".join(EXPORT_FORMATS) + " with --out - (standard output)")
     if fmt is None:
         raise _UsageError(f"--format: expected one of {', '.join(EXPORT_FORMATS)}; it cannot be told from --out "
                           f"{args.out!r} (suffixes: {', '.join(sorted(EXPORT_SUFFIXES))})")
@@ -265,12 +276,22 @@ def _export(args) -> int:
     fmt, out = _export_target(args)
     if args.mujoco_fluid and fmt != "mjcf":
         raise _UsageError(f"--mujoco-fluid: only for --format mjcf (MuJoCo's fluid model), got --format {fmt}")
+    option = "--mjcf" if args.mjcf is not None else "--out"
+    if out != "-":
+        out = _output_file(out, args, (args.config,), option)
     cfg = C.load_config(args.config)
     model = C.model_from_config(cfg)
+    if out == "-":  # the text on standard output
+        from ..export import to_mjcf, to_urdf
+
+        text = to_urdf(model) if fmt == "urdf" else to_mjcf(model, fluid=args.mujoco_fluid,
+                                                             timestep=cfg["simulation"]["dt"])
+        sys.stdout.write(text)
+        return 0
     if fmt == "urdf":
-        path = write_urdf(model, out)
+        path = write_urdf(model, out, replace=args.force)
     else:
-        path = write_mjcf(model, out, fluid=args.mujoco_fluid, timestep=cfg["simulation"]["dt"])
+        path = write_mjcf(model, out, replace=args.force, fluid=args.mujoco_fluid, timestep=cfg["simulation"]["dt"])
     print(f"wrote {fmt.upper()}: {path}")
     return 0
 
@@ -317,6 +338,9 @@ def main(argv: list[str] | None = None) -> int:
         args.argv = [a for a in argv if a != "--debug"]
         if args.command is None:
             raise _UsageError(f"no command given: expected one of {', '.join(commands)} (see 'eelsim --help')")
+        for opt in ("out", "mjcf"):  # an empty path would write into the working directory
+            if getattr(args, opt, None) is not None and not str(getattr(args, opt)).strip():
+                raise _UsageError(f"--{opt}: expected a path, got {getattr(args, opt)!r}")
         return commands[args.command](args)
     except (_UsageError, ConfigError) as exc:
         status = EXIT_USAGE

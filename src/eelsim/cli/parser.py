@@ -112,8 +112,10 @@ def build_parser() -> argparse.ArgumentParser:
                                    "--mjcf FILE is the alias of --format mjcf --out FILE.")
     e.add_argument("config", nargs="?", metavar="CONFIG", help="TOML config file (default: the paper preset)")
     e.add_argument("--format", choices=EXPORT_FORMATS, help="file format (default: from the suffix of --out)")
-    e.add_argument("--out", metavar="FILE", help="file to write (atomically)")
-    e.add_argument("--mjcf", metavar="FILE", help="MJCF file to write: the same as --format mjcf --out FILE")
+    e.add_argument("--out", metavar="FILE", help="file to write (atomically; - for standard output)")
+    e.add_argument("--mjcf", metavar="FILE", help="MJCF file to write (.xml or .mjcf): the same as --format mjcf "
+                   "--out FILE")
+    e.add_argument("--force", action="store_true", help="replace --out if it exists")
     e.add_argument("--mujoco-fluid", action="store_true",
                    help="MJCF only: add MuJoCo's own ellipsoid fluid model (not the paper's Morison strips)")
 

@@ -121,8 +121,9 @@ def gains(name: str, value, n: int) -> np.ndarray:
 
 
 def check_output(controller, t: float, value, n: int, field: str = "torques") -> np.ndarray:
-    """``value`` as a finite (n, 3) float array, or a one-line ValueError naming the controller, the
-    time and the field."""
+    """``value`` as a finite (n, 3) float array of its own (a copy: a controller may rewrite one buffer in
+    place at every call, and the samples must keep what it returned then), or a one-line ValueError naming
+    the controller, the time and the field."""
     who = type(controller).__name__
     if np.iscomplexobj(value):
         raise ValueError(f"{who}.{field} at t = {t:.6g} s: expected real torques, got complex values")
@@ -130,7 +131,7 @@ def check_output(controller, t: float, value, n: int, field: str = "torques") ->
         raise ValueError(f"{who}.{field} at t = {t:.6g} s: expected an array of shape ({n}, 3), "
                          f"got {type(value).__name__}")
     try:
-        a = np.asarray(value, dtype=float)
+        a = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{who}.{field} at t = {t:.6g} s: expected numbers of shape ({n}, 3), "
                          f"got non-numeric values") from None

@@ -131,12 +131,14 @@ def to_urdf(model, *, name: str = "eelsim") -> str:
     return "".join(out)
 
 
-def write_urdf(model, path, **options):
+def write_urdf(model, path, *, replace: bool = True, **options):
     """Write :func:`to_urdf` ``(model, **options)`` to ``path`` atomically; returns the path.
 
-    The text goes to a temporary file in the same directory, then ``os.replace`` renames it, so a
-    reader never sees a half-written file (the directory is created if missing).
+    The text goes to a temporary file in the same directory, then is renamed, so a reader never sees a
+    half-written file (the directory is created if missing). An existing file is replaced only with
+    ``replace`` (else :class:`eelsim.io.outputs.OutputExistsError`); a symlink, FIFO or device at
+    ``path`` is refused (ValueError), never replaced.
     """
     from ..io.atomic import write_bytes
 
-    return write_bytes(path, to_urdf(model, **options).encode())
+    return write_bytes(path, to_urdf(model, **options).encode(), replace=replace)

@@ -71,16 +71,23 @@ def remove_orphans(directory) -> list[Path]:
     return removed
 
 
-def write_atomic(directory, writers: dict[str, Callable]) -> dict[str, Path]:
+def write_atomic(directory, writers: dict[str, Callable], *, replace: bool = True) -> dict[str, Path]:
     """Write several files of ``directory`` all-or-nothing.
 
     ``writers`` maps a file name to ``write(fh)`` filling a binary file object. Every file is written
     to a temporary name in the same directory (so the rename is atomic), flushed and fsynced, then
-    all are renamed with ``os.replace``. On any error (or KeyboardInterrupt) the temporaries are
+    all are renamed with ``os.replace`` — or, without ``replace``, published with ``os.link``, which
+    fails with :class:`eelsim.io.outputs.OutputExistsError` if the name exists meanwhile. A name that
+    is a symlink, a FIFO, a device or a directory is refused before anything is written (ValueError):
+    it is neither followed nor replaced. On any error (or KeyboardInterrupt) the temporaries are
     deleted and the error is re-raised; files renamed before the failure of a later rename keep
     their complete new content. Returns file name → path.
     """
+    from .outputs import OutputExistsError, check_output
+
     directory = Path(directory)
+    for name in writers:
+        check_output(directory / name, replace=True, option=str(directory / name))
     directory.mkdir(parents=True, exist_ok=True)
     temps: dict[str, Path] = {}
     try:
@@ -93,7 +100,14 @@ def write_atomic(directory, writers: dict[str, Callable]) -> dict[str, Path]:
                 os.fsync(fh.fileno())
         done = {}
         for name in list(temps):
-            os.replace(temps[name], directory / name)
+            if replace:
+                os.replace(temps[name], directory / name)
+            else:
+                try:
+                    os.link(temps[name], directory / name)
+                except FileExistsError:
+                    raise OutputExistsError(f"{directory / name} exists; pass --force to replace it") from None
+                temps[name].unlink()
             done[name] = directory / name
             del temps[name]
         return done
@@ -105,15 +119,16 @@ def write_atomic(directory, writers: dict[str, Callable]) -> dict[str, Path]:
                 pass
 
 
-def write_bytes(path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (the directory is created if missing)."""
+def write_bytes(path, data: bytes, *, replace: bool = True) -> Path:
+    """Write ``data`` to ``path`` atomically (the directory is created if missing); an existing file is
+    replaced only with ``replace`` (see :func:`write_atomic`)."""
     path = Path(path)
-    return write_atomic(path.parent, {path.name: lambda fh: fh.write(data)})[path.name]
+    return write_atomic(path.parent, {path.name: lambda fh: fh.write(data)}, replace=replace)[path.name]
 
 
-def write_text(path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically."""
-    return write_bytes(path, text.encode("utf-8"))
+def write_text(path, text: str, *, replace: bool = True) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (``replace`` as :func:`write_bytes`)."""
+    return write_bytes(path, text.encode("utf-8"), replace=replace)
 
 
 def jsonable(obj):

@@ -126,6 +126,8 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
     model, gait, opts = C.model_from_config(cfg), C.gait_from_config(cfg), C.sim_options(cfg)
     driver, actuators = C.driver_from_config(cfg, model, gait)
     every = cfg["output"]["checkpoint_every"]
+    if not cfg["output"]["dir"].strip():  # "" would be the working directory itself
+        raise ConfigError(f"output.dir: expected a folder name, got {cfg['output']['dir']!r}", key="output.dir")
     out = RunDir(cfg["output"]["dir"])
     if resume and every == 0:
         raise ConfigError("--resume: needs checkpoints, but output.checkpoint_every = 0", key="output.checkpoint_every")

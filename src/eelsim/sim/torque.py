@@ -165,8 +165,9 @@ class TorqueSystem:
         dy = np.concatenate([self.rate(head, fwd.head_acceleration), thd.ravel(), fwd.theta_ddot.ravel(), dc])
         if not record:
             return dy, None
-        ref = ctrl.reference(t, st, model)
-        rec = dict(fwd=fwd, commanded=cmd, applied=applied, reference=ref)
+        ref = ctrl.reference(t, st, model)  # Θ_ref copied, as the torques are (control.base.check_output)
+        rec = dict(fwd=fwd, commanded=cmd, applied=applied, reference=None if ref is None else np.array(ref.theta,
+                                                                                                       dtype=float))
         return dy, rec
 
     def _delivered(self, t, raw, cmd, applied, passive):
@@ -291,7 +292,7 @@ def _assemble(system, records) -> SimulationResult:
         for i, name in enumerate(("motor_angles", "motor_rates", "motor_accelerations", "motor_torques")):
             fields[name] = np.array([p[i] for p in per])
     refs = [s["reference"] for s in samples]
-    reference = None if refs[0] is None else np.array([r.theta for r in refs])
+    reference = None if refs[0] is None else np.array(refs)
     return assemble(model, t, Y, fields, np.array([s["commanded"] for s in samples]),
                     np.array([s["applied"] for s in samples]), reference)
 

@@ -200,7 +200,7 @@ def _frames(n_samples, frames):
 
 
 def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, fps: float | None = None,
-            progress: bool = True) -> Path:
+            progress: bool = True, replace: bool = True) -> Path:
     """Write the animation of a swim to ``out`` (``.gif``, or ``.mp4`` with the ``video`` extra).
 
     Parameters
@@ -212,6 +212,8 @@ def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, f
         number of frames, until the file fits.
     fps : frames per second (default: real time, between 2 and 30 frames per second).
     progress : a tqdm bar over the frames.
+    replace : bool  replace an existing ``out`` (else :class:`eelsim.io.outputs.OutputExistsError`); a
+        symlink, FIFO or device at ``out`` is refused, never replaced.
 
     Raises
     ------
@@ -267,9 +269,26 @@ def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, f
             data.unlink(missing_ok=True)
         raise ValueError(f"max_mb: could not fit the animation in {max_mb:g} MB")
     if isinstance(data, bytes):
-        return write_bytes(path, data)
-    os.replace(data, path)
+        return write_bytes(path, data, replace=replace)
+    _publish(data, path, replace)
     return path
+
+
+def _publish(tmp: Path, path: Path, replace: bool) -> None:
+    """The encoded temporary ``tmp`` renamed to ``path`` (without ``replace``, linked: fails if it exists)."""
+    from ..io.outputs import OutputExistsError, check_output
+
+    try:
+        check_output(path, replace=True, option="out")
+        if replace:
+            os.replace(tmp, path)
+            return
+        try:
+            os.link(tmp, path)
+        except FileExistsError:
+            raise OutputExistsError(f"{path} exists; pass --force to replace it") from None
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def save_frame(results, out, *, time: float | None = None, dpi: int = 100) -> Path:

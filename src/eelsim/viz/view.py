@@ -114,7 +114,7 @@ def view_html(results, *, frames: int = MAX_FRAMES, around: int = 16) -> str:
     return html
 
 
-def view(results, out, *, frames: int = MAX_FRAMES, around: int = 16) -> Path:
+def view(results, out, *, frames: int = MAX_FRAMES, around: int = 16, replace: bool = True) -> Path:
     """Write the interactive 3-D viewer of a swim to ``out`` (an HTML page, written atomically).
 
     Parameters
@@ -123,6 +123,8 @@ def view(results, out, *, frames: int = MAX_FRAMES, around: int = 16) -> Path:
     out : path of the page (.html).
     frames : int ≥ 2  at most this many frames on the slider, evenly spaced over the samples.
     around : int  points on each elliptic section.
+    replace : bool  replace an existing ``out`` (else :class:`eelsim.io.outputs.OutputExistsError`); a
+        symlink, FIFO or device at ``out`` is refused, never replaced.
 
     Raises
     ------
@@ -131,4 +133,4 @@ def view(results, out, *, frames: int = MAX_FRAMES, around: int = 16) -> Path:
     """
     if Path(out).suffix.lower() not in (".html", ".htm"):
         raise ValueError(f"out: expected a file name ending in .html, got {str(out)!r}")
-    return write_text(out, view_html(results, frames=frames, around=around))
+    return write_text(out, view_html(results, frames=frames, around=around), replace=replace)

@@ -1,0 +1,174 @@
+"""Issue 22, single-file outputs: what eelsim export / animate / view may write, and what a controller's
+samples keep. Each case: the fault (an existing file, a link, a FIFO, the input itself, an empty path, a
+file appearing meanwhile), then the one-line refusal and the file left exactly as it was."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+import eelsim
+from eelsim import cli
+from eelsim.io.atomic import TEMP, write_bytes
+from eelsim.io.outputs import OutputExistsError, check_output
+
+
+def _run(capsys, *argv):
+    status = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err.strip().splitlines()
+
+
+def _no_temporaries(folder):
+    return [p.name for p in folder.iterdir() if TEMP.match(p.name)] == []
+
+
+def test_export_does_not_replace_a_file_without_force(tmp_path, capsys):
+    out = tmp_path / "mine.urdf"
+    out.write_text("my own robot\n")
+    status, _, err = _run(capsys, "export", "--out", str(out))
+    assert status == 2 and len(err) == 1 and err[0] == f"eelsim: error: --out: {out} exists; pass --force to replace it"
+    assert out.read_text() == "my own robot\n"
+    status, stdout, _ = _run(capsys, "export", "--out", str(out), "--force")
+    assert status == 0 and out.read_text().startswith("<?xml") and "<robot" in out.read_text()
+    assert _no_temporaries(tmp_path)
+
+
+def test_export_refuses_to_write_over_its_own_config(tmp_path, capsys):
+    cfg = tmp_path / "robot.toml"
+    cfg.write_text("[robot]\nn_modules = 4\n")
+    for option in ("--out", "--mjcf"):
+        target = tmp_path / "robot.toml" if option == "--out" else tmp_path / "robot.xml"
+        if option == "--mjcf":
+            os.link(cfg, target)  # the same file under an MJCF name
+        status, _, err = _run(capsys, "export", str(cfg), "--format", "urdf", option, str(target), "--force") \
+            if option == "--out" else _run(capsys, "export", str(cfg), option, str(target), "--force")
+        assert status == 2 and len(err) == 1 and "is also the command's input" in err[0] and option in err[0], err
+    assert cfg.read_text() == "[robot]\nn_modules = 4\n"
+
+
+@pytest.mark.parametrize("kind", ["symlink", "dangling symlink", "fifo", "directory"])
+def test_export_never_follows_nor_replaces_what_is_not_a_regular_file(tmp_path, capsys, kind):
+    target, out = tmp_path / "target.urdf", tmp_path / "eel.urdf"
+    target.write_text("the link's target\n")
+    if kind == "symlink":
+        out.symlink_to(target)
+    elif kind == "dangling symlink":
+        out.symlink_to(tmp_path / "nowhere.urdf")
+    elif kind == "fifo":
+        os.mkfifo(out)
+    else:
+        out.mkdir()
+    status, _, err = _run(capsys, "export", "--out", str(out), "--force")
+    expected = {"symlink": "a symbolic link", "dangling symlink": "a symbolic link", "fifo": "a FIFO",
+                "directory": "a directory"}[kind]
+    assert status == 2 and len(err) == 1 and f"--out: {out} is {expected}" in err[0], err
+    assert target.read_text() == "the link's target\n"
+    assert out.is_symlink() if "symlink" in kind else (out.is_fifo() if kind == "fifo" else out.is_dir())
+    assert _no_temporaries(tmp_path)
+
+
+def test_export_writes_to_standard_output_with_a_dash(capsys):
+    status, out, err = _run(capsys, "export", "--format", "mjcf", "--out", "-")
+    assert status == 0 and err == [] and out.startswith("<mujoco") and out.rstrip().endswith("</mujoco>")
+    assert out == eelsim.export.to_mjcf(eelsim.paper_model(), timestep=5e-3)
+    status, _, err = _run(capsys, "export", "--out", "-")
+    assert status == 2 and "--format" in err[0] and "standard output" in err[0]
+
+
+def test_export_mjcf_needs_an_mjcf_name(tmp_path, capsys):
+    status, _, err = _run(capsys, "export", "--mjcf", str(tmp_path / "run.npz"))
+    assert status == 2 and err == [f"eelsim: error: --mjcf: expected a file name ending in .xml or .mjcf, got "
+                                   f"{str(tmp_path / 'run.npz')!r}"]
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv", [["simulate", "--out", ""], ["export", "--out", " "], ["export", "--mjcf", ""],
+                                  ["compare-fluids", "--out", ""]])
+def test_an_empty_output_path_is_refused_by_every_command(tmp_path, capsys, monkeypatch, argv):
+    monkeypatch.chdir(tmp_path)
+    status, _, err = _run(capsys, *argv)
+    assert status == 2 and len(err) == 1 and err[0].startswith(f"eelsim: error: {argv[1]}: expected a path"), err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_empty_output_dir_in_a_config_is_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "c.toml").write_text('[output]\ndir = ""\n')
+    status, _, err = _run(capsys, "simulate", "c.toml", "--quiet")
+    assert status == 2 and err == ["eelsim: error: output.dir: expected a folder name, got ''"]
+    assert [p.name for p in tmp_path.iterdir()] == ["c.toml"]
+
+
+def test_a_file_appearing_meanwhile_is_never_overwritten(tmp_path):
+    """replace=False publishes with os.link: a file created after the check is kept, the temporary removed."""
+    out = tmp_path / "eel.html"
+    assert check_output(out, replace=False) == out  # free at the check
+    out.write_text("another writer's page\n")  # … then another writer gets there first
+    with pytest.raises(OutputExistsError, match=r"eel\.html exists; pass --force to replace it"):
+        write_bytes(out, b"ours", replace=False)
+    assert out.read_text() == "another writer's page\n" and _no_temporaries(tmp_path)
+    assert write_bytes(tmp_path / "new.html", b"ours", replace=False).read_bytes() == b"ours"
+
+
+def test_the_api_writers_refuse_links_and_keep_files_without_replace(tmp_path):
+    model = eelsim.paper_model(3)
+    target = tmp_path / "elsewhere.xml"
+    target.write_text("keep me\n")
+    link = tmp_path / "eel.xml"
+    link.symlink_to(target)
+    with pytest.raises(ValueError, match=r"is a symbolic link; expected a regular file name"):
+        eelsim.export.write_mjcf(model, link)
+    assert target.read_text() == "keep me\n" and link.is_symlink()
+    with pytest.raises(OutputExistsError):
+        eelsim.export.write_urdf(model, target, replace=False)
+    assert target.read_text() == "keep me\n"
+    assert eelsim.export.write_urdf(model, target).read_text().startswith("<?xml")  # replace=True: the default
+
+
+@pytest.mark.parametrize("command, suffix", [("view", ".html"), ("animate", ".gif")])
+def test_view_and_animate_refuse_their_own_input_and_links(tmp_path, capsys, command, suffix):
+    results = tmp_path / f"swim{suffix}"  # the input under the output's suffix, so only the identity is refused
+    results.write_bytes(b"not read: refused before")
+    status, _, err = _run(capsys, command, str(results), "--out", str(results), "--force")
+    assert status == 2 and len(err) == 1 and "is also the command's input" in err[0], err
+    link = tmp_path / f"page{suffix}"
+    link.symlink_to(tmp_path / "elsewhere")
+    status, _, err = _run(capsys, command, str(results), "--out", str(link), "--force")
+    assert status == 2 and "is a symbolic link" in err[0] and not (tmp_path / "elsewhere").exists()
+    assert results.read_bytes() == b"not read: refused before"
+
+
+class _OneBuffer(eelsim.control.Controller):
+    """The built-in PD's torques, returned as users often do: one output array, rewritten in place at every
+    call (or, with ``fresh``, a new array each time)."""
+
+    def __init__(self, gait, fresh):
+        self.pd, self.fresh, self.buf = eelsim.control.PD(gait), fresh, None
+
+    def reference(self, t, state, model):
+        return self.pd.reference(t, state, model)
+
+    def torques(self, t, state):
+        tau = np.array(self.pd.torques(t, state))
+        if self.fresh:
+            return tau
+        if self.buf is None:
+            self.buf = np.empty_like(tau)
+        self.buf[:] = tau
+        return self.buf
+
+
+def test_samples_keep_what_a_controller_returned_at_each_step():
+    """A controller that returns one buffer rewritten in place: every sample of commanded_torques was the
+    last value returned before; now each keeps its own, bit for bit those of a controller returning fresh
+    arrays."""
+    model, wave = eelsim.paper_model(4), eelsim.TravellingWave()
+    a = eelsim.simulate(model, _OneBuffer(wave, fresh=False), 0.1, 5e-3)
+    b = eelsim.simulate(model, _OneBuffer(wave, fresh=True), 0.1, 5e-3)
+    assert a.info["loop"] == "python"
+    assert np.array_equal(a.commanded_torques, b.commanded_torques)
+    assert len(np.unique(a.commanded_torques[:, 0, 2])) == len(a.time)  # each sample its own (aliased: one value)
+    assert np.array_equal(a.head_position, b.head_position)
