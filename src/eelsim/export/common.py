@@ -50,3 +50,12 @@ def fmt(x) -> str:
 
 def fmt_vec(v) -> str:
     return " ".join(fmt(x) for x in v)
+
+
+def write_export(path, text: str, replace: bool):
+    """``text`` written to ``path`` atomically, by the single-file rule of :mod:`eelsim.io.outputs`: an
+    existing file is replaced only with ``replace`` (else OutputExistsError), a symlink, FIFO or device is
+    refused (ValueError), never replaced; a reader never sees a half-written file."""
+    from ..io.atomic import write_bytes
+
+    return write_bytes(path, text.encode(), replace=replace)

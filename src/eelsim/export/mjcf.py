@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .common import body_inertias, check_model
+from .common import body_inertias, check_model, write_export
 from .common import fmt as _f
 from .common import fmt_vec as _vec
 
@@ -107,13 +107,6 @@ def to_mjcf(model, *, fluid: bool = False, timestep: float = 1e-3, integrator: s
 
 
 def write_mjcf(model, path, *, replace: bool = True, **options):
-    """Write :func:`to_mjcf` ``(model, **options)`` to ``path`` atomically; returns the path.
-
-    The text goes to a temporary file in the same directory, then is renamed, so a reader never sees a
-    half-written file (the directory is created if missing). An existing file is replaced only with
-    ``replace`` (else :class:`eelsim.io.outputs.OutputExistsError`); a symlink, FIFO or device at
-    ``path`` is refused (ValueError), never replaced.
-    """
-    from ..io.atomic import write_bytes
-
-    return write_bytes(path, to_mjcf(model, **options).encode(), replace=replace)
+    """Write :func:`to_mjcf` ``(model, **options)`` to ``path`` (:func:`.common.write_export`: atomically,
+    replacing an existing file only with ``replace``); returns the path."""
+    return write_export(path, to_mjcf(model, **options), replace)

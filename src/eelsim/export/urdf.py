@@ -30,7 +30,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .common import body_inertias, check_model, fmt, fmt_vec
+from .common import body_inertias, check_model, fmt, fmt_vec, write_export
 
 __all__ = ["to_urdf", "write_urdf", "joint_limits", "WIDE_LIMITS", "EFFORT", "VELOCITY", "MUJOCO_BOUND"]
 
@@ -132,13 +132,6 @@ def to_urdf(model, *, name: str = "eelsim") -> str:
 
 
 def write_urdf(model, path, *, replace: bool = True, **options):
-    """Write :func:`to_urdf` ``(model, **options)`` to ``path`` atomically; returns the path.
-
-    The text goes to a temporary file in the same directory, then is renamed, so a reader never sees a
-    half-written file (the directory is created if missing). An existing file is replaced only with
-    ``replace`` (else :class:`eelsim.io.outputs.OutputExistsError`); a symlink, FIFO or device at
-    ``path`` is refused (ValueError), never replaced.
-    """
-    from ..io.atomic import write_bytes
-
-    return write_bytes(path, to_urdf(model, **options).encode(), replace=replace)
+    """Write :func:`to_urdf` ``(model, **options)`` to ``path`` (:func:`.common.write_export`: atomically,
+    replacing an existing file only with ``replace``); returns the path."""
+    return write_export(path, to_urdf(model, **options), replace)
