@@ -58,11 +58,11 @@ def test_simulate_writes_results_figures_and_summary(tmp_path, small_cfg, capsys
     # the small robot's yaw wave of A = 0.2 stays inside up to beyond 10 × A (2.5 × 0.8096 / 0.2, see OUTSIDE)
     assert "largest amplitude scale inside the workspace (gait check; capped at 10): 10" in stdout
     names = sorted(p.name for p in out.iterdir())
-    assert names == [".eelsim-manifest.json", "config.json", "head.csv", "head_trajectory.png", "head_velocity.png",
-                     "joint_angles.png", "joint_moments.png", "motor_power.png", "motor_torques.png", "results.npz",
-                     "snapshots.png", "summary.json", "workspace_margin.png"]
+    assert names == [".eelsim-manifest.json", ".eelsim.lock", "config.json", "head.csv", "head_trajectory.png",
+                     "head_velocity.png", "joint_angles.png", "joint_moments.png", "motor_power.png",
+                     "motor_torques.png", "results.npz", "snapshots.png", "summary.json", "workspace_margin.png"]
     # the manifest lists every file of the run (what --force may delete), the checkpoint gone
-    assert json.loads((out / ".eelsim-manifest.json").read_text())["files"] == names[1:]
+    assert json.loads((out / ".eelsim-manifest.json").read_text())["files"] == names[2:]
     cfg = C.load_config(small_cfg)
     direct = eelsim.simulate(C.model_from_config(cfg), C.gait_from_config(cfg), 0.25, 0.0078125)
     data = eio.load_arrays(out / "results.npz")
@@ -79,8 +79,8 @@ def test_quiet_no_figures_and_overrides(tmp_path, small_cfg, capsys):
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures", "--duration", "0.125"]) == 0
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == ""
-    assert sorted(p.name for p in out.iterdir()) == [".eelsim-manifest.json", "config.json", "head.csv", "results.npz",
-                                                     "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".eelsim-manifest.json", ".eelsim.lock", "config.json", "head.csv",
+                                                     "results.npz", "summary.json"]
     assert eio.load_arrays(out / "results.npz")["time"][-1] == 0.125
 
 
@@ -89,7 +89,7 @@ def test_plot_redraws_figures(tmp_path, small_cfg, capsys):
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures", "--workspace-report"]) == 0
     assert main(["plot", str(out / "results.npz"), "--out", str(tmp_path / "figs"), "--dpi", "40"]) == 0
     assert "wrote 8 figures" in capsys.readouterr().out  # the margins of the check are in results.npz
-    assert all(p.read_bytes()[:4] == b"\x89PNG" for p in (tmp_path / "figs").iterdir())
+    assert all(p.read_bytes()[:4] == b"\x89PNG" for p in (tmp_path / "figs").iterdir() if p.name != ".eelsim.lock")
 
 
 def test_interrupt_then_resume_equals_uninterrupted(tmp_path, small_cfg, monkeypatch, capsys):

@@ -254,8 +254,8 @@ def test_no_silent_overwrite_and_force_deletes_only_eelsims_files(tmp_path, caps
     _one_line(capsys.readouterr().err, f"output.dir: {out} holds another run (config.json, head.csv, "
                                        "head_trajectory.png")
     assert main(["simulate", str(cfg), "--out", str(out), "--quiet", "--no-figures", "--force"]) == 0
-    assert _tree(out) == [".eelsim-manifest.json", "config.json", "head.csv", "notes.txt", "results.npz",
-                          "summary.json"]
+    assert _tree(out) == [".eelsim-manifest.json", ".eelsim.lock", "config.json", "head.csv", "notes.txt",
+                          "results.npz", "summary.json"]
     assert main(["simulate", str(cfg), "--out", str(out), "--quiet", "--resume"]) == 2  # finished: nothing to resume
     _one_line(capsys.readouterr().err, f"--resume: {out} has no checkpoint to continue, but holds a finished run")
 

@@ -13,6 +13,7 @@ __all__ = [
     "SingularityError",
     "SimulationDivergedError",
     "ResourceError",
+    "FolderBusyError",
     "Interrupted",
     "EelsimWarning",
 ]
@@ -75,6 +76,18 @@ class ResourceError(EelsimError, ValueError):
         self.key = key
         self.needed = needed
         self.available = available
+
+
+class FolderBusyError(EelsimError, RuntimeError):
+    """An output folder is being written by another live eelsim process (or cannot be locked at all).
+
+    ``path`` is the folder, ``holder`` what the holder wrote in its lock (pid, host, command, start), or None.
+    """
+
+    def __init__(self, message: str, *, path=None, holder=None):
+        super().__init__(message)
+        self.path = path
+        self.holder = holder
 
 
 class Interrupted(KeyboardInterrupt):

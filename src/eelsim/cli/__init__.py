@@ -152,7 +152,10 @@ def _plot(args) -> int:
         raise _UsageError(f"--dpi: expected an integer in [20, 1200], got {args.dpi}")
     data = load_results(args.results, mmap=True)  # only what the figures use is read
     out = Path(args.out) if args.out else Path(args.results).parent
-    paths = save_figures(data, out, snapshots=args.snapshots, dpi=args.dpi)
+    from ..io.folderlock import lock_folder
+
+    with lock_folder(out, key="--out"):  # not into a folder a live run is writing
+        paths = save_figures(data, out, snapshots=args.snapshots, dpi=args.dpi)
     print(f"wrote {len(paths)} figures to {out}: {', '.join(p.name for p in paths)}")
     return 0
 

@@ -30,6 +30,7 @@ from .. import config as C
 from ..api import backend_for, check_gait, simulate
 from ..errors import ConfigError, ResourceError
 from ..io.checkpoints import remove_checkpoint
+from ..io.folderlock import lock_folder
 from ..io.results import load_results, save_results
 from ..sim.options import check_memory, sample_count
 from ..sim.progress import progress_bar
@@ -137,6 +138,13 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
         if report is not None and not report.ok and refuse is not None:
             raise refuse(report)  # before anything is written
         _warm_up(model, driver, opts, actuators)
+    with lock_folder(out.path, key=out.key):  # before the folder is inspected; held until the run is complete
+        return _locked(cfg, model, driver, opts, actuators, out, every, report, resume, force, progress, should_stop,
+                       full_report, on_start, on_chunks_done)
+
+
+def _locked(cfg, model, driver, opts, actuators, out, every, report, resume, force, progress, should_stop,
+            full_report, on_start, on_chunks_done) -> Swim:
     out.prepare(resume=resume, force=force)
     if on_start is not None:
         on_start(out)

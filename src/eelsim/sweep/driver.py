@@ -26,6 +26,7 @@ from pathlib import Path
 
 from ..errors import ConfigError, EelsimWarning
 from ..io.atomic import remove_orphans
+from ..io.folderlock import lock_folder
 from .evaluate import WorkerLost, row_of_error
 from .execute import make_executor
 from .spec import Run, SweepSpec, expand, load_sweep
@@ -187,7 +188,15 @@ def run_sweep(spec: SweepSpec | str | Path, out, *, workers: int | None = None, 
         ``scheduler="local"``.
     scheduler : None (local pool), "local" (a Dask LocalCluster) or a Dask scheduler address.
     resume, force : continue the study in ``out`` / start over (see :func:`prepare_directory`).
+
+    ``out`` is locked for the whole call (:mod:`eelsim.io.folderlock`): another live writer of it,
+    ``force`` or not, raises :class:`~eelsim.FolderBusyError` naming the holder.
     """
+    with lock_folder(out, key="--out"):
+        return _run_sweep(spec, out, workers, scheduler, resume, force, progress, figures)
+
+
+def _run_sweep(spec, out, workers, scheduler, resume, force, progress, figures) -> SweepOutcome:
     start = time.perf_counter()
     if not isinstance(spec, SweepSpec):
         spec = load_sweep(spec)

@@ -60,6 +60,9 @@ def _die_with(parent: int):
 
 
 def _worker_init(parent: int):
+    from ..io.folderlock import close_inherited
+
+    close_inherited()  # a forked worker must not keep the driver's study folder locked
     _die_with(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C and stops the pool
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked worker inherits the CLI's handler: stop quietly

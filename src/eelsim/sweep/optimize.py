@@ -47,6 +47,7 @@ from ..config.schema import merge_tables
 from ..config.values import hint, show
 from ..errors import ConfigError
 from ..io.atomic import write_atomic, write_text
+from ..io.folderlock import lock_folder
 from .driver import booleans_of, check_memory_fits, morison_warning, prepare_directory, run_tasks, study_digest
 from .execute import make_executor
 from .metrics import METRIC_COLUMNS
@@ -200,7 +201,13 @@ class OptOutcome:
 
 
 def run_optimize(spec, out, *, workers=None, scheduler=None, resume=False, force=False, progress=True) -> OptOutcome:
-    """Run an optimisation into ``out`` (see the module docstring); returns its :class:`OptOutcome`."""
+    """Run an optimisation into ``out`` (see the module docstring); returns its :class:`OptOutcome`. ``out``
+    is locked for the whole call, as :func:`eelsim.sweep.run_sweep`'s."""
+    with lock_folder(out, key="--out"):
+        return _run_optimize(spec, out, workers, scheduler, resume, force, progress)
+
+
+def _run_optimize(spec, out, workers, scheduler, resume, force, progress) -> OptOutcome:
     try:
         import cma
     except ImportError:
