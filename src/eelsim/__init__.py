@@ -43,6 +43,7 @@ from .errors import (
     ConfigError,
     EelsimError,
     EelsimWarning,
+    FolderBusyError,
     SimulationDivergedError,
     SingularityError,
     WorkspaceError,
@@ -59,7 +60,7 @@ from .version import __version__
 
 __all__ = [
     "__version__", "AsymmetricWave", "Ballast", "BatchResult", "build_model", "check_gait",
-    "ConfigError", "EelModel", "EelsimError", "EelsimWarning",
+    "ConfigError", "EelModel", "EelsimError", "EelsimWarning", "FolderBusyError",
     "energy_budget", "FLUID_MODELS", "forward_dynamics", "ForwardDynamicsResult", "FluidModel", "FluidTerms",
     "FunctionGait", "GaitSum", "head_acceleration",
     "inverse_dynamics", "InverseDynamicsResult", "JointMotion", "JointOffset", "Kirchhoff", "Lighthill",
