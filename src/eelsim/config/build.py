@@ -48,6 +48,8 @@ def _read(path: Path, label: str) -> dict:
         raise ConfigError(f"{label}: malformed TOML: {exc}") from None
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{label}: malformed TOML: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except RecursionError:  # tomllib recurses once per nesting level
+        raise ConfigError(f"{label}: malformed TOML: arrays or tables nested too deeply for the parser") from None
     except OSError as exc:
         raise ConfigError(f"{label}: cannot read the config file: {exc.strerror or exc}") from None
 

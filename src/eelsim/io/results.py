@@ -284,7 +284,25 @@ def load_arrays(path, *, mmap: bool = False) -> dict[str, np.ndarray]:
             kind = "text" if key.name in _TEXT_KEYS else "integers" if key.name in _INT_KEYS else "float64"
             raise ValueError(f"{path}: {key.name}: expected {kind}, got {h.dtype}")
         out[key.name] = read_member(path, key.name, h, mmap=mmap)
+    _check_values(path, out)
     return out
+
+
+def _check_values(path, arrays) -> None:
+    """The sample times finite and increasing, the joint angles and the head state finite: what every
+    analysis and figure reads, and what no eelsim run writes otherwise (a diverging run raises)."""
+    t = np.asarray(arrays["time"])
+    if not np.all(np.isfinite(t)):
+        raise ValueError(f"{path}: time: sample {int(np.flatnonzero(~np.isfinite(t))[0])} is not finite")
+    if t.size > 1 and not np.all(np.diff(t) > 0):
+        raise ValueError(f"{path}: time: not increasing at sample {int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1}")
+    for name in ("theta", "head_position", "head_orientation", "head_twist"):
+        a = arrays.get(name)
+        if a is not None:
+            bad = ~np.isfinite(np.asarray(a).reshape(len(t), -1)).all(axis=1)
+            if bad.any():
+                raise ValueError(f"{path}: {name}: sample {int(np.flatnonzero(bad)[0])} (t = "
+                                 f"{float(t[np.flatnonzero(bad)[0]]):.6g} s) is not finite")
 
 
 def load_results(path, *, mmap: bool = False) -> SimulationResult:

@@ -120,9 +120,12 @@ def nested(path: str, value) -> dict:
 
 def _number(where, v, integer=False):
     ok = isinstance(v, int) if integer else isinstance(v, (int, float))
+    what = "an integer" if integer else "a finite number"
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v) > 10**30:  # past every bound; float() overflows
+        raise ConfigError(f"{where}: expected {what} of at most 30 digits, got an integer of {len(str(abs(v)))} "
+                          "digits", key=where, value=v)
     if isinstance(v, bool) or not ok or not math.isfinite(v):
-        raise ConfigError(f"{where}: expected {'an integer' if integer else 'a finite number'}, got {show(v)}",
-                          key=where, value=v)
+        raise ConfigError(f"{where}: expected {what}, got {show(v)}", key=where, value=v)
     return v
 
 

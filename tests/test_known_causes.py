@@ -1,0 +1,63 @@
+"""Issue 22, item 6: failures whose cause is known get one line naming it, never "internal error"."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eelsim import cli
+from eelsim.io import load_arrays
+
+
+def _run(capsys, *argv):
+    status = cli.main(list(argv))
+    return status, capsys.readouterr().err.strip().splitlines()
+
+
+def test_toml_nested_beyond_the_parser_names_the_file(tmp_path, capsys):
+    f = tmp_path / "deep.toml"
+    f.write_text("a = " + "[" * 900 + "]" * 900 + "\n")
+    status, err = _run(capsys, "config", str(f))
+    assert status == 2 and err == [f"eelsim: error: {f}: malformed TOML: arrays or tables nested too deeply for "
+                                   "the parser"]
+
+
+@pytest.mark.parametrize("entry, where", [
+    ('key = "robot.n_modules"\nvalues = [2, BIG]', "parameters[0] (robot.n_modules).values[1]"),
+    ('key = "gait.period"\nrange = [1.0, BIG]\nnum = 3', "parameters[0] (gait.period).range"),
+])
+def test_a_400_digit_integer_in_a_sweep_names_its_place(tmp_path, capsys, entry, where):
+    f = tmp_path / "s.toml"
+    f.write_text("duration = 0.1\n[[parameters]]\n" + entry.replace("BIG", str(10**400)) + "\n")
+    status, err = _run(capsys, "sweep", str(f), "--out", str(tmp_path / "study"))
+    assert status == 2 and len(err) == 1 and err[0] == (f"eelsim: error: {where}: expected "
+                                                        f"{'an integer' if 'values' in where else 'a finite number'}"
+                                                        " of at most 30 digits, got an integer of 401 digits"), err
+    assert not (tmp_path / "study").exists()
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    d = tmp_path_factory.mktemp("run")
+    (d / "c.toml").write_text("[robot]\nn_modules = 3\n[simulation]\nduration = 0.1\n")
+    assert cli.main(["simulate", str(d / "c.toml"), "--out", str(d / "run"), "--no-figures", "--quiet"]) == 0
+    return dict(np.load(d / "run" / "results.npz"))
+
+
+@pytest.mark.parametrize("name, index, value, message", [
+    ("time", 3, np.nan, "time: sample 3 is not finite"),
+    ("time", 5, 0.0, "time: not increasing at sample 5"),
+    ("theta", (7, 1, 2), np.inf, "theta: sample 7 (t = 0.035 s) is not finite"),
+    ("head_orientation", (2, 0), np.nan, "head_orientation: sample 2 (t = 0.01 s) is not finite"),
+])
+def test_a_results_file_with_non_finite_times_or_angles_is_refused(tmp_path, capsys, results, name, index, value,
+                                                                   message):
+    tampered = dict(results)
+    tampered[name] = results[name].copy()
+    tampered[name][index] = value
+    f = tmp_path / "bad.npz"
+    np.savez(f, **tampered)
+    with pytest.raises(ValueError, match=rf"^{f}: {message}$".replace("(", r"\(").replace(")", r"\)")):
+        load_arrays(f)
+    status, err = _run(capsys, "plot", str(f), "--out", str(tmp_path / "figs"))
+    assert status == 1 and err == [f"eelsim: error: {f}: {message}"] and not (tmp_path / "figs").exists()
