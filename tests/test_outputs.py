@@ -5,6 +5,7 @@ file appearing meanwhile), then the one-line refusal and the file left exactly a
 from __future__ import annotations
 
 import os
+import subprocess
 
 import numpy as np
 import pytest
@@ -172,3 +173,60 @@ def test_samples_keep_what_a_controller_returned_at_each_step():
     assert np.array_equal(a.commanded_torques, b.commanded_torques)
     assert len(np.unique(a.commanded_torques[:, 0, 2])) == len(a.time)  # each sample its own (aliased: one value)
     assert np.array_equal(a.head_position, b.head_position)
+
+
+# --- animate: reported written only when the encoder succeeded and the file reads back whole ---------
+
+@pytest.fixture(scope="module")
+def swim_results(tmp_path_factory):
+    d = tmp_path_factory.mktemp("swim")
+    (d / "c.toml").write_text("[robot]\nn_modules = 3\n[simulation]\nduration = 0.2\n")
+    assert cli.main(["simulate", str(d / "c.toml"), "--out", str(d / "run"), "--no-figures", "--quiet"]) == 0
+    return d / "run" / "results.npz"
+
+
+def _fake_ffmpeg(tmp_path, monkeypatch, body):
+    pytest.importorskip("imageio_ffmpeg")
+    import imageio_ffmpeg
+
+    exe = tmp_path / "ffmpeg"
+    exe.write_text("#!/bin/sh\ncat > /dev/null\nfor out; do :; done\n" + body)  # $out: the last argument
+    exe.chmod(0o755)
+    monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", lambda: str(exe))
+
+
+def test_an_encoder_failure_is_an_error_not_a_written_file(tmp_path, capsys, monkeypatch, swim_results):
+    """ffmpeg on a full disk: its trailer fails, it exits 1 (the old code said "wrote animation")."""
+    _fake_ffmpeg(tmp_path, monkeypatch, 'printf "\\000\\000\\000\\030ftypisom" > "$out"\n'
+                 'echo "Error writing trailer of $out: No space left on device" >&2\nexit 1\n')
+    out = tmp_path / "videos" / "swim.mp4"
+    status, stdout, err = _run(capsys, "animate", str(swim_results), "--out", str(out), "--frames", "3", "--quiet")
+    assert status == 1 and len(err) == 1 and stdout == "", (stdout, err)
+    assert err[0].startswith(f"eelsim: error: {out}: ffmpeg failed (exit 1): Error writing trailer") and \
+        err[0].endswith("No space left on device"), err
+    assert not out.exists() and _no_temporaries(out.parent)
+
+
+def test_a_truncated_encoding_is_refused(tmp_path, monkeypatch, swim_results):
+    """ffmpeg exits 0 but the file is cut short (an mdat box of 1000 bytes holding 8): not published."""
+    from eelsim.viz.animate import AnimationError, animate
+
+    _fake_ffmpeg(tmp_path, monkeypatch, 'printf "\\000\\000\\000\\030ftypisom\\000\\000\\002\\000isomiso2'
+                 '\\000\\000\\003\\350mdat12345678" > "$out"\nexit 0\n')
+    out = tmp_path / "swim.mp4"
+    with pytest.raises(AnimationError, match=r"does not read back as a whole MP4 \(boxes \['ftyp', 'mdat'\]"):
+        animate(swim_results, out, frames=3, progress=False)
+    assert not out.exists() and _no_temporaries(tmp_path)
+
+
+def test_a_killed_animates_temporary_is_removed_by_the_next(tmp_path, swim_results):
+    from eelsim.io.atomic import temp_name
+    from eelsim.viz.animate import animate
+
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    left = tmp_path / temp_name("swim.gif").replace(f"-{os.getpid()}.", f"-{dead.pid}.")
+    left.write_bytes(b"half a gif")
+    assert TEMP.match(left.name)
+    animate(swim_results, tmp_path / "swim.gif", frames=3, progress=False)
+    assert not left.exists() and (tmp_path / "swim.gif").read_bytes()[:6] == b"GIF89a"

@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from ..errors import EelsimError
-from ..io.atomic import temp_name, write_bytes
+from ..io.atomic import remove_orphans, temp_name, write_bytes
 from .figures.body import body_mesh
 
 __all__ = ["animate", "save_frame", "MissingExtraError", "FORMATS", "MAX_FRAMES", "MAX_MB", "MIN_DPI"]
@@ -40,6 +40,10 @@ HEAD_RGB, MODULE_RGB = np.array([0.85, 0.37, 0.0]), np.array([[0.12, 0.47, 0.71]
 
 class MissingExtraError(EelsimError, ImportError):
     """An optional dependency of eelsim is not installed (the message names the extra)."""
+
+
+class AnimationError(EelsimError, RuntimeError):
+    """The encoder failed, or what it wrote does not read back as a whole file; nothing is published."""
 
 
 def _colors(face_body):
@@ -139,24 +143,71 @@ def _gif(scene, frames, fps, bar) -> bytes:
     return buf.getvalue()
 
 
-def _mp4(scene, frames, fps, bar, path) -> int:
-    imageio_ffmpeg = _ffmpeg()
+def _mp4(scene, frames, fps, bar, path) -> Path:
+    """The frames encoded by ffmpeg (H.264, yuv420p) into a temporary beside ``path``, returned once ffmpeg
+    exited 0 and the file reads back as a whole MP4 (:func:`_whole_mp4`); else AnimationError with
+    ffmpeg's own message (a full disk: "Error writing trailer … No space left on device")."""
+    import subprocess
+    import tempfile
+
+    exe = _ffmpeg().get_ffmpeg_exe()
     h, w = scene.rgb(frames[0]).shape[:2]
+    W, H = -(-w // BLOCK) * BLOCK, -(-h // BLOCK) * BLOCK  # H.264 wants sizes in whole macro blocks
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.parent / temp_name(path.name)  # ends in .tmp: the container is named to ffmpeg
-    writer = imageio_ffmpeg.write_frames(str(tmp), (w, h), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
-                                         macro_block_size=BLOCK, ffmpeg_log_level="error", output_params=["-f", "mp4"])
-    try:
-        writer.send(None)
-        for f in frames:
-            writer.send(np.ascontiguousarray(scene.rgb(f)))
-            bar.update(1)
-        writer.close()
-        return tmp
-    except BaseException:
-        writer.close()
-        tmp.unlink(missing_ok=True)
-        raise
+    cmd = [exe, "-y", "-f", "rawvideo", "-vcodec", "rawvideo", "-s", f"{w}x{h}", "-pix_fmt", "rgb24",
+           "-r", f"{fps:.6g}", "-i", "-", "-an", "-vcodec", "libx264", "-pix_fmt", "yuv420p",
+           *(["-vf", f"scale={W}:{H}"] if (W, H) != (w, h) else []), "-v", "error", "-f", "mp4", str(tmp)]
+    with tempfile.TemporaryFile() as log:  # ffmpeg's stderr: a file, so a chatty ffmpeg cannot block on a pipe
+        p = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=log)
+        try:
+            try:
+                for f in frames:
+                    p.stdin.write(np.ascontiguousarray(scene.rgb(f)).tobytes())
+                    bar.update(1)
+            except BrokenPipeError:  # ffmpeg stopped early: its exit status and message say why
+                pass
+            finally:
+                try:
+                    p.stdin.close()
+                except BrokenPipeError:
+                    pass
+            code = p.wait()
+            log.seek(0)
+            said = " ".join(log.read().decode("utf-8", "replace").split())[-400:]
+            if code != 0:
+                raise AnimationError(f"{path}: ffmpeg failed (exit {code}): {said or 'no message'}")
+            _whole_mp4(tmp, path)
+            return tmp
+        except BaseException:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+            tmp.unlink(missing_ok=True)
+            raise
+
+
+def _whole_mp4(tmp: Path, path: Path) -> None:
+    """The file read back: its top-level boxes tile it exactly, the first is ``ftyp`` and ``moov`` (the
+    index ffmpeg writes last) and ``mdat`` are there; else AnimationError (a truncated or half-written
+    file)."""
+    size, seen, at = tmp.stat().st_size, [], 0
+    with open(tmp, "rb") as fh:
+        while at < size:
+            fh.seek(at)
+            head = fh.read(16)
+            if len(head) < 8:
+                break
+            n, kind = int.from_bytes(head[:4], "big"), head[4:8]
+            if n == 1 and len(head) == 16:
+                n = int.from_bytes(head[8:16], "big")
+            if n < 8:
+                break
+            seen.append(kind)
+            at += n
+    if at != size or not seen or seen[0] != b"ftyp" or b"moov" not in seen or b"mdat" not in seen:
+        raise AnimationError(f"{path}: the encoded file does not read back as a whole MP4 (boxes "
+                             f"{[k.decode('latin-1') for k in seen]}, {at} of {size} bytes)")
 
 
 def _ffmpeg():
@@ -219,6 +270,7 @@ def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, f
     ------
     ValueError  a bad argument (named), or a results file eelsim cannot read.
     MissingExtraError  an .mp4 without imageio-ffmpeg.
+    AnimationError  ffmpeg failed (its message, e.g. a full disk), or its file does not read back whole.
     """
     from ..io.results import load_arrays
 
@@ -233,6 +285,7 @@ def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, f
         raise ValueError(f"fps: expected a number of frames per second in (0, 100], got {fps!r}")
     if path.suffix.lower() == ".mp4":
         _ffmpeg()  # before any work
+    remove_orphans(path.parent)  # the temporaries of an animate that was killed
     d = load_arrays(results, mmap=True) if not isinstance(results, dict) else results
     t = np.asarray(d["time"])
     cap = max_mb * 1e6
