@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -61,3 +63,27 @@ def test_a_results_file_with_non_finite_times_or_angles_is_refused(tmp_path, cap
         load_arrays(f)
     status, err = _run(capsys, "plot", str(f), "--out", str(tmp_path / "figs"))
     assert status == 1 and err == [f"eelsim: error: {f}: {message}"] and not (tmp_path / "figs").exists()
+
+
+@pytest.mark.parametrize("name, code", [("eel\x01", "U+0001"), ("eel\uffff", "U+FFFF"), ("a\ud800b", "U+D800")])
+def test_a_urdf_name_xml_cannot_hold_is_refused(name, code):
+    import eelsim
+    from eelsim.export import to_urdf
+
+    with pytest.raises(ValueError, match=rf"^name: .* holds {re.escape(code)}, a character XML 1.0 cannot hold"):
+        to_urdf(eelsim.paper_model(2), name=name)
+
+
+def test_bodies_lighter_than_mujocos_minimum_are_refused_naming_the_body(monkeypatch):
+    """1 nm bodies (3e-24 kg): MuJoCo itself refuses the MJCF (shown with the check switched off)."""
+    import eelsim
+    from eelsim.export import mjcf
+
+    tiny = eelsim.build_model([1e-9] * 3, 1e-9, 1e-9)
+    with pytest.raises(ValueError, match=r"^body b0: mass 3\.\d+e-24 kg, .* MuJoCo refuses moving bodies below 1e-15"):
+        eelsim.export.to_mjcf(tiny)
+    mujoco = pytest.importorskip("mujoco")
+    monkeypatch.setattr(mjcf, "MUJOCO_MINVAL", 0.0)
+    with pytest.raises(ValueError, match="mass and inertia of moving bodies must be larger than mjMINVAL"):
+        mujoco.MjModel.from_xml_string(eelsim.export.to_mjcf(tiny))
+    assert mujoco.MjModel.from_xml_string(eelsim.export.to_mjcf(eelsim.paper_model(3))).nbody == 5

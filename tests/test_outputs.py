@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import eelsim
+import eelsim.export
 from eelsim import cli
 from eelsim.io.atomic import TEMP, write_bytes
 from eelsim.io.outputs import OutputExistsError, check_output

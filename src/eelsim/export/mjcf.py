@@ -16,6 +16,8 @@ from .common import body_inertias, check_model, write_export
 from .common import fmt as _f
 from .common import fmt_vec as _vec
 
+MUJOCO_MINVAL = 1e-15  # mjMINVAL of mujoco/mjmodel.h: the least mass and inertia of a moving body
+
 __all__ = ["to_mjcf", "write_mjcf", "INTEGRATORS", "WATER_VISCOSITY"]
 
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
@@ -68,6 +70,12 @@ def to_mjcf(model, *, fluid: bool = False, timestep: float = 1e-3, integrator: s
     if position_gain is not None and not (isinstance(position_gain, (int, float)) and 0 < position_gain < math.inf):
         raise ValueError(f"position_gain: expected a finite number > 0 or None, got {position_gain!r}")
     mass, com, inertia = body_inertias(model)
+    for k in range(len(mass)):  # MuJoCo's compiler refuses a moving body lighter than mjMINVAL
+        small = min(float(mass[k]), float(np.min(np.linalg.eigvalsh(inertia[k]))))
+        if not small >= MUJOCO_MINVAL:
+            raise ValueError(f"body b{k}: mass {float(mass[k]):.3g} kg, smallest principal inertia "
+                             f"{float(np.min(np.linalg.eigvalsh(inertia[k]))):.3g} kg m²: MuJoCo refuses moving "
+                             f"bodies below {MUJOCO_MINVAL:g} (mjMINVAL); scale the robot up")
     opt = f'timestep="{_f(timestep)}" integrator="{integrator}" gravity="0 0 0"'
     geom_fluid = ""
     if fluid:

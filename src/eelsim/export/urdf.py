@@ -74,6 +74,12 @@ def _inertial(m, c, inertia, s) -> str:
             f'iyz="{fmt(i[1, 2])}" izz="{fmt(i[2, 2])}"/>\n{s}</inertial>\n')
 
 
+def _xml_char(c: str) -> bool:
+    """Whether ``c`` is in XML 1.0's Char production."""
+    o = ord(c)
+    return o in (0x9, 0xA, 0xD) or 0x20 <= o <= 0xD7FF or 0xE000 <= o <= 0xFFFD or 0x10000 <= o <= 0x10FFFF
+
+
 def to_urdf(model, *, name: str = "eelsim") -> str:
     """The rigid robot as URDF text (module docstring: links, joints, display cylinders).
 
@@ -90,11 +96,16 @@ def to_urdf(model, *, name: str = "eelsim") -> str:
     Raises
     ------
     TypeError  ``model`` is not an :class:`eelsim.EelModel`.
-    ValueError  an empty ``name``.
+    ValueError  an empty ``name``, or one with a character XML cannot hold (U+0000–U+001F but tab and line
+        breaks, surrogates, U+FFFE, U+FFFF: not even as ``&#…;``).
     """
     check_model(model)
     if not isinstance(name, str) or not name.strip():
         raise ValueError(f"name: expected a non-empty string, got {name!r}")
+    bad = [c for c in name if not _xml_char(c)]
+    if bad:
+        raise ValueError(f"name: {name!r} holds U+{ord(bad[0]):04X}, a character XML 1.0 cannot hold; expected "
+                         "printable text")
     mass, com, inertia = body_inertias(model)
     limits = joint_limits(model)
 
