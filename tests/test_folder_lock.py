@@ -141,3 +141,41 @@ def test_two_processes_racing_on_one_folder_never_both_run(tmp_path, cfg):
         assert arrays["time"].shape == (101,) and np.all(np.diff(arrays["time"]) > 0)
         assert json.loads((out / "summary.json").read_text())["duration"] == pytest.approx(0.5)
     assert refused >= 1  # the races did overlap at least once
+
+
+# --- what --force may delete: only files the manifest says eelsim wrote -----------------------------
+
+def test_force_never_replaces_a_users_file_of_an_eelsim_name(tmp_path, capsys, cfg):
+    """A --no-figures run, then the user's own head_trajectory.png in the folder: a --force run with figures
+    would write over it, so it is refused (before: replaced); the user's file and the run are kept."""
+    out = tmp_path / "run"
+    assert _run(capsys, "simulate", str(cfg), "--out", str(out), "--quiet")[0] == 0
+    (out / "head_trajectory.png").write_bytes(b"my own figure")
+    fig = tmp_path / "figs.toml"
+    fig.write_text(SMALL.replace("figures = false", "figures = true"))
+    status, err = _run(capsys, "simulate", str(fig), "--out", str(out), "--quiet", "--force")
+    assert status == 2 and err == [f"eelsim: error: output.dir: {out} holds files that eelsim did not write but "
+                                   "would replace (head_trajectory.png); move them or choose another --out"]
+    assert (out / "head_trajectory.png").read_bytes() == b"my own figure" and (out / "results.npz").is_file()
+
+
+def test_an_unreadable_manifest_stops_force_from_guessing(tmp_path, capsys, cfg):
+    out = tmp_path / "run"
+    assert _run(capsys, "simulate", str(cfg), "--out", str(out), "--quiet")[0] == 0
+    (out / ".eelsim-manifest.json").write_text("{ not json")
+    before = sorted(p.name for p in out.iterdir())
+    status, err = _run(capsys, "simulate", str(cfg), "--out", str(out), "--quiet", "--force")
+    assert status == 2 and len(err) == 1 and "is unreadable, so eelsim cannot tell its files from yours" in err[0]
+    assert sorted(p.name for p in out.iterdir()) == before
+
+
+def test_sweep_force_never_deletes_study_names_of_a_folder_without_a_study(tmp_path, capsys):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('duration = 0.1\n[[parameters]]\nkey = "gait.period"\nvalues = [2.0]\n')
+    out = tmp_path / "mine"
+    out.mkdir()
+    for name in ("results.csv", "best.toml", "history.csv"):
+        (out / name).write_text(f"my {name}\n")
+    status, err = _run(capsys, "sweep", str(sweep), "--out", str(out), "--force", "--workers", "1")
+    assert status == 2 and len(err) == 1 and "holds files that eelsim did not write but would replace" in err[0]
+    assert all((out / n).read_text() == f"my {n}\n" for n in ("results.csv", "best.toml", "history.csv"))

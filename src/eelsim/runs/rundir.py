@@ -62,6 +62,15 @@ class RunDir:
         except (ValueError, KeyError, TypeError):
             return []  # unreadable: it still marks the directory as a run's
 
+    def _manifest_readable(self) -> bool:
+        """False when the manifest exists but is not the JSON eelsim writes (then :meth:`_manifest` is [])."""
+        try:
+            return isinstance(json.loads((self.path / MANIFEST).read_text(encoding="utf-8"))["files"], list)
+        except FileNotFoundError:
+            return True
+        except (OSError, ValueError, KeyError, TypeError):
+            return False
+
     def _known(self) -> set[str]:
         return set(PRODUCTS) | set(_figure_names()) | {CHECKPOINT} | set(self._manifest() or ())
 
@@ -90,6 +99,16 @@ class RunDir:
         if held and not self.is_eelsims():  # files of eelsim's names that eelsim did not write: never touched
             raise ConfigError(f"{self.key}: {self.path} holds files that eelsim did not write but would replace "
                               f"({', '.join(held[:5])}); choose another --out", key=self.key, value=str(self.path))
+        listed = self._manifest()
+        if held and not self._manifest_readable():  # which files are ours?
+            raise ConfigError(f"{self.key}: {self.path / MANIFEST} is unreadable, so eelsim cannot tell its files from "
+                              "yours; restore it or choose another --out", key=self.key, value=str(self.path))
+        foreign = [n for n in held if listed is not None and n not in listed and n not in (CHECKPOINT, MANIFEST)
+                   and (self.path / n).is_file()]
+        if foreign and (force or resume):  # the run would write these names over files it did not write
+            raise ConfigError(f"{self.key}: {self.path} holds files that eelsim did not write but would replace "
+                              f"({', '.join(foreign[:5])}); move them or choose another --out", key=self.key,
+                              value=str(self.path))
         if held and force:
             self.clear()
         elif held and not (resume and self.has_checkpoint()):
