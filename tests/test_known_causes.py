@@ -87,3 +87,61 @@ def test_bodies_lighter_than_mujocos_minimum_are_refused_naming_the_body(monkeyp
     with pytest.raises(ValueError, match="mass and inertia of moving bodies must be larger than mjMINVAL"):
         mujoco.MjModel.from_xml_string(eelsim.export.to_mjcf(tiny))
     assert mujoco.MjModel.from_xml_string(eelsim.export.to_mjcf(eelsim.paper_model(3))).nbody == 5
+
+
+# --- a study database eelsim did not write, or a damaged one, is not opened read-write -----------------
+
+SWEEP = 'duration = 0.1\n[[parameters]]\nkey = "gait.period"\nvalues = [2.0]\n'
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    d = tmp_path_factory.mktemp("study")
+    (d / "s.toml").write_text(SWEEP)
+    assert cli.main(["sweep", str(d / "s.toml"), "--out", str(d / "out"), "--workers", "1", "--quiet",
+                     "--no-figures"]) == 0
+    return d / "s.toml", (d / "out" / "runs.sqlite").read_bytes()
+
+
+def _study_with(tmp_path, db: bytes):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "runs.sqlite").write_bytes(db)
+    return out
+
+
+@pytest.mark.parametrize("case", ["garbage", "directory", "trigger", "view", "damaged"])
+def test_a_foreign_or_damaged_study_database_is_refused_naming_it(tmp_path, capsys, study, case):
+    import sqlite3
+
+    sweep, good = study
+    out = tmp_path / "out"
+    if case == "garbage":
+        _study_with(tmp_path, b"not a database at all, " * 10)
+    elif case == "directory":
+        (out / "runs.sqlite").mkdir(parents=True)
+    elif case in ("trigger", "view"):
+        _study_with(tmp_path, good)
+        db = sqlite3.connect(out / "runs.sqlite")
+        db.execute("CREATE TRIGGER t AFTER INSERT ON runs BEGIN DELETE FROM runs; END" if case == "trigger"
+                   else "CREATE VIEW v AS SELECT * FROM runs")
+        db.commit()
+        db.close()
+    else:  # the b-tree header of the last page overwritten
+        bad = bytearray(good)
+        page = int.from_bytes(good[16:18], "big")
+        assert len(good) >= 2 * page
+        bad[len(good) - page:len(good) - page + 12] = b"\xff" * 12
+        _study_with(tmp_path, bytes(bad))
+    before = None if case == "directory" else (out / "runs.sqlite").read_bytes()
+    status, err = _run(capsys, "sweep", str(sweep), "--out", str(out), "--resume", "--workers", "1", "--quiet")
+    assert status == 2 and len(err) == 1 and str(out / "runs.sqlite") in err[0] and "internal error" not in err[0], err
+    expected = {"garbage": "is not a SQLite database", "directory": "is not a regular file",
+                "trigger": "holds objects a study does not create (trigger t)",
+                "view": "holds objects a study does not create (view v)"}
+    if case in expected:
+        assert expected[case] in err[0], err
+    else:
+        assert "damaged" in err[0] or "cannot open the study database" in err[0], err
+    if before is not None:
+        assert (out / "runs.sqlite").read_bytes() == before  # not opened read-write

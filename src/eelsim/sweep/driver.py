@@ -78,7 +78,7 @@ def prepare_directory(out: Path, digest: str, keys, *, resume: bool, force: bool
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out: {out} is a file; expected a directory", key="--out", value=str(out))
     held = [n for n in STUDY_FILES if (out / n).exists()] if out.is_dir() else []
-    if held and not (out / DATABASE).is_file():  # files of a study's names, but no study: the user's
+    if held and not (out / DATABASE).exists():  # files of a study's names, but no study: the user's
         raise ConfigError(f"--out: {out} holds files that eelsim did not write but would replace "
                           f"({', '.join(held)}; no {DATABASE}); choose another --out", key="--out", value=str(out))
     if held and not (resume or force):

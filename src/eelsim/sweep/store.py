@@ -14,10 +14,13 @@ atomically (temporary file + rename), sorted by the swept keys; floats in the CS
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
+import os
 import sqlite3
+import stat
 import time
 from pathlib import Path
 
@@ -53,9 +56,16 @@ class RunStore:
         self.columns = columns_of(self.keys)
         self.booleans = {"settled", *booleans}  # SQLite stores booleans as 0/1: read back as bools
         self.kind = kind
-        self.db = sqlite3.connect(self.path, timeout=LOCK_TIMEOUT, isolation_level=None)
-        self.db.execute("PRAGMA journal_mode=WAL")
-        self.db.execute("PRAGMA synchronous=FULL")
+        existed = self._check_file()
+        try:
+            self.db = sqlite3.connect(self.path, timeout=LOCK_TIMEOUT, isolation_level=None)
+            if existed:
+                self._check_contents()
+            self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.execute("PRAGMA synchronous=FULL")
+        except sqlite3.Error as exc:
+            raise ConfigError(f"--out: {self.path}: cannot open the study database ({exc}); restore it, or choose "
+                              "another --out", key="--out") from None
         cols = ", ".join(f"{_q(c)}{' TEXT PRIMARY KEY' if c == 'run_id' else ''}" for c in self.columns)
         self.db.execute(f"CREATE TABLE IF NOT EXISTS runs ({cols})")
         self.db.execute("CREATE TABLE IF NOT EXISTS sweep (key TEXT PRIMARY KEY, value TEXT)")
@@ -65,6 +75,38 @@ class RunStore:
             old = ", ".join(have[1:len(have) - len(METRIC_COLUMNS) - 2])
             raise ConfigError(f"--resume: {self.path} holds a study of other keys ({old}); --force without "
                               "--resume starts over, or choose another --out", key="--out")
+
+    def _check_file(self) -> bool:
+        """Whether the database exists; ConfigError when it is not a regular SQLite file (a directory, a
+        link, another file under its name): opened read-write only once it is ours."""
+        try:
+            st = os.lstat(self.path)
+        except FileNotFoundError:
+            return False
+        with open(self.path, "rb") if stat.S_ISREG(st.st_mode) else contextlib.nullcontext() as fh:
+            head = fh.read(16) if fh is not None else b""
+        if not stat.S_ISREG(st.st_mode) or head != b"SQLite format 3\x00":
+            what = "not a regular file" if not stat.S_ISREG(st.st_mode) else "not a SQLite database"
+            raise ConfigError(f"--out: {self.path} is {what}; restore the study's database, or choose another --out",
+                              key="--out")
+        return True
+
+    def _check_contents(self) -> None:
+        """An existing database holds only what a study creates (the runs and sweep tables, their index) and
+        passes SQLite's quick check; else ConfigError naming what is wrong."""
+        objects = self.db.execute("SELECT type, name FROM sqlite_master").fetchall()
+        ours = {("table", "runs"), ("table", "sweep")}
+        foreign = [f"{t} {n}" for t, n in objects if (t, n) not in ours and
+                   not (t == "index" and n.startswith("sqlite_autoindex_"))]
+        if foreign:
+            self.db.close()
+            raise ConfigError(f"--out: {self.path} holds objects a study does not create ({', '.join(foreign[:3])}); "
+                              "eelsim does not open it", key="--out")
+        check = [r[0] for r in self.db.execute("PRAGMA quick_check").fetchall()]
+        if check != ["ok"]:
+            self.db.close()
+            raise ConfigError(f"--out: {self.path} is damaged (SQLite's quick_check: {'; '.join(check[:2])}); "
+                              "restore it, or choose another --out", key="--out")
 
     # --- metadata ---------------------------------------------------------------------------
     def meta(self, key: str):
