@@ -71,11 +71,10 @@ def to_mjcf(model, *, fluid: bool = False, timestep: float = 1e-3, integrator: s
         raise ValueError(f"position_gain: expected a finite number > 0 or None, got {position_gain!r}")
     mass, com, inertia = body_inertias(model)
     for k in range(len(mass)):  # MuJoCo's compiler refuses a moving body lighter than mjMINVAL
-        small = min(float(mass[k]), float(np.min(np.linalg.eigvalsh(inertia[k]))))
-        if not small >= MUJOCO_MINVAL:
-            raise ValueError(f"body b{k}: mass {float(mass[k]):.3g} kg, smallest principal inertia "
-                             f"{float(np.min(np.linalg.eigvalsh(inertia[k]))):.3g} kg m²: MuJoCo refuses moving "
-                             f"bodies below {MUJOCO_MINVAL:g} (mjMINVAL); scale the robot up")
+        least = float(np.min(np.linalg.eigvalsh(inertia[k])))
+        if not min(float(mass[k]), least) >= MUJOCO_MINVAL:
+            raise ValueError(f"body b{k}: mass {float(mass[k]):.3g} kg, smallest principal inertia {least:.3g} kg m²: "
+                             f"MuJoCo refuses moving bodies below {MUJOCO_MINVAL:g} (mjMINVAL); scale the robot up")
     opt = f'timestep="{_f(timestep)}" integrator="{integrator}" gravity="0 0 0"'
     geom_fluid = ""
     if fluid:

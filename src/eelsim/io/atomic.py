@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_atomic", "write_text", "write_bytes", "jsonable", "json_text", "remove_orphans", "temp_name", "TEMP",
-           "finish_writes"]
+__all__ = ["write_atomic", "write_text", "write_bytes", "publish", "jsonable", "json_text", "remove_orphans",
+           "temp_name", "TEMP", "finish_writes"]
 
 log = logging.getLogger(__name__)
 
@@ -83,11 +83,11 @@ def write_atomic(directory, writers: dict[str, Callable], *, replace: bool = Tru
     deleted and the error is re-raised; files renamed before the failure of a later rename keep
     their complete new content. Returns file name → path.
     """
-    from .outputs import OutputExistsError, check_output
+    from .outputs import check_output
 
     directory = Path(directory)
     for name in writers:
-        check_output(directory / name, replace=True, option=str(directory / name))
+        check_output(directory / name, replace=True, option=None)
     directory.mkdir(parents=True, exist_ok=True)
     temps: dict[str, Path] = {}
     try:
@@ -100,16 +100,8 @@ def write_atomic(directory, writers: dict[str, Callable], *, replace: bool = Tru
                 os.fsync(fh.fileno())
         done = {}
         for name in list(temps):
-            if replace:
-                os.replace(temps[name], directory / name)
-            else:
-                try:
-                    os.link(temps[name], directory / name)
-                except FileExistsError:
-                    raise OutputExistsError(f"{directory / name} exists; pass --force to replace it") from None
-                temps[name].unlink()
+            publish(temps.pop(name), directory / name, replace=replace)
             done[name] = directory / name
-            del temps[name]
         return done
     finally:
         for tmp in temps.values():
@@ -117,6 +109,26 @@ def write_atomic(directory, writers: dict[str, Callable], *, replace: bool = Tru
                 tmp.unlink()
             except FileNotFoundError:
                 pass
+
+
+def publish(tmp: Path, path: Path, *, replace: bool) -> None:
+    """A finished temporary ``tmp`` of the same directory becomes ``path``: renamed over it with
+    ``replace``, else hard-linked (which fails, race-free, if ``path`` exists: OutputExistsError) and
+    unlinked. ``tmp`` is gone afterwards either way."""
+    if replace:
+        try:
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)
+        return
+    from .outputs import OutputExistsError
+
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise OutputExistsError(f"{path} exists; pass --force to replace it") from None
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def write_bytes(path, data: bytes, *, replace: bool = True) -> Path:

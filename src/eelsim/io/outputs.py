@@ -7,7 +7,7 @@
   the file is published with ``os.link(tmp, path)``, which fails if the path exists, so no other
   writer's file appearing meanwhile is ever overwritten (no check-then-replace race).
 
-:func:`check_output` applies the first three rules before any work; :func:`eelsim.io.atomic.write_atomic`
+:func:`check_output` applies the first three rules before any work; :func:`eelsim.io.atomic.publish`
 (``replace=False``) publishes without replacing.
 """
 
@@ -38,24 +38,26 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
-def check_output(path, *, replace: bool, inputs=(), option: str = "--out") -> Path:
+def check_output(path, *, replace: bool, inputs=(), option: str | None = "--out") -> Path:
     """``path`` as a Path if a command may write it (see the module docstring); ValueError naming
-    ``option`` otherwise, or :class:`OutputExistsError` for an existing file without ``replace``."""
+    ``option`` (None: the path alone names it) otherwise, or :class:`OutputExistsError` for an existing
+    file without ``replace``."""
+    lead = f"{option}: " if option else ""
     if path is None or str(path).strip() == "":
-        raise ValueError(f"{option}: expected a file name, got {str(path or '')!r}")
+        raise ValueError(f"{lead}expected a file name, got {str(path or '')!r}")
     p = Path(path)
     try:
         st = os.lstat(p)
     except FileNotFoundError:
         st = None
     if st is not None and not stat.S_ISREG(st.st_mode):
-        raise ValueError(f"{option}: {p} is {_kind(st.st_mode)}; expected a regular file name (eelsim neither "
+        raise ValueError(f"{lead}{p} is {_kind(st.st_mode)}; expected a regular file name (eelsim neither "
                          "follows nor replaces it)")
     for src in inputs:
         if src is not None and _same(p, Path(src)):
-            raise ValueError(f"{option}: {p} is also the command's input; write to another file")
+            raise ValueError(f"{lead}{p} is also the command's input; write to another file")
     if st is not None and not replace:
-        raise OutputExistsError(f"{option}: {p} exists; pass --force to replace it")
+        raise OutputExistsError(f"{lead}{p} exists; pass --force to replace it")
     return p
 
 

@@ -299,10 +299,9 @@ def _check_values(path, arrays) -> None:
     for name in ("theta", "head_position", "head_orientation", "head_twist"):
         a = arrays.get(name)
         if a is not None:
-            bad = ~np.isfinite(np.asarray(a).reshape(len(t), -1)).all(axis=1)
-            if bad.any():
-                raise ValueError(f"{path}: {name}: sample {int(np.flatnonzero(bad)[0])} (t = "
-                                 f"{float(t[np.flatnonzero(bad)[0]]):.6g} s) is not finite")
+            bad = np.flatnonzero(~np.isfinite(np.asarray(a).reshape(len(t), -1)).all(axis=1))
+            if bad.size:
+                raise ValueError(f"{path}: {name}: sample {int(bad[0])} (t = {float(t[bad[0]]):.6g} s) is not finite")
 
 
 def load_results(path, *, mmap: bool = False) -> SimulationResult:

@@ -53,23 +53,21 @@ class RunDir:
     def has_checkpoint(self) -> bool:
         return (self.checkpoint / META).is_file() or (self.path / LEGACY_CHECKPOINT).is_file()
 
-    def _manifest(self) -> list[str] | None:
+    def _read_manifest(self) -> tuple[bool, list[str] | None]:
+        """(readable, files): files None without a manifest; an unreadable one (not the JSON eelsim writes)
+        gives (False, []): it still marks the directory as a run's, but says nothing of which files."""
         try:
-            data = json.loads((self.path / MANIFEST).read_text(encoding="utf-8"))
-            return [str(f) for f in data["files"] if "/" not in str(f) and str(f) not in ("", ".", "..")]
+            files = json.loads((self.path / MANIFEST).read_text(encoding="utf-8"))["files"]
         except FileNotFoundError:
-            return None
+            return True, None
         except (ValueError, KeyError, TypeError):
-            return []  # unreadable: it still marks the directory as a run's
+            return False, []
+        if not isinstance(files, list):
+            return False, []
+        return True, [str(f) for f in files if "/" not in str(f) and str(f) not in ("", ".", "..")]
 
-    def _manifest_readable(self) -> bool:
-        """False when the manifest exists but is not the JSON eelsim writes (then :meth:`_manifest` is [])."""
-        try:
-            return isinstance(json.loads((self.path / MANIFEST).read_text(encoding="utf-8"))["files"], list)
-        except FileNotFoundError:
-            return True
-        except (OSError, ValueError, KeyError, TypeError):
-            return False
+    def _manifest(self) -> list[str] | None:
+        return self._read_manifest()[1]
 
     def _known(self) -> set[str]:
         return set(PRODUCTS) | set(_figure_names()) | {CHECKPOINT} | set(self._manifest() or ())
@@ -99,8 +97,8 @@ class RunDir:
         if held and not self.is_eelsims():  # files of eelsim's names that eelsim did not write: never touched
             raise ConfigError(f"{self.key}: {self.path} holds files that eelsim did not write but would replace "
                               f"({', '.join(held[:5])}); choose another --out", key=self.key, value=str(self.path))
-        listed = self._manifest()
-        if held and not self._manifest_readable():  # which files are ours?
+        readable, listed = self._read_manifest()
+        if held and not readable:  # which files are ours?
             raise ConfigError(f"{self.key}: {self.path / MANIFEST} is unreadable, so eelsim cannot tell its files from "
                               "yours; restore it or choose another --out", key=self.key, value=str(self.path))
         foreign = [n for n in held if listed is not None and n not in listed and n not in (CHECKPOINT, MANIFEST)

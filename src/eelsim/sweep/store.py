@@ -14,7 +14,6 @@ atomically (temporary file + rename), sorted by the swept keys; floats in the CS
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
 import json
@@ -57,6 +56,7 @@ class RunStore:
         self.booleans = {"settled", *booleans}  # SQLite stores booleans as 0/1: read back as bools
         self.kind = kind
         existed = self._check_file()
+        self.db = None
         try:
             self.db = sqlite3.connect(self.path, timeout=LOCK_TIMEOUT, isolation_level=None)
             if existed:
@@ -64,6 +64,8 @@ class RunStore:
             self.db.execute("PRAGMA journal_mode=WAL")
             self.db.execute("PRAGMA synchronous=FULL")
         except sqlite3.Error as exc:
+            if self.db is not None:
+                self.db.close()
             raise ConfigError(f"--out: {self.path}: cannot open the study database ({exc}); restore it, or choose "
                               "another --out", key="--out") from None
         cols = ", ".join(f"{_q(c)}{' TEXT PRIMARY KEY' if c == 'run_id' else ''}" for c in self.columns)
@@ -83,10 +85,14 @@ class RunStore:
             st = os.lstat(self.path)
         except FileNotFoundError:
             return False
-        with open(self.path, "rb") if stat.S_ISREG(st.st_mode) else contextlib.nullcontext() as fh:
-            head = fh.read(16) if fh is not None else b""
-        if not stat.S_ISREG(st.st_mode) or head != b"SQLite format 3\x00":
-            what = "not a regular file" if not stat.S_ISREG(st.st_mode) else "not a SQLite database"
+        what = None
+        if not stat.S_ISREG(st.st_mode):
+            what = "not a regular file"
+        else:
+            with open(self.path, "rb") as fh:
+                if fh.read(16) != b"SQLite format 3\x00":
+                    what = "not a SQLite database"
+        if what is not None:
             raise ConfigError(f"--out: {self.path} is {what}; restore the study's database, or choose another --out",
                               key="--out")
         return True

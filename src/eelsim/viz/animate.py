@@ -14,7 +14,6 @@ atomically and kept under a size cap by lowering the resolution, then the number
 from __future__ import annotations
 
 import io as _io
-import os
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from ..errors import EelsimError
-from ..io.atomic import remove_orphans, temp_name, write_bytes
+from ..io.atomic import publish, remove_orphans, temp_name, write_bytes
 from .figures.body import body_mesh
 
 __all__ = ["animate", "save_frame", "MissingExtraError", "FORMATS", "MAX_FRAMES", "MAX_MB", "MIN_DPI"]
@@ -285,6 +284,9 @@ def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, f
         raise ValueError(f"fps: expected a number of frames per second in (0, 100], got {fps!r}")
     if path.suffix.lower() == ".mp4":
         _ffmpeg()  # before any work
+    from ..io.outputs import check_output
+
+    check_output(path, replace=True, option="out")  # a link, FIFO or directory at out: before any work
     remove_orphans(path.parent)  # the temporaries of an animate that was killed
     d = load_arrays(results, mmap=True) if not isinstance(results, dict) else results
     t = np.asarray(d["time"])
@@ -323,25 +325,8 @@ def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, f
         raise ValueError(f"max_mb: could not fit the animation in {max_mb:g} MB")
     if isinstance(data, bytes):
         return write_bytes(path, data, replace=replace)
-    _publish(data, path, replace)
+    publish(data, path, replace=replace)
     return path
-
-
-def _publish(tmp: Path, path: Path, replace: bool) -> None:
-    """The encoded temporary ``tmp`` renamed to ``path`` (without ``replace``, linked: fails if it exists)."""
-    from ..io.outputs import OutputExistsError, check_output
-
-    try:
-        check_output(path, replace=True, option="out")
-        if replace:
-            os.replace(tmp, path)
-            return
-        try:
-            os.link(tmp, path)
-        except FileExistsError:
-            raise OutputExistsError(f"{path} exists; pass --force to replace it") from None
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def save_frame(results, out, *, time: float | None = None, dpi: int = 100) -> Path:
