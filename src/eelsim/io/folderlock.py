@@ -28,7 +28,7 @@ from ..errors import FolderBusyError
 __all__ = ["LOCK_NAME", "FolderLock", "lock_folder", "close_inherited"]
 
 LOCK_NAME = ".eelsim.lock"
-_HELD: dict[int, Path] = {}  # descriptor → folder, of the locks this process holds
+_HELD: set[int] = set()  # the descriptors of the locks this process holds
 
 
 class FolderLock:
@@ -46,7 +46,7 @@ class FolderLock:
                 self.path.rmdir()
         except OSError:
             pass
-        _HELD.pop(self.fd, None)
+        _HELD.discard(self.fd)
         os.close(self.fd)
         self.fd = -1
 
@@ -58,10 +58,17 @@ class FolderLock:
 
 
 def _holder(fd: int) -> dict | None:
-    try:
-        return json.loads(os.pread(fd, 4096, 0).decode("utf-8") or "null")
-    except (OSError, ValueError, UnicodeDecodeError):
-        return None
+    """What the holder wrote in the lock; a holder that has just locked may not have written it yet, so a
+    few tries over ≈0.1 s before giving up."""
+    for _ in range(20):
+        try:
+            h = json.loads(os.pread(fd, 4096, 0).decode("utf-8"))
+            if isinstance(h, dict):
+                return h
+        except (OSError, ValueError, UnicodeDecodeError):
+            pass
+        time.sleep(0.005)
+    return None
 
 
 def _describe(h: dict | None) -> str:
@@ -99,7 +106,8 @@ def lock_folder(path, *, key: str = "--out", command: str | None = None) -> Fold
             raise FolderBusyError(f"{key}: cannot lock {lock} ({exc.strerror or exc}); eelsim needs a filesystem "
                                   "with flock for its output folders", path=path) from None
         try:
-            same = os.stat(lock, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
+            st, fst = os.stat(lock, follow_symlinks=False), os.fstat(fd)
+            same = (st.st_dev, st.st_ino) == (fst.st_dev, fst.st_ino)
         except FileNotFoundError:
             same = False
         if same:
@@ -109,9 +117,9 @@ def lock_folder(path, *, key: str = "--out", command: str | None = None) -> Fold
         raise FolderBusyError(f"{key}: the lock {lock} keeps changing; another process is replacing it", path=path)
     me = {"pid": os.getpid(), "host": socket.gethostname(), "start": time.time(),
           "command": command or " ".join(["eelsim", *sys.argv[1:]])}
-    os.ftruncate(fd, 0)
+    os.ftruncate(fd, 0)  # an earlier holder's record must not be read as ours (readers retry an empty one)
     os.pwrite(fd, (json.dumps(me) + "\n").encode("utf-8"), 0)
-    _HELD[fd] = path
+    _HELD.add(fd)
     return FolderLock(path, fd, created)
 
 
@@ -123,4 +131,4 @@ def close_inherited() -> None:
             os.close(fd)
         except OSError:
             pass
-        _HELD.pop(fd, None)
+        _HELD.discard(fd)
