@@ -356,12 +356,32 @@ def test_compiled_formulas_equal_their_reference(rng):
         rotations.quat_matrix(q[0], q[1], q[2], q[3], R)
         return R
 
+    @njit
+    def child(t, td, x, R):
+        # ^kΩ (12) from the angles and read off ^kR_{k−1}; Ω x, Ωᵀ x, Ω̇ x, Ω⁻¹ (row-major)
+        cp, sp, cs, ss = np.cos(t[1]), np.sin(t[1]), np.cos(t[2]), np.sin(t[2])
+        o, v = rotations.omega_child(cp, sp, cs, ss), (x[0], x[1], x[2])
+        od = rotations.omega_child_dot(cp, sp, cs, ss, td[1], td[2])
+        of = rotations.omega_child_of(R, 0, cp)
+        return (rotations.omega_child_times(o, v), rotations.omega_child_t_times(o, v),
+                rotations.omega_child_times(od, (v[0], v[1], 0.0)),  # Ω̇ has no third column
+                rotations.omega_child_inverse(of, cp), rotations.omega_child_t_times(of, v))
+
     for _ in range(20):
         t, td, x = rng.uniform(-2, 2, 3), rng.normal(size=3), rng.normal(size=3)
         np.testing.assert_allclose(np.array(rpy(t)).reshape(3, 3), rot.module_rotation(t), rtol=0, atol=1e-15)
         w, wd = omegas(t, td, x)
         np.testing.assert_allclose(w, rot.omega_rpy_parent(t) @ x, rtol=0, atol=1e-14)
         np.testing.assert_allclose(wd, rot.omega_rpy_parent_dot(t, td) @ x, rtol=0, atol=1e-14)
+        W, Wd = rot.omega_rpy_child(t), rot.omega_rpy_child_dot(t, td)
+        Rk = rot.module_rotation(t).T[None]  # ^kR_{k−1}
+        cw, cwt, cwd, cinv, cwt_r = child(t, td, x, Rk)
+        np.testing.assert_allclose(cw, W @ x, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(cwt, W.T @ x, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(cwd, Wd @ x, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(np.array(cinv).reshape(3, 3), np.linalg.inv(W), rtol=0,
+                                   atol=1e-14 / abs(np.cos(t[1])) ** 2)
+        np.testing.assert_allclose(cwt_r, W.T @ x, rtol=0, atol=1e-14 / abs(np.cos(t[1])))
         q = rng.normal(size=4)
         q /= np.linalg.norm(q)
         np.testing.assert_allclose(quat(q), rot.quat_to_matrix(q), rtol=0, atol=1e-15)

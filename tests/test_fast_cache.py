@@ -27,7 +27,7 @@ FAST_MODULES = tuple(sorted(".".join(p.relative_to(cache._HERE).with_suffix("").
 KERNEL_MODULES = ("runtime.cache", "kernels.fluid", "kernels.articulated", "kernels.gravity", "kernels.inertia",
                   "kernels.passes", "loops.prescribed", "kernels.motors", "kernels.rotations", "kernels.spherical",
                   "loops.torque", "loops.torque_stage", "loops.samples", "kernels.workspace", "kernels.laws",
-                  "kernels.control")
+                  "kernels.control", "loops.rk4")
 
 
 def _dispatchers():

@@ -116,7 +116,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     out = _loop.allocate(n, len(rec), bool(full), legs and bool(full), batch=(B,))
     status, fail = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
     with _threads.parallel_region(threads) as old:  # a fork-safe layer, one thread at a time on workqueue
-        steps = _loop.Steps(float(t0), float(dt), 0, nsteps + 1, nsteps, rec, np.zeros(1, dtype=np.int64),
+        steps = _loop.Steps(float(t0), float(dt), 0, 0, nsteps + 1, nsteps, rec, np.zeros(1, dtype=np.int64),
                             2 if full else 0)
         _loop.run_batch((bufs, hdrs), (ops, vals), Y, steps, out, status, fail)
     failed = (status != 0) | np.array([r is not None for r in refused])

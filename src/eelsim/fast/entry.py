@@ -228,7 +228,7 @@ def _run_compiled(pk, ops, vals, y, t0, dt, s0, nsteps, rec, ptr, out, fail, tic
     level = 1 if pipeline else 2  # 1: the loop stores the samples, the second thread completes them
 
     def advance(a, b, last):  # the loop's steps are global: s0 + a … s0 + b, its last one recorded
-        st = _loop.run(pk.buf, pk.hdr, (ops, vals), y, _loop.Steps(t0, dt, s0 + a, s0 + b + last, nsteps, rec, ptr,
+        st = _loop.run(pk.buf, pk.hdr, (ops, vals), y, _loop.Steps(t0, dt, 0, s0 + a, s0 + b + last, nsteps, rec, ptr,
                                                                     level), out, fail)
         return st, int(ptr[0])
 
@@ -273,7 +273,7 @@ def _run_python_gait(model, gait, pk, plan, y, out, tick):
     were recorded (a diverged state raises the reference's SimulationDivergedError)."""
     n = pk.n
     wk = _k.work_views(_k.new_work(pk.hdr), pk.hdr)
-    R0 = np.empty((3, 3))
+    R0, tj = np.empty((3, 3)), np.full(1, np.nan)  # tj: unused by _loop.stage
     written = [0]
 
     def motion(t):
@@ -285,7 +285,7 @@ def _run_python_gait(model, gait, pk, plan, y, out, tick):
         return arrs
 
     def first(t, y, record):
-        w, k = _loop.SwimWork(wk, _loop.Motion(*motion(t)), R0), np.empty_like(y)
+        w, k = _loop.SwimWork(wk, _loop.Motion(*motion(t)), R0, tj), np.empty_like(y)
         _loop.stage(pk.buf, pk.hdr, y, w, k, record)
         if record:
             _loop.record(pk.buf, pk.hdr, written[0], t, y, w, 2, out)
@@ -294,7 +294,7 @@ def _run_python_gait(model, gait, pk, plan, y, out, tick):
 
     def stage(t, y):
         k = np.empty_like(y)
-        _loop.stage(pk.buf, pk.hdr, y, _loop.SwimWork(wk, _loop.Motion(*motion(t)), R0), k, False)
+        _loop.stage(pk.buf, pk.hdr, y, _loop.SwimWork(wk, _loop.Motion(*motion(t)), R0, tj), k, False)
         return k
 
     try:

@@ -159,7 +159,8 @@ def _run(pk, ops, vals, ctl, y, plan, tick, motor, outs):
         at[0] = a
         rec = records[(records >= a) & ((records <= b) if last else (records < b))] - a
         sl = slice(r0[0], r0[0] + len(rec))
-        steps = _tl.Plan(plan.t0, plan.dt, plan.start_step + a, b - a, rec, pipeline)
+        steps = _tl.Steps(plan.t0, plan.dt, plan.start_step + a, 0, b - a + 1, b - a, rec, np.zeros(1, dtype=np.int64),
+                          1 if pipeline else 2)
         st = _tl.run_torque(pk.buf, pk.hdr, (ops, vals), ctl, y, steps, _ts.Samples(*(x[sl] for x in out)), fail)
         if st == 0:
             r0[0] += len(rec)

@@ -36,6 +36,7 @@ from .passes import (
     work_groups,
     work_views,
 )
+from .rotations import omega_child_inverse, omega_child_of
 from .spherical import moment, project_free, project_rotors, solve_joint
 
 __all__ = ["forward_entry", "forward_oriented_entry", "articulated", "joint_space_motors", "motor_jacobian",
@@ -52,19 +53,6 @@ Articulated = namedtuple("Articulated", [
     "thdd",  # (n, 3) Θ̈ (step iii's output)
     "Oi"])  # (n, 9) ^kΩ⁻¹ row-major, kept from step ii for step iii
 """The scratch and the Θ̈ of one articulated-body pass."""
-
-
-@njit(**INLINE)
-def _omega_inverse(R, j, cp):
-    """^kΩ⁻¹ (eq. 12) as a row-major 9-tuple, read off ^kR_{k−1} = R[j] (its first column is
-    (cφ cψ, −cφ sψ, sφ)) and cp = cos φ: one cosine instead of two sine–cosine pairs.
-
-    Ω = [[cφ cψ, sψ, 0], [−cφ sψ, cψ, 0], [sφ, 0, 1]], det Ω = cφ, and
-    Ω⁻¹ = [[cψ/cφ, −sψ/cφ, 0], [sψ, cψ, 0], [−sφ cψ/cφ, sφ sψ/cφ, 1]].
-    """
-    a, b, sp = R[j, 0, 0] / cp, -R[j, 1, 0] / cp, R[j, 2, 0]  # cψ, sψ
-    ac, bc = a / cp, b / cp
-    return (ac, -bc, 0.0, b, a, 0.0, -sp * ac, sp * bc, 1.0)
 
 
 @njit(**KERNEL)
@@ -99,7 +87,7 @@ def articulated(buf, hdr, nu, quat, jt, wk, ab, ready):
         cp = math.cos(th[j, 1])
         if abs(cp) < 1e-3:  # the RPY singularity: Ω⁻¹ does not exist
             return 2
-        oi = _omega_inverse(R, j, cp)  # Ω⁻¹; Ω⁻ᵀ = its transpose (kept for step iii)
+        oi = omega_child_inverse(omega_child_of(R, j, cp), cp)  # Ω⁻¹; Ω⁻ᵀ = its transpose (kept for step iii)
         for i in range(9):
             Oi[j, i] = oi[i]
         # n_k = Ω⁻ᵀ τ and M_w = Ω⁻ᵀ M_r Ω⁻¹

@@ -40,7 +40,7 @@ from .fluid import fluid_full, fluid_velocity
 from .gravity import gravity_biases
 from .inertia import set_transformed_inertia
 from .motors import MotorIn, MotorOut, motor_terms
-from .rotations import cos_sin, rpy_matrix
+from .rotations import cos_sin, omega_child, omega_child_dot, omega_child_t_times, omega_child_times, rpy_matrix
 
 __all__ = ["Work", "Extra", "new_work", "work_groups", "work_views", "extra_views", "passes", "joint_stage",
            "joint_terms", "velocity_stage", "twists_biases", "composite_inertias", "composite_stage",
@@ -116,15 +116,13 @@ def joint_terms(th, thd, thdd, R, wr, wdr, trig=None):
             for m in range(3):
                 R[j, m, i] = r[3 * i + m]  # the transpose
         dth, dph, dps = thd[j, 0], thd[j, 1], thd[j, 2]
-        o00, o01, o10, o11, o20 = cp * cs, ss, -cp * ss, cs, sp
-        e00, e01 = -sp * cs * dph - cp * ss * dps, cs * dps
-        e10, e11 = sp * ss * dph - cp * cs * dps, -ss * dps
-        e20 = cp * dph
-        a0, a1, a2 = thdd[j, 0], thdd[j, 1], thdd[j, 2]
-        wr[j, 0], wr[j, 1], wr[j, 2] = o00 * dth + o01 * dph, o10 * dth + o11 * dph, o20 * dth + dps
-        wdr[j, 0] = (e00 * dth + e01 * dph) + (o00 * a0 + o01 * a1)
-        wdr[j, 1] = (e10 * dth + e11 * dph) + (o10 * a0 + o11 * a1)
-        wdr[j, 2] = (e20 * dth) + (o20 * a0 + a2)
+        o = omega_child(cp, sp, cs, ss)
+        e00, e01, e10, e11, e20 = omega_child_dot(cp, sp, cs, ss, dph, dps)
+        wr[j, 0], wr[j, 1], wr[j, 2] = omega_child_times(o, (dth, dph, dps))
+        a0, a1, a2 = omega_child_times(o, (thdd[j, 0], thdd[j, 1], thdd[j, 2]))
+        wdr[j, 0] = (e00 * dth + e01 * dph) + a0
+        wdr[j, 1] = (e10 * dth + e11 * dph) + a1
+        wdr[j, 2] = (e20 * dth) + a2
 
 
 @njit(**KERNEL)
@@ -335,10 +333,7 @@ def generalized_force(th, f, j, out):
     """out (3,) = τ_Θ = ^kΩ^T ^kn_k of module j + 1 from its wrench row f[j] (^kΩ of eq. 12)."""
     cp, sp = math.cos(th[j, 1]), math.sin(th[j, 1])
     cs, ss = math.cos(th[j, 2]), math.sin(th[j, 2])
-    n0, n1, n2 = f[j, 3], f[j, 4], f[j, 5]
-    out[0] = (cp * cs * n0 + -cp * ss * n1) + sp * n2
-    out[1] = (ss * n0 + cs * n1) + 0.0 * n2
-    out[2] = (0.0 * n0 + 0.0 * n1) + 1.0 * n2
+    out[0], out[1], out[2] = omega_child_t_times(omega_child(cp, sp, cs, ss), (f[j, 3], f[j, 4], f[j, 5]))
 
 
 @njit(**JIT)

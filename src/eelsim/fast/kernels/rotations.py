@@ -11,7 +11,8 @@ from numba import njit
 
 from ..runtime.cache import INLINE
 
-__all__ = ["cos_sin", "rpy_matrix", "omega_parent_times", "omega_parent_dot_times", "quat_matrix"]
+__all__ = ["cos_sin", "rpy_matrix", "omega_child", "omega_child_of", "omega_child_dot", "omega_child_times",
+           "omega_child_t_times", "omega_child_inverse", "omega_parent_times", "omega_parent_dot_times", "quat_matrix"]
 
 
 # below it, (1, x) are cos x and sin x correctly rounded: x²/2 < 2⁻⁵⁵ is under half the spacing of the
@@ -33,6 +34,55 @@ def rpy_matrix(ct, st, cp, sp, cs, ss):
     """^{k−1}R_k = Rx(θ) Ry(φ) Rz(ψ) (eq. 1) as a row-major 9-tuple, from the cosines and sines."""
     return (cp * cs, -cp * ss, sp, st * sp * cs + ct * ss, -st * sp * ss + ct * cs, -st * cp,
             -ct * sp * cs + st * ss, ct * sp * ss + st * cs, ct * cp)
+
+
+# ^kΩ (eq. 12) is written here once: the kernels take it as its five entries that are not 0 or 1,
+# o = (o00, o01, o10, o11, o20) of [[o00, o01, 0], [o10, o11, 0], [o20, 0, 1]].
+
+
+@njit(**INLINE)
+def omega_child(cp, sp, cs, ss):
+    """^kΩ = [[cφ cψ, sψ, 0], [−cφ sψ, cψ, 0], [sφ, 0, 1]] (core.rotations.omega_rpy_child) as o."""
+    return cp * cs, ss, -cp * ss, cs, sp
+
+
+@njit(**INLINE)
+def omega_child_of(R, j, cp):
+    """^kΩ as o, read off R[j] = ^kR_{k−1}, whose first column is ^kΩ's (cφ cψ, −cφ sψ, sφ), and cp = cos φ:
+    no trigonometry for a caller that has R."""
+    o00, o10 = R[j, 0, 0], R[j, 1, 0]
+    return o00, -o10 / cp, o10, o00 / cp, R[j, 2, 0]
+
+
+@njit(**INLINE)
+def omega_child_dot(cp, sp, cs, ss, dph, dps):
+    """d/dt ^kΩ along Θ̇ = (·, dph, dps) (core.rotations.omega_rpy_child_dot) as o."""
+    return -sp * cs * dph - cp * ss * dps, cs * dps, sp * ss * dph - cp * cs * dps, -ss * dps, cp * dph
+
+
+@njit(**INLINE)
+def omega_child_times(o, x):
+    """^kΩ x for the 3-tuple x (o as :func:`omega_child`'s); the third row's 1 is o's implicit one."""
+    o00, o01, o10, o11, o20 = o
+    x0, x1, x2 = x
+    return o00 * x0 + o01 * x1, o10 * x0 + o11 * x1, o20 * x0 + x2
+
+
+@njit(**INLINE)
+def omega_child_t_times(o, x):
+    """^kΩᵀ x for the 3-tuple x: τ_Θ = ^kΩᵀ n_k (eq. 12's dual)."""
+    o00, o01, o10, o11, o20 = o
+    x0, x1, x2 = x
+    return (o00 * x0 + o10 * x1) + o20 * x2, o01 * x0 + o11 * x1, x2
+
+
+@njit(**INLINE)
+def omega_child_inverse(o, cp):
+    """^kΩ⁻¹ as a row-major 9-tuple from o and cp = cos φ = det Ω:
+    Ω⁻¹ = [[cψ/cφ, −sψ/cφ, 0], [sψ, cψ, 0], [−sφ cψ/cφ, sφ sψ/cφ, 1]] (o11 = cψ, o01 = sψ, o20 = sφ)."""
+    a, b, sp = o[3], o[1], o[4]
+    ac, bc = a / cp, b / cp
+    return (ac, -bc, 0.0, b, a, 0.0, -sp * ac, sp * bc, 1.0)
 
 
 @njit(**INLINE)

@@ -14,6 +14,7 @@ from numba import njit
 from ..runtime.cache import INLINE
 from .inertia import block, set_transformed_blocks, set_transformed_point_inertia
 from .passes import wrench_to_parent
+from .rotations import omega_child_of, omega_child_t_times
 
 __all__ = ["moment", "joint_torque_from_rotation", "inv_sym3", "project_free", "project_rotors", "solve_joint"]
 
@@ -30,10 +31,7 @@ def moment(oi, tau, j):
 def joint_torque_from_rotation(R, cp, f, j, out):
     """τ_Θ = ^kΩᵀ n_k of module j + 1 (kernels.generalized_force) with ^kΩ read off R[j] = ^kR_{k−1} (its
     first column is (cφ cψ, −cφ sψ, sφ)) and cp = cos φ, for a caller that has R already: no trigonometry."""
-    n0, n1, n2 = f[j, 3], f[j, 4], f[j, 5]
-    out[0] = (R[j, 0, 0] * n0 + R[j, 1, 0] * n1) + R[j, 2, 0] * n2
-    out[1] = (R[j, 0, 0] * n1 - R[j, 1, 0] * n0) / cp
-    out[2] = n2
+    out[0], out[1], out[2] = omega_child_t_times(omega_child_of(R, j, cp), (f[j, 3], f[j, 4], f[j, 5]))
 
 
 @njit(**INLINE)

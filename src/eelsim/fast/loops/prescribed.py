@@ -23,11 +23,12 @@ from ..kernels.motors import MotorIn, MotorOut, motor_terms
 from ..kernels.passes import Motion, joint_stage, joint_terms, new_work, passes, velocity_stage, work_views
 from ..kernels.rotations import quat_matrix
 from ..pack.model import H_D, H_LEGS, H_N
-from ..runtime.cache import INLINE, JIT, KERNEL, OFF, ZERO
+from ..runtime.cache import INLINE, JIT, KERNEL, ZERO
 from ..runtime.memory import carve
+from .rk4 import Steps, rk4_loop
 
 __all__ = ["Records", "allocate", "run", "run_batch", "complete_records", "tail_speeds", "stage", "record",
-           "check_state", "head_rates", "state_rates", "rk4_update", "world_poses", "Motion", "SwimWork", "Steps",
+           "check_state", "head_rates", "state_rates", "world_poses", "Motion", "SwimWork", "Steps",
            "Swim"]
 
 Records = namedtuple("Records", ["time", "state", "head_acceleration", "theta", "theta_dot", "theta_ddot", "wrenches",
@@ -38,18 +39,12 @@ motor kernel's code of each sample (0 = fine)."""
 SwimWork = namedtuple("SwimWork", [
     "wk",  # the passes' work (kernels.passes.Work)
     "m",  # the stage's Motion
-    "R0"])  # (3, 3) scratch
+    "R0",  # (3, 3) scratch
+    "tj"])  # (1,) the time w.m and the joint terms in w.wk belong to (NaN: none yet)
 """The work arrays of a prescribed swim."""
 Swim = namedtuple("Swim", ["buf", "hdr", "law"])
 """What every stage of one compiled prescribed swim reads: the packed model and the motion law's table
 (kernels.laws.Law)."""
-Steps = namedtuple("Steps", [
-    "t0", "dt",  # step i at t0 + i dt
-    "i_start", "i_end", "nsteps",  # the steps i_start ≤ i < i_end of a run of nsteps
-    "rec_step", "rec_ptr",  # (N,) int64 the steps recorded (sorted); (1,) the next sample
-    "level"])  # what a sample holds (see record)
-"""The steps of one call of :func:`run`."""
-
 _V, _W, _Q = I_VELOCITY, I_ANGULAR_VELOCITY, I_ORIENTATION
 
 
@@ -89,17 +84,18 @@ def stage(buf, hdr, y, w, dy, full):
 
 
 @njit(**KERNEL)
-def _stage_at(s, ts, tj, y, w, dy, full):
+def _stage_at(s, ts, y, dy, w, first, full):
     """RK4 stage at time ts of the swim ``s`` (:data:`Swim`); the gait and the joint-only terms are kept
-    when ts equals tj, the time they were last computed at (RK4 stages 2–3, and stage 4 → the next stage
-    1). Returns the new tj."""
+    when ts equals w.tj[0], the time they were last computed at (RK4 stages 2–3, and stage 4 → the next
+    stage 1). The hook ``stage`` of :func:`eelsim.fast.loops.rk4.rk4_loop` (``first`` unused): returns 0."""
     buf, hdr, m, wk = s.buf, s.hdr, w.m, w.wk
-    if ts != tj:
+    if ts != w.tj[0]:
         law_eval(s.law, ts, m.th, m.thd, m.thdd)
         joint_stage(buf, hdr, m.th, m.thd, m.thdd, wk)
+        w.tj[0] = ts
     velocity_stage(buf, hdr, y[_V:_W + 3], wk, full, y[_Q:_Q + 4])  # the attitude: gravity's (§21)
     state_rates(y, wk.body_accelerations, w.R0, dy)
-    return ts
+    return 0
 
 
 @njit(**KERNEL)
@@ -184,66 +180,38 @@ def _poses_motors(buf, hdr, r, y, m, frames, R0, out):
                                                    out.motor_accelerations[r], out.motor_torques[r]))
 
 
-@njit(**JIT)
-def run(buf, hdr, table, y, plan, out, fail):
-    """RK4 steps plan.i_start ≤ i < plan.i_end (i ≤ plan.nsteps; :data:`Steps`) of simulate(method="rk4")
-    under the motion law ``table`` = (ops, vals) (eelsim.fast.pack.laws); y (13,) is updated in place.
-
-    Step i is at t0 + i·dt and its fourth stage at t0 + (i+1)·dt, the next step's own time, so the
-    gait and the joint terms of that stage serve the next step's first. Samples are taken at the
-    steps listed in plan.rec_step (sorted), at plan.level (see :func:`record`); plan.rec_ptr (1,) is the
-    next sample. Returns 0, or 1 (non-finite state) / 2 (speed above MAX_SPEED) with fail[0] = the step.
-    """
-    n = hdr[H_N]
-    w = SwimWork(work_views(new_work(hdr), hdr), Motion(np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))),
-                 np.empty((3, 3)))
-    ks = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE))
-    return _steps(Swim(buf, hdr, new_law(table[0], table[1])), y, plan, out, fail, w, ks)
+@njit(**KERNEL)
+def _check(s, y):
+    """The state check of :func:`run` (hook ``check`` of rk4_loop)."""
+    return check_state(y)
 
 
 @njit(**KERNEL)
-def _steps(s, y, plan, out, fail, w, ks):
-    """The steps of :func:`run` in the work arrays it allocated (no reference counting here)."""
-    t0, dt, rec_step, rec_ptr, level = plan.t0, plan.dt, plan.rec_step, plan.rec_ptr, plan.level
-    k1, k2, k3, k4, yt = ks
-    h2, h6 = dt / 2, dt / 6
-    tj = math.nan  # the time w.m and the joint terms in w.wk belong to
-    for i in range(plan.i_start, plan.i_end):
-        t = t0 + i * dt
-        st = check_state(y)
-        if st != 0:
-            fail[0] = i
-            return st
-        r = rec_ptr[0]
-        rec = r < rec_step.shape[0] and rec_step[r] == i
-        tj = _stage_at(s, t, tj, y, w, k1, rec and level >= 1)
-        if rec:
-            record(s.buf, s.hdr, r, t, y, w, level, out)
-            rec_ptr[0] = r + 1
-        if i == plan.nsteps:
-            break
-        for m in range(STATE_SIZE):
-            yt[m] = y[m] + h2 * k1[m]
-        tj = _stage_at(s, t + dt / 2, tj, yt, w, k2, OFF)
-        for m in range(STATE_SIZE):
-            yt[m] = y[m] + h2 * k2[m]
-        tj = _stage_at(s, t + dt / 2, tj, yt, w, k3, OFF)
-        for m in range(STATE_SIZE):
-            yt[m] = y[m] + dt * k3[m]
-        tj = _stage_at(s, t0 + (i + 1) * dt, tj, yt, w, k4, OFF)
-        rk4_update(y, k1, k2, k3, k4, h6)
+def _keep(s, plan, r, t, y, w, out):
+    """Sample r of :func:`run` (hook ``keep`` of rk4_loop): :func:`record` at plan.level."""
+    record(s.buf, s.hdr, r, t, y, w, plan.level, out)
     return 0
 
 
-@njit(**INLINE)
-def rk4_update(y, k1, k2, k3, k4, h6):
-    """y += h6 (k1 + 2 k2 + 2 k3 + k4), then the quaternion back on the unit sphere."""
-    for m in range(y.shape[0]):
-        y[m] = y[m] + h6 * (((k1[m] + 2 * k2[m]) + 2 * k3[m]) + k4[m])
-    o = I_ORIENTATION
-    nq = math.sqrt(y[o] * y[o] + y[o + 1] * y[o + 1] + y[o + 2] * y[o + 2] + y[o + 3] * y[o + 3])
-    for m in range(o, o + 4):
-        y[m] = y[m] / nq
+_steps = rk4_loop(_check, _stage_at, _keep)
+
+
+@njit(**JIT)
+def run(buf, hdr, table, y, plan, out, fail):
+    """RK4 steps plan.i_start ≤ i < plan.i_end (i ≤ plan.nsteps; :data:`~eelsim.fast.loops.rk4.Steps`) of
+    simulate(method="rk4") under the motion law ``table`` = (ops, vals) (eelsim.fast.pack.laws); y (13,)
+    is updated in place.
+
+    Step i is at t0 + (s0 + i)·dt and its fourth stage at the next step's own time, so the gait and the
+    joint terms of that stage serve the next step's first. Samples are taken at the steps listed in
+    plan.rec_step (sorted), at plan.level (see :func:`record`); plan.rec_ptr (1,) is the next sample.
+    Returns 0, or 1 (non-finite state) / 2 (speed above MAX_SPEED) with fail[0] = the step.
+    """
+    n = hdr[H_N]
+    w = SwimWork(work_views(new_work(hdr), hdr), Motion(np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))),
+                 np.empty((3, 3)), np.full(1, np.nan))
+    ks = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE))
+    return _steps(Swim(buf, hdr, new_law(table[0], table[1])), y, plan, out, fail, w, ks)
 
 
 @njit(**JIT)
@@ -274,7 +242,7 @@ def run_batch(models, laws, Y, plan, out, status, fail):
                      out.theta_ddot[b], out.wrenches[b], out.fluid_wrenches[b], out.body_twists[b],
                      out.body_positions[b], out.body_rotations[b], out.motor_angles[b], out.motor_rates[b],
                      out.motor_accelerations[b], out.motor_torques[b], out.motor_status[b])
-        steps = Steps(plan.t0, plan.dt, ZERO, plan.nsteps + 1, plan.nsteps, plan.rec_step,
+        steps = Steps(plan.t0, plan.dt, ZERO, ZERO, plan.nsteps + 1, plan.nsteps, plan.rec_step,
                       np.zeros(1, dtype=np.int64), plan.level)
         status[b] = run(bufs[b], hdrs[b], (laws[0][b], laws[1][b]), Y[b], steps, ob, fl)
         fail[b] = fl[0]

@@ -12,7 +12,6 @@ return a code, from which :func:`eelsim.fast.torque_run.raise_failure` raises th
 from __future__ import annotations
 
 import math
-from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -23,8 +22,9 @@ from ..kernels.laws import new_law
 from ..kernels.motors import LANE_SCRATCH, lean_motors
 from ..kernels.passes import new_work, work_views
 from ..pack.model import H_N
-from ..runtime.cache import JIT, KERNEL, OFF, ON, ZERO
-from .prescribed import check_state, rk4_update
+from ..runtime.cache import JIT, KERNEL
+from .prescribed import check_state
+from .rk4 import Steps, rk4_loop
 from .samples import completion_scratch, record
 from .torque_stage import (
     COMPUTED_TORQUE,
@@ -38,27 +38,17 @@ from .torque_stage import (
     stage,
 )
 
-__all__ = ["run_torque", "step_time", "Plan", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "Control", "CONTROL_FIELDS",
+__all__ = ["run_torque", "Steps", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "Control", "CONTROL_FIELDS",
            "OPTIONS", "TorqueWork", "Stage"]
 
-Plan = namedtuple("Plan", [
-    "t0", "dt", "s0", "nsteps",  # steps 0 … nsteps at t0 + (s0 + i) dt
-    "rec_step",  # (N,) int64: the steps recorded, sorted
-    "defer"])  # bool: a sample leaves its completion to the second thread
-"""The steps of one call of :func:`run_torque`."""
 _S = STATE_SIZE
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def step_time(t0, k, dt):
-    """t0 + k dt rounded as CPython computes it (no fused multiply-add: the fast-math kernels would
-    contract it, and a step-like law then switches one step apart from the Python loop)."""
-    return t0 + k * dt
-
-
 @njit(**KERNEL)
-def _check(y, n):
-    """0, or 1 (non-finite), 2 (head speed), 3 (joint rate): as sim.torque.TorqueSystem.check."""
+def _check(s, y):
+    """0, or 1 (non-finite), 2 (head speed), 3 (joint rate): as sim.torque.TorqueSystem.check (hook
+    ``check`` of rk4_loop)."""
+    n = s.hdr[H_N]
     st = check_state(y)
     if st != 0:
         return st
@@ -71,15 +61,25 @@ def _check(y, n):
     return 0
 
 
+@njit(**KERNEL)
+def _keep(s, plan, r, t, y, w, out):
+    """Sample r (loops.samples.record; hook ``keep`` of rk4_loop), its completion deferred to the second
+    thread at plan.level 1."""
+    return record(s, r, t, y, w, out, w.cs, plan.level < 2)
+
+
+_steps = rk4_loop(_check, stage, _keep)
+
+
 @njit(**JIT)
 def run_torque(buf, hdr, table, ctl, y, plan, out, fail):
-    """RK4 steps 0 … plan.nsteps (:data:`Plan`: times t0 + (s0 + i) dt) of a swim under the controller
-    ``ctl`` (:data:`Control`) tracking the motion law ``table`` = (ops, vals) (eelsim.fast.pack.laws);
-    y (13 + 6n + m,) updated in place. Sample r (at step plan.rec_step[r]) stores into ``out``
-    (loops.samples.Samples) t, y, the commanded and applied torques, Θ_ref, the forward dynamics' flat
+    """RK4 steps plan.i_start ≤ i < plan.i_end (:data:`~eelsim.fast.loops.rk4.Steps`: times t0 + (s0 + i) dt)
+    of a swim under the controller ``ctl`` (:data:`Control`) tracking the motion law ``table`` = (ops, vals)
+    (eelsim.fast.pack.laws); y (13 + 6n + m,) updated in place. Sample r (at step plan.rec_step[r]) stores
+    into ``out`` (loops.samples.Samples) t, y, the commanded and applied torques, Θ_ref, the forward dynamics' flat
     output (the layout of eelsim.dynamics.results.forward_layout) and the motor torques (the applied
     ones, or with a joint-output controller and legs those that deliver its τ_Θ, eelsim.fast.kernels.motors).
-    With plan.defer a sample leaves the rest (τ_Θ, the fluid wrenches' J^a V̇, the world poses, the motor
+    At plan.level 1 a sample leaves the rest (τ_Θ, the fluid wrenches' J^a V̇, the world poses, the motor
     terms) to :func:`eelsim.fast.loops.samples.complete_samples`, which a second thread runs one chunk
     behind. Returns 0 or a failure code, with fail[0] the step."""
     n = hdr[H_N]
@@ -90,48 +90,7 @@ def run_torque(buf, hdr, table, ctl, y, plan, out, fail):
                    np.empty((n, 3)), np.zeros((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
                    np.empty((n, 3, 3)), np.empty((4, n, 3)), ab, np.empty((n, 3)), work_views(new_work(hdr), hdr),
                    work_views(new_work(hdr), hdr), np.empty((n, 4)), np.empty((3, 3)), np.empty(LANE_SCRATCH),
-                   np.empty(ctl.ct_flat_size))
+                   np.empty(ctl.ct_flat_size), completion_scratch(n))
     ks = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
     st = Stage(buf, hdr, new_law(table[0], table[1]), ctl, lean_motors(buf, hdr))
-    return _steps(st, y, plan, out, fail, w, ks, completion_scratch(n))
-
-
-@njit(**KERNEL)
-def _steps(s, y, plan, out, fail, w, ks, cs):
-    """The steps of :func:`run_torque` in the work arrays it allocated (no reference counting here)."""
-    n = s.hdr[H_N]
-    size = y.shape[0]
-    t0, dt, s0, rec_step = plan.t0, plan.dt, plan.s0, plan.rec_step
-    k1, k2, k3, k4, yt = ks
-    h2, h6 = dt / 2, dt / 6
-    r = ZERO
-    for i in range(plan.nsteps + 1):
-        t = step_time(t0, s0 + i, dt)
-        st = _check(y, n)
-        if st != 0:
-            fail[0] = i
-            return st
-        recording = r < rec_step.shape[0] and rec_step[r] == i
-        st = stage(s, t, y, k1, w, ON, recording)
-        if st == 0 and recording:
-            st = record(s, r, t, y, w, out, cs, plan.defer)
-            r += 1
-        if st != 0:
-            fail[0] = i
-            return 20 + st
-        if i == plan.nsteps:
-            break
-        for m in range(size):
-            yt[m] = y[m] + h2 * k1[m]
-        st = stage(s, t + dt / 2, yt, k2, w, OFF, OFF)
-        for m in range(size):
-            yt[m] = y[m] + h2 * k2[m]
-        st = st or stage(s, t + dt / 2, yt, k3, w, OFF, OFF)
-        for m in range(size):
-            yt[m] = y[m] + dt * k3[m]
-        st = st or stage(s, step_time(t0, s0 + i + 1, dt), yt, k4, w, OFF, OFF)
-        if st != 0:
-            fail[0] = i
-            return 20 + st
-        rk4_update(y, k1, k2, k3, k4, h6)
-    return 0
+    return _steps(st, y, plan, out, fail, w, ks)

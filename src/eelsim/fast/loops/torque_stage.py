@@ -33,6 +33,7 @@ from ..kernels.passes import (
     twists_biases,
     work_groups,
 )
+from ..kernels.rotations import omega_child_of, omega_child_times
 from ..kernels.spherical import joint_torque_from_rotation
 from ..pack.model import H_LEG, H_LEGS, H_N, LEG_IA, LEG_WIDTH
 from ..runtime.cache import INLINE, KERNEL, OFF, ON
@@ -72,7 +73,8 @@ TorqueWork = namedtuple("TorqueWork", [
     "acc_cmd",  # (n, 3) the PD's (or computed torque's) commanded Θ̈
     "wk", "wk2",  # the passes' work (kernels.passes.Work): this stage's, and the inverse dynamics at Θ̈_cmd
     "trig", "R0", "lanes",  # (n, 4) cos/sin of θ, φ; (3, 3) scratch; the legs' SIMD lane scratch
-    "ct_flat"])  # the inverse-dynamics work of a computed torque's own model (control.ct_hdr)
+    "ct_flat",  # the inverse-dynamics work of a computed torque's own model (control.ct_hdr)
+    "cs"])  # a sample's completion scratch (loops.samples.completion_scratch)
 """The work arrays of one compiled torque-driven swim, allocated once by loops.torque.run_torque."""
 Stage = namedtuple("Stage", [
     "buf", "hdr",  # the packed model (eelsim.fast.pack.model)
@@ -107,16 +109,10 @@ def _shared_inverse(s, y, w):
     twists_biases(buf, hdr, nu, wk, quat)
     c, g, b = wk.gamma, wk2.gamma, wk2.betac
     for j in range(n):
-        # ^kΩ = [[cφ cψ, sψ, 0], [−cφ sψ, cψ, 0], [sφ, 0, 1]] read off R's first column (forward._omega_inverse)
-        cp = trig[j, 2]
-        o00, o10, o20 = R[j, 0, 0], R[j, 1, 0], R[j, 2, 0]
-        o01, o11 = -o10 / cp, o00 / cp
-        a0, a1, a2 = acc_cmd[j, 0], acc_cmd[j, 1], acc_cmd[j, 2]
+        w0, w1, w2 = omega_child_times(omega_child_of(R, j, trig[j, 2]), (acc_cmd[j, 0], acc_cmd[j, 1], acc_cmd[j, 2]))
         for i in range(3):
             g[j, i] = c[j, i]
-        g[j, 3] = c[j, 3] + (o00 * a0 + o01 * a1)
-        g[j, 4] = c[j, 4] + (o10 * a0 + o11 * a1)
-        g[j, 5] = c[j, 5] + (o20 * a0 + a2)
+        g[j, 3], g[j, 4], g[j, 5] = c[j, 3] + w0, c[j, 4] + w1, c[j, 5] + w2
     for k in range(n + 1):
         for i in range(6):
             b[k, i] = wk.betac[k, i]

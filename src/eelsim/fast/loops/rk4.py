@@ -1,0 +1,101 @@
+"""The one compiled RK4 skeleton, twin of :func:`eelsim.sim.rk4.rk4` (docs/model.md §14).
+
+The prescribed loop (:mod:`.prescribed`) and the torque-driven loop (:mod:`.torque`) are this skeleton
+around their own stage; they differ only in what a stage computes, what a sample keeps and what the
+state check looks at. :func:`rk4_loop` builds the steps for one such triple (numba compiles a call to
+a compiled function it sees as a global, not as an argument, and only that compiles with the cache).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+from numba import njit
+
+from ...sim.state import ORIENTATION
+from ..runtime.cache import INLINE, KERNEL, OFF, ON
+
+__all__ = ["Steps", "rk4_loop", "rk4_update", "step_time"]
+
+Steps = namedtuple("Steps", [
+    "t0", "dt", "s0",  # step i at t0 + (s0 + i) dt (step_time)
+    "i_start", "i_end", "nsteps",  # the steps i_start ≤ i < i_end of a run whose last step is nsteps
+    "rec_step", "rec_ptr",  # (N,) int64 the steps recorded (sorted); (1,) the next sample
+    "level"])  # what a sample holds: 0 t, y, V̇_0; 1 what the loop stores, the rest left to the second
+#             thread; 2 all of it (each loop's keep says what that is)
+"""The steps of one call of a compiled loop."""
+
+_Q = ORIENTATION.start
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def step_time(t0, k, dt):
+    """t0 + k dt rounded as CPython computes it (no fused multiply-add: the fast-math kernels would
+    contract it, and a step-like law then switches one step apart from the Python loop)."""
+    return t0 + k * dt
+
+
+@njit(**INLINE)
+def rk4_update(y, k1, k2, k3, k4, h6):
+    """y += h6 (k1 + 2 k2 + 2 k3 + k4), then the quaternion back on the unit sphere."""
+    for m in range(y.shape[0]):
+        y[m] = y[m] + h6 * (((k1[m] + 2 * k2[m]) + 2 * k3[m]) + k4[m])
+    nq = math.sqrt(y[_Q] * y[_Q] + y[_Q + 1] * y[_Q + 1] + y[_Q + 2] * y[_Q + 2] + y[_Q + 3] * y[_Q + 3])
+    for m in range(_Q, _Q + 4):
+        y[m] = y[m] / nq
+
+
+@njit(**INLINE)
+def _half(y, h, k, yt):
+    """yt = y + h k."""
+    for m in range(y.shape[0]):
+        yt[m] = y[m] + h * k[m]
+
+
+def rk4_loop(check, stage, keep):
+    """The compiled steps ``steps(s, y, plan, out, fail, w, ks)`` of a loop made of:
+
+    check(s, y) -> code                       0, or why the state has diverged (before stage 1)
+    stage(s, t, y, k, w, first, full) -> code  the state's rate k at (t, y); ``first``: stage 1 of a step,
+                                              ``full``: a sample is kept from it at plan.level ≥ 1
+    keep(s, plan, r, t, y, w, out) -> code    sample r from stage 1's work ``w``
+
+    ``s`` what every stage reads, ``plan`` the :data:`Steps`, ``w`` the work arrays, ks = (k1, k2, k3, k4, yt).
+    As :func:`eelsim.sim.rk4.rk4`: stage 4 is at t_{i+1} itself, the quaternion is renormalised after each
+    step, and the step ``plan.nsteps`` is only evaluated (and kept). Returns 0, the check's code, or 20 + a
+    stage's or keep's code, with fail[0] = the step whose state ``y`` holds."""
+
+    @njit(**KERNEL)
+    def steps(s, y, plan, out, fail, w, ks):
+        t0, dt, s0, rec_step, rec_ptr = plan.t0, plan.dt, plan.s0, plan.rec_step, plan.rec_ptr
+        k1, k2, k3, k4, yt = ks
+        h2, h6 = dt / 2, dt / 6
+        for i in range(plan.i_start, plan.i_end):
+            t = step_time(t0, s0 + i, dt)
+            st = check(s, y)
+            if st != 0:
+                fail[0] = i
+                return st
+            r = rec_ptr[0]
+            rec = r < rec_step.shape[0] and rec_step[r] == i
+            st = stage(s, t, y, k1, w, ON, rec and plan.level >= 1)
+            if st == 0 and rec:
+                st = keep(s, plan, r, t, y, w, out)
+                rec_ptr[0] = r + 1
+            if st == 0 and i < plan.nsteps:
+                _half(y, h2, k1, yt)
+                st = stage(s, t + dt / 2, yt, k2, w, OFF, OFF)
+                _half(y, h2, k2, yt)
+                st = st or stage(s, t + dt / 2, yt, k3, w, OFF, OFF)
+                _half(y, dt, k3, yt)
+                st = st or stage(s, step_time(t0, s0 + i + 1, dt), yt, k4, w, OFF, OFF)
+            if st != 0:
+                fail[0] = i
+                return 20 + st
+            if i == plan.nsteps:
+                break
+            rk4_update(y, k1, k2, k3, k4, h6)
+        return 0
+
+    return steps
