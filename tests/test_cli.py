@@ -89,7 +89,8 @@ def test_plot_redraws_figures(tmp_path, small_cfg, capsys):
     assert main(["simulate", str(small_cfg), "--out", str(out), "--quiet", "--no-figures", "--workspace-report"]) == 0
     assert main(["plot", str(out / "results.npz"), "--out", str(tmp_path / "figs"), "--dpi", "40"]) == 0
     assert "wrote 8 figures" in capsys.readouterr().out  # the margins of the check are in results.npz
-    assert all(p.read_bytes()[:4] == b"\x89PNG" for p in (tmp_path / "figs").iterdir() if p.name != ".eelsim.lock")
+    assert all(p.read_bytes()[:4] == b"\x89PNG" for p in (tmp_path / "figs").iterdir()
+               if not p.name.startswith("."))  # the lock and the manifest
 
 
 def test_interrupt_then_resume_equals_uninterrupted(tmp_path, small_cfg, monkeypatch, capsys):
@@ -262,7 +263,8 @@ def test_compare_fluids_writes_table_and_figure(tmp_path, capsys):
                  "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "morison" in text and "kirchhoff" in text and "net_cost_of_transport" in text
-    assert sorted(p.name for p in out.iterdir()) == ["compare_fluids.csv", "compare_fluids.json", "compare_fluids.png"]
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [  # not the lock, the manifest
+        "compare_fluids.csv", "compare_fluids.json", "compare_fluids.png"]
     rows = json.loads((out / "compare_fluids.json").read_text())["rows"]
     assert [r["model"] for r in rows] == ["morison", "kirchhoff"]
     assert all(np.isfinite(r["mean_motor_power"]) and r["settled_speed"] > 0 for r in rows)

@@ -4,6 +4,7 @@ file appearing meanwhile), then the one-line refusal and the file left exactly a
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 
@@ -14,7 +15,9 @@ import eelsim
 import eelsim.export
 from eelsim import cli
 from eelsim.io.atomic import TEMP, write_bytes
+from eelsim.io.folderlock import LOCK_NAME
 from eelsim.io.outputs import OutputExistsError, check_output
+from eelsim.runs.rundir import MANIFEST
 
 
 def _run(capsys, *argv):
@@ -231,3 +234,50 @@ def test_a_killed_animates_temporary_is_removed_by_the_next(tmp_path, swim_resul
     assert TEMP.match(left.name)
     animate(swim_results, tmp_path / "swim.gif", frames=3, progress=False)
     assert not left.exists() and (tmp_path / "swim.gif").read_bytes()[:6] == b"GIF89a"
+
+
+def test_plot_does_not_replace_a_users_file_of_a_figures_name(tmp_path, capsys, swim_results):
+    out = tmp_path / "figs"
+    out.mkdir()
+    mine = out / "head_trajectory.png"
+    mine.write_bytes(b"my own figure")
+    status, _, err = _run(capsys, "plot", str(swim_results), "--out", str(out))
+    assert status == 2 and len(err) == 1, err
+    assert "eelsim did not write but would replace (head_trajectory.png)" in err[0] and "--force" in err[0]
+    assert mine.read_bytes() == b"my own figure"
+    assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME, "head_trajectory.png"]  # the lock stays: it is free
+    # what plot writes it lists, so it may redraw it; --force takes the user's file too
+    status, _, _ = _run(capsys, "plot", str(swim_results), "--out", str(out), "--force")
+    assert status == 0 and mine.read_bytes().startswith(b"\x89PNG")
+    listed = set(json.loads((out / MANIFEST).read_text())["files"])
+    assert {"head_trajectory.png", "joint_angles.png"} <= listed
+    before = {p.name for p in out.iterdir()}
+    assert _run(capsys, "plot", str(swim_results), "--out", str(out))[0] == 0  # its own figures: redrawn
+    assert {p.name for p in out.iterdir()} == before and _no_temporaries(out)
+
+
+def test_plot_into_the_runs_own_folder_redraws_and_lists_its_figures(tmp_path, capsys, swim_results):
+    run = tmp_path / "run"
+    for p in swim_results.parent.iterdir():
+        if p.is_file():
+            (run / p.name).parent.mkdir(exist_ok=True)
+            (run / p.name).write_bytes(p.read_bytes())
+    assert _run(capsys, "plot", str(run / "results.npz"))[0] == 0  # the --no-figures run had none
+    listed = set(json.loads((run / MANIFEST).read_text())["files"])
+    assert "results.npz" in listed and "head_trajectory.png" in listed
+    assert _run(capsys, "plot", str(run / "results.npz"))[0] == 0
+
+
+def test_compare_fluids_does_not_replace_a_users_files(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    out.mkdir()
+    (out / "compare_fluids.csv").write_text("mine\n")
+    argv = ["compare-fluids", "--models", "morison", "--duration", "6", "--dt", "0.02", "--out", str(out)]
+    status, stdout, err = _run(capsys, *argv)
+    assert status == 2 and len(err) == 1 and "(compare_fluids.csv)" in err[0] and stdout == ""  # before the swims
+    assert (out / "compare_fluids.csv").read_text() == "mine\n"
+    assert _run(capsys, *argv, "--force")[0] == 0
+    assert (out / "compare_fluids.csv").read_text().startswith("model,")
+    assert set(json.loads((out / MANIFEST).read_text())["files"]) == {"compare_fluids.csv", "compare_fluids.json",
+                                                                     "compare_fluids.png"}
+    assert _run(capsys, *argv)[0] == 0  # its own files, listed: replaced

@@ -153,9 +153,14 @@ def _plot(args) -> int:
     data = load_results(args.results, mmap=True)  # only what the figures use is read
     out = Path(args.out) if args.out else Path(args.results).parent
     from ..io.folderlock import lock_folder
+    from ..runs.rundir import RunDir
+    from ..viz.plots import FIGURES
 
     with lock_folder(out, key="--out"):  # not into a folder a live run is writing
+        folder = RunDir(out, key="--out")
+        folder.claim(FIGURES, force=args.force)  # a user's file of a figure's name is not replaced unasked
         paths = save_figures(data, out, snapshots=args.snapshots, dpi=args.dpi)
+        folder.add(*(p.name for p in paths))
     print(f"wrote {len(paths)} figures to {out}: {', '.join(p.name for p in paths)}")
     return 0
 
@@ -239,9 +244,19 @@ def _compare_fluids(args) -> int:
         kw["models"] = {name: C.model_from_config({**cfg, "fluid": {**cfg["fluid"], "model": name,
                                                                     "drag": cfg["fluid"]["drag"] and args.drag}})
                         for name in args.models}
+    from ..io.folderlock import lock_folder
+    from ..runs.comparison import comparison_names
+    from ..runs.rundir import RunDir
+
+    folder = RunDir(args.out, key="--out")
+    folder.claim(comparison_names(), force=args.force)  # refused before the swims, not after
     comp = compare_fluids(args.models, duration=args.duration, dt=args.dt, drag=args.drag, workers=args.workers, **kw)
     print(comp.table())
-    for kind, path in write_comparison(comp, args.out).items():
+    with lock_folder(args.out, key="--out"):
+        folder.claim(comparison_names(), force=args.force)  # again: the folder may have changed meanwhile
+        written = write_comparison(comp, args.out)
+        folder.add(*(p.name for p in written.values()))
+    for kind, path in written.items():
         print(f"wrote {kind}: {path}")
     return 0
 

@@ -64,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="DIR", help="figure directory (default: the results file's directory)")
     r.add_argument("--snapshots", type=int, default=6, metavar="K", help="body outlines in snapshots.png (6)")
     r.add_argument("--dpi", type=int, default=120, help="figure resolution (120)")
+    r.add_argument("--force", action="store_true", help="replace figures of the same names that eelsim did not write")
 
     a = sub.add_parser("animate", help="write an animation (GIF or MP4) of a results.npz",
                        description="Animate a swim written by 'eelsim simulate': the body with its elliptic sections "
@@ -101,6 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--no-drag", dest="drag", action="store_false", help="switch the resistive drag off")
     f.add_argument("--workers", type=int, default=1, metavar="N", help="models swum in parallel (processes)")
     f.add_argument("--out", default="eelsim-out", metavar="DIR", help="output directory (eelsim-out)")
+    f.add_argument("--force", action="store_true", help="replace compare_fluids.* files that eelsim did not write")
 
     e = sub.add_parser("export", help="write the robot of a config as MuJoCo MJCF or URDF",
                        description="Write the rigid robot of CONFIG (default: the paper preset) as MuJoCo MJCF (a "

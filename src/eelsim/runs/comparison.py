@@ -10,7 +10,7 @@ from ..analysis.studies import COLUMNS
 from ..io.atomic import json_text, write_bytes, write_text
 from ..viz.plots import comparison_figure
 
-__all__ = ["comparison_csv", "comparison_json", "write_comparison"]
+__all__ = ["comparison_csv", "comparison_json", "comparison_names", "write_comparison"]
 
 
 def comparison_json(comp) -> str:
@@ -29,13 +29,18 @@ def comparison_csv(comp) -> str:
     return buf.getvalue()
 
 
+def comparison_names(stem: str = "compare_fluids") -> tuple[str, ...]:
+    """The names :func:`write_comparison` writes."""
+    return f"{stem}.csv", f"{stem}.json", f"{stem}.png"
+
+
 def write_comparison(comp, out_dir, stem: str = "compare_fluids") -> dict:
     """Write ``stem``.csv, ``stem``.json and ``stem``.png into ``out_dir``, each atomically.
 
     Returns the paths written, by kind.
     """
     out = Path(out_dir)
-    paths = {"csv": out / f"{stem}.csv", "json": out / f"{stem}.json", "png": out / f"{stem}.png"}
+    paths = {kind: out / name for kind, name in zip(("csv", "json", "png"), comparison_names(stem), strict=True)}
     write_text(paths["csv"], comparison_csv(comp))
     write_text(paths["json"], comparison_json(comp))
     buf = io.BytesIO()

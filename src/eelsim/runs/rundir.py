@@ -11,6 +11,9 @@ never anything else. On start, in this order:
 3. the manifest is written at once, so an unwritable directory is refused before any work.
 
 A run that fails before writing anything leaves no empty directory behind (:meth:`RunDir.discard`).
+Commands that add files to a directory without a run of their own (``eelsim plot``,
+``compare-fluids``) go through :meth:`RunDir.claim` and :meth:`RunDir.add`: they replace a file
+only if the manifest lists it (or with ``--force``), and list what they wrote.
 """
 
 from __future__ import annotations
@@ -123,6 +126,30 @@ class RunDir:
         except OSError as exc:
             self.discard()
             raise OSError(f"{self.key}: cannot write into {self.path}: {exc.strerror or exc}") from None
+
+    def claim(self, names, *, force: bool = False) -> None:
+        """Before writing ``names`` into the directory outside a run (plot, compare-fluids): a file of one
+        of those names is replaced only if eelsim wrote it (the manifest lists it), or with ``force``; a
+        manifest eelsim cannot read is refused whenever such a file exists (whose file is it?)."""
+        present = sorted(n for n in names if (self.path / n).exists() or (self.path / n).is_symlink())
+        if not present:
+            return
+        readable, listed = self._read_manifest()
+        if not readable:
+            raise ConfigError(f"{self.key}: {self.path / MANIFEST} is unreadable, so eelsim cannot tell its files from "
+                              "yours; restore it or choose another --out", key=self.key, value=str(self.path))
+        foreign = [n for n in present if n not in (listed or ())]
+        if foreign and not force:
+            raise ConfigError(f"{self.key}: {self.path} holds files that eelsim did not write but would replace "
+                              f"({', '.join(foreign[:5])}); pass --force to replace them, move them or choose another "
+                              "--out", key=self.key, value=str(self.path))
+
+    def add(self, *names: str) -> None:
+        """List ``names`` in the manifest on disk, keeping what it lists (see :meth:`claim`)."""
+        readable, listed = self._read_manifest()
+        if readable:
+            self.files = sorted(set(listed or ()) | set(names))
+            self._write()
 
     def _write(self):
         write_text(self.path / MANIFEST, json.dumps({"files": sorted(set(self.files))}, indent=1) + "\n")
