@@ -179,3 +179,46 @@ def test_sweep_force_never_deletes_study_names_of_a_folder_without_a_study(tmp_p
     status, err = _run(capsys, "sweep", str(sweep), "--out", str(out), "--force", "--workers", "1")
     assert status == 2 and len(err) == 1 and "holds files that eelsim did not write but would replace" in err[0]
     assert all((out / n).read_text() == f"my {n}\n" for n in ("results.csv", "best.toml", "history.csv"))
+
+
+_SWEEPER = r"""
+import sys, time
+time.sleep(float(sys.argv[3]))
+from eelsim.cli import main
+sys.exit(main(["sweep", sys.argv[1], "--out", sys.argv[2], "--force", "--workers", "1", "--no-figures"]))
+"""
+
+
+def test_two_processes_racing_on_one_study_folder_never_mix_their_studies(tmp_path):
+    """20 races of two `sweep --force` of different studies (2 and 3 runs) on one folder, random delays:
+    a refused driver names the holder; the folder then holds one whole study — its database, its CSV and
+    its digest all of the same study, never rows of both."""
+    import csv
+    import sqlite3
+
+    studies = {}
+    for name, values in (("a", "[2.0, 2.5]"), ("b", "[2.0, 3.0, 3.5]")):
+        studies[name] = tmp_path / f"{name}.toml"
+        studies[name].write_text(f'duration = 0.1\n[[parameters]]\nkey = "gait.period"\nvalues = {values}\n')
+    out = tmp_path / "study"
+    rng = random.Random(11)
+    refused = 0
+    for _ in range(20):
+        procs = [subprocess.Popen([sys.executable, "-c", _SWEEPER, str(studies[s]), str(out),
+                                   f"{rng.uniform(0, 0.8):.3f}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True) for s in ("a", "b")]
+        res = [(p, *p.communicate(timeout=180)) for p in procs]
+        ok = [p for p, _, _ in res if p.returncode == 0]
+        assert ok, [(p.returncode, e) for p, _, e in res]
+        for p, _, err in res:
+            if p.returncode != 0:
+                refused += 1
+                assert p.returncode == 1 and "is being written by pid" in err and str(out) in err, err
+        with sqlite3.connect(out / "runs.sqlite") as db:
+            ids = sorted(r[0] for r in db.execute("SELECT run_id FROM runs"))
+            periods = sorted(r[0] for r in db.execute('SELECT "gait.period" FROM runs'))
+        with open(out / "results.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        assert periods in ([2.0, 2.5], [2.0, 3.0, 3.5]), periods  # one study, whole
+        assert sorted(r["run_id"] for r in rows) == ids and all(r["status"] == "ok" for r in rows)
+    assert refused >= 1

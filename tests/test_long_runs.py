@@ -256,8 +256,9 @@ def test_no_silent_overwrite_and_force_deletes_only_eelsims_files(tmp_path, caps
     assert main(["simulate", str(cfg), "--out", str(out), "--quiet", "--no-figures", "--force"]) == 0
     assert _tree(out) == [".eelsim-manifest.json", ".eelsim.lock", "config.json", "head.csv", "notes.txt",
                           "results.npz", "summary.json"]
-    assert main(["simulate", str(cfg), "--out", str(out), "--quiet", "--resume"]) == 2  # finished: nothing to resume
-    _one_line(capsys.readouterr().err, f"--resume: {out} has no checkpoint to continue, but holds a finished run")
+    capsys.readouterr()
+    assert main(["simulate", str(cfg), "--out", str(out), "--quiet", "--resume"]) == 0  # finished: nothing to resume
+    assert capsys.readouterr().out == f"{out}: the run is already finished (results.npz); nothing to resume\n"
 
 
 def test_unwritable_out_fails_before_simulating_and_a_failure_leaves_no_empty_folder(tmp_path, capsys, monkeypatch):

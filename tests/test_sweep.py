@@ -404,3 +404,47 @@ def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path
     with pytest.raises(ConfigError, match="--scheduler: cannot reach a Dask scheduler at 'tcp://127.0.0.1:1'"):
         run_sweep(parse_sweep(GRID), tmp_path / "o", scheduler="tcp://127.0.0.1:1", progress=False)
     assert not (tmp_path / "o").exists()
+
+
+def _holder(path, seconds, ready):
+    """Another process's connection that holds the study database's write lock for ``seconds``."""
+    db = sqlite3.connect(path, isolation_level=None)
+    db.execute("BEGIN IMMEDIATE")
+    ready.set()
+    time.sleep(seconds)
+    db.execute("ROLLBACK")
+    db.close()
+
+
+@pytest.mark.parametrize("held", [0.5, 5.0])
+def test_a_locked_study_database_waits_as_documented_then_fails_naming_it(tmp_path, monkeypatch, held):
+    """Every statement, the open included, waits LOCK_TRIES × LOCK_TIMEOUT (here 3 × 0.25 s) for a lock:
+    a shorter hold is waited out, a longer one is one error naming the file."""
+    import threading
+
+    from eelsim.sweep import store as S
+
+    monkeypatch.setattr(S, "LOCK_TIMEOUT", 0.25)
+    monkeypatch.setattr(S, "LOCK_TRIES", 3)
+    S.RunStore(tmp_path, ["robot.n_modules"]).close()
+    ready = threading.Event()
+    holder = threading.Thread(target=_holder, args=(tmp_path / DATABASE, held, ready))
+    holder.start()
+    ready.wait()
+    start = time.monotonic()
+    try:
+        store = S.RunStore(tmp_path, ["robot.n_modules"])
+        row = {"run_id": "a" * 16, "robot.n_modules": 3, "status": "ok"}
+        if held < 1.0:
+            store.set_meta(digest="d")
+            store.add([row])
+            assert store.done() == {"a" * 16} and store.meta("digest") == "d"
+            assert time.monotonic() - start >= held - 0.1  # it waited, it did not fail
+        else:
+            with pytest.raises(OSError, match=rf"{tmp_path / DATABASE}: the database stayed locked by another "
+                                              r"process for 1 s \(recording the study's metadata\)"):
+                store.set_meta(digest="d")
+            assert 0.7 <= time.monotonic() - start < held
+        store.close()
+    finally:
+        holder.join()

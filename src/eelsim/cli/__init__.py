@@ -128,11 +128,17 @@ def _simulate(args) -> int:
         args.interrupt_hint = lambda: (f"to continue: {resume_cmd}" if out.has_checkpoint() else None)
         signals.defer = cfg["output"]["checkpoint_every"] > 0
 
-    with _Signals() as signals:
-        swim = run_swim(cfg, resume=args.resume, force=args.force, progress=not args.quiet, check=not args.no_check,
-                        full_report=args.workspace_report, refuse=lambda r: _refuse(r, cfg),
-                        should_stop=signals.poll, on_start=started,
-                        on_chunks_done=lambda: setattr(signals, "defer", False))  # assembling: stop at once
+    from ..runs.rundir import AlreadyFinished
+
+    try:
+        with _Signals() as signals:
+            swim = run_swim(cfg, resume=args.resume, force=args.force, progress=not args.quiet,
+                            check=not args.no_check, full_report=args.workspace_report,
+                            refuse=lambda r: _refuse(r, cfg), should_stop=signals.poll, on_start=started,
+                            on_chunks_done=lambda: setattr(signals, "defer", False))  # assembling: stop at once
+    except AlreadyFinished as done:  # --resume of a run that completed: nothing to do, and no error
+        print(done)
+        return 0
     if not args.quiet:
         from ..analysis.metrics import format_summary
 

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_atomic", "write_text", "write_bytes", "publish", "jsonable", "json_text", "remove_orphans",
-           "temp_name", "TEMP", "finish_writes"]
+__all__ = ["write_atomic", "write_text", "write_bytes", "publish", "sync_directory", "jsonable", "json_text",
+           "remove_orphans", "temp_name", "TEMP", "finish_writes"]
 
 log = logging.getLogger(__name__)
 
@@ -120,6 +120,7 @@ def publish(tmp: Path, path: Path, *, replace: bool) -> None:
             os.replace(tmp, path)
         finally:
             tmp.unlink(missing_ok=True)
+        sync_directory(path.parent)
         return
     from .outputs import OutputExistsError
 
@@ -129,6 +130,22 @@ def publish(tmp: Path, path: Path, *, replace: bool) -> None:
         raise OutputExistsError(f"{path} exists; pass --force to replace it") from None
     finally:
         tmp.unlink(missing_ok=True)
+    sync_directory(path.parent)
+
+
+def sync_directory(directory) -> None:
+    """fsync a directory, so that a rename or unlink in it survives a power cut (the file's own fsync does
+    not cover its name). Filesystems that cannot sync a directory are let be."""
+    try:
+        fd = os.open(directory, os.O_RDONLY | os.O_DIRECTORY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def write_bytes(path, data: bytes, *, replace: bool = True) -> Path:

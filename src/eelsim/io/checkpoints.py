@@ -7,36 +7,70 @@ about the size of its results. Each part is written atomically before ``meta.jso
 crash at any instant leaves the last listed state readable; unlisted parts and temporaries left
 by a killed run are removed when the checkpoint is next opened.
 
+Nothing in it is trusted unread (docs/results.md, "Checkpoints"). Every part holds a small member
+``_part`` (the run's id, eelsim version and fingerprints, its index, the steps before and after it,
+its first and last time and sample count, and the previous part's CRC), and ``meta.json`` holds
+the last part's CRC: the CRC of a part is one CRC-32 over its members' zip CRC-32s, each of which
+covers the member's ``.npy`` header and data. Opening a checkpoint (to resume it, to load it, to
+assemble its results) reads every part through zipfile, which checks each member's CRC, and checks
+the chain: a damaged, foreign, missing, swapped or reordered part, or counts in ``meta.json`` that
+the parts do not add up to, is refused naming the file — except a damaged or missing *last* part,
+which a resume drops with a warning, continuing exactly from the part before.
+
 :func:`eelsim.runs.run_in_chunks` runs :func:`eelsim.simulate` chunk by chunk into such a
 directory; this module only reads and writes it.
 """
 
 from __future__ import annotations
 
-import fcntl
 import json
 import logging
 import os
-import re
-from contextlib import contextmanager
+import stat
+import uuid
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
 
 from ..sim.results import SERIES, SimulationResult
-from .atomic import TEMP, remove_orphans, write_atomic, write_text
-from .npz import Pieces, read_headers, read_member, write_npz
+from .atomic import remove_orphans, sync_directory, write_atomic, write_text
+from .checkpoint_dir import (
+    META,
+    PART,
+    check_checkpoint_dir,
+    clear_checkpoint,
+    lock_path,
+    parts_of,
+    remove_checkpoint,
+    writer_lock,
+)
+from .npz import Pieces, read_headers, read_member, verify_crcs, write_npz
 
-__all__ = ["Checkpoint", "load_checkpoint", "clear_checkpoint", "remove_checkpoint", "lock_path", "parts_of",
-           "resume_checkpoint", "writer_lock", "CHECKPOINT_VERSION"]
+__all__ = ["Checkpoint", "DamagedPart", "PART_RECORD", "part_crc", "load_checkpoint", "clear_checkpoint",
+           "remove_checkpoint", "lock_path", "parts_of", "resume_checkpoint", "writer_lock", "check_checkpoint_dir",
+           "CHECKPOINT_VERSION"]
 
 log = logging.getLogger(__name__)
 
-CHECKPOINT_VERSION = 2  # 1: one checkpoint.npz holding the whole history (read, and converted on resume)
-META = "meta.json"
-LOCK = ".lock"
-_PART = re.compile(r"^part-(\d{6})\.npz$")
-_IDENTITY = ("dt", "method", "record_every", "fingerprint", "n_modules")
+CHECKPOINT_VERSION = 3  # 1: one checkpoint.npz holding the whole history (read, and converted on resume);
+#                        2: parts without their _part record (refused: they cannot be verified)
+PART_RECORD = "_part"  # the member of a part that ties it to its run and its place
+_IDENTITY = ("dt", "method", "record_every", "fingerprint", "n_modules", "model_fingerprint", "eelsim_version")
+
+
+class DamagedPart(ValueError):
+    """A part that fails its checks (:meth:`Checkpoint.verify`); ``index`` is its number (1-based)."""
+
+    def __init__(self, path: Path, index: int, why: str):
+        super().__init__(f"{path}: {why}")
+        self.index = index
+
+
+def part_crc(crcs: dict) -> int:
+    """The CRC of a part: one CRC-32 over its members' CRC-32s, by sorted name."""
+    return zlib.crc32("".join(f"{n}:{c:08x};" for n, c in sorted(crcs.items())).encode())
 
 
 def _part_name(i: int) -> str:
@@ -51,6 +85,7 @@ class Checkpoint:
         self.directory = Path(directory)
         self.meta = meta
         self._headers: dict[int, dict] = {}
+        self._chain: list[dict] = []  # the records of the parts verified so far (or written by this process)
 
     # -- reading -----------------------------------------------------------------------------
     @classmethod
@@ -61,23 +96,79 @@ class Checkpoint:
         directory = Path(directory)
         try:
             meta = json.loads((directory / META).read_text(encoding="utf-8"))
+            if not isinstance(meta, dict):
+                raise ValueError("not a JSON object")
             if meta.get("version") != CHECKPOINT_VERSION:
-                raise ValueError(f"version {meta.get('version')!r}, expected {CHECKPOINT_VERSION}")
+                older = isinstance(meta.get("version"), int) and meta["version"] < CHECKPOINT_VERSION
+                raise ValueError(f"version {meta.get('version')!r}, expected {CHECKPOINT_VERSION}"
+                                 + ("; written by an older eelsim, its parts cannot be verified: start afresh"
+                                    if older else ""))
             count = int(meta["parts"])
-            for i in range(1, count + 1):
-                if not (directory / _part_name(i)).is_file():
-                    raise ValueError(f"part {_part_name(i)} is missing")
+            int(meta["steps"]), int(meta["samples"]), str(meta["run_id"])  # noqa: B018 - present and typed
         except FileNotFoundError:
             raise FileNotFoundError(f"{directory}: no checkpoint ({META} missing)") from None
         except Exception as exc:  # noqa: BLE001 - any malformed checkpoint is refused in one line
-            raise ValueError(f"{directory}: not a readable eelsim checkpoint ({exc})") from None
+            raise ValueError(f"{directory / META}: not a readable eelsim checkpoint ({exc})") from None
         if write:
             remove_orphans(directory)
             for path in directory.iterdir():
-                m = _PART.match(path.name)
+                m = PART.match(path.name)
                 if m and int(m[1]) > count:  # written, then killed before meta.json listed it
                     path.unlink()
-        return cls(directory, meta)
+        ck = cls(directory, meta)
+        if not write:
+            ck.verify()
+        return ck
+
+    def verify(self) -> None:
+        """Check every part not checked yet, in order (see the module docstring), then meta.json's counts
+        against them. Raises :class:`DamagedPart` (a part) or ValueError (meta.json), naming the file."""
+        prev = self._chain[-1] if self._chain else None
+        for i in range(len(self._chain), self.parts):
+            prev = self._verify_part(i, prev)
+            self._chain.append(prev)
+        last = self._chain[-1] if self._chain else {"steps": 0, "crc": None}
+        samples = sum(r["samples"] for r in self._chain)
+        if (self.steps, self.samples, self.meta.get("last_crc")) != (last["steps"], samples, last["crc"]):
+            raise ValueError(f"{self.directory / META}: says {self.steps} steps, {self.samples} samples and last "
+                             f"CRC {self.meta.get('last_crc')!r}, but its parts hold {last['steps']} steps, {samples} "
+                             f"samples and end with CRC {last['crc']!r}: edited or damaged; start afresh")
+
+    def _verify_part(self, i: int, prev: dict | None) -> dict:
+        """Part i (0-based) checked after ``prev`` (the record of part i − 1, with its "crc"); its record."""
+        path, index = self.directory / _part_name(i + 1), i + 1
+        try:
+            mode = os.lstat(path).st_mode
+        except FileNotFoundError:
+            raise DamagedPart(path, index, "is missing") from None
+        if not stat.S_ISREG(mode):
+            raise DamagedPart(path, index, "is not a regular file (a link?): a checkpoint's parts are its own files")
+        try:
+            crcs = verify_crcs(path)
+            with zipfile.ZipFile(path) as zf, zf.open(PART_RECORD + ".npy") as fh:
+                rec = json.loads(np.lib.format.read_array(fh, allow_pickle=False).tobytes().decode("utf-8"))
+            rows = rec["samples"]  # what the header of `time` says is checked when the part is read
+        except (ValueError, KeyError, TypeError, UnicodeDecodeError, AttributeError, zipfile.BadZipFile) as exc:
+            raise DamagedPart(path, index, f"is damaged ({exc})") from None
+        if not isinstance(rec, dict):
+            raise DamagedPart(path, index, "is damaged (its _part record is not an object)")
+        mine = {k: self.meta.get(k) for k in ("run_id", "fingerprint", "model_fingerprint", "eelsim_version")}
+        theirs = {k: rec.get(k) for k in mine}
+        if theirs != mine:
+            key = next(k for k in mine if theirs[k] != mine[k])
+            raise DamagedPart(path, index, f"belongs to another run ({key} {theirs[key]!r}, this checkpoint's is "
+                                           f"{mine[key]!r})")
+        want = {"index": index, "start_step": prev["steps"] if prev else 0,
+                "previous_crc": prev["crc"] if prev else None}
+        got = {k: rec.get(k) for k in want}
+        if got != want:
+            key = next(k for k in want if got[k] != want[k])
+            raise DamagedPart(path, index, f"is out of place: its {key} is {got[key]!r}, part {index} needs "
+                                           f"{want[key]!r} (parts swapped, copied or renamed?)")
+        if prev is not None and rows and prev["last_time"] is not None and not rec["first_time"] > prev["last_time"]:
+            raise DamagedPart(path, index, f"starts at t = {rec['first_time']!r}, not after the previous part's "
+                                           f"{prev['last_time']!r}")
+        return {**rec, "crc": part_crc(crcs)}
 
     @property
     def steps(self) -> int:
@@ -95,7 +186,13 @@ class Checkpoint:
         """The member headers of part i (0-based), read once."""
         headers = self._headers.get(i)
         if headers is None:
-            headers = self._headers[i] = read_headers(self.directory / _part_name(i + 1))
+            path = self.directory / _part_name(i + 1)
+            headers = read_headers(path)
+            if i < len(self._chain) and any(h.shape[:1] != (self._chain[i]["samples"],) for k, h in headers.items()
+                                            if k in SERIES):
+                raise DamagedPart(path, i + 1, f"holds series of other lengths than its {self._chain[i]['samples']} "
+                                               "samples")
+            self._headers[i] = headers
         return headers
 
     def _part(self, i: int, names) -> dict[str, np.ndarray]:
@@ -130,6 +227,7 @@ class Checkpoint:
     def pieces(self) -> dict[str, Pieces]:
         """Every series as :class:`~eelsim.io.npz.Pieces` read part by part (for a streamed results file),
         with ``motor_power`` = Γ·q̇ when the motors are recorded."""
+        self.verify()  # what the results file certifies with fresh CRCs must have passed the parts' own
         N, first = self.samples, self._part_headers(0)
         out = {}
         for name in self.names():
@@ -168,7 +266,8 @@ class Checkpoint:
         directory = Path(directory)
         clear_checkpoint(directory)
         directory.mkdir(parents=True, exist_ok=True)
-        ck = cls(directory, {"version": CHECKPOINT_VERSION, **identity, "steps": 0, "parts": 0, "samples": 0})
+        ck = cls(directory, {"version": CHECKPOINT_VERSION, **identity, "run_id": uuid.uuid4().hex, "steps": 0,
+                             "parts": 0, "samples": 0, "last_crc": None})
         ck._write_meta()
         return ck
 
@@ -180,90 +279,46 @@ class Checkpoint:
         first part) and the steps done after it: the part file first, then ``meta.json``."""
         drop = 1 if self.parts else 0
         arrays = {name: value[drop:] for name, value in part.series().items()}
-        name = _part_name(self.parts + 1)
-        write_atomic(self.directory, {name: lambda fh: write_npz(fh, arrays)})
-        self.meta.update(parts=self.parts + 1, samples=self.samples + int(arrays["time"].shape[0]), steps=int(steps))
+        t = arrays["time"]
+        self.verify()  # the chain this part extends (free when this process wrote it)
+        rec = {k: self.meta.get(k) for k in ("run_id", "fingerprint", "model_fingerprint", "eelsim_version")}
+        rec.update(index=self.parts + 1, start_step=self.steps, steps=int(steps), samples=int(t.shape[0]),
+                   first_time=float(t[0]) if t.size else None, last_time=float(t[-1]) if t.size else None,
+                   previous_crc=self.meta.get("last_crc"))
+        arrays[PART_RECORD] = np.frombuffer(json.dumps(rec).encode("utf-8"), dtype=np.uint8)
+        crcs = {}
+        write_atomic(self.directory, {_part_name(self.parts + 1): lambda fh: crcs.update(write_npz(fh, arrays))})
+        self._chain.append({**rec, "crc": part_crc(crcs)})
+        self.meta.update(parts=self.parts + 1, samples=self.samples + rec["samples"], steps=int(steps),
+                         last_crc=self._chain[-1]["crc"])
         self._write_meta()
+
+    def drop_last(self) -> None:
+        """Forget the last part (damaged or missing: a resume continues exactly from the one before it)."""
+        n = self.parts - 1
+        self._chain = self._chain[:n]
+        prev = self._chain[-1] if self._chain else {"steps": 0, "crc": None}
+        self.meta.update(parts=n, samples=sum(r["samples"] for r in self._chain), steps=prev["steps"],
+                         last_crc=prev["crc"])
+        self._headers.pop(n, None)
+        self._write_meta()  # first: a crash now leaves a consistent checkpoint and an orphan part
+        (self.directory / _part_name(n + 1)).unlink(missing_ok=True)
+        sync_directory(self.directory)
 
     def remove(self):
         """Delete the checkpoint and its lock file (the run is complete: its results file supersedes it)."""
         remove_checkpoint(self.directory)
 
 
-def _is_ours(path: Path) -> bool:
-    """An eelsim file of a checkpoint directory: meta.json, a part, a lock or a write temporary."""
-    return path.name == META or bool(_PART.match(path.name)) or bool(TEMP.match(path.name))
-
-
-def clear_checkpoint(directory) -> None:
-    """Delete an eelsim checkpoint directory: its own files, then the directory if that leaves it empty.
-
-    Raises ValueError (deleting nothing) if ``directory`` holds a file that is not eelsim's, or a
-    ``meta.json`` that is not an eelsim checkpoint's."""
-    directory = Path(directory)
-    if directory.is_symlink() or directory.is_file():
-        raise ValueError(f"{directory}: expected a checkpoint directory, found a file; delete it or choose another "
-                         "path")
-    if not directory.is_dir():
-        return
-    entries = list(directory.iterdir())
-    foreign = [p.name for p in entries if not _is_ours(p) or p.is_dir()]
-    meta = directory / META
-    if not foreign and meta.exists():
-        try:
-            if json.loads(meta.read_text(encoding="utf-8")).get("version") is None:
-                foreign = [META]
-        except (ValueError, OSError, AttributeError):
-            foreign = [META]
-    if foreign:
-        shown = ", ".join(sorted(foreign)[:3])
-        raise ValueError(f"{directory}: holds files that are not an eelsim checkpoint's ({shown}); nothing was "
-                         "deleted: choose another checkpoint path")
-    for p in entries:
-        p.unlink(missing_ok=True)
-    try:
-        directory.rmdir()  # only if empty
-    except OSError:
-        pass
-
-
-def lock_path(directory) -> Path:
-    """The lock file of a checkpoint: ``.NAME.lock`` beside it (so the directory can be renamed)."""
-    directory = Path(directory)
-    return directory.with_name(f".{directory.name}{LOCK}")
-
-
-def remove_checkpoint(directory) -> None:
-    """:func:`clear_checkpoint`, then its lock file (:func:`lock_path`)."""
-    clear_checkpoint(directory)
-    lock_path(directory).unlink(missing_ok=True)
-
-
-@contextmanager
-def writer_lock(directory: Path):
-    """An exclusive lock on the checkpoint (:func:`lock_path`, held while the run writes): a second run
-    that would continue or restart the same checkpoint is refused instead of deleting its parts."""
-    directory.parent.mkdir(parents=True, exist_ok=True)
-    fh = open(lock_path(directory), "a+b")  # noqa: SIM115 - held for the whole run
-    try:
-        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        fh.close()
-        raise ValueError(f"{directory}: another eelsim run is writing this checkpoint now") from None
-    try:
-        yield
-    finally:
-        fh.close()  # releases the lock
-
-
-def _convert_v1(legacy: Path, directory: Path) -> Checkpoint:
+def _convert_v1(legacy: Path, directory: Path, identity: dict) -> Checkpoint:
     """A version-1 checkpoint file (the whole history in one .npz) as a one-part checkpoint directory,
     built beside it and renamed into place, so that a crash at any instant keeps one of the two."""
     result, meta = _load_v1(legacy)
     tmp = directory.with_name(f".{directory.name}.converting")
     if tmp.exists():
         clear_checkpoint(tmp)
-    ck = Checkpoint.create(tmp, {k: meta.get(k) for k in _IDENTITY})
+    # a version-1 file has no model fingerprint nor eelsim version: the resuming run's stand in
+    ck = Checkpoint.create(tmp, {k: meta.get(k, identity[k]) for k in _IDENTITY})
     ck.append(result, int(meta["steps"]))
     if legacy == directory:  # the same path: park the file, move the directory in, then drop the file
         parked = legacy.with_name(f".{legacy.name}.v1")
@@ -309,7 +364,7 @@ def resume_checkpoint(path: Path, identity: dict, total: int, duration: float) -
     if (path / META).is_file() and not (legacy.is_file() and parts_of(path) == 0):
         ck = Checkpoint.open(path, write=True)
     elif legacy.is_file():
-        ck = _convert_v1(legacy, path)
+        ck = _convert_v1(legacy, path, identity)
         log.info("converted the version-1 checkpoint %s to %s", legacy, path)
     else:
         return None
@@ -317,6 +372,14 @@ def resume_checkpoint(path: Path, identity: dict, total: int, duration: float) -
         if ck.meta.get(key) != identity[key]:
             raise ValueError(f"{path}: the checkpoint was written by another run ({key} = {ck.meta.get(key)!r}, "
                              f"this run has {identity[key]!r}); delete it or run without --resume")
+    try:
+        ck.verify()
+    except DamagedPart as exc:
+        if exc.index != ck.parts:  # only the last part may be dropped: the one a crash or a full disk hits
+            raise
+        log.warning("%s; resuming from the part before it", exc)
+        ck.drop_last()
+        ck.verify()
     if ck.steps > total:
         raise ValueError(f"{path}: the checkpoint is at t = {ck.last_time():g} s, beyond the duration {duration:g} s")
     if ck.steps < total and ck.steps % identity["record_every"]:
@@ -324,11 +387,3 @@ def resume_checkpoint(path: Path, identity: dict, total: int, duration: float) -
                          f"of record_every = {identity['record_every']}; continuing it to a longer duration would "
                          "shift every later sample: rerun with its own duration or start afresh")
     return ck
-
-
-def parts_of(path) -> int:
-    """The parts listed in the checkpoint at ``path`` (-1: no readable checkpoint there)."""
-    try:
-        return int(json.loads((path / META).read_text(encoding="utf-8"))["parts"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return -1

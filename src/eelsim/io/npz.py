@@ -12,15 +12,18 @@ touching its data, so a reader can refuse a wrong or oversized array before load
 from __future__ import annotations
 
 import math
+import mmap
+import os
 import struct
 import zipfile
+import zlib
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Pieces", "Header", "write_npz", "read_headers", "read_member"]
+__all__ = ["Pieces", "Header", "write_npz", "verify_crcs", "read_headers", "read_member"]
 
 fmt = np.lib.format
 
@@ -86,18 +89,66 @@ def _write_member(zf: zipfile.ZipFile, name: str, value):
             raise ValueError(f"{name}: the blocks hold {rows} rows, the header says {value.shape[0]}")
 
 
-def write_npz(fh, arrays: dict) -> None:
-    """Write ``arrays`` (name → ndarray or :class:`Pieces`) as an uncompressed ``.npz`` into ``fh``."""
+def write_npz(fh, arrays: dict) -> dict[str, int]:
+    """Write ``arrays`` (name → ndarray or :class:`Pieces`) as an uncompressed ``.npz`` into ``fh``;
+    returns each member's CRC-32 by name (the zip's own, of the ``.npy`` bytes: header and data)."""
     with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
         for name, value in arrays.items():
             _write_member(zf, name, value)
+    return {info.filename[:-4]: info.CRC for info in zf.infolist()}
 
 
-def _data_offset(path: Path, info: zipfile.ZipInfo) -> int:
-    """Offset of a stored member's bytes: after its local file header (30 bytes + name + extra)."""
-    with open(path, "rb") as fh:
-        fh.seek(info.header_offset)
-        local = fh.read(30)
+def verify_crcs(path) -> dict[str, int]:
+    """Check every member of the archive at ``path`` against the CRC-32 of the central directory, and
+    return the CRCs by member name. A stored member's bytes are the ``.npy`` header and data found by
+    its local header's name and extra lengths — where :func:`read_member`'s memory map finds them —
+    and are hashed straight from a memory map (≈3 GB/s, no copy); other members are read through
+    zipfile, which checks them itself. Not covered, as inert: the headers' timestamps, version and
+    attribute fields, the padding extra field's zero bytes.
+
+    Raises ``ValueError`` naming the member whose bytes do not match (or a malformed archive)."""
+    out, name = {}, None
+    try:
+        with open(path, "rb") as fh, zipfile.ZipFile(fh) as zf:
+            size = os.fstat(fh.fileno()).st_size
+            mm = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) if size else None
+            try:
+                for info in zf.infolist():
+                    name = info.filename
+                    if info.compress_type == zipfile.ZIP_STORED and mm is not None:
+                        local = mm[info.header_offset:info.header_offset + 30]
+                        if len(local) < 30 or local[:4] != b"PK\x03\x04":
+                            raise ValueError("its local header is damaged")
+                        n, extra = struct.unpack("<HH", local[26:30])
+                        start = info.header_offset + 30
+                        if mm[start:start + n] != info.orig_filename.encode("utf-8"):
+                            raise ValueError("its local header names another file")
+                        start += n + extra
+                        if start + info.file_size > size:
+                            raise ValueError("it runs past the end of the file")
+                        with memoryview(mm)[start:start + info.file_size] as view:
+                            crc = zlib.crc32(view)
+                        if crc != info.CRC:
+                            raise ValueError(f"Bad CRC-32 (computed {crc:08x}, the directory says {info.CRC:08x})")
+                    else:
+                        with zf.open(info) as member:
+                            while member.read(1 << 24):
+                                pass
+                    out[info.filename.removesuffix(".npy")] = info.CRC
+            finally:
+                if mm is not None:
+                    mm.close()
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError, ValueError, struct.error) as exc:
+        where = f"member {name}: " if name else ""
+        raise ValueError(f"{where}{exc}") from None
+    return out
+
+
+def _data_offset(fh, info: zipfile.ZipInfo) -> int:
+    """Offset of a stored member's bytes: after its local file header (30 bytes + name + extra); ``fh``
+    the archive opened for reading."""
+    fh.seek(info.header_offset)
+    local = fh.read(30)
     name_len, extra_len = struct.unpack("<HH", local[26:30])
     return info.header_offset + 30 + name_len + extra_len
 
@@ -109,7 +160,7 @@ def read_headers(path) -> dict[str, Header]:
     """
     path = Path(path)
     out = {}
-    with zipfile.ZipFile(path) as zf:
+    with open(path, "rb") as raw, zipfile.ZipFile(path) as zf:
         for info in zf.infolist():
             if not info.filename.endswith(".npy"):
                 continue
@@ -125,7 +176,7 @@ def read_headers(path) -> dict[str, Header]:
             if dtype.hasobject:
                 raise ValueError(f"{name}: holds Python objects (pickles are never loaded)")
             stored = info.compress_type == zipfile.ZIP_STORED
-            offset = _data_offset(path, info) + header_len if stored else -1
+            offset = _data_offset(raw, info) + header_len if stored else -1
             out[name] = Header(tuple(shape), dtype, bool(fortran), stored, offset, info.file_size)
             if info.file_size < header_len + out[name].nbytes:
                 raise ValueError(f"{name}: the member holds {info.file_size} bytes, fewer than its header's "

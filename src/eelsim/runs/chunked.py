@@ -21,6 +21,7 @@ from ..io.checkpoints import Checkpoint, resume_checkpoint, writer_lock
 from ..sim.options import plan_run
 from ..sim.progress import progress_bar
 from ..sim.results import SimulationResult
+from ..version import __version__
 
 __all__ = ["run_in_chunks", "simulate_in_chunks"]
 
@@ -44,7 +45,7 @@ def run_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, c
     dt, record_every = plan.dt, plan.record_every
     per = max(record_every, int(round(chunk / dt)) // record_every * record_every)
     identity = {"dt": float(dt), "method": method, "record_every": int(record_every), "fingerprint": fingerprint,
-                "n_modules": model.n_modules}
+                "n_modules": model.n_modules, "model_fingerprint": model.fingerprint, "eelsim_version": __version__}
     with writer_lock(path):
         return _run_locked(model, gait, path, identity, plan, per, duration, resume, progress, should_stop,
                            simulate_kwargs)
@@ -82,9 +83,6 @@ def _run_locked(model, gait, path, identity, plan, per, duration, resume, progre
             simulate_kwargs.pop("initial_theta", None), simulate_kwargs.pop("initial_theta_dot", None)
             if pending is not None:
                 pending.result()  # the previous chunk is on disk (or its error is raised here)
-            fp = part.info.get("model_fingerprint")
-            if fp and ck.meta.get("model_fingerprint") != fp:
-                ck.meta["model_fingerprint"] = fp
             pending = writer.submit(ck.append, part, done)
             sig = should_stop() if should_stop is not None else None
             if sig:  # also after the last chunk: the caller stops before assembling (resume re-assembles)

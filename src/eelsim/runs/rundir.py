@@ -23,15 +23,19 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from ..io.atomic import remove_orphans, write_text
-from ..io.checkpoints import META, parts_of, remove_checkpoint
+from ..io.checkpoints import META, check_checkpoint_dir, parts_of, remove_checkpoint
 
-__all__ = ["RunDir", "MANIFEST", "PRODUCTS"]
+__all__ = ["RunDir", "AlreadyFinished", "MANIFEST", "PRODUCTS"]
 
 MANIFEST = ".eelsim-manifest.json"
 CHECKPOINT = "checkpoint"
 LEGACY_CHECKPOINT = "checkpoint.npz"
 # what an eelsim without a manifest wrote (removed by --force when there is no manifest)
 PRODUCTS = ("results.npz", "head.csv", "config.json", "summary.json", LEGACY_CHECKPOINT)
+
+
+class AlreadyFinished(Exception):  # noqa: N818 - not an error: `eelsim simulate --resume` exits 0 on it
+    """``--resume`` of a run folder whose run completed (its results listed, no checkpoint left)."""
 
 
 def _figure_names() -> tuple[str, ...]:
@@ -91,12 +95,22 @@ class RunDir:
         known = self._known()
         return sorted(p.name for p in self.path.iterdir() if p.name in known)
 
+    def finished(self) -> bool:
+        """Whether the folder holds a completed run: its results file listed and present, no checkpoint."""
+        return (not self.has_checkpoint() and "results.npz" in (self._manifest() or ())
+                and (self.path / "results.npz").is_file())
+
     def prepare(self, *, resume: bool = False, force: bool = False) -> None:
         """Orphans removed, the no-overwrite rule applied, the manifest written (see module docstring)."""
-        for d in (self.path, self.checkpoint):
-            if d.is_dir():
-                remove_orphans(d)
+        if self.path.is_symlink():
+            raise ConfigError(f"{self.key}: {self.path} is a symbolic link; give the folder itself", key=self.key,
+                              value=str(self.path))
         held = self.held()
+        links = [n for n in {*held, CHECKPOINT, MANIFEST} if (self.path / n).is_symlink()]
+        if links:  # eelsim writes and deletes only its own files here, never through a link
+            raise ConfigError(f"{self.key}: {self.path / sorted(links)[0]} is a symbolic link; eelsim does not write "
+                              "or delete through links: remove it or choose another --out", key=self.key,
+                              value=str(self.path))
         if held and not self.is_eelsims():  # files of eelsim's names that eelsim did not write: never touched
             raise ConfigError(f"{self.key}: {self.path} holds files that eelsim did not write but would replace "
                               f"({', '.join(held[:5])}); choose another --out", key=self.key, value=str(self.path))
@@ -104,6 +118,18 @@ class RunDir:
         if held and not readable:  # which files are ours?
             raise ConfigError(f"{self.key}: {self.path / MANIFEST} is unreadable, so eelsim cannot tell its files from "
                               "yours; restore it or choose another --out", key=self.key, value=str(self.path))
+        try:
+            check_checkpoint_dir(self.checkpoint)  # before the run, not when it removes its checkpoint at the end
+        except ValueError as exc:
+            raise ConfigError(f"{self.key}: {exc}", key=self.key, value=str(self.path)) from None
+        if resume and self.finished():
+            if self.checkpoint.is_dir():
+                remove_checkpoint(self.checkpoint)  # what a crash left of the finished run's checkpoint removal
+            raise AlreadyFinished(f"{self.path}: the run is already finished (results.npz); nothing to resume")
+        for d in (self.path, self.checkpoint):
+            if d.is_dir():
+                remove_orphans(d)
+        held = self.held()
         foreign = [n for n in held if listed is not None and n not in listed and n not in (CHECKPOINT, MANIFEST)
                    and (self.path / n).is_file()]
         if foreign and (force or resume):  # the run would write these names over files it did not write

@@ -57,21 +57,32 @@ class RunStore:
         self.kind = kind
         existed = self._check_file()
         self.db = None
-        try:
+        cols = ", ".join(f"{_q(c)}{' TEXT PRIMARY KEY' if c == 'run_id' else ''}" for c in self.columns)
+
+        def open_db():
             self.db = sqlite3.connect(self.path, timeout=LOCK_TIMEOUT, isolation_level=None)
             if existed:
                 self._check_contents()
             self.db.execute("PRAGMA journal_mode=WAL")
             self.db.execute("PRAGMA synchronous=FULL")
-        except sqlite3.Error as exc:
+            self.db.execute(f"CREATE TABLE IF NOT EXISTS runs ({cols})")
+            self.db.execute("CREATE TABLE IF NOT EXISTS sweep (key TEXT PRIMARY KEY, value TEXT)")
+            return [r[1] for r in self.db.execute("PRAGMA table_info(runs)")]
+
+        def close():
             if self.db is not None:
                 self.db.close()
+                self.db = None
+
+        try:
+            have = self._retry("opening it", open_db, undo=close)
+        except sqlite3.Error as exc:
+            close()
             raise ConfigError(f"--out: {self.path}: cannot open the study database ({exc}); restore it, or choose "
                               "another --out", key="--out") from None
-        cols = ", ".join(f"{_q(c)}{' TEXT PRIMARY KEY' if c == 'run_id' else ''}" for c in self.columns)
-        self.db.execute(f"CREATE TABLE IF NOT EXISTS runs ({cols})")
-        self.db.execute("CREATE TABLE IF NOT EXISTS sweep (key TEXT PRIMARY KEY, value TEXT)")
-        have = [r[1] for r in self.db.execute("PRAGMA table_info(runs)")]
+        except OSError as exc:
+            close()
+            raise ConfigError(f"--out: {exc}", key="--out") from None
         if set(have) != set(self.columns):  # the order does not matter: columns are named in every statement
             self.db.close()
             old = ", ".join(have[1:len(have) - len(METRIC_COLUMNS) - 2])
@@ -114,22 +125,44 @@ class RunStore:
             raise ConfigError(f"--out: {self.path} is damaged (SQLite's quick_check: {'; '.join(check[:2])}); "
                               "restore it, or choose another --out", key="--out")
 
+    def _retry(self, what: str, fn, undo=None):
+        """``fn()`` with every SQLite statement in it retried while the database is locked by another
+        process: SQLite's own busy wait of LOCK_TIMEOUT s per attempt, LOCK_TRIES attempts, then OSError
+        naming the file. ``undo()`` runs before a retry (a half-done open is closed first)."""
+        for attempt in range(LOCK_TRIES):
+            try:
+                return fn()
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) and "busy" not in str(exc):
+                    raise OSError(f"{self.path}: {what}: {exc}") from None
+                if undo is not None:
+                    undo()
+                if attempt == LOCK_TRIES - 1:
+                    raise OSError(f"{self.path}: the database stayed locked by another process for "
+                                  f"{LOCK_TRIES * LOCK_TIMEOUT:.0f} s ({what}); close the program that holds it, "
+                                  "then resume") from None
+                time.sleep(min(1.0, LOCK_TIMEOUT))
+
     # --- metadata ---------------------------------------------------------------------------
     def meta(self, key: str):
-        row = self.db.execute("SELECT value FROM sweep WHERE key = ?", (key,)).fetchone()
+        row = self._retry("reading the study's metadata", lambda: self.db.execute(
+            "SELECT value FROM sweep WHERE key = ?", (key,)).fetchone())
         return None if row is None else json.loads(row[0])
 
     def set_meta(self, **values) -> None:
-        with self.db:
-            self.db.execute("BEGIN")
-            for k, v in values.items():
-                self.db.execute("INSERT OR REPLACE INTO sweep VALUES (?, ?)", (k, json.dumps(v)))
+        def write():
+            with self.db:
+                self.db.execute("BEGIN IMMEDIATE")
+                for k, v in values.items():
+                    self.db.execute("INSERT OR REPLACE INTO sweep VALUES (?, ?)", (k, json.dumps(v)))
+
+        self._retry("recording the study's metadata", write)
 
     # --- rows -------------------------------------------------------------------------------
     def done(self) -> set[str]:
         """The ids of the runs recorded (but those whose worker was lost: a resumed study runs them again)."""
-        return {r[0] for r in self.db.execute("SELECT run_id FROM runs WHERE error IS NULL OR error NOT LIKE ?",
-                                              (LOST + "%",))}
+        return self._retry("reading the runs done", lambda: {r[0] for r in self.db.execute(
+            "SELECT run_id FROM runs WHERE error IS NULL OR error NOT LIKE ?", (LOST + "%",))})
 
     def add(self, rows) -> None:
         """Commit finished runs in one transaction. A run already recorded keeps its first row, unless
@@ -139,25 +172,18 @@ class RunStore:
         sql = (f"INSERT INTO runs ({names}) VALUES ({', '.join('?' * len(self.columns))}) ON CONFLICT(run_id) "
                f"DO UPDATE SET {update} WHERE runs.error LIKE '{LOST}%'")
         values = [tuple(_sql(row.get(c)) for c in self.columns) for row in rows]
-        for attempt in range(LOCK_TRIES):
-            try:
-                with self.db:
-                    self.db.execute("BEGIN IMMEDIATE")
-                    self.db.executemany(sql, values)
-                return
-            except sqlite3.OperationalError as exc:
-                if "locked" not in str(exc) and "busy" not in str(exc):
-                    raise OSError(f"{self.path}: {exc}") from None
-                if attempt == LOCK_TRIES - 1:
-                    raise OSError(f"{self.path}: the database stayed locked by another process for "
-                                  f"{LOCK_TRIES * LOCK_TIMEOUT:.0f} s; the runs of this task were not recorded "
-                                  "(resume to run them)") from None
-                time.sleep(1.0)
+
+        def write():
+            with self.db:
+                self.db.execute("BEGIN IMMEDIATE")
+                self.db.executemany(sql, values)
+
+        self._retry("recording the runs of a task (resume to run them)", write)
 
     def rows(self, ids=None) -> list[dict]:
         """Recorded rows (of ``ids`` only, when given) sorted by the swept keys, then run_id."""
-        cur = self.db.execute(f"SELECT {', '.join(map(_q, self.columns))} FROM runs")
-        out = [dict(zip(self.columns, r, strict=True)) for r in cur]
+        out = self._retry("reading the runs", lambda: [dict(zip(self.columns, r, strict=True)) for r in self.db.execute(
+            f"SELECT {', '.join(map(_q, self.columns))} FROM runs")])
         if ids is not None:
             ids = set(ids)
             out = [r for r in out if r["run_id"] in ids]
