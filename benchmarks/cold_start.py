@@ -44,9 +44,10 @@ def export_tree(rev: str, into: Path) -> Path:
     return into / "src"
 
 
-def simulate_once(src: Path, cache: Path, out: Path) -> float:
+def simulate_once(src: Path, cache: Path, out: Path, **extra_env) -> float:
     """Wall time [s] of ``eelsim simulate --out OUT`` in a fresh process with the package from ``src``."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(src), PYTHONDONTWRITEBYTECODE="1")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(src), PYTHONDONTWRITEBYTECODE="1",
+               **extra_env)
     env.pop("EELSIM_NUMBA_INTERNALS", None)
     t = time.perf_counter()
     p = subprocess.run([sys.executable, "-m", "eelsim", "simulate", "--out", str(out), "--quiet"], env=env,
@@ -58,17 +59,21 @@ def simulate_once(src: Path, cache: Path, out: Path) -> float:
 
 
 def compare(rev: str, rounds: int) -> list[dict]:
-    times = {("old", "cold"): [], ("new", "cold"): [], ("old", "warm"): [], ("new", "warm"): []}
+    """Old tree, new tree, and the new tree without its compile helper (the A/B of eelsim.runs.prewarm),
+    interleaved in a rotated order."""
+    variants = ("old", "new", "new, no helper")
+    times = {(v, k): [] for v in variants for k in ("cold", "warm")}
     with tempfile.TemporaryDirectory(prefix="eelsim-cold-") as tmp:
         tmp = Path(tmp)
-        trees = {"old": export_tree(rev, tmp / "old"), "new": ROOT / "src"}
+        trees = {"old": export_tree(rev, tmp / "old"), "new": ROOT / "src", "new, no helper": ROOT / "src"}
         for i in range(rounds):
-            order = ("old", "new") if i % 2 == 0 else ("new", "old")
-            for tree in order:
-                cache = tmp / f"cache-{tree}-{i}"
+            order = variants[i % 3:] + variants[:i % 3]
+            for j, tree in enumerate(order):
+                cache = tmp / f"cache-{i}-{j}"
                 cache.mkdir()
+                env = {"EELSIM_PREWARM": "0"} if tree == "new, no helper" else {}
                 for kind in ("cold", "warm"):
-                    w = simulate_once(trees[tree], cache, tmp / f"out-{tree}-{i}-{kind}")
+                    w = simulate_once(trees[tree], cache, tmp / f"out-{i}-{j}-{kind}", **env)
                     times[tree, kind].append(w)
                     print(f"round {i + 1}: {tree} tree, {kind} cache: {w:.1f} s", flush=True)
     med = {k: statistics.median(v) for k, v in times.items()}
@@ -77,6 +82,10 @@ def compare(rev: str, rounds: int) -> list[dict]:
                        f"first eelsim simulate, empty cache; runs {runs['old', 'cold']}"),
             record.row("new tree, median", med["new", "cold"], "s", med["new", "cold"] / med["old", "cold"],
                        f"× the old tree (goal ≤ 0.5); runs {runs['new', 'cold']}"),
+            record.row("new tree without the compile helper (EELSIM_PREWARM=0), median", med["new, no helper", "cold"],
+                       "s", med["new, no helper", "cold"] / med["old", "cold"],
+                       f"× the old tree; the helper's A/B: {med['new', 'cold'] / med['new, no helper', 'cold']:.2f}; "
+                       f"runs {runs['new, no helper', 'cold']}"),
             record.row("old tree, warm cache", med["old", "warm"], "s", 1.0, "the same command, cache filled"),
             record.row("new tree, warm cache", med["new", "warm"], "s", med["new", "warm"] / med["old", "warm"],
                        "× the old tree")]

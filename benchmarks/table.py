@@ -129,9 +129,14 @@ def figure(docs: dict) -> Path | None:
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [1, 2.2]})
     bars = [r for r in cold["rows"] if r["measure"].endswith(("median", "warm cache"))]
-    labels = [("old" if r["measure"].startswith("old") else "new") + ("\ncold" if "median" in r["measure"]
-                                                                     else "\nwarm") for r in bars]
-    a.bar(range(len(bars)), [r["value"] for r in bars], color=["0.6", "tab:blue", "0.8", "tab:cyan"][:len(bars)])
+    def label(m):
+        tree = "old" if m.startswith("old") else "new,\nno helper" if "helper" in m else "new"
+        return tree + ("\ncold" if "median" in m else "\nwarm")
+
+    labels = [label(r["measure"]) for r in bars]
+    colours = {"old": "0.6", "new": "tab:blue", "new,\nno helper": "tab:purple"}
+    a.bar(range(len(bars)), [r["value"] for r in bars],
+          color=[colours[lb.rsplit("\n", 1)[0]] for lb in labels], alpha=1.0)
     for i, r in enumerate(bars):
         runs = [float(x) for x in r["note"].split("runs ")[-1].split(", ")] if "runs " in r["note"] else []
         a.plot([i] * len(runs), runs, "k.", ms=4)

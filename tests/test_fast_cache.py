@@ -244,3 +244,29 @@ def test_no_compiled_function_is_specialised_on_a_literal_or_an_omitted_argument
             if odd:
                 bad.append(f"{d.__module__}.{d.__name__} ({', '.join(odd)})")
     assert bad == []
+
+
+_HAS = ("import sys\nfrom eelsim.fast.runtime import compat\nfrom eelsim.fast.kernels import workspace, motors\n"
+        "from eelsim.fast.loops import prescribed\n"
+        "print(compat.has_entries(workspace.ray_margins), compat.has_entries(motors.motor_terms),"
+        " compat.has_entries(prescribed.run))\n")
+
+
+def test_the_compile_helper_fills_the_cache_a_cold_run_then_loads(tmp_path):
+    """eelsim.runs.prewarm: the helper a cold `eelsim simulate` starts compiles the workspace search and the
+    motor terms into the shared cache (and not the loop, which the run compiles meanwhile); a warm cache
+    starts no helper."""
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_DISABLE_JIT", "EELSIM_PREWARM")}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path)
+    check = subprocess.run([sys.executable, "-c", _HAS], env=env, capture_output=True, text=True, timeout=300)
+    assert check.stdout.split() == ["False", "False", "False"], check.stderr
+    with open(tmp_path / "helper.err", "w") as err:  # its standard input stays open: it exits by itself
+        helper = subprocess.Popen([sys.executable, "-m", "eelsim.runs.prewarm", "workspace", "motors"], env=env,
+                                  stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=err)
+        assert helper.wait(timeout=600) == 0, (tmp_path / "helper.err").read_text()
+    helper.stdin.close()
+    check = subprocess.run([sys.executable, "-c", _HAS], env=env, capture_output=True, text=True, timeout=300)
+    assert check.stdout.split() == ["True", "True", "False"], check.stderr
+    from eelsim.runs import prewarm
+
+    assert prewarm.start(["motors"]) is None  # this process's cache holds the loop: nothing to help with

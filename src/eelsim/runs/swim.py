@@ -28,13 +28,14 @@ import numpy as np
 
 from .. import config as C
 from ..api import backend_for, check_gait, simulate
-from ..errors import ConfigError, ResourceError
+from ..errors import ConfigError, EelsimError, ResourceError
 from ..io.checkpoints import remove_checkpoint
 from ..io.folderlock import lock_folder
 from ..io.results import load_results, save_results
 from ..sim.options import check_memory, sample_count
 from ..sim.progress import progress_bar
 from ..sim.resources import file_sample_bytes, free_disk, gigabytes, sample_bytes
+from . import prewarm
 from .chunked import run_in_chunks
 from .rundir import RunDir
 
@@ -134,10 +135,16 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
         raise ConfigError("--resume: needs checkpoints, but output.checkpoint_every = 0", key="output.checkpoint_every")
     check_bounds(model, opts, every, out.path)
     with _compile_notice(on_compile):
+        # a cold cache: a helper compiles the workspace search and the motor terms on the second core
+        # while this process compiles the loop first (eelsim.runs.prewarm)
+        helped = prewarm.start(("motors", "workspace")) is not None
+        if helped:
+            _warm_up(model, driver, opts, actuators, errors="ignore")  # the check below refuses a bad gait
         report = _workspace(model, gait, opts["duration"], check=check, full=full_report)
         if report is not None and not report.ok and refuse is not None:
             raise refuse(report)  # before anything is written
-        _warm_up(model, driver, opts, actuators)
+        if not helped:
+            _warm_up(model, driver, opts, actuators)
     with lock_folder(out.path, key=out.key):  # before the folder is inspected; held until the run is complete
         return _locked(cfg, model, driver, opts, actuators, out, every, report, resume, force, progress, should_stop,
                        full_report, on_start, on_chunks_done)
@@ -204,13 +211,18 @@ def _warm_up_steps() -> int:
     return PIPELINE_MIN_RECORDS + 44
 
 
-def _warm_up(model, driver, opts, actuators=None):
+def _warm_up(model, driver, opts, actuators=None, errors="raise"):
     """A few hundred steps of the run (a few ms), so that every kernel it uses is compiled (or loaded
-    from numba's cache) before the progress bar starts (a torque-driven run: a few steps)."""
+    from numba's cache) before the progress bar starts (a torque-driven run: a few steps). With
+    ``errors="ignore"`` a failure of those steps is left to the run (or to the check) to report."""
     dt = opts["dt"]
     steps = min(_warm_up_steps() if actuators is None else 3, int(round(opts["duration"] / dt)))
     if opts["method"] == "rk4" and steps >= 2:
-        simulate(model, driver, steps * dt, dt, check_workspace=False, actuators=actuators)
+        try:
+            simulate(model, driver, steps * dt, dt, check_workspace=False, actuators=actuators)
+        except EelsimError:
+            if errors == "raise":
+                raise
 
 
 def _run(model, gait, cfg, opts, out, every, resume, progress, should_stop, ws, on_chunks_done, actuators=None):

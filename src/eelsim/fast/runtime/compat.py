@@ -157,6 +157,15 @@ def _load_or_rebuild(self, sig, target_context):
 _REPORTED: set = set()  # cache directories whose first corrupted entry was reported
 
 
+def has_entries(dispatcher) -> bool:
+    """Whether a cached function has an entry for the current source stamp in its disk cache (numba's
+    index file, which numba itself empties when the stamp changes); False when that cannot be told."""
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - an internals change: say "no", the run compiles as before
+        return False
+
+
 def cache_directory(dispatcher) -> str | None:
     """The directory a compiled function's disk cache lives in, if numba says."""
     path = getattr(getattr(dispatcher, "_cache", None), "_cache_path", None)
