@@ -150,8 +150,9 @@ class Checkpoint:
             rows = rec["samples"]  # what the header of `time` says is checked when the part is read
         except (ValueError, KeyError, TypeError, UnicodeDecodeError, AttributeError, zipfile.BadZipFile) as exc:
             raise DamagedPart(path, index, f"is damaged ({exc})") from None
-        if not isinstance(rec, dict):
-            raise DamagedPart(path, index, "is damaged (its _part record is not an object)")
+        if not isinstance(rec, dict) or not all(isinstance(rec.get(k), int) and not isinstance(rec.get(k), bool)
+                                                for k in ("index", "start_step", "steps", "samples")):
+            raise DamagedPart(path, index, "is damaged (its _part record is not what eelsim writes)")
         mine = {k: self.meta.get(k) for k in ("run_id", "fingerprint", "model_fingerprint", "eelsim_version")}
         theirs = {k: rec.get(k) for k in mine}
         if theirs != mine:
