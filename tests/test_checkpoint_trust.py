@@ -202,3 +202,24 @@ def test_a_foreign_file_in_the_checkpoint_or_a_link_is_refused_before_the_run(tm
     (out / "checkpoint").symlink_to(outside)
     assert main(["simulate", str(cfg), "--out", str(out), "--quiet", "--resume"]) == 2
     assert "checkpoint is a symbolic link" in capsys.readouterr().err and list(outside.iterdir()) == []
+
+
+def test_a_damaged_meta_never_makes_good_parts_look_unlisted(tmp_path, swim):
+    """meta.json's part count one lower (its other counts still the third part's): refused, and the third
+    part, which would look written-but-unlisted, is not deleted."""
+    ck = _checkpoint(tmp_path / "ck", swim)
+    meta = json.loads((ck / "meta.json").read_text())
+    (ck / "meta.json").write_text(json.dumps({**meta, "parts": 2}))
+    before = sorted(p.name for p in ck.iterdir())
+    with pytest.raises(ValueError, match=r"meta\.json: says 48 steps, 49 samples .* parts hold 32 steps, 33 samples"):
+        _resume(ck, swim)
+    assert sorted(p.name for p in ck.iterdir()) == before
+
+
+def test_resume_of_a_finished_run_with_another_config_is_not_finished(tmp_path, capsys):
+    cfg, out = tmp_path / "c.toml", tmp_path / "run"
+    cfg.write_text(SMALL)
+    assert main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["simulate", str(cfg), "--out", str(out), "--quiet", "--resume", "--duration", "0.5"]) == 2
+    assert "has no checkpoint to continue, but holds a finished run" in capsys.readouterr().err

@@ -90,9 +90,9 @@ class Checkpoint:
     # -- reading -----------------------------------------------------------------------------
     @classmethod
     def open(cls, directory, *, write: bool = False) -> Checkpoint:
-        """The checkpoint in ``directory``. Reading never changes it; ``write=True`` (a run that continues
-        it, holding its lock) first removes what a killed writer left: temporaries and a part written
-        but not yet listed in ``meta.json``."""
+        """The checkpoint in ``directory``, verified (:meth:`verify`); reading never changes it. With
+        ``write=True`` (a run that continues it, holding its lock) the caller verifies it, then calls
+        :meth:`remove_unlisted` (see :func:`resume_checkpoint`)."""
         directory = Path(directory)
         try:
             meta = json.loads((directory / META).read_text(encoding="utf-8"))
@@ -103,22 +103,25 @@ class Checkpoint:
                 raise ValueError(f"version {meta.get('version')!r}, expected {CHECKPOINT_VERSION}"
                                  + ("; written by an older eelsim, its parts cannot be verified: start afresh"
                                     if older else ""))
-            count = int(meta["parts"])
-            int(meta["steps"]), int(meta["samples"]), str(meta["run_id"])  # noqa: B018 - present and typed
+            int(meta["parts"]), int(meta["steps"]), int(meta["samples"]), str(meta["run_id"])  # noqa: B018 - present and typed
         except FileNotFoundError:
             raise FileNotFoundError(f"{directory}: no checkpoint ({META} missing)") from None
         except Exception as exc:  # noqa: BLE001 - any malformed checkpoint is refused in one line
             raise ValueError(f"{directory / META}: not a readable eelsim checkpoint ({exc})") from None
-        if write:
-            remove_orphans(directory)
-            for path in directory.iterdir():
-                m = PART.match(path.name)
-                if m and int(m[1]) > count:  # written, then killed before meta.json listed it
-                    path.unlink()
         ck = cls(directory, meta)
         if not write:
             ck.verify()
         return ck
+
+    def remove_unlisted(self) -> None:
+        """Remove what a killed writer left — temporaries, and a part written but not yet listed in
+        ``meta.json`` — once the listed parts and meta.json have passed :meth:`verify` (a damaged meta.json
+        must not make good parts look unlisted)."""
+        remove_orphans(self.directory)
+        for path in self.directory.iterdir():
+            m = PART.match(path.name)
+            if m and int(m[1]) > self.parts:
+                path.unlink()
 
     def verify(self) -> None:
         """Check every part not checked yet, in order (see the module docstring), then meta.json's counts
@@ -381,6 +384,7 @@ def resume_checkpoint(path: Path, identity: dict, total: int, duration: float) -
         log.warning("%s; resuming from the part before it", exc)
         ck.drop_last()
         ck.verify()
+    ck.remove_unlisted()
     if ck.steps > total:
         raise ValueError(f"{path}: the checkpoint is at t = {ck.last_time():g} s, beyond the duration {duration:g} s")
     if ck.steps < total and ck.steps % identity["record_every"]:

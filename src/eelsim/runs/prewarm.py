@@ -21,7 +21,7 @@ import subprocess
 import sys
 import threading
 
-__all__ = ["JOBS", "start", "cold"]
+__all__ = ["JOBS", "start", "stop", "cold"]
 
 _HELPER: list = []  # the running helper (kept referenced: it outlives the call that started it)
 
@@ -60,24 +60,25 @@ def _workspace():
 JOBS = {"motors": _motors, "workspace": _workspace}
 
 
-def cold() -> bool:
-    """Whether the loop of a prescribed swim has no entry in the disk cache (a first run compiles)."""
+def cold(torque: bool = False) -> bool:
+    """Whether the loop a run will use (the torque-driven one with ``torque``, else the prescribed one)
+    has no entry in the disk cache: a first run compiles."""
     try:
         from ..fast.loops import prescribed
+        from ..fast.loops import torque as torque_loop
         from ..fast.runtime import compat
         from ..fast.runtime.cache import CACHED
     except ImportError:  # no numba: nothing compiles
         return False
     if not CACHED:
         return False
+    return not compat.has_entries(torque_loop.run_torque if torque else prescribed.run)
 
-    return not compat.has_entries(prescribed.run)
 
-
-def start(jobs) -> subprocess.Popen | None:
+def start(jobs, *, torque: bool = False) -> subprocess.Popen | None:
     """The helper compiling ``jobs`` (names of :data:`JOBS`), or None: one core only, the cache switched
-    off or already filled, or ``EELSIM_PREWARM=0``."""
-    if os.environ.get(ENV, "1") == "0" or (os.cpu_count() or 1) < 2 or not cold():
+    off or already filled for the run's loop (``torque`` as :func:`cold`), or ``EELSIM_PREWARM=0``."""
+    if os.environ.get(ENV, "1") == "0" or (os.cpu_count() or 1) < 2 or not cold(torque):
         return None
     try:
         proc = subprocess.Popen([sys.executable, "-m", __name__, *jobs], stdin=subprocess.PIPE,
@@ -87,6 +88,22 @@ def start(jobs) -> subprocess.Popen | None:
         return None
     _HELPER.append(proc)
     return proc
+
+
+def stop(proc) -> None:
+    """End the helper (None: nothing to do) once the run has compiled or loaded what it needs: closing
+    its standard input makes it exit at once (numba renames a cache file into place only when it is
+    whole); then it is reaped, or killed if it does not go within 5 s."""
+    if proc is None:
+        return
+    try:
+        proc.stdin.close()
+        proc.wait(timeout=5)
+    except (OSError, subprocess.TimeoutExpired):
+        proc.kill()
+        proc.wait()
+    if proc in _HELPER:
+        _HELPER.remove(proc)
 
 
 def _watch_parent():

@@ -95,12 +95,24 @@ class RunDir:
         known = self._known()
         return sorted(p.name for p in self.path.iterdir() if p.name in known)
 
-    def finished(self) -> bool:
-        """Whether the folder holds a completed run: its results file listed and present, no checkpoint."""
-        return (not self.has_checkpoint() and "results.npz" in (self._manifest() or ())
-                and (self.path / "results.npz").is_file())
+    def finished(self, config: dict | None = None) -> bool:
+        """Whether the folder holds a completed run — its results file listed and present, no checkpoint —
+        of ``config`` (the resolved config, as its config.json stores it; None: of any config)."""
+        if self.has_checkpoint() or "results.npz" not in (self._manifest() or ()) or \
+                not (self.path / "results.npz").is_file():
+            return False
+        if config is None:
+            return True
+        try:
+            stored = json.loads((self.path / "config.json").read_text(encoding="utf-8"))["config"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return False
 
-    def prepare(self, *, resume: bool = False, force: bool = False) -> None:
+        def same(c):
+            return json.dumps({k: v for k, v in c.items() if k != "output"}, sort_keys=True, default=str)
+        return isinstance(stored, dict) and same(stored) == same(config)
+
+    def prepare(self, *, resume: bool = False, force: bool = False, config: dict | None = None) -> None:
         """Orphans removed, the no-overwrite rule applied, the manifest written (see module docstring)."""
         if self.path.is_symlink():
             raise ConfigError(f"{self.key}: {self.path} is a symbolic link; give the folder itself", key=self.key,
@@ -122,7 +134,7 @@ class RunDir:
             check_checkpoint_dir(self.checkpoint)  # before the run, not when it removes its checkpoint at the end
         except ValueError as exc:
             raise ConfigError(f"{self.key}: {exc}", key=self.key, value=str(self.path)) from None
-        if resume and self.finished():
+        if resume and self.finished(config):  # the same run, complete: nothing to do
             if self.checkpoint.is_dir():
                 remove_checkpoint(self.checkpoint)  # what a crash left of the finished run's checkpoint removal
             raise AlreadyFinished(f"{self.path}: the run is already finished (results.npz); nothing to resume")

@@ -137,14 +137,18 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
     with _compile_notice(on_compile):
         # a cold cache: a helper compiles the workspace search and the motor terms on the second core
         # while this process compiles the loop first (eelsim.runs.prewarm)
-        helped = prewarm.start(("motors", "workspace")) is not None
-        if helped:
-            _warm_up(model, driver, opts, actuators, errors="ignore")  # the check below refuses a bad gait
-        report = _workspace(model, gait, opts["duration"], check=check, full=full_report)
-        if report is not None and not report.ok and refuse is not None:
-            raise refuse(report)  # before anything is written
-        if not helped:
-            _warm_up(model, driver, opts, actuators)
+        torque = actuators is not None
+        helper = prewarm.start(("workspace",) if torque else ("motors", "workspace"), torque=torque)
+        try:
+            if helper is not None:
+                _warm_up(model, driver, opts, actuators, errors="ignore")  # the check below refuses a bad gait
+            report = _workspace(model, gait, opts["duration"], check=check, full=full_report)
+            if report is not None and not report.ok and refuse is not None:
+                raise refuse(report)  # before anything is written
+            if helper is None:
+                _warm_up(model, driver, opts, actuators)
+        finally:
+            prewarm.stop(helper)  # all compiled (or loaded) by now: the second core is the run's again
     with lock_folder(out.path, key=out.key):  # before the folder is inspected; held until the run is complete
         return _locked(cfg, model, driver, opts, actuators, out, every, report, resume, force, progress, should_stop,
                        full_report, on_start, on_chunks_done)
@@ -152,7 +156,7 @@ def run_swim(cfg: dict, *, resume: bool = False, force: bool = False, progress: 
 
 def _locked(cfg, model, driver, opts, actuators, out, every, report, resume, force, progress, should_stop,
             full_report, on_start, on_chunks_done) -> Swim:
-    out.prepare(resume=resume, force=force)
+    out.prepare(resume=resume, force=force, config=cfg)
     if on_start is not None:
         on_start(out)
     start = time.perf_counter()

@@ -142,6 +142,9 @@ class RunStore:
                                   f"{LOCK_TRIES * LOCK_TIMEOUT:.0f} s ({what}); close the program that holds it, "
                                   "then resume") from None
                 time.sleep(min(1.0, LOCK_TIMEOUT))
+            except sqlite3.Error as exc:  # e.g. "database disk image is malformed", met mid-study
+                raise OSError(f"{self.path}: {what}: {exc}; restore the study's database or start over with "
+                              "--force") from None
 
     # --- metadata ---------------------------------------------------------------------------
     def meta(self, key: str):

@@ -2,8 +2,11 @@
 
 The prescribed loop (:mod:`.prescribed`) and the torque-driven loop (:mod:`.torque`) are this skeleton
 around their own stage; they differ only in what a stage computes, what a sample keeps and what the
-state check looks at. :func:`rk4_loop` builds the steps for one such triple (numba compiles a call to
-a compiled function it sees as a global, not as an argument, and only that compiles with the cache).
+state check looks at. :func:`rk4_loop` builds the steps for one such triple: a closure over its hooks,
+because numba caches a function that calls compiled functions it sees as globals, not one that
+receives them as arguments. The closure itself is not cached (its cache key would hash the hooks'
+dispatchers, which differ in every process): each loop's cached entry point (``run``,
+``run_torque``) holds its steps.
 """
 
 from __future__ import annotations
@@ -66,7 +69,7 @@ def rk4_loop(check, stage, keep):
     step, and the step ``plan.nsteps`` is only evaluated (and kept). Returns 0, the check's code, or 20 + a
     stage's or keep's code, with fail[0] = the step whose state ``y`` holds."""
 
-    @njit(**KERNEL)
+    @njit(**dict(KERNEL, cache=False))
     def steps(s, y, plan, out, fail, w, ks):
         t0, dt, s0, rec_step, rec_ptr = plan.t0, plan.dt, plan.s0, plan.rec_step, plan.rec_ptr
         k1, k2, k3, k4, yt = ks
