@@ -15,10 +15,8 @@ per call. A second process of this tree ("new, again") gives the noise band. The
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -26,7 +24,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 import record  # noqa: E402
 from cold_start import BASELINE, export_tree  # noqa: E402
-from optimisations import CASES, Worker  # noqa: E402
+from optimisations import CASES, Worker, timed_rounds  # noqa: E402
 
 
 def main(argv=None):
@@ -45,18 +43,10 @@ def main(argv=None):
             for name in names:  # one at a time: "new, again" loads what "new" compiled
                 workers[name] = Worker(name, trees[name], caches[name], a.quick)
                 print(f"{name}: compiled and warm in {workers[name].compile:.1f} s", flush=True)
-            times = {(w, c): [] for w in names for c in CASES}
-            t = time.perf_counter()
-            for r in range(a.rounds):
-                order = names[r % 3:] + names[:r % 3]
-                for c in CASES:
-                    for w in order:
-                        times[w, c].append(workers[w].time(c))
-                print(f"round {r + 1}/{a.rounds} [{time.perf_counter() - t:.0f} s]", flush=True)
+            med = timed_rounds(workers, names, a.rounds)
         finally:
             for w in workers.values():
                 w.close()
-    med = {k: statistics.median(v) for k, v in times.items()}
     rows = []
     for c, what in CASES.items():
         noise = abs(med["new, again", c] / med["new", c] - 1)

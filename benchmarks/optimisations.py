@@ -156,6 +156,21 @@ class Worker:
         self.p.wait()
 
 
+def timed_rounds(workers: dict, names, rounds: int) -> dict:
+    """Every case timed once in every worker per round, the workers in a rotated order each round (a
+    change of machine speed hits all alike); the median time by (worker, case)."""
+    names = list(names)
+    times = {(w, c): [] for w in names for c in CASES}
+    t = time.perf_counter()
+    for r in range(rounds):
+        order = names[r % len(names):] + names[:r % len(names)]
+        for c in CASES:
+            for w in order:
+                times[w, c].append(workers[w].time(c))
+        print(f"round {r + 1}/{rounds} [{time.perf_counter() - t:.0f} s]", flush=True)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -178,18 +193,10 @@ def main(argv=None):
                     src = variant_tree(tmp, f"v{i}", VARIANTS[name][2] if name in VARIANTS else [])
                     workers[name] = Worker(name, src, tmp / f"cache{i}", a.quick)
                 print(f"{name}: compiled and warm in {workers[name].compile:.1f} s", flush=True)
-            times = {(w, c): [] for w in names for c in CASES}
-            t = time.perf_counter()
-            for r in range(rounds):
-                order = names[r % len(names):] + names[:r % len(names)]
-                for c in CASES:
-                    for w in order:
-                        times[w, c].append(workers[w].time(c))
-                print(f"round {r + 1}/{rounds} [{time.perf_counter() - t:.0f} s]", flush=True)
+            med = timed_rounds(workers, names, rounds)
         finally:
             for w in workers.values():
                 w.close()
-    med = {k: statistics.median(v) for k, v in times.items()}
     noise = {c: abs(med["base, again", c] / med["base", c] - 1) for c in CASES}
     again = {c: med["base, again", c] / med["base", c] for c in CASES}
     rows = [record.row(f"base: {CASES[c]}", med["base", c] * 1e6, "µs", 1.0,

@@ -58,6 +58,7 @@ CHECKPOINT_VERSION = 3  # 1: one checkpoint.npz holding the whole history (read,
 #                        2: parts without their _part record (refused: they cannot be verified)
 PART_RECORD = "_part"  # the member of a part that ties it to its run and its place
 _IDENTITY = ("dt", "method", "record_every", "fingerprint", "n_modules", "model_fingerprint", "eelsim_version")
+_RECORD_IDENTITY = ("run_id", "fingerprint", "model_fingerprint", "eelsim_version")  # what each part repeats
 
 
 class DamagedPart(ValueError):
@@ -130,12 +131,16 @@ class Checkpoint:
         for i in range(len(self._chain), self.parts):
             prev = self._verify_part(i, prev)
             self._chain.append(prev)
-        last = self._chain[-1] if self._chain else {"steps": 0, "crc": None}
-        samples = sum(r["samples"] for r in self._chain)
-        if (self.steps, self.samples, self.meta.get("last_crc")) != (last["steps"], samples, last["crc"]):
+        steps, samples, crc = self._chain_counts()
+        if (self.steps, self.samples, self.meta.get("last_crc")) != (steps, samples, crc):
             raise ValueError(f"{self.directory / META}: says {self.steps} steps, {self.samples} samples and last "
-                             f"CRC {self.meta.get('last_crc')!r}, but its parts hold {last['steps']} steps, {samples} "
-                             f"samples and end with CRC {last['crc']!r}: edited or damaged; start afresh")
+                             f"CRC {self.meta.get('last_crc')!r}, but its parts hold {steps} steps, {samples} "
+                             f"samples and end with CRC {crc!r}: edited or damaged; start afresh")
+
+    def _chain_counts(self) -> tuple:
+        """(steps, samples, last CRC) that the parts verified or written so far add up to."""
+        last = self._chain[-1] if self._chain else {"steps": 0, "crc": None}
+        return last["steps"], sum(r["samples"] for r in self._chain), last["crc"]
 
     def _verify_part(self, i: int, prev: dict | None) -> dict:
         """Part i (0-based) checked after ``prev`` (the record of part i − 1, with its "crc"); its record."""
@@ -156,7 +161,7 @@ class Checkpoint:
         if not isinstance(rec, dict) or not all(isinstance(rec.get(k), int) and not isinstance(rec.get(k), bool)
                                                 for k in ("index", "start_step", "steps", "samples")):
             raise DamagedPart(path, index, "is damaged (its _part record is not what eelsim writes)")
-        mine = {k: self.meta.get(k) for k in ("run_id", "fingerprint", "model_fingerprint", "eelsim_version")}
+        mine = {k: self.meta.get(k) for k in _RECORD_IDENTITY}
         theirs = {k: rec.get(k) for k in mine}
         if theirs != mine:
             key = next(k for k in mine if theirs[k] != mine[k])
@@ -285,7 +290,7 @@ class Checkpoint:
         arrays = {name: value[drop:] for name, value in part.series().items()}
         t = arrays["time"]
         self.verify()  # the chain this part extends (free when this process wrote it)
-        rec = {k: self.meta.get(k) for k in ("run_id", "fingerprint", "model_fingerprint", "eelsim_version")}
+        rec = {k: self.meta.get(k) for k in _RECORD_IDENTITY}
         rec.update(index=self.parts + 1, start_step=self.steps, steps=int(steps), samples=int(t.shape[0]),
                    first_time=float(t[0]) if t.size else None, last_time=float(t[-1]) if t.size else None,
                    previous_crc=self.meta.get("last_crc"))
@@ -301,9 +306,8 @@ class Checkpoint:
         """Forget the last part (damaged or missing: a resume continues exactly from the one before it)."""
         n = self.parts - 1
         self._chain = self._chain[:n]
-        prev = self._chain[-1] if self._chain else {"steps": 0, "crc": None}
-        self.meta.update(parts=n, samples=sum(r["samples"] for r in self._chain), steps=prev["steps"],
-                         last_crc=prev["crc"])
+        steps, samples, crc = self._chain_counts()
+        self.meta.update(parts=n, samples=samples, steps=steps, last_crc=crc)
         self._headers.pop(n, None)
         self._write_meta()  # first: a crash now leaves a consistent checkpoint and an orphan part
         (self.directory / _part_name(n + 1)).unlink(missing_ok=True)

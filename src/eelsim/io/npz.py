@@ -116,14 +116,11 @@ def verify_crcs(path) -> dict[str, int]:
                 for info in zf.infolist():
                     name = info.filename
                     if info.compress_type == zipfile.ZIP_STORED and mm is not None:
-                        local = mm[info.header_offset:info.header_offset + 30]
-                        if len(local) < 30 or local[:4] != b"PK\x03\x04":
+                        signature, local_name, start = _local_header(mm, info)
+                        if signature != b"PK\x03\x04" or start < 0:
                             raise ValueError("its local header is damaged")
-                        n, extra = struct.unpack("<HH", local[26:30])
-                        start = info.header_offset + 30
-                        if mm[start:start + n] != info.orig_filename.encode("utf-8"):
+                        if local_name != info.orig_filename.encode("utf-8"):
                             raise ValueError("its local header names another file")
-                        start += n + extra
                         if start + info.file_size > size:
                             raise ValueError("it runs past the end of the file")
                         with memoryview(mm)[start:start + info.file_size] as view:
@@ -144,13 +141,20 @@ def verify_crcs(path) -> dict[str, int]:
     return out
 
 
-def _data_offset(fh, info: zipfile.ZipInfo) -> int:
-    """Offset of a stored member's bytes: after its local file header (30 bytes + name + extra); ``fh``
-    the archive opened for reading."""
+def _local_header(fh, info: zipfile.ZipInfo) -> tuple[bytes, bytes, int]:
+    """(signature, name, data offset) of a member's local file header (30 bytes + name + extra): where a
+    stored member's bytes start. ``fh`` the archive opened for reading, or a memory map of it."""
     fh.seek(info.header_offset)
     local = fh.read(30)
+    if len(local) < 30:
+        return local[:4], b"", -1
     name_len, extra_len = struct.unpack("<HH", local[26:30])
-    return info.header_offset + 30 + name_len + extra_len
+    return local[:4], fh.read(name_len), info.header_offset + 30 + name_len + extra_len
+
+
+def _data_offset(fh, info: zipfile.ZipInfo) -> int:
+    """Offset of a stored member's bytes (:func:`_local_header`)."""
+    return _local_header(fh, info)[2]
 
 
 def read_headers(path) -> dict[str, Header]:

@@ -95,6 +95,16 @@ class RunDir:
         known = self._known()
         return sorted(p.name for p in self.path.iterdir() if p.name in known)
 
+    def _not_ours(self, names, advice: str) -> ConfigError:
+        """The refusal of files of eelsim's names that eelsim did not write there (never replaced)."""
+        return ConfigError(f"{self.key}: {self.path} holds files that eelsim did not write but would replace "
+                           f"({', '.join(names[:5])}); {advice}", key=self.key, value=str(self.path))
+
+    def _unreadable(self) -> ConfigError:
+        """The refusal when the manifest cannot be read: which files are eelsim's is then unknown."""
+        return ConfigError(f"{self.key}: {self.path / MANIFEST} is unreadable, so eelsim cannot tell its files from "
+                           "yours; restore it or choose another --out", key=self.key, value=str(self.path))
+
     def finished(self, config: dict | None = None) -> bool:
         """Whether the folder holds a completed run — its results file listed and present, no checkpoint —
         of ``config`` (the resolved config, as its config.json stores it; None: of any config)."""
@@ -124,12 +134,10 @@ class RunDir:
                               "or delete through links: remove it or choose another --out", key=self.key,
                               value=str(self.path))
         if held and not self.is_eelsims():  # files of eelsim's names that eelsim did not write: never touched
-            raise ConfigError(f"{self.key}: {self.path} holds files that eelsim did not write but would replace "
-                              f"({', '.join(held[:5])}); choose another --out", key=self.key, value=str(self.path))
+            raise self._not_ours(held, "choose another --out")
         readable, listed = self._read_manifest()
         if held and not readable:  # which files are ours?
-            raise ConfigError(f"{self.key}: {self.path / MANIFEST} is unreadable, so eelsim cannot tell its files from "
-                              "yours; restore it or choose another --out", key=self.key, value=str(self.path))
+            raise self._unreadable()
         try:
             check_checkpoint_dir(self.checkpoint)  # before the run, not when it removes its checkpoint at the end
         except ValueError as exc:
@@ -145,9 +153,7 @@ class RunDir:
         foreign = [n for n in held if listed is not None and n not in listed and n not in (CHECKPOINT, MANIFEST)
                    and (self.path / n).is_file()]
         if foreign and (force or resume):  # the run would write these names over files it did not write
-            raise ConfigError(f"{self.key}: {self.path} holds files that eelsim did not write but would replace "
-                              f"({', '.join(foreign[:5])}); move them or choose another --out", key=self.key,
-                              value=str(self.path))
+            raise self._not_ours(foreign, "move them or choose another --out")
         if held and force:
             self.clear()
         elif held and not (resume and self.has_checkpoint()):
@@ -174,13 +180,10 @@ class RunDir:
             return
         readable, listed = self._read_manifest()
         if not readable:
-            raise ConfigError(f"{self.key}: {self.path / MANIFEST} is unreadable, so eelsim cannot tell its files from "
-                              "yours; restore it or choose another --out", key=self.key, value=str(self.path))
+            raise self._unreadable()
         foreign = [n for n in present if n not in (listed or ())]
         if foreign and not force:
-            raise ConfigError(f"{self.key}: {self.path} holds files that eelsim did not write but would replace "
-                              f"({', '.join(foreign[:5])}); pass --force to replace them, move them or choose another "
-                              "--out", key=self.key, value=str(self.path))
+            raise self._not_ours(foreign, "pass --force to replace them, move them or choose another --out")
 
     def add(self, *names: str) -> None:
         """List ``names`` in the manifest on disk, keeping what it lists (see :meth:`claim`)."""
