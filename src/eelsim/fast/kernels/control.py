@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..runtime.cache import JIT, KERNEL
+from ..runtime.cache import INLINE, JIT, KERNEL
 
 __all__ = ["heading_pid", "cpg", "limit", "wrap"]
 
@@ -66,7 +66,7 @@ def cpg(c, y, c0, delta, thr, thdr, thddr, dy):
         dy[c0 + 2 * n + j] = a * (a / 4 * (c.cpg_amplitudes[j] - r) - rd)
 
 
-@njit(**KERNEL)
+@njit(**INLINE)
 def limit(cmd, speed, ctl, out):
     """The actuators (control.actuators.Actuators.apply): passive modules unpowered, then the DC envelope."""
     n = cmd.shape[0]

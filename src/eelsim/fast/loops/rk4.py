@@ -17,7 +17,7 @@ from collections import namedtuple
 from numba import njit
 
 from ...sim.state import ORIENTATION
-from ..runtime.cache import INLINE, KERNEL, OFF, ON
+from ..runtime.cache import INLINE, KERNEL
 
 __all__ = ["Steps", "rk4_loop", "rk4_update", "step_time"]
 
@@ -67,12 +67,17 @@ def rk4_loop(check, stage, keep):
     ``s`` what every stage reads, ``plan`` the :data:`Steps`, ``w`` the work arrays, ks = (k1, k2, k3, k4, yt).
     As :func:`eelsim.sim.rk4.rk4`: stage 4 is at t_{i+1} itself, the quaternion is renormalised after each
     step, and the step ``plan.nsteps`` is only evaluated (and kept). Returns 0, the check's code, or 20 + a
-    stage's or keep's code, with fail[0] = the step whose state ``y`` holds."""
+    stage's or keep's code, with fail[0] = the step whose state ``y`` holds.
+
+    The four stages share one call site, so a loop may inline its stage (numba copies an inlined
+    function into each call site): a stage's records then are not passed as arguments four times a
+    step (a computed-torque step 12.5 → 11.4 µs, benchmarks/against.py)."""
 
     @njit(**dict(KERNEL, cache=False))
     def steps(s, y, plan, out, fail, w, ks):
         t0, dt, s0, rec_step, rec_ptr = plan.t0, plan.dt, plan.s0, plan.rec_step, plan.rec_ptr
         k1, k2, k3, k4, yt = ks
+        k = (k1, k2, k3, k4)
         h2, h6 = dt / 2, dt / 6
         for i in range(plan.i_start, plan.i_end):
             t = step_time(t0, s0 + i, dt)
@@ -82,20 +87,22 @@ def rk4_loop(check, stage, keep):
                 return st
             r = rec_ptr[0]
             rec = r < rec_step.shape[0] and rec_step[r] == i
-            st = stage(s, t, y, k1, w, ON, rec and plan.level >= 1)
-            if st == 0 and rec:
-                st = keep(s, plan, r, t, y, w, out)
-                rec_ptr[0] = r + 1
-            if st == 0 and i < plan.nsteps:
-                _half(y, h2, k1, yt)
-                st = stage(s, t + dt / 2, yt, k2, w, OFF, OFF)
-                _half(y, h2, k2, yt)
-                st = st or stage(s, t + dt / 2, yt, k3, w, OFF, OFF)
-                _half(y, dt, k3, yt)
-                st = st or stage(s, step_time(t0, s0 + i + 1, dt), yt, k4, w, OFF, OFF)
-            if st != 0:
-                fail[0] = i
-                return 20 + st
+            for q in range(4 if i < plan.nsteps else 1):  # stages 1–4 at t, t + h/2, t + h/2, t_{i+1}
+                if q == 0:
+                    tq, yq = t, y
+                elif q == 3:
+                    _half(y, dt, k[2], yt)
+                    tq, yq = step_time(t0, s0 + i + 1, dt), yt
+                else:
+                    _half(y, h2, k[q - 1], yt)
+                    tq, yq = t + dt / 2, yt
+                st = stage(s, tq, yq, k[q], w, q == 0, q == 0 and rec and plan.level >= 1)
+                if st == 0 and q == 0 and rec:
+                    st = keep(s, plan, r, t, y, w, out)
+                    rec_ptr[0] = r + 1
+                if st != 0:
+                    fail[0] = i
+                    return 20 + st
             if i == plan.nsteps:
                 break
             rk4_update(y, k1, k2, k3, k4, h6)

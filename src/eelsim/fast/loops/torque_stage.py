@@ -97,7 +97,7 @@ def _static_motor(H, j, t0, t1, t2):
     return x0, x1, t0 - H[j, 0, 0] * x0 - H[j, 1, 0] * x1
 
 
-@njit(**KERNEL)
+@njit(**INLINE)
 def _shared_inverse(s, y, w):
     """Step i at Θ̈ = 0 into ``w.wk`` (what the forward dynamics of this stage reads; the joint terms are
     there already), then the inverse dynamics at Θ̈_cmd into ``w.wk2`` from it: R, w, V_k and β_k do not
@@ -141,7 +141,7 @@ def _own_inverse(ctl, y, th, thd, w):
     return 0
 
 
-@njit(**KERNEL)
+@njit(**INLINE)
 def stage(s, t, y, dy, w, first, recording):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w`` (:data:`TorqueWork`); ``s`` the
     swim's :data:`Stage`. ``first``: a step's first stage (the legs must reach Θ there, as in the Python
