@@ -312,13 +312,14 @@ def simulate(model, driver, duration: float = 20.0, dt: float = 5e-3, *, method:
 
 def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, record_every: int = 1,
                    initial_states=None, t0: float = 0.0, full: bool = False, errors: str = "raise",
-                   threads: int | None = None, check_workspace: bool = True):
+                   threads: int | None = None, check_workspace: bool = True, actuators=None):
     """Many swims at once on the compiled fast path, on all cores: see :func:`eelsim.fast.simulate_batch`.
 
     Parameters
     ----------
     models : EelModel or sequence of B   (same number of modules; fluid with a compiled form).
-    gaits : any built-in motion law, or a sequence of B.
+    gaits : any built-in motion law or built-in controller (PD, ComputedTorque, CPG, Heading), or a
+            sequence of B: all prescribed or all torque-driven.
     duration, dt, record_every, t0 : as :func:`simulate` (RK4).
     initial_states : (13,) or (B, 13), optional.
     full : bool   False: a compact :class:`~eelsim.fast.BatchResult` (head trajectories); True: a list
@@ -326,6 +327,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     errors : "raise" | "nan"   what a failing member (divergence, or a gait that leaves the workspace) does.
     threads : int, optional    numba threads (default all).
     check_workspace : bool     the workspace pre-check of :func:`simulate`, once per distinct (model, gait).
+    actuators : Actuators or a sequence of B, optional  torque-driven members: as :func:`simulate`.
 
     Processes and threads: numba's default threading layer on Linux without TBB is GNU OpenMP, which
     does not survive ``fork``. So, unless you chose one (``NUMBA_THREADING_LAYER`` or
@@ -340,7 +342,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
     from .fast import simulate_batch as batch
 
     return batch(models, gaits, duration, dt, record_every=record_every, initial_states=initial_states, t0=t0,
-                 full=full, errors=errors, threads=threads, check_workspace=check_workspace)
+                 full=full, errors=errors, threads=threads, check_workspace=check_workspace, actuators=actuators)
 
 
 def check_gait(model, gait, duration: float, dt: float = 0.01, *, t0: float = 0.0, quick: bool = False,

@@ -11,20 +11,27 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba.typed import List as TypedList
 
 from ..core.validation import integer, real_array
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
-from ..sim.options import check_memory, check_model, initial_state, plan_run
+from ..sim.options import check_memory, check_model, initial_state, is_controller, plan_run
 from ..sim.reference import workspace_pre_check
 from ..sim.resources import sample_bytes
 from ..sim.results import BatchResult
 from ..sim.state import check_state
+from ..sim.torque import TorqueSystem
 from .entry import explain_motor_failures, to_result
+from .forward_entry import TORQUE_BACKEND
 from .kernels.workspace import search
 from .loops import prescribed as _loop
+from .loops import samples as _ts
+from .loops import torque as _tl
 from .pack.laws import law_supported, pack_law, pad_laws
 from .pack.model import packed, unsupported_reason
 from .runtime import threads as _threads
+from .torque_run import allocate, compiled_law, compiled_parts, pack_control, raise_failure, supported
+from .torque_run import to_result as torque_result
 
 __all__ = ["BatchResult", "simulate_batch"]
 
@@ -35,17 +42,19 @@ def _members(value):
 
 def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, record_every: int = 1,
                    initial_states=None, t0: float = 0.0, full: bool = False, errors: str = "raise",
-                   threads: int | None = None, check_workspace: bool = True):
+                   threads: int | None = None, check_workspace: bool = True, actuators=None):
     """Simulate B swims at once, in parallel over the members.
 
     Parameters
     ----------
     models : EelModel or sequence of B EelModel  all with the same number of modules n and a fluid
         that the fast path supports (None, Morison, Kirchhoff or Lighthill); one model is shared by every member.
-    gaits : gait or sequence of B gaits  any built-in motion law (TravellingWave, AsymmetricWave,
-        JointOffset, SampledGait, GaitSum, GaitSequence, TurnBias); one gait is shared. B is the length
-        of whichever argument is a sequence (models, gaits or a 2-D ``initial_states``; several: equal
-        lengths).
+    gaits : driver or sequence of B drivers  any built-in motion law (TravellingWave, AsymmetricWave,
+        JointOffset, SampledGait, GaitSum, GaitSequence, TurnBias), or any built-in controller the compiled
+        torque loop runs (PD, ComputedTorque, CPG, Heading; as :func:`eelsim.simulate`, torque-driven);
+        one driver is shared. All members are prescribed or all torque-driven, with one controller state
+        size. B is the length of whichever argument is a sequence (models, gaits, actuators or a 2-D
+        ``initial_states``; several: equal lengths).
     duration, dt, record_every, t0 : as :func:`eelsim.simulate` (RK4).
     initial_states : (13,) or (B, 13), optional  [p_0, q_0 (xyzw), v, ω]; default at rest.
     full : bool  False (default): a compact :class:`BatchResult` (head trajectories only, 4 arrays
@@ -59,16 +68,17 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         ``BatchResult.reasons`` (compact results only). A refused gait never returns numbers.
     threads : int, optional  numba threads (default: all, ``numba.get_num_threads()``).
     check_workspace : bool  run :func:`eelsim.simulate`'s workspace pre-check once per distinct
-        (model, gait) pair of legged members (default True).
+        (model, gait) pair of legged members (default True; prescribed members only, as simulate).
+    actuators : Actuators or sequence of B, optional  torque-driven members only: as :func:`eelsim.simulate`.
 
     Returns
     -------
     BatchResult
     """
-    mlist, glist = _members(models), _members(gaits)
+    mlist, glist, alist = _members(models), _members(gaits), _members(actuators)
     states = None if initial_states is None else real_array("initial_states", initial_states,
                                                               "(13,) or (B, 13) states [p, q (xyzw), v, ω]")
-    sizes = [len(x) for x in (mlist, glist) if x is not None] + ([len(states)] if states is not None
+    sizes = [len(x) for x in (mlist, glist, alist) if x is not None] + ([len(states)] if states is not None
                                                                 and states.ndim == 2 else [])
     B = sizes[0] if sizes else 1
     if any(b != B for b in sizes):
@@ -77,6 +87,16 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         raise ValueError("models, gaits: expected at least one member, got an empty sequence")
     mlist = mlist if mlist is not None else [models] * B
     glist = glist if glist is not None else [gaits] * B
+    alist = alist if alist is not None else [actuators] * B
+    torque = [is_controller(g) for g in glist]
+    if any(torque) and not all(torque):
+        b = torque.index(not torque[0])
+        raise ValueError(f"gaits[{b}]: members are all prescribed or all torque-driven; gaits[0] is "
+                         f"{type(glist[0]).__name__}, gaits[{b}] {type(glist[b]).__name__}")
+    if not torque[0]:
+        for b, a in enumerate(alist):
+            if a is not None:
+                raise ValueError(f"actuators[{b}]: only for torque-driven members (a Controller as driver)")
     if errors not in ("raise", "nan"):
         raise ValueError(f"errors: expected 'raise' or 'nan', got {errors!r}")
     if full and errors == "nan":
@@ -97,17 +117,16 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
         why = unsupported_reason(m)
         if why is not None:
             raise ValueError(f"models[{b}]: simulate_batch needs the fast path, which does not support {why}")
+        if torque[0]:
+            continue
         if not law_supported(g):
             raise ValueError(f"gaits[{b}]: simulate_batch compiles the built-in motion laws, got "
                              f"{type(g).__name__}; run eelsim.simulate for each member instead")
+    if torque[0]:
+        return _torque_batch(mlist, glist, alist, states, plan, full, errors, threads)
     Y = _initial_states(states, B, y0)
-    pks = [packed(m) for m in mlist]
+    pks, bufs, hdrs = _packed_models(mlist)
     refused = _workspace_refusals(mlist, glist, pks, plan, check_workspace, errors)
-    L = max(p.buf.size for p in pks)
-    bufs = np.zeros((B, L))
-    for b, p in enumerate(pks):
-        bufs[b, :p.buf.size] = p.buf
-    hdrs = np.ascontiguousarray([p.hdr for p in pks])
     ops, vals = pad_laws([pack_law(g, m) for m, g in zip(mlist, glist, strict=True)])
     rec = plan.records
     legs = any(p.has_legs for p in pks)
@@ -163,6 +182,87 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
             reasons.append(None)
     return BatchResult(time=t_rec, head_position=Yr[..., :3], head_orientation=Yr[..., 3:7], head_twist=Yr[..., 7:13],
                        head_acceleration=acc, failed=failed, reasons=tuple(reasons), info=info)
+
+
+def _packed_models(mlist):
+    """The members' packed models, and their buffers (B, ·) (zero-padded) and headers (B, ·)."""
+    pks = [packed(m) for m in mlist]
+    bufs = np.zeros((len(pks), max(p.buf.size for p in pks)))
+    for b, p in enumerate(pks):
+        bufs[b, :p.buf.size] = p.buf
+    return pks, bufs, np.ascontiguousarray([p.hdr for p in pks])
+
+
+def _torque_batch(mlist, glist, alist, states, plan, full, errors, threads):
+    """simulate_batch of torque-driven members: :func:`eelsim.fast.loops.torque.run_torque_batch`, each member
+    the swim :func:`eelsim.simulate` computes for it (the same compiled loop, bit for bit)."""
+    B, n = len(mlist), mlist[0].n_modules
+    systems, ys, parts = [], [], []
+    for b, (m, c, a) in enumerate(zip(mlist, glist, alist, strict=True)):
+        try:
+            s = TorqueSystem.build(m, c, a, **TORQUE_BACKEND)
+            y = s.initial(plan.t0, None if states is None else states[b] if states.ndim == 2 else states)
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"member {b}: {exc}") from None
+        p = compiled_parts(c, m, s.m)
+        if p is None:
+            raise ValueError(f"gaits[{b}]: simulate_batch compiles the built-in controllers, got {type(c).__name__}"
+                             f"{' with a model of another layout' if supported(c) else ''}; run "
+                             "eelsim.simulate for each member instead")
+        if b and len(y) != len(ys[0]):
+            raise ValueError(f"gaits[{b}]: its state has {len(y)} values, gaits[0]'s {len(ys[0])}: members share "
+                             "one controller state size (all steered by a Heading or none, all CPG or none)")
+        systems.append(s)
+        ys.append(y)
+        parts.append(p)
+    _, bufs, hdrs = _packed_models(mlist)
+    ops, vals = pad_laws([compiled_law(p, m) for p, m in zip(parts, mlist, strict=True)])
+    ctls = TypedList([pack_control(p, m, s.actuators) for p, m, s in zip(parts, mlist, systems, strict=True)])
+    Y = np.ascontiguousarray(ys)
+    rec = plan.records
+    per = sample_bytes(n, True) + 8 * (4 * 3 * n + Y.shape[1]) if full else 8 * (Y.shape[1] + 7)
+    check_memory(len(rec), per, copies=B, hint="record fewer samples (record_every) or swim fewer members per call")
+    out = allocate(n, len(rec), Y.shape[1], batch=(B,), compact=not full)
+    status, fail = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
+    with _threads.parallel_region(threads) as old:
+        steps = _tl.Steps(float(plan.t0), float(plan.dt), 0, 0, plan.nsteps + 1, plan.nsteps, rec,
+                          np.zeros(1, dtype=np.int64), 2 if full else 0)
+        _tl.run_torque_batch((bufs, hdrs), (ops, vals), ctls, Y, steps, out, status, fail)
+    info = {"method": "rk4", "dt": plan.dt, "backend": "fast", "threads": int(threads or old)}
+    reasons = []
+    for b in range(B):
+        reason = None
+        if status[b] != 0:
+            try:
+                raise_failure(systems[b], plan, int(fail[b]), Y[b].copy(), int(status[b]))
+            except (SimulationDivergedError, WorkspaceError, SingularityError) as exc:
+                if errors == "raise":
+                    exc.args = (f"member {b}: {exc}",) + exc.args[1:]
+                    raise
+                reason = f"{type(exc).__name__}: {exc}"
+        reasons.append(reason)
+    failed = np.array([r is not None for r in reasons])
+    if full:
+        results = []
+        for b in range(B):
+            res = torque_result(mlist[b], _ts.Samples(*(x[b] for x in out)))
+            res.info.update(info, record_every=plan.record_every, model_fingerprint=mlist[b].fingerprint,
+                            driver="controller", controller=repr(glist[b]), control_output=glist[b].output,
+                            controller_state_size=systems[b].m, loop="compiled")
+            results.append(res)
+        return BatchResult(time=results[0].time, head_position=np.stack([r.head_position for r in results]),
+                           head_orientation=np.stack([r.head_orientation for r in results]),
+                           head_twist=np.stack([r.head_twist for r in results]),
+                           head_acceleration=np.stack([r.head_acceleration for r in results]),
+                           failed=failed, reasons=tuple(reasons), info=info, results=tuple(results))
+    Yr, acc = out.y[..., :13], out.fwd
+    for b in np.flatnonzero(failed):  # samples at and after the failing step are undefined
+        k = int(np.searchsorted(rec, fail[b]))
+        Yr[b, k:] = math.nan
+        acc[b, k:] = math.nan
+    return BatchResult(time=plan.t0 + rec * plan.dt, head_position=Yr[..., :3], head_orientation=Yr[..., 3:7],
+                       head_twist=Yr[..., 7:13], head_acceleration=acc, failed=failed, reasons=tuple(reasons),
+                       info=info)
 
 
 def _workspace_refusals(mlist, glist, pks, plan, check, errors):

@@ -21,7 +21,8 @@ from .pack.laws import law_supported, no_law, pack_law
 from .pack.model import packed, unsupported_reason
 from .runtime.threads import pipelined
 
-__all__ = ["compiled_loop", "supported", "raise_failure"]
+__all__ = ["compiled_loop", "compiled_parts", "compiled_law", "pack_control", "allocate", "to_result", "supported",
+           "raise_failure"]
 
 
 def _parts(controller):
@@ -107,51 +108,77 @@ def _field(value):
 def compiled_loop(system, plan, y, tick):
     """The SimulationResult of the RK4 run of ``plan``, or None when the controller is not supported. A
     failure raises from the loop's code (:func:`raise_failure`), without re-running the swim."""
-    parts = _parts(system.controller)
     model, n, act = system.model, system.n, system.actuators
+    parts = compiled_parts(system.controller, model, system.m)
+    if parts is None:
+        return None
+    pk = packed(model)
+    ops, vals = compiled_law(parts, model)
+    ctl = pack_control(parts, model, act)
+    motor = ctl.motor_output
+    y = np.array(y, dtype=float)
+    out = allocate(n, len(plan.records), len(y))
+    code, step, r_fail = _run(pk, ops, vals, ctl, y, plan, tick, motor, out)
+    if code != 0:
+        if r_fail is not None:  # a sample the second thread completed: replay its step from its state
+            step, y = int(plan.records[r_fail]), out.y[r_fail]
+        raise_failure(system, plan, step, y, code)
+    return to_result(model, out)
+
+
+def compiled_parts(controller, model, m):
+    """:func:`_parts` of a controller whose swim (with m controller states) the compiled loop runs on
+    ``model``, else None (a computed torque's own model of another layout runs the Python loop)."""
+    parts = _parts(controller)
     if parts is None:
         return None
     cpg = isinstance(parts[0], Oscillators)
-    if system.m != (3 if parts[1] is not None else 0) + (3 * n if cpg else 0) or (
+    if m != (3 if parts[1] is not None else 0) + (3 * model.n_modules if cpg else 0) or (
             not cpg and _own_model(parts[0], model) is False):
-        return None  # a computed torque's own model of another layout runs the Python loop
-    pk = packed(model)
-    ops, vals = no_law(n) if cpg else pack_law(parts[0].gait, model)  # the CPG reads no gait
-    ctl = pack_control(parts, model, act)
-    motor = ctl.motor_output
-    N = len(plan.records)
-    out_t, out_y = np.empty(N), np.empty((N, len(y)))
-    out_cmd, out_app, out_ref = np.empty((N, n, 3)), np.empty((N, n, 3)), np.empty((N, n, 3))
-    out_fwd = np.empty((N, forward_layout(n)[1]))
-    out_gam = np.full((N, n, 3), np.nan)
-    out_pos, out_rot = np.empty((N, n + 1, 3)), np.empty((N, n + 1, 3, 3))
-    y = np.array(y, dtype=float)
-    outs = (out_t, out_y, out_cmd, out_app, out_ref, out_fwd, out_gam, out_pos, out_rot)
-    code, step, r_fail = _run(pk, ops, vals, ctl, y, plan, tick, motor, outs)
-    if code != 0:
-        if r_fail is not None:  # a sample the second thread completed: replay its step from its state
-            step, y = int(plan.records[r_fail]), out_y[r_fail]
-        raise_failure(system, plan, step, y, code)
+        return None
+    return parts
+
+
+def compiled_law(parts, model):
+    """The packed table (ops, vals) of the motion law the controller tracks (the CPG reads none)."""
+    return no_law(model.n_modules) if isinstance(parts[0], Oscillators) else pack_law(parts[0].gait, model)
+
+
+def allocate(n, N, size, batch=(), compact=False):
+    """The :data:`~eelsim.fast.loops.samples.Samples` of N samples of a state of ``size`` values (with a
+    leading member axis ``batch``); ``compact``: only t, y and V̇_0 (fwd (N, 6); a batch's head series)."""
+    def a(*shape, fill=None):
+        return np.empty(batch + shape) if fill is None else np.full(batch + shape, fill)
+
+    if compact:
+        return _ts.Samples(a(N), a(N, size), a(0, n, 3), a(0, n, 3), a(0, n, 3), a(N, 6), a(0, n, 3),
+                           a(0, n + 1, 3), a(0, n + 1, 3, 3))
+    return _ts.Samples(a(N), a(N, size), a(N, n, 3), a(N, n, 3), a(N, n, 3), a(N, forward_layout(n)[1]),
+                       a(N, n, 3, fill=np.nan), a(N, n + 1, 3), a(N, n + 1, 3, 3))
+
+
+def to_result(model, out):
+    """The SimulationResult of one swim's samples ``out`` (:func:`allocate`, not compact)."""
+    n, N = model.n_modules, len(out.t)
     layout = forward_layout(n)[0]
     fields = {}
     for name, (o, rows, cols) in layout.items():  # the forward dynamics' series: views of the samples
-        fields[name] = out_fwd[:, o:o + rows * cols].reshape(N, rows, cols)
+        fields[name] = out.fwd[:, o:o + rows * cols].reshape(N, rows, cols)
     fields["head_acceleration"] = fields["body_accelerations"][:, 0]
     if model.modules:
-        fields["motor_torques"] = out_gam
+        fields["motor_torques"] = out.gam
     else:
         for name in ("motor_angles", "motor_rates", "motor_accelerations"):
             del fields[name]
-    return assemble(model, out_t, out_y, fields, out_cmd, out_app, out_ref, poses=(out_rot, out_pos))
+    return assemble(model, out.t, out.y, fields, out.cmd, out.app, out.ref, poses=(out.rot, out.pos))
 
 
-def _run(pk, ops, vals, ctl, y, plan, tick, motor, outs):
+def _run(pk, ops, vals, ctl, y, plan, tick, motor, out):
     """The compiled loop over the plan, in chunks (:func:`eelsim.fast.loops.pipeline.run_chunks`: for the
     progress bar and, when :func:`eelsim.fast.runtime.threads.pipelined`, a second thread that completes
     the samples one chunk behind, as a prescribed swim's). Returns (code, step, sample): 0 when the run
     completed; else the failure code, and the step (from the plan's start) whose state ``y`` holds, or the
     first sample whose completion failed (then ``y`` is past it)."""
-    out = _ts.Samples(*outs)
     pipeline = pipelined(len(plan.records))
     records, fail, r0, at = plan.records, np.zeros(1, dtype=np.int64), [0], [0]
 

@@ -19,7 +19,7 @@ from ..pack.model import H_LEGS, H_N
 from ..runtime.cache import INLINE, JIT, KERNEL
 from .prescribed import world_poses
 
-__all__ = ["record", "completion_scratch", "complete_samples", "Samples"]
+__all__ = ["record", "record_head", "completion_scratch", "complete_samples", "Samples"]
 
 _S = STATE_SIZE
 
@@ -68,6 +68,18 @@ def record(s, r, t, y, w, out, cs, defer):
     if defer:
         return 0
     return _complete(buf, hdr, r, out, motor, cs)
+
+
+@njit(**KERNEL)
+def record_head(r, t, y, acc, out):
+    """Sample r of a compact batch result: t, the state y and the head's V̇_0 (acc[0]) into out.fwd[r, :6]
+    (the batch allocates fwd (N, 6) for it)."""
+    out.t[r] = t
+    for m in range(y.shape[0]):
+        out.y[r, m] = y[m]
+    for i in range(6):
+        out.fwd[r, i] = acc[0, i]
+    return 0
 
 
 @njit(**INLINE)

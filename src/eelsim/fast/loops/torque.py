@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ...sim.state import MAX_JOINT_RATE, STATE_SIZE
 from ..kernels.articulated import Articulated
@@ -22,10 +22,10 @@ from ..kernels.laws import new_law
 from ..kernels.motors import LANE_SCRATCH, lean_motors
 from ..kernels.passes import new_work, work_views
 from ..pack.model import H_N
-from ..runtime.cache import JIT, KERNEL
+from ..runtime.cache import JIT, KERNEL, ZERO
 from .prescribed import check_state
 from .rk4 import Steps, rk4_loop
-from .samples import completion_scratch, record
+from .samples import Samples, completion_scratch, record, record_head
 from .torque_stage import (
     COMPUTED_TORQUE,
     CONTROL_FIELDS,
@@ -38,8 +38,8 @@ from .torque_stage import (
     stage,
 )
 
-__all__ = ["run_torque", "Steps", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "Control", "CONTROL_FIELDS",
-           "OPTIONS", "TorqueWork", "Stage"]
+__all__ = ["run_torque", "run_torque_batch", "Steps", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "Control",
+           "CONTROL_FIELDS", "OPTIONS", "TorqueWork", "Stage"]
 
 _S = STATE_SIZE
 
@@ -64,7 +64,10 @@ def _check(s, y):
 @njit(**KERNEL)
 def _keep(s, plan, r, t, y, w, out):
     """Sample r (loops.samples.record; hook ``keep`` of rk4_loop), its completion deferred to the second
-    thread at plan.level 1."""
+    thread at plan.level 1; at level 0 only t, y and V̇_0 (loops.samples.record_head: a batch's compact
+    result)."""
+    if plan.level == 0:
+        return record_head(r, t, y, w.wk.body_accelerations, out)
     return record(s, r, t, y, w, out, w.cs, plan.level < 2)
 
 
@@ -94,3 +97,21 @@ def run_torque(buf, hdr, table, ctl, y, plan, out, fail):
     ks = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
     st = Stage(buf, hdr, new_law(table[0], table[1]), ctl, lean_motors(buf, hdr))
     return _steps(st, y, plan, out, fail, w, ks)
+
+
+@njit(**dict(JIT, parallel=True, nogil=False))
+def run_torque_batch(models, laws, ctls, Y, plan, out, status, fail):
+    """:func:`run_torque` for every member b of a batch, in parallel over b: models = (bufs (B, ·), hdrs
+    (B, ·)), laws = (ops, vals) (B, ·) padded tables, ctls a typed list of B :data:`Control` records, Y (B,
+    13 + 6n + m) the states (updated in place: a failed member's holds its failing step's), out the
+    :data:`~eelsim.fast.loops.samples.Samples` with a leading member axis; ``plan`` the Steps of every member
+    (its rec_ptr is each member's own); status/fail (B,) as run_torque's return and fail[0]."""
+    bufs, hdrs = models
+    for b in prange(Y.shape[0]):
+        fl = np.zeros(1, dtype=np.int64)
+        ob = Samples(out.t[b], out.y[b], out.cmd[b], out.app[b], out.ref[b], out.fwd[b], out.gam[b], out.pos[b],
+                     out.rot[b])
+        steps = Steps(plan.t0, plan.dt, ZERO, plan.i_start, plan.i_end, plan.nsteps, plan.rec_step,
+                      np.zeros(1, dtype=np.int64), plan.level)
+        status[b] = run_torque(bufs[b], hdrs[b], (laws[0][b], laws[1][b]), ctls[np.int64(b)], Y[b], steps, ob, fl)
+        fail[b] = fl[0]
