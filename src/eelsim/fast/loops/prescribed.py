@@ -84,10 +84,11 @@ def stage(buf, hdr, y, w, dy, full):
 
 
 @njit(**KERNEL)
-def _stage_at(s, ts, y, dy, w, first, full):
+def _stage_at(s, ts, y, dy, w, first, full, step):
     """RK4 stage at time ts of the swim ``s`` (:data:`Swim`); the gait and the joint-only terms are kept
     when ts equals w.tj[0], the time they were last computed at (RK4 stages 2–3, and stage 4 → the next
-    stage 1). The hook ``stage`` of :func:`eelsim.fast.loops.rk4.rk4_loop` (``first`` unused): returns 0."""
+    stage 1). The hook ``stage`` of :func:`eelsim.fast.loops.rk4.rk4_loop` (``first`` and ``step`` unused):
+    returns 0."""
     buf, hdr, m, wk = s.buf, s.hdr, w.m, w.wk
     if ts != w.tj[0]:
         law_eval(s.law, ts, m.th, m.thd, m.thdd)

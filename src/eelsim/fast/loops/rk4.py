@@ -34,9 +34,13 @@ _Q = ORIENTATION.start
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def step_time(t0, k, dt):
-    """t0 + k dt rounded as CPython computes it (no fused multiply-add: the fast-math kernels would
-    contract it, and a step-like law then switches one step apart from the Python loop)."""
-    return t0 + k * dt
+    """t0 + k dt rounded as CPython computes it, round(round(k dt) + t0). LLVM contracts a product and a
+    sum into one fused multiply-add here even without fast-math flags (t0 = 0.5, k = 7, dt = 0.1: 1.2
+    against CPython's 1.2000000000000002), and a step-like law then switches one step apart from the
+    Python loop: the product goes through ``+ 0.0`` first (exact, and not folded away without the
+    no-signed-zeros flag), so the sum has no product left to fuse with."""
+    p = k * dt + 0.0
+    return t0 + p
 
 
 @njit(**INLINE)
@@ -60,8 +64,11 @@ def rk4_loop(check, stage, keep):
     """The compiled steps ``steps(s, y, plan, out, fail, w, ks)`` of a loop made of:
 
     check(s, y) -> code                       0, or why the state has diverged (before stage 1)
-    stage(s, t, y, k, w, first, full) -> code  the state's rate k at (t, y); ``first``: stage 1 of a step,
-                                              ``full``: a sample is kept from it at plan.level ≥ 1
+    stage(s, t, y, k, w, first, full, step) -> code  the state's rate k at (t, y); ``first``: stage 1 of a
+                                              step, ``full``: a sample is kept from it at plan.level ≥ 1,
+                                              ``step``: the global step s0 + i (the counter a seeded
+                                              sensor's noise is drawn by: one value for the four stages
+                                              of a step, the same in one run, in chunks or resumed)
     keep(s, plan, r, t, y, w, out) -> code    sample r from stage 1's work ``w``
 
     ``s`` what every stage reads, ``plan`` the :data:`Steps`, ``w`` the work arrays, ks = (k1, k2, k3, k4, yt).
@@ -96,7 +103,7 @@ def rk4_loop(check, stage, keep):
                 else:
                     _half(y, h2, k[q - 1], yt)
                     tq, yq = t + dt / 2, yt
-                st = stage(s, tq, yq, k[q], w, q == 0, q == 0 and rec and plan.level >= 1)
+                st = stage(s, tq, yq, k[q], w, q == 0, q == 0 and rec and plan.level >= 1, s0 + i)
                 if st == 0 and q == 0 and rec:
                     st = keep(s, plan, r, t, y, w, out)
                     rec_ptr[0] = r + 1

@@ -142,11 +142,12 @@ def _own_inverse(ctl, y, th, thd, w):
 
 
 @njit(**INLINE)
-def stage(s, t, y, dy, w, first, recording):
+def stage(s, t, y, dy, w, first, recording, step):
     """ẏ at (t, y) into dy; the sample's quantities in the work arrays ``w`` (:data:`TorqueWork`); ``s`` the
     swim's :data:`Stage`. ``first``: a step's first stage (the legs must reach Θ there, as in the Python
     loop); ``recording``: its sample is recorded (then the sample's own pass of the legs, in
-    eelsim.fast.loops.samples, is that check). As control.base.Controller.torques then
+    eelsim.fast.loops.samples, is that check); ``step``: the global step (rk4_loop's sensor-noise counter,
+    unused by the built-in controllers). As control.base.Controller.torques then
     dynamics.forward.forward_dynamics: the reference, the legs, the command, the actuators, the
     forward dynamics. Returns 0 or a failure code."""
     n = s.hdr[H_N]
