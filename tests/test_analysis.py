@@ -295,3 +295,13 @@ def test_3d_metrics_reach_summary_json_as_valid_json():
     d = json.loads(json_text(swim_summary(_result(t, np.column_stack([-0.4 * t, 0 * t, 0 * t])), 2.0)))
     assert d["turn_radius"] is None and d["turn_centre"] == [None, None] and d["turn_direction"] == "straight"
     assert d["head_roll_range"] == [0.0, 0.0] and d["rolled_over"] is False and d["depth_change"] == 0.0
+
+
+def test_motor_table_shows_rounding_as_zero():
+    """A planar swim's roll-shaft motor carries ≈1e-31 N m of rounding: the table prints 0, as the figure
+    leaves it out (analysis.metrics.ROUNDING); a small real torque (1e-9 of the peak) still prints."""
+    s = swim_summary(_motor_result(), 1.0)
+    s["motor_peak_torque"] = np.array([[3.0, 2e-31, 5e-9], [0.0, 4.0, 5.0]])
+    s["motor_rms_torque"] = np.array([[3.0, 1e-31, 2e-9], [0.0, 2.83, 0.354]])
+    line = motor_table(s)[1]
+    assert line.startswith("  module 1: peak |Γ| 3 / 0 / 5e-09 N m, RMS Γ 3 / 0 / 2e-09 N m,"), line

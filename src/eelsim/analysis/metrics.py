@@ -33,6 +33,7 @@ __all__ = ["swim_summary", "format_summary", "motor_table", "workspace_margin_se
            "STRAIGHT_ANGLE"]
 
 SETTLED_TOLERANCE = 1e-3  # relative change of the per-period mean speed below which the swim is settled
+ROUNDING = 1e-12  # a component this small against the largest is rounding noise, not a signal
 MOTOR_TABLE_ROWS = 4  # modules shown in the printed motor table (those with the largest peak torque)
 TURN_PERIODS = 3  # the turn is fitted over the last 3 gait periods (NaN when the run is shorter)
 STRAIGHT_ANGLE = 0.01  # [rad] a fitted arc turning less than this over its window is straight (R = inf)
@@ -378,8 +379,9 @@ def _fmt(value, spec):
 def motor_table(summary: dict, rows: int = MOTOR_TABLE_ROWS) -> list[str]:
     """One line per module for the ``rows`` modules with the largest peak |Γ| (in module order).
 
-    Each line: the peak |Γ| and the RMS Γ of motors 1, 2, 3, the peak |q̇| and the net work of the
-    module. Empty when the summary has no motor metrics.
+    Each line: the peak |Γ| and the RMS Γ of motors 1, 2, 3 (0 within :data:`ROUNDING` of the largest
+    peak: rounding), the peak |q̇| and the net work of the module. Empty when the summary has no motor
+    metrics.
     """
     if "motor_peak_torque" not in summary:
         return []
@@ -389,7 +391,8 @@ def motor_table(summary: dict, rows: int = MOTOR_TABLE_ROWS) -> list[str]:
     top = np.sort(np.argsort(-peak.max(axis=1), kind="stable")[:rows])
     which = f"all {n} modules" if len(top) == n else f"the {len(top)} of {n} modules with the largest peak |Γ| " \
                                                          "(all in summary.json)"
-    trio = lambda v: " / ".join(format(float(x), ".3g") for x in v)  # noqa: E731
+    floor = ROUNDING * float(peak.max())  # a planar swim's roll shaft: ≈1e-31 N m of rounding, shown as 0
+    trio = lambda v: " / ".join(format(float(x) if abs(x) > floor else 0.0, ".3g") for x in v)  # noqa: E731
     return [f"motors, {which}; motors 1 / 2 / 3:"] + [
         f"  module {k + 1}: peak |Γ| {trio(peak[k])} N m, RMS Γ {trio(rms[k])} N m, peak |q̇| {speed[k]:.3g} rad/s, "
         f"work {work[k]:.3g} J" for k in top]

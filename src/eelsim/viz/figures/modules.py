@@ -12,6 +12,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ...analysis.control import saturated
+from ...analysis.metrics import ROUNDING
 from .common import heatmap, module_colors, new_figure, place_legend, use_heatmap, zero_note
 
 __all__ = ["joint_angle_figure", "joint_moment_figure", "motor_torque_figure", "motor_power_figure",
@@ -30,7 +31,6 @@ def _lines(ax, t, a, *, legend: bool):
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
 
 
-ROUNDING = 1e-12  # a component this small against the largest is rounding noise, not a signal
 
 
 def _empty_text(ax, text):
