@@ -83,7 +83,7 @@ def stage(buf, hdr, y, w, dy, full):
     state_rates(y, w.wk.body_accelerations, w.R0, dy)
 
 
-@njit(**KERNEL)
+@njit(**INLINE)
 def _stage_at(s, ts, y, dy, w, first, full, step):
     """RK4 stage at time ts of the swim ``s`` (:data:`Swim`); the gait and the joint-only terms are kept
     when ts equals w.tj[0], the time they were last computed at (RK4 stages 2–3, and stage 4 → the next
