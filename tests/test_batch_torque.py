@@ -69,6 +69,26 @@ def test_a_failing_member():
         eelsim.simulate_batch(MODEL, PD(WAVE), 0.1, 1e-2, initial_states=y0)
 
 
+def test_a_member_failing_mid_run():
+    """A stiff PD (kp = 1000 at dt = 20 ms) diverges at t = 0.08 s: the batch's error is simulate's (message,
+    time, quantity), and a compact batch keeps the samples before the failing step (record_every = 3)."""
+    stiff = PD(WAVE, kp=1e3, kd=0.0)
+    with pytest.raises(SimulationDivergedError) as single:
+        simulate(MODEL, stiff, 1.0, 2e-2)
+    assert single.value.time == pytest.approx(0.08, abs=1e-12)
+    with pytest.raises(SimulationDivergedError) as member:
+        eelsim.simulate_batch(MODEL, [PD(WAVE), stiff], 1.0, 2e-2, record_every=3)
+    assert str(member.value) == f"member 1: {single.value}"
+    assert (member.value.time, member.value.quantity) == (single.value.time, single.value.quantity)
+    batch = eelsim.simulate_batch(MODEL, [PD(WAVE), stiff], 1.0, 2e-2, record_every=3, errors="nan")
+    assert batch.failed.tolist() == [False, True] and batch.reasons[1] == f"SimulationDivergedError: {single.value}"
+    ok = batch.time < single.value.time  # the samples of steps 0 and 3 (t = 0, 0.06 s); from step 6 (0.12 s) NaN
+    assert ok.tolist()[:4] == [True, True, False, False]
+    assert np.isfinite(batch.head_position[1, ok]).all() and np.isnan(batch.head_position[1, ~ok]).all()
+    assert np.isnan(batch.head_acceleration[1, ~ok]).all()
+    _same(batch, 0, simulate(MODEL, PD(WAVE), 1.0, 2e-2, record_every=3))
+
+
 class _Mine(eelsim.control.Controller):
     output = "joint"
 

@@ -165,3 +165,36 @@ def test_a_chunked_run_warns_once_not_once_per_chunk(tmp_path):
         warnings.simplefilter("always")
         eruns.simulate_in_chunks(model, HeadwardWave(), 3.0, 1e-2, tmp_path / "ck", chunk=0.5)
     assert len(_tail_warnings(rec)) == 1
+
+
+@pytest.mark.parametrize("full", [False, True])
+def test_controlled_batch_warns_once_naming_the_worst_member(full, monkeypatch):
+    # torque-driven members 1 and 2 start backing up: one warning, for member 1, as the prescribed batch; the
+    # tail speeds the check reads (compact: kept per sample by samples.record_head) are simulate's
+    # body_twists[:, -1, 0], bit for bit
+    from eelsim.control import PD
+    from eelsim.fast import batch as fast_batch
+
+    model = eelsim.paper_model(fluid="lighthill", leg_length=None)
+    y0 = np.zeros((3, 13))
+    y0[:, 6] = 1.0
+    y0[1, 7], y0[2, 7] = 0.3, 0.1
+    seen = {}
+    real = fast_batch.check_tails
+
+    def spy(models, time, speed, failed, **kw):
+        seen.update(time=np.array(time), u=[np.array(speed(b)) for b in range(len(models))])
+        return real(models, time, speed, failed, **kw)
+
+    monkeypatch.setattr(fast_batch, "check_tails", spy)
+    with pytest.warns(EelsimWarning, match=r"member 1 \(2 of 3 members\): the tail moves tailwards through the fluid "
+                                           r"\(max u = V_T·x_n = 0\.3 m/s at t = 0 s\)") as rec:
+        eelsim.simulate_batch(model, PD(TravellingWave()), 0.3, 1e-2, initial_states=y0, full=full)
+    assert len(_tail_warnings(rec)) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for b in range(3):
+            r = eelsim.simulate(model, PD(TravellingWave()), 0.3, 1e-2, initial_state=y0[b])
+            assert np.array_equal(seen["time"], r.time)
+            assert np.array_equal(seen["u"][b], r.body_twists[:, -1, 0])
+    assert np.max(np.abs(seen["u"][0])) > 1e-7 and seen["u"][1][0] == pytest.approx(0.3, abs=1e-15)  # not trivial

@@ -391,8 +391,9 @@ def motor_table(summary: dict, rows: int = MOTOR_TABLE_ROWS) -> list[str]:
     top = np.sort(np.argsort(-peak.max(axis=1), kind="stable")[:rows])
     which = f"all {n} modules" if len(top) == n else f"the {len(top)} of {n} modules with the largest peak |Γ| " \
                                                          "(all in summary.json)"
-    floor = ROUNDING * float(peak.max())  # a planar swim's roll shaft: ≈1e-31 N m of rounding, shown as 0
-    trio = lambda v: " / ".join(format(float(x) if abs(x) > floor else 0.0, ".3g") for x in v)  # noqa: E731
+    finite = peak[np.isfinite(peak)]
+    floor = ROUNDING * float(finite.max()) if finite.size else 0.0  # a planar roll shaft: ≈1e-31 N m of rounding
+    trio = lambda v: " / ".join(format(0.0 if abs(x) <= floor else float(x), ".3g") for x in v)  # noqa: E731
     return [f"motors, {which}; motors 1 / 2 / 3:"] + [
         f"  module {k + 1}: peak |Γ| {trio(peak[k])} N m, RMS Γ {trio(rms[k])} N m, peak |q̇| {speed[k]:.3g} rad/s, "
         f"work {work[k]:.3g} J" for k in top]

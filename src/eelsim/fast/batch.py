@@ -1,9 +1,9 @@
-"""Many swims in one compiled call: gait sweeps and robot families on all cores.
+"""Many swims in one compiled call: gait and gain sweeps and robot families on all cores.
 
 :func:`simulate_batch` runs B independent RK4 swims of robots with the same number of modules,
-each under its own motion law (any built-in law), in a numba ``prange`` over the members (one compiled
-call, no Python in the loop, no pickling). Every member is exactly the swim
-:func:`eelsim.simulate` computes for it (same kernel, bit for bit).
+each under its own motion law (any built-in law) or its own built-in controller (torque-driven), in a
+numba ``prange`` over the members (one compiled call, no Python in the loop, no pickling). Every
+member is exactly the swim :func:`eelsim.simulate` computes for it (same kernel, bit for bit).
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from .loops import torque as _tl
 from .pack.laws import law_supported, pack_law, pad_laws
 from .pack.model import packed, unsupported_reason
 from .runtime import threads as _threads
+from .tail import check_batch_tails, check_tails  # Lighthill's tail term: one warning if a tail backs up
 from .torque_run import allocate, compiled_law, compiled_parts, pack_control, raise_failure, supported
 from .torque_run import to_result as torque_result
 
@@ -82,7 +83,8 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
                                                                 and states.ndim == 2 else [])
     B = sizes[0] if sizes else 1
     if any(b != B for b in sizes):
-        raise ValueError(f"models, gaits, initial_states: the sequences must have one length (members), got {sizes}")
+        raise ValueError(f"models, gaits, actuators, initial_states: the sequences must have one length (members), "
+                         f"got {sizes}")
     if B < 1:
         raise ValueError("models, gaits: expected at least one member, got an empty sequence")
     mlist = mlist if mlist is not None else [models] * B
@@ -148,8 +150,6 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
             raise SimulationDivergedError(f"member {b}: {exc}", time=exc.time, quantity=exc.quantity,
                                           value=exc.value) from None
         raise SimulationDivergedError(f"member {b}: simulation diverged at t = {t:.6g} s", time=t, quantity="state")
-    from .tail import check_batch_tails  # Lighthill's tail term: one warning if a tail moves tailwards
-
     check_batch_tails(mlist, glist, t0 + rec * dt, out, failed)
     info = {"method": "rk4", "dt": dt, "backend": "fast", "threads": int(threads or old)}
     if full:
@@ -162,11 +162,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
             res.info.update(info, gait="compiled", record_every=plan.record_every,
                             model_fingerprint=mlist[b].fingerprint)
             results.append(res)
-        return BatchResult(time=results[0].time, head_position=np.stack([r.head_position for r in results]),
-                           head_orientation=np.stack([r.head_orientation for r in results]),
-                           head_twist=np.stack([r.head_twist for r in results]),
-                           head_acceleration=np.stack([r.head_acceleration for r in results]),
-                           failed=np.zeros(B, dtype=bool), reasons=(None,) * B, info=info, results=tuple(results))
+        return _stacked(results, np.zeros(B, dtype=bool), (None,) * B, info)
     t_rec, Yr, acc = t0 + rec * dt, out.state, out.head_acceleration  # as the loop forms them (any member may fail)
     reasons = []
     for b in range(B):  # samples at and after the failing step are undefined
@@ -174,9 +170,7 @@ def simulate_batch(models, gaits, duration: float = 20.0, dt: float = 5e-3, *, r
             Yr[b], acc[b] = math.nan, math.nan
             reasons.append(refused[b])
         elif failed[b]:
-            k = int(np.searchsorted(rec, fail[b]))
-            Yr[b, k:] = math.nan
-            acc[b, k:] = math.nan
+            _undefined_after(rec, fail[b], Yr[b], acc[b])
             reasons.append(f"simulation diverged at t = {t0 + int(fail[b]) * dt:.6g} s")
         else:
             reasons.append(None)
@@ -211,7 +205,7 @@ def _torque_batch(mlist, glist, alist, states, plan, full, errors, threads):
                              "eelsim.simulate for each member instead")
         if b and len(y) != len(ys[0]):
             raise ValueError(f"gaits[{b}]: its state has {len(y)} values, gaits[0]'s {len(ys[0])}: members share "
-                             "one controller state size (all steered by a Heading or none, all CPG or none)")
+                             "one controller state size (e.g. all steered by a Heading or none)")
         systems.append(s)
         ys.append(y)
         parts.append(p)
@@ -220,7 +214,7 @@ def _torque_batch(mlist, glist, alist, states, plan, full, errors, threads):
     ctls = TypedList([pack_control(p, m, s.actuators) for p, m, s in zip(parts, mlist, systems, strict=True)])
     Y = np.ascontiguousarray(ys)
     rec = plan.records
-    per = sample_bytes(n, True) + 8 * (4 * 3 * n + Y.shape[1]) if full else 8 * (Y.shape[1] + 7)
+    per = sample_bytes(n, True) + 8 * (4 * 3 * n + Y.shape[1]) if full else 8 * (Y.shape[1] + 8)
     check_memory(len(rec), per, copies=B, hint="record fewer samples (record_every) or swim fewer members per call")
     out = allocate(n, len(rec), Y.shape[1], batch=(B,), compact=not full)
     status, fail = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
@@ -250,19 +244,32 @@ def _torque_batch(mlist, glist, alist, states, plan, full, errors, threads):
                             driver="controller", controller=repr(glist[b]), control_output=glist[b].output,
                             controller_state_size=systems[b].m, loop="compiled")
             results.append(res)
-        return BatchResult(time=results[0].time, head_position=np.stack([r.head_position for r in results]),
-                           head_orientation=np.stack([r.head_orientation for r in results]),
-                           head_twist=np.stack([r.head_twist for r in results]),
-                           head_acceleration=np.stack([r.head_acceleration for r in results]),
-                           failed=failed, reasons=tuple(reasons), info=info, results=tuple(results))
-    Yr, acc = out.y[..., :13], out.fwd
-    for b in np.flatnonzero(failed):  # samples at and after the failing step are undefined
-        k = int(np.searchsorted(rec, fail[b]))
-        Yr[b, k:] = math.nan
-        acc[b, k:] = math.nan
-    return BatchResult(time=plan.t0 + rec * plan.dt, head_position=Yr[..., :3], head_orientation=Yr[..., 3:7],
+        check_tails(mlist, results[0].time, lambda b: results[b].body_twists[:, -1, 0], failed)
+        return _stacked(results, failed, tuple(reasons), info)
+    t_rec = plan.t0 + rec * plan.dt
+    check_tails(mlist, t_rec, lambda b: out.fwd[b, :, 6], failed)  # the tail's u, kept by record_head
+    Yr, acc = out.y[..., :13], out.fwd[..., :6]
+    for b in np.flatnonzero(failed):
+        _undefined_after(rec, fail[b], Yr[b], acc[b])
+    return BatchResult(time=t_rec, head_position=Yr[..., :3], head_orientation=Yr[..., 3:7],
                        head_twist=Yr[..., 7:13], head_acceleration=acc, failed=failed, reasons=tuple(reasons),
                        info=info)
+
+
+def _stacked(results, failed, reasons, info):
+    """The BatchResult of full results: the members' head series stacked, and the results."""
+    return BatchResult(time=results[0].time, head_position=np.stack([r.head_position for r in results]),
+                       head_orientation=np.stack([r.head_orientation for r in results]),
+                       head_twist=np.stack([r.head_twist for r in results]),
+                       head_acceleration=np.stack([r.head_acceleration for r in results]),
+                       failed=failed, reasons=reasons, info=info, results=tuple(results))
+
+
+def _undefined_after(rec, step, state, acc):
+    """NaN in a failed member's samples (N, ·) at and after its failing ``step`` (recorded steps ``rec``)."""
+    k = int(np.searchsorted(rec, step))
+    state[k:] = math.nan
+    acc[k:] = math.nan
 
 
 def _workspace_refusals(mlist, glist, pks, plan, check, errors):

@@ -14,7 +14,7 @@ from ..sim.tail import check_tail_speed, has_tail_term, tail_backflow
 from .loops.prescribed import tail_speeds
 from .pack.laws import pack_law
 
-__all__ = ["check_batch_tails", "tail_speed"]
+__all__ = ["check_batch_tails", "check_tails", "tail_speed"]
 
 
 def tail_speed(model, gait, time, head_twist):
@@ -27,19 +27,28 @@ def tail_speed(model, gait, time, head_twist):
 
 
 def check_batch_tails(models, gaits, time, out, failed) -> bool:
-    """One warning for a batch if the tail of a member with Lighthill's tail term moves tailwards.
+    """One warning for a prescribed batch if the tail of a member with Lighthill's tail term moves tailwards.
 
     ``out`` are the batch's :class:`~eelsim.fast.loops.prescribed.Records` (body twists when recorded);
     ``failed`` (B,) members are skipped. The warning names the worst member.
     """
+    def speed(b):
+        if out.body_twists.shape[1] == len(time):
+            return out.body_twists[b, :, -1, 0]
+        return tail_speed(models[b], gaits[b], time, out.state[b, :, I_VELOCITY:I_ANGULAR_VELOCITY + 3])
+
+    return check_tails(models, time, speed, failed, stacklevel=5)
+
+
+def check_tails(models, time, speed, failed, stacklevel=4) -> bool:
+    """One warning for a batch if the tail of a member with Lighthill's tail term moves tailwards:
+    ``speed(b)`` the tail's u (N,) of member b at ``time``; ``failed`` (B,) members are skipped; the
+    warning names the worst member."""
     worst, count = None, 0
-    for b, (m, g) in enumerate(zip(models, gaits, strict=True)):
+    for b, m in enumerate(models):
         if failed[b] or not has_tail_term(m):
             continue
-        if out.body_twists.shape[1] == len(time):
-            u = out.body_twists[b, :, -1, 0]
-        else:
-            u = tail_speed(m, g, time, out.state[b, :, I_VELOCITY:I_ANGULAR_VELOCITY + 3])
+        u = speed(b)
         found = tail_backflow(time, u)
         if found is not None:
             count += 1
@@ -49,4 +58,4 @@ def check_batch_tails(models, gaits, time, out, failed) -> bool:
         return False
     b = worst[0]
     return check_tail_speed(models[b], time, worst[1], who=f"member {b} ({count} of {len(models)} members)",
-                            stacklevel=4)
+                            stacklevel=stacklevel)

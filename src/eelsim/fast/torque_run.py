@@ -146,12 +146,13 @@ def compiled_law(parts, model):
 
 def allocate(n, N, size, batch=(), compact=False):
     """The :data:`~eelsim.fast.loops.samples.Samples` of N samples of a state of ``size`` values (with a
-    leading member axis ``batch``); ``compact``: only t, y and V̇_0 (fwd (N, 6); a batch's head series)."""
+    leading member axis ``batch``); ``compact``: only t, y, V̇_0 and the tail's speed (fwd (N, 7); a batch's
+    head series, loops.samples.record_head)."""
     def a(*shape, fill=None):
         return np.empty(batch + shape) if fill is None else np.full(batch + shape, fill)
 
     if compact:
-        return _ts.Samples(a(N), a(N, size), a(0, n, 3), a(0, n, 3), a(0, n, 3), a(N, 6), a(0, n, 3),
+        return _ts.Samples(a(N), a(N, size), a(0, n, 3), a(0, n, 3), a(0, n, 3), a(N, 7), a(0, n, 3),
                            a(0, n + 1, 3), a(0, n + 1, 3, 3))
     return _ts.Samples(a(N), a(N, size), a(N, n, 3), a(N, n, 3), a(N, n, 3), a(N, forward_layout(n)[1]),
                        a(N, n, 3, fill=np.nan), a(N, n + 1, 3), a(N, n + 1, 3, 3))

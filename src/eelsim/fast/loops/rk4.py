@@ -78,7 +78,7 @@ def rk4_loop(check, stage, keep):
 
     The four stages share one call site, so a loop may inline its stage (numba copies an inlined
     function into each call site): a stage's records then are not passed as arguments four times a
-    step (a computed-torque step 12.5 → 11.4 µs, benchmarks/against.py)."""
+    step (the computed-torque step went from 1.21 to 0.94 × 05b9fa5's, benchmarks/against.py)."""
 
     @njit(**dict(KERNEL, cache=False))
     def steps(s, y, plan, out, fail, w, ks):

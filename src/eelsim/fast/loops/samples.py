@@ -71,14 +71,16 @@ def record(s, r, t, y, w, out, cs, defer):
 
 
 @njit(**KERNEL)
-def record_head(r, t, y, acc, out):
-    """Sample r of a compact batch result: t, the state y and the head's V̇_0 (acc[0]) into out.fwd[r, :6]
-    (the batch allocates fwd (N, 6) for it)."""
+def record_head(r, t, y, wk, out):
+    """Sample r of a compact batch result: t, the state y, the head's V̇_0 into out.fwd[r, :6] and the
+    tail's axial speed u = V_n·x_n (Lighthill's tail check) into out.fwd[r, 6] (the batch allocates fwd
+    (N, 7) for them), from the stage's work ``wk``."""
     out.t[r] = t
     for m in range(y.shape[0]):
         out.y[r, m] = y[m]
     for i in range(6):
-        out.fwd[r, i] = acc[0, i]
+        out.fwd[r, i] = wk.body_accelerations[0, i]
+    out.fwd[r, 6] = wk.body_twists[wk.body_twists.shape[0] - 1, 0]
     return 0
 
 

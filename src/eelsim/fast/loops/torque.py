@@ -64,10 +64,10 @@ def _check(s, y):
 @njit(**KERNEL)
 def _keep(s, plan, r, t, y, w, out):
     """Sample r (loops.samples.record; hook ``keep`` of rk4_loop), its completion deferred to the second
-    thread at plan.level 1; at level 0 only t, y and V̇_0 (loops.samples.record_head: a batch's compact
-    result)."""
+    thread at plan.level 1; at level 0 only t, y, V̇_0 and the tail's speed (loops.samples.record_head: a
+    batch's compact result)."""
     if plan.level == 0:
-        return record_head(r, t, y, w.wk.body_accelerations, out)
+        return record_head(r, t, y, w.wk, out)
     return record(s, r, t, y, w, out, w.cs, plan.level < 2)
 
 
