@@ -70,7 +70,7 @@ def backend_for(model, backend: str = "auto", *, method: str = "rk4") -> str:
 
 def _fast_reason(model):
     """None when the fast path can run ``model`` (and packs it), else why not."""
-    if _fast is not None and _fast.PACKED.by_id(id(model)) is not None:
+    if _fast is not None and model in _fast.PACKED:
         return None
     try:
         _fast_entry()
@@ -114,7 +114,7 @@ def inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, *, time=No
     ----------
     Paper section IV.B, eq. (2)–(8), (17)–(26), (36)–(38); docs/model.md §7, §8, §21.
     """
-    if backend == "auto" and _fast is not None and _fast.PACKED.by_id(id(model)) is not None:
+    if backend == "auto" and _fast is not None and model in _fast.PACKED:
         return _fast.inverse_dynamics(model, head_twist, theta, theta_dot, theta_ddot, time=time, check=check,
                                       motors=motors, head_orientation=head_orientation)
     impl = _fast_entry() if backend_for(model, backend) == "fast" else _ref_dynamics
@@ -134,7 +134,7 @@ def head_acceleration(model, head_twist, theta, theta_dot, theta_ddot, *, check=
     ``inverse_dynamics(...).head_acceleration``.
     """
     if backend == "auto" and _fast is not None and head_orientation is None:
-        pk = _fast.PACKED.by_id(id(model))
+        pk = _fast.PACKED.get(model)
         if pk is not None:
             kernel = _fast.compiled_head_acceleration()
             if kernel is not None and out is None:  # the per-call path: straight to the compiled entry
@@ -188,10 +188,10 @@ def forward_dynamics(model, head_twist, theta, theta_dot, tau=None, *, motor_tor
     SingularityError   a module at |cos φ| < 1e-3 (Θ̈ undetermined), or a leg singularity.
     WorkspaceError   with ``motor_torques``, a leg that cannot reach the pose.
     """
-    if backend == "auto" and _fast is not None and _fast.PACKED.by_id(id(model)) is not None:
+    if backend == "auto" and _fast is not None and model in _fast.PACKED:
         kernel = _fast.compiled_forward_kernel()
         if kernel is not None and motor_torques is None and tau is not None and head_orientation is None:
-            pk = _fast.PACKED.by_id(id(model))  # the per-call path: straight to the compiled entry
+            pk = _fast.PACKED.get(model)  # the per-call path: straight to the compiled entry (as head_acceleration)
             flat = np.empty(pk.forward_size)
             try:
                 st = kernel(pk.buf, pk.hdr, head_twist, theta, theta_dot, tau, pk.zero_rows, 2 if check else 0, flat)

@@ -17,13 +17,10 @@ class PerObject:
     an entry goes when its object is garbage collected (a ``weakref.finalize`` removes it before the
     object's id can be reused)."""
 
-    __slots__ = ("_items", "by_id", "__weakref__")
+    __slots__ = ("_items", "__weakref__")
 
     def __init__(self):
         self._items: dict[int, object] = {}
-        self.by_id = self._items.get
-        """``by_id(id(obj))``: :meth:`get` without a Python frame (the per-call entries look a model up on
-        every call: ≈0.3 µs of a ≈8 µs inverse dynamics)."""
 
     def get(self, obj, default=None):
         return self._items.get(id(obj), default)

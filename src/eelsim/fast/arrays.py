@@ -5,12 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..sim.options import check_model
-from .pack.model import PACKED, packed
+from .pack.model import packed
 
 __all__ = ["c_array", "packed_model"]
 
 _F8 = np.dtype(np.float64)
-_BY_ID = PACKED.by_id
 
 
 def c_array(x):
@@ -22,9 +21,6 @@ def c_array(x):
 
 def packed_model(model):
     """The PackedModel of ``model``; for anything but an EelModel, the TypeError of the reference API."""
-    pk = _BY_ID(id(model))
-    if pk is not None:
-        return pk
     try:
         return packed(model)
     except (AttributeError, TypeError):

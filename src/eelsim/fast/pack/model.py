@@ -165,7 +165,7 @@ PACKED = PerObject()
 
 def packed(model) -> PackedModel:
     """The :class:`PackedModel` of ``model``, packed on first use and kept in :data:`PACKED`."""
-    pk = PACKED.by_id(id(model))
+    pk = PACKED.get(model)
     if pk is None:
         pk = PACKED[model] = pack_model(model)
     return pk
