@@ -39,6 +39,7 @@ def test_each_member_is_its_single_swim(controllers):
                      "body_positions", "body_rotations"):
             assert np.array_equal(getattr(r, name), getattr(s, name)), name
         assert r.info["driver"] == "controller" and r.info["loop"] == "compiled"
+        assert {k: v for k, v in r.info.items() if k != "threads"} == s.info  # simulate's info, and the threads
 
 
 def test_members_differ_by_model_actuators_and_start():

@@ -20,7 +20,7 @@ from ..sim.reference import workspace_pre_check
 from ..sim.resources import sample_bytes
 from ..sim.results import BatchResult
 from ..sim.state import check_state
-from ..sim.torque import TorqueSystem
+from ..sim.torque import TorqueSystem, run_info
 from .entry import explain_motor_failures, to_result
 from .forward_entry import TORQUE_BACKEND
 from .kernels.workspace import search
@@ -228,7 +228,7 @@ def _torque_batch(mlist, glist, alist, states, plan, full, errors, threads):
         reason = None
         if status[b] != 0:
             try:
-                raise_failure(systems[b], plan, int(fail[b]), Y[b].copy(), int(status[b]))
+                raise_failure(systems[b], plan, int(fail[b]), Y[b], int(status[b]))  # it replays from a copy
             except (SimulationDivergedError, WorkspaceError, SingularityError) as exc:
                 if errors == "raise":
                     exc.args = (f"member {b}: {exc}",) + exc.args[1:]
@@ -240,9 +240,7 @@ def _torque_batch(mlist, glist, alist, states, plan, full, errors, threads):
         results = []
         for b in range(B):
             res = torque_result(mlist[b], _ts.Samples(*(x[b] for x in out)))
-            res.info.update(info, record_every=plan.record_every, model_fingerprint=mlist[b].fingerprint,
-                            driver="controller", controller=repr(glist[b]), control_output=glist[b].output,
-                            controller_state_size=systems[b].m, loop="compiled")
+            res.info.update(run_info(systems[b], plan, "compiled"), threads=info["threads"])
             results.append(res)
         check_tails(mlist, results[0].time, lambda b: results[b].body_twists[:, -1, 0], failed)
         return _stacked(results, failed, tuple(reasons), info)

@@ -34,7 +34,7 @@ from .results import SimulationResult
 from .rk4 import rk4
 from .state import MAX_JOINT_RATE, ORIENTATION, POSITION, STATE_SIZE, TWIST, check_state, state_rate
 
-__all__ = ["TorqueSystem", "simulate_torque", "assemble", "MAX_JOINT_RATE"]
+__all__ = ["TorqueSystem", "simulate_torque", "assemble", "run_info", "MAX_JOINT_RATE"]
 
 
 def reference_actuation(model, theta, theta_dot, time):
@@ -260,10 +260,17 @@ def simulate_torque(model, controller, duration=20.0, dt=5e-3, *, record_every=1
     finally:
         if bar is not None:
             bar.close()
-    result.info.update(method="rk4", dt=plan.dt, backend=system.backend, record_every=plan.record_every,
-                       model_fingerprint=model.fingerprint, driver="controller", controller=repr(controller),
-                       control_output=controller.output, controller_state_size=m, loop=loop)
+    result.info.update(run_info(system, plan, loop))
     return result
+
+
+def run_info(system, plan, loop: str) -> dict:
+    """The ``info`` of a torque-driven result: the integration, the model's fingerprint, the controller and
+    which loop ran it ("compiled" or "python")."""
+    c = system.controller
+    return dict(method="rk4", dt=plan.dt, backend=system.backend, record_every=plan.record_every,
+                model_fingerprint=system.model.fingerprint, driver="controller", controller=repr(c),
+                control_output=c.output, controller_state_size=system.m, loop=loop)
 
 
 def _rk4(system, plan, y, tick):
