@@ -94,3 +94,32 @@ def test_a_worker_killed_mid_sweep_loses_no_run(tmp_path, cluster, reference):
     assert killed and killed[0] < 12, "the worker was not killed mid-sweep"
     assert len(res.rows) == 12 and res.failed == 0
     assert _table(res.rows) == _table(reference.rows)
+
+
+def test_dask_keeps_a_bounded_number_of_tasks_in_flight(cluster):
+    """Tasks are pulled as futures finish (≤ 2 per worker + 2 in flight), each yielded once."""
+    from eelsim.sweep import expand
+    from eelsim.sweep.execute import DaskExecutor
+
+    runs = expand(parse_sweep({"duration": 0.1, "dt": 0.01,
+                               "parameters": [{"key": "gait.period", "range": [1.0, 3.0], "num": 12}]}))
+    pulled = []
+
+    def source():
+        for r in runs:
+            pulled.append(r.run_id)
+            yield [(r.run_id, r.values, r.config)]
+
+    ex = DaskExecutor(cluster.scheduler_address, 2)
+    limit = 2 * ex.workers + 2
+    try:
+        seen = []
+        for task, rows in ex.map(source()):
+            assert len(pulled) <= len(seen) + limit + 1  # the one submitted before this task is yielded
+            seen.append(task[0][0])
+            assert [r["run_id"] for r in rows] == [task[0][0]]
+    finally:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ex.close()
+    assert sorted(seen) == sorted(pulled) == sorted(r.run_id for r in runs)

@@ -88,11 +88,16 @@ def sweep_command(args) -> int:
 
     spec, out = _run(args, load_sweep, run_sweep, figures=not args.no_figures)
     if not args.quiet:
-        ok = [r for r in out.rows if r["status"] == "ok" and r["speed"] is not None]
-        print(f"{len(out.rows)} runs ({out.ran} run now on {out.executor}, {len(out.rows) - len(ok)} failed) in "
-              f"{out.elapsed:.1f} s")
-        if ok:
-            best = max(ok, key=lambda r: r["speed"])
+        total = ok = 0
+        best = None
+        for r in out.rows:  # one pass over the database's cursor: a study may hold 10⁶ rows
+            total += 1
+            if r["status"] == "ok" and r["speed"] is not None:
+                ok += 1
+                if best is None or r["speed"] > best["speed"]:
+                    best = r
+        print(f"{total} runs ({out.ran} run now on {out.executor}, {total - ok} failed) in {out.elapsed:.1f} s")
+        if best is not None:
             keys = ", ".join(f"{p.key} = {best[p.key]!r}" for p in spec.parameters)
             print(f"fastest: {best['speed']:.4f} m/s at {keys}")
         print(f"wrote {', '.join(sorted(out.files))} to {args.out}")

@@ -1,15 +1,21 @@
 """``eelsim sweep``: every run of a sweep file, durable and resumable (docs/sweeps.md).
 
-In order, and nothing written before step 3:
+In order, and nothing written before step 2:
 
-1. the sweep file is read and every run's config resolved (:mod:`eelsim.sweep.spec`): a bad file is
-   refused in one line naming the key, before any warning;
-2. warnings about what the table will mean (the Morison fluid's net motor work);
-3. the output directory: a directory holding another study is refused unless ``resume`` (continue
+1. the sweep file is read and checked, each value alone resolved; the runs are counted and the first
+   window of :data:`~eelsim.sweep.spec.WINDOW` runs resolved (:class:`~eelsim.sweep.spec.RunStream`):
+   a bad file, or a bad combination in a sweep of at most WINDOW runs, is refused in one line naming
+   the key, before anything is written;
+2. the output directory: a directory holding another study is refused unless ``resume`` (continue
    it, the same sweep file only, unless ``force``) or ``force`` (start over);
-4. the runs the database does not hold, in tasks of a few runs, on the executor; each finished
-   task's rows are committed at once, with a progress bar of runs done, failed and the time left;
-5. ``results.csv`` (and ``.parquet``) exported from the database, then the figures.
+3. warnings about what the table will mean (the Morison fluid's net motor work);
+4. window by window, the runs the database does not hold, in tasks of a few runs, on the executor
+   (a bounded number in flight); each finished task's rows are committed at once, with a progress
+   bar of runs done, failed and the time left; the next window is resolved while the last one runs;
+5. ``results.csv`` (and ``.parquet``) exported from the database through a cursor, then the figures.
+
+Nothing holds every run at once: a sweep of 10⁶ runs starts within a second and runs in bounded
+memory (docs/sweeps.md gives the numbers).
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ import json
 import logging
 import math
 import os
+import sys
 import time
 import warnings
 from dataclasses import dataclass
@@ -29,11 +36,11 @@ from ..io.atomic import remove_orphans
 from ..io.folderlock import lock_folder
 from .evaluate import WorkerLost, row_of_error
 from .execute import make_executor
-from .spec import Run, SweepSpec, expand, load_sweep
-from .store import CSV, DATABASE, PARQUET, RunStore
+from .spec import Run, RunStream, SweepSpec, load_sweep, spec_identity
+from .store import CSV, DATABASE, PARQUET, RunStore, StudyRows
 
 __all__ = ["run_sweep", "SweepOutcome", "morison_warning", "prepare_directory", "run_tasks", "MAX_TASK",
-           "study_digest", "check_memory_fits", "booleans_of"]
+           "study_digest", "check_memory_fits", "booleans_of", "tasks_of"]
 
 log = logging.getLogger("eelsim")
 MAX_TASK = 8  # runs per task: bounds what a killed driver loses and a batch's memory
@@ -42,11 +49,12 @@ STUDY_FILES = (DATABASE, DATABASE + "-wal", DATABASE + "-shm", CSV, PARQUET, "ma
                "history.csv", "best.toml", "convergence.png")
 
 
-def study_digest(run_ids, keys, **more) -> str:
-    """What a resumed study must equal: its runs (ids of resolved configs), swept keys, eelsim's version."""
+def study_digest(keys, **identity) -> str:
+    """What a resumed study must equal: its swept keys, eelsim's version and ``identity`` (a sweep's
+    canonical spec, :func:`~eelsim.sweep.spec.spec_identity`; an optimisation's settings)."""
     from ..version import __version__
 
-    text = json.dumps({"runs": sorted(run_ids), "keys": list(keys), "version": __version__, **more}, sort_keys=True)
+    text = json.dumps({"keys": list(keys), "version": __version__, **identity}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -54,7 +62,7 @@ def study_digest(run_ids, keys, **more) -> str:
 class SweepOutcome:
     """What :func:`run_sweep` did: the rows (sorted by the swept keys), files written, the counts."""
 
-    rows: list
+    rows: StudyRows  # a Sequence read from the database on demand (a list-like view, never all in memory)
     files: dict
     ran: int
     failed: int
@@ -105,7 +113,7 @@ def prepare_directory(out: Path, digest: str, keys, *, resume: bool, force: bool
     return store
 
 
-def _tasks(runs: list[Run], workers: int) -> list[list]:
+def tasks_of(runs: list[Run], workers: int) -> list[list]:
     """Tasks of ≤ MAX_TASK runs, grouped by what batches together, ≈4 per worker."""
     size = max(1, min(MAX_TASK, math.ceil(len(runs) / (4 * max(1, workers)))))
     by = {}
@@ -145,32 +153,20 @@ def check_memory_fits(runs: list[Run], workers: int) -> None:
         raise ConfigError(f"{exc} ({copies} runs in memory at once)", key=exc.key) from None
 
 
-def run_tasks(store: RunStore, pending: list[Run], executor, progress, total: int, done: int,
-              desc: str = "sweep") -> tuple[int, int]:
-    """Run ``pending`` on ``executor`` and commit each task's rows; returns (runs, failed)."""
-    if not pending:
-        return 0, 0
-    tasks = _tasks(pending, executor.workers)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=total, initial=done, unit="run", desc=desc, dynamic_ncols=True)
+def run_tasks(store: RunStore, tasks, executor, bar=None) -> tuple[int, int]:
+    """Run ``tasks`` (an iterable of tasks, pulled as the executor has room) on ``executor`` and commit
+    each task's rows as it finishes; returns (runs, failed). ``bar``: a tqdm progress bar to advance."""
     ran = failed = 0
-    try:
-        for i, rows in executor.map(tasks):
-            if rows is None:  # its worker was lost more often than the retries allow
-                rows = [row_of_error(rid, vals, WorkerLost("worker lost (killed or out of memory) on every try"))
-                        for rid, vals, _ in tasks[i]]
-            store.add(rows)
-            ran += len(rows)
-            failed += sum(r["status"] != "ok" for r in rows)
-            if bar is not None:
-                bar.update(len(rows))
-                bar.set_postfix(failed=failed, refresh=False)
-    finally:
+    for task, rows in executor.map(tasks):
+        if rows is None:  # its worker was lost more often than the retries allow
+            rows = [row_of_error(rid, vals, WorkerLost("worker lost (killed or out of memory) on every try"))
+                    for rid, vals, _ in task]
+        store.add(rows)
+        ran += len(rows)
+        failed += sum(r["status"] != "ok" for r in rows)
         if bar is not None:
-            bar.close()
+            bar.update(len(rows))
+            bar.set_postfix(failed=failed, refresh=False)
     return ran, failed
 
 
@@ -205,29 +201,83 @@ def _run_sweep(spec, out, workers, scheduler, resume, force, progress, figures) 
         spec = load_sweep(spec)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ConfigError(f"--workers: expected an integer ≥ 1, got {workers!r}", key="--workers", value=workers)
-    runs = expand(spec)
-    check_memory_fits(runs, workers or os.cpu_count() or 1)
-    out = Path(out)
-    keys = [p.key for p in spec.parameters]
-    digest = study_digest([r.run_id for r in runs], keys)
-    executor = make_executor(workers, scheduler)  # a Dask cluster is reached before anything is written
+    stream = RunStream(spec)
+    windows = stream.windows()
     try:
-        store = prepare_directory(out, digest, keys, resume=resume, force=force, kind="sweep",
-                                  booleans=booleans_of(spec))
-        morison_warning([r.config for r in runs])
+        first = next(windows)
+        cores = workers or os.cpu_count() or 1
+        check_memory_fits(first, cores)
+        out = Path(out)
+        keys = [p.key for p in spec.parameters]
+        digest = study_digest(keys, spec=spec_identity(spec))
+        executor = make_executor(workers, scheduler)  # a Dask cluster is reached before anything is written
         try:
-            have = store.done()
-            pending = [r for r in runs if r.run_id not in have]
-            ran, failed = run_tasks(store, pending, executor, progress, len(runs), len(runs) - len(pending))
-            rows = store.rows({r.run_id for r in runs})
-            files = {DATABASE: store.path, **store.export(out, rows)}
+            store = prepare_directory(out, digest, keys, resume=resume, force=force, kind="sweep",
+                                      booleans=booleans_of(spec))
+            try:
+                warned = _morison(first, False)
+                ran, failed = _stream(store, stream, first, windows, executor, cores, progress, out, warned)
+                whole = store.count() == stream.total  # else the database also holds an earlier study's rows
+                rows = StudyRows(store.path, keys, store.booleans, ids=None if whole else stream.ids)
+                files = {DATABASE: store.path, **store.export(out, rows)}
+            finally:
+                store.close()
         finally:
-            store.close()
+            executor.close()
     finally:
-        executor.close()
+        windows.close()
     name = executor.name if ran else "none"
     if figures:
         from .figures import sweep_figures
 
         files.update(sweep_figures(rows, spec, out))
     return SweepOutcome(rows, files, ran, failed, time.perf_counter() - start, name)
+
+
+def _morison(window, warned: bool) -> bool:
+    """Warn (once per sweep) when a run of ``window`` uses the Morison fluid; whether it was warned."""
+    if not warned and any(r.config["fluid"]["model"] == "morison" for r in window):
+        morison_warning([r.config for r in window])
+        return True
+    return warned
+
+
+def _stream(store, stream, first, windows, executor, cores, progress, out, warned) -> tuple[int, int]:
+    """Step 4: every window's missing runs through :func:`run_tasks`; returns (runs, failed)."""
+
+    def tasks():
+        nonlocal warned
+        window = first
+        while window is not None:
+            if window is not first:
+                warned = _morison(window, warned)
+                check_memory_fits(window, cores)
+            have = store.done_of([r.run_id for r in window])
+            pending = [r for r in window if r.run_id not in have]
+            if bar is not None and len(pending) < len(window):
+                bar.update(len(window) - len(pending))
+            yield from tasks_of(pending, executor.workers)
+            window = _next_window(windows, store)
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        print(f"sweep: {stream.total} runs into {out}", file=sys.stderr)
+        bar = tqdm(total=stream.total, unit="run", desc="sweep", dynamic_ncols=True)
+    try:
+        return run_tasks(store, tasks(), executor, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _next_window(windows, store):
+    """The next window of runs, or None; a combination refused mid-stream says what is kept."""
+    try:
+        return next(windows)
+    except StopIteration:
+        return None
+    except ConfigError as exc:
+        raise ConfigError(f"{exc} (the {store.count()} runs finished before it are recorded; fix the sweep file "
+                          "and resume with --resume --force)", key=exc.key) from None

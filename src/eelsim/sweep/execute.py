@@ -1,7 +1,9 @@
 """Where a sweep's tasks run: this process, a local pool of processes, or a Dask cluster.
 
-Every executor takes tasks (lists of runs) and yields ``(task index, rows)`` as tasks finish, in any
-order; the driver commits each task's rows as they arrive. The rows are the same whichever executor
+Every executor takes an iterable of tasks (lists of runs) and yields ``(task, rows)`` as tasks
+finish, in any order; the driver commits each task's rows as they arrive. Tasks are pulled from the
+iterable only as the executor has room (a free lane; a few futures per Dask worker), so a sweep
+streams its runs: nothing holds every task at once. The rows are the same whichever executor
 ran them (:mod:`eelsim.sweep.evaluate` is deterministic and independent of the grouping).
 
 * ``InProcess``: one worker, no pool (``--workers 1``).
@@ -19,6 +21,7 @@ ran them (:mod:`eelsim.sweep.evaluate` is deterministic and independent of the g
 
 from __future__ import annotations
 
+import itertools
 import multiprocessing as mp
 import os
 import signal
@@ -85,8 +88,8 @@ class InProcess:
     name = "in-process"
 
     def map(self, tasks):
-        for i, task in enumerate(tasks):
-            yield i, evaluate_runs(task)
+        for task in tasks:
+            yield task, evaluate_runs(task)
 
     def close(self):
         pass
@@ -129,37 +132,58 @@ class LocalPool:
             pass
 
     def map(self, tasks):
-        self._warm_up(tasks[0])
-        # work items: (task index, positions of its runs, tries); a task's rows are yielded once all are in
-        todo = deque((i, tuple(range(len(t))), 0) for i, t in enumerate(tasks))
-        rows: dict[int, dict[int, dict]] = {i: {} for i in range(len(tasks))}
-        self.lanes = [self._pool() for _ in range(min(self.workers, len(tasks)))]
+        tasks = iter(tasks)
+        head = next(tasks, None)
+        if head is None:
+            return
+        self._warm_up(head)
+        tasks = itertools.chain([head], tasks)
+        # work items: (task number, positions of its runs, tries), retries and split tasks ahead of new
+        # tasks; a task's rows are yielded once all are in
+        todo: deque = deque()
+        held: dict[int, tuple[list, dict]] = {}  # task number → (task, {position: row})
         busy: dict = {}  # future → (lane, item)
-        while todo or busy:
-            for lane in range(len(self.lanes)):
-                if todo and lane not in {v[0] for v in busy.values()}:
-                    item = todo.popleft()
-                    runs = [tasks[item[0]][k] for k in item[1]]
-                    busy[self.lanes[lane].submit(_run_task, runs)] = (lane, item)
+        count, more = 0, True
+        while True:
+            free = [lane for lane in range(self.workers) if lane not in {v[0] for v in busy.values()}]
+            for lane in free:
+                if not todo and more:  # pull a new task only for a free lane: bounded in flight
+                    task = next(tasks, None)
+                    if task is None:
+                        more = False
+                    else:
+                        held[count] = (task, {})
+                        todo.append((count, tuple(range(len(task))), 0))
+                        count += 1
+                if not todo:
+                    break
+                if lane == len(self.lanes):
+                    self.lanes.append(self._pool())
+                item = todo.popleft()
+                runs = [held[item[0]][0][k] for k in item[1]]
+                busy[self.lanes[lane].submit(_run_task, runs)] = (lane, item)
+            if not busy:
+                break
             done, _ = wait(busy, return_when=FIRST_COMPLETED)
             for f in done:
                 lane, (i, pos, tries) = busy.pop(f)
+                task, rows = held[i]
                 try:
                     got = f.result()
                 except BrokenProcessPool:  # this lane's worker died running this item
                     self.lanes[lane].shutdown(wait=False, cancel_futures=True)
                     self.lanes[lane] = self._pool()
-                    got = self._retry(todo, tasks, i, pos, tries)
+                    got = self._retry(todo, task, i, pos, tries)
                     if got is None:
                         continue
-                rows[i].update(zip(pos, got, strict=True))
-                if len(rows[i]) == len(tasks[i]):
-                    yield i, [rows[i][k] for k in range(len(tasks[i]))]
-                    del rows[i]
+                rows.update(zip(pos, got, strict=True))
+                if len(rows) == len(task):
+                    del held[i]
+                    yield task, [rows[k] for k in range(len(task))]
         self.close()
 
     @staticmethod
-    def _retry(todo, tasks, i, pos, tries):
+    def _retry(todo, task, i, pos, tries):
         """After a lost worker: queue the item again (split into single runs, to find which run it was),
         or, for a single run past its retries, return its WorkerLost row."""
         if len(pos) > 1:
@@ -168,7 +192,7 @@ class LocalPool:
         if tries < RETRIES:
             todo.appendleft((i, pos, tries + 1))
             return None
-        rid, values, _ = tasks[i][pos[0]]
+        rid, values, _ = task[pos[0]]
         return [row_of_error(rid, values, WorkerLost(f"worker lost (killed or out of memory) on {RETRIES + 1} tries"))]
 
     def close(self):
@@ -217,14 +241,28 @@ class DaskExecutor:
     def map(self, tasks):
         from dask.distributed import as_completed
 
-        futures = {self.client.submit(_dask_task, t, pure=False, retries=RETRIES): i for i, t in enumerate(tasks)}
-        for f in as_completed(futures):
-            i = futures[f]
+        tasks = iter(tasks)
+        futures = {}  # future → task: at most 2 per worker, plus 2, in flight
+
+        def submit(ac) -> None:
+            task = next(tasks, None)
+            if task is not None:
+                f = self.client.submit(_dask_task, task, pure=False, retries=RETRIES)
+                futures[f] = task
+                ac.add(f)
+
+        ac = as_completed()
+        for _ in range(2 * self.workers + 2):
+            submit(ac)
+        for f in ac:
+            task = futures.pop(f)
             try:
-                yield i, f.result()
+                got = f.result()
             except Exception:  # noqa: BLE001 — a task that kept failing (e.g. workers killed past the retries)
-                yield i, None
-        self.futures = futures
+                got = None
+            f.release()
+            submit(ac)  # before the driver commits: the cluster stays busy
+            yield task, got
 
     def close(self):
         try:

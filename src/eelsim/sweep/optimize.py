@@ -48,7 +48,15 @@ from ..config.values import hint, show
 from ..errors import ConfigError
 from ..io.atomic import write_atomic, write_text
 from ..io.folderlock import lock_folder
-from .driver import booleans_of, check_memory_fits, morison_warning, prepare_directory, run_tasks, study_digest
+from .driver import (
+    booleans_of,
+    check_memory_fits,
+    morison_warning,
+    prepare_directory,
+    run_tasks,
+    study_digest,
+    tasks_of,
+)
 from .execute import make_executor
 from .metrics import METRIC_COLUMNS
 from .spec import SIMULATION_KEYS, Run, SweepSpec, _overrides, _resolve, config_key, parse_sweep, run_id
@@ -148,7 +156,7 @@ def parse_optimization(raw: dict, *, label: str = "optimize", root: Path | None 
             raise ConfigError(f"{where}.value: expected a finite number, got {show(v)}", key=f"{where}.value")
         cons.append((c["key"], c["op"], float(v)))
     centre = run_id(_resolve(sweep, {p.key: (p.low + p.high) / 2 for p in sweep.parameters}, "the bounds' centre"))
-    digest = study_digest([centre], [p.key for p in sweep.parameters], objective=objective, popsize=popsize,
+    digest = study_digest([p.key for p in sweep.parameters], runs=[centre], objective=objective, popsize=popsize,
                           sigma0=float(sigma0), seed=seed, constraints=cons,
                           bounds=[[p.low, p.high] for p in sweep.parameters])  # not the budget: it may grow
     return OptSpec(sweep, objective, budget, popsize, float(sigma0), seed, tuple(cons), digest)
@@ -248,9 +256,9 @@ def _run_optimize(spec, out, workers, scheduler, resume, force, progress) -> Opt
             whole = len(X)
             X = X[:spec.budget - len(history)]  # the last generation may be cut by the budget
             cands = [_candidate(spec, x) for x in X]
-            have = store.done()
+            have = store.done_of([c.run_id for c in cands])
             missing = list({c.run_id: c for c in cands if c.run_id not in have}.values())
-            ran += run_tasks(store, missing, executor, False, len(missing), 0)[0]
+            ran += run_tasks(store, tasks_of(missing, executor.workers), executor)[0]
             rows = {r["run_id"]: r for r in store.rows({c.run_id for c in cands})}
             f = [fitness(rows[c.run_id], spec) for c in cands]
             if len(X) == whole:

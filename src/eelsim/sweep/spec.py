@@ -17,8 +17,12 @@ path (``gait.wavelength``, ``robot.n_modules``, ``control.passive.stiffness``)::
     y = "gait.period"
 
 The runs are the product of the parameters (with ``[sample]``: the samples of the range parameters
-times the product of the ``values`` parameters). Every run's config is resolved here, so a value the
-config rejects, alone or in combination, is refused in one line naming the key before any run.
+times the product of the ``values`` parameters). Each value alone is resolved when the file is read,
+so a value the config rejects is refused in one line naming the key before anything runs. The runs
+themselves are resolved in windows of :data:`WINDOW` (:class:`RunStream`), so a sweep of any size
+starts within seconds in bounded memory: a combination the config rejects, or two runs resolving to
+the same config, is refused in one line naming the run's values before that window runs (a sweep of
+at most WINDOW runs is resolved whole before anything runs).
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ import hashlib
 import itertools
 import json
 import math
+import sqlite3
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,10 +43,11 @@ from ..config.schema import SCHEMA, merge_tables, resolve_config
 from ..config.values import hint, show
 from ..errors import ConfigError
 
-__all__ = ["Parameter", "Run", "SweepSpec", "load_sweep", "parse_sweep", "expand", "run_id", "config_key",
-           "MAX_RUNS", "PAPER_TOTAL_LENGTH"]
+__all__ = ["Parameter", "Run", "SweepSpec", "RunStream", "load_sweep", "parse_sweep", "expand", "run_id",
+           "config_key", "count_runs", "spec_identity", "MAX_RUNS", "WINDOW", "PAPER_TOTAL_LENGTH"]
 
-MAX_RUNS = 1_000_000  # a sweep's runs are resolved in memory up front (≈3 kB and ≈0.3 ms each)
+MAX_RUNS = 1_000_000
+WINDOW = 4096  # runs resolved at a time (≈0.3 ms and ≈3 kB each: ≈1 s and ≈12 MB a window)
 MAX_SAMPLES = 100_000
 MAX_VALUES = 10_000  # per parameter
 PAPER_TOTAL_LENGTH = 2.08  # [m] the paper's robot (section VI): kept when robot.n_modules is swept
@@ -320,12 +327,15 @@ def run_id(cfg: dict) -> str:
     return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _points(spec: SweepSpec) -> list[dict]:
+def _points(spec: SweepSpec):
+    """The swept values of every run, in order, one dict at a time."""
     grid = [p for p in spec.parameters if not p.is_range or p.values]
     drawn = [p for p in spec.parameters if p.is_range and not p.values]
+    names = [p.key for p in grid]
     combos = itertools.product(*(p.values for p in grid))
     if spec.sample is None:
-        return [dict(zip([p.key for p in grid], c, strict=True)) for c in combos]
+        yield from (dict(zip(names, c, strict=True)) for c in combos)
+        return
     s = spec.sample
     if s["method"] == "lhs":
         from scipy.stats import qmc
@@ -333,24 +343,98 @@ def _points(spec: SweepSpec) -> list[dict]:
         u = qmc.LatinHypercube(d=len(drawn), seed=np.random.default_rng(s["seed"])).random(s["n"])
     else:
         u = np.random.default_rng(s["seed"]).random((s["n"], len(drawn)))
-    draws = [{p.key: _cast(p, p.low + (p.high - p.low) * float(x)) for p, x in zip(drawn, row, strict=True)}
-             for row in u]
-    return [{**dict(zip([p.key for p in grid], c, strict=True)), **d} for c in combos for d in draws]
+    for c in combos:
+        for row in u:
+            yield {**dict(zip(names, c, strict=True)),
+                   **{p.key: _cast(p, p.low + (p.high - p.low) * float(x)) for p, x in zip(drawn, row, strict=True)}}
 
 
-def expand(spec: SweepSpec) -> list[Run]:
-    """Every run of the sweep, each config resolved (ConfigError naming the key and the run's values)."""
+def count_runs(spec: SweepSpec) -> int:
+    """The number of runs of the sweep (nothing resolved); ConfigError past :data:`MAX_RUNS`."""
     total = math.prod(len(p.values) for p in spec.parameters if p.values) * (spec.sample["n"] if spec.sample else 1)
     if total > MAX_RUNS:
         raise ConfigError(f"{spec.label}: the sweep has {total} runs, at most {MAX_RUNS}; fewer values or samples",
                           key="parameters")
-    runs, ids = [], {}
-    for values in _points(spec):
-        cfg = _resolve(spec, values, ", ".join(f"{k} = {v!r}" for k, v in values.items()))
-        rid = run_id(cfg)
-        if rid in ids:
-            raise ConfigError(f"{spec.label}: runs {ids[rid]} and {values} resolve to the same config "
-                              "(every run must differ)", key="parameters")
-        ids[rid] = values
-        runs.append(Run(rid, values, cfg))
-    return runs
+    return total
+
+
+def _sortable(v) -> str:
+    return json.dumps(v, sort_keys=True)
+
+
+def spec_identity(spec: SweepSpec) -> dict:
+    """What the sweep's runs are made of, canonical: equal for two files of the same runs.
+
+    The base as the schema resolves it (so spelling a default out changes nothing), each parameter's
+    key, kind and values in a fixed order (read as the key's kind, as the run ids are: a range split
+    in ``num`` is its values), the ranges that are sampled, the sampling. The raw base shows through
+    in one place, the length kept when ``robot.n_modules`` is swept (:func:`_overrides`), so whether
+    the base sets ``robot.length`` is part of it.
+    """
+    base = resolve_config(spec.base, {"simulation": dict(spec.simulation)})
+    base.pop("output", None)
+    params = [{"key": p.key, "kind": p.kind, "values": sorted(p.values, key=_sortable)} if p.values else
+              {"key": p.key, "kind": p.kind, "range": [p.low, p.high]} for p in spec.parameters]
+    return {"base": base, "parameters": params, "sample": spec.sample,
+            "fixed_length": "length" in spec.base.get("robot", {})}
+
+
+def _signed(rid: str) -> int:
+    v = int(rid, 16)
+    return v - (1 << 64) if v >= 1 << 63 else v  # SQLite integers are signed 64-bit
+
+
+class RunStream:
+    """The runs of a sweep, resolved :data:`WINDOW` at a time in bounded memory.
+
+    ``total`` is known at once (:func:`count_runs`). :meth:`windows` yields lists of :class:`Run`, each
+    config resolved (ConfigError naming the run's values) and checked against every run before it:
+    two runs resolving to the same config are refused naming both. The ids seen are kept in a private
+    temporary SQLite database on disk (SQLite's temporary directory, deleted on close), and as
+    8-byte integers in :attr:`ids` (the study's membership, for the exports).
+    """
+
+    def __init__(self, spec: SweepSpec, window: int | None = None):
+        self.spec, self.window = spec, window or WINDOW
+        self.total = count_runs(spec)
+        self.ids = array("Q")
+        self._points = _points(spec)
+        self._seen = sqlite3.connect("")  # "": a temporary database on disk, private, deleted on close
+        self._seen.execute("CREATE TABLE seen (id INTEGER PRIMARY KEY, vals TEXT)")
+
+    def windows(self):
+        try:
+            while True:
+                points = list(itertools.islice(self._points, self.window))
+                if not points:
+                    return
+                runs = [self._run(values) for values in points]
+                with self._seen:
+                    for r in runs:
+                        self._check_unique(r)
+                self.ids.extend(int(r.run_id, 16) for r in runs)
+                yield runs
+        finally:
+            self.close()
+
+    def _run(self, values: dict) -> Run:
+        cfg = _resolve(self.spec, values, ", ".join(f"{k} = {v!r}" for k, v in values.items()))
+        return Run(run_id(cfg), values, cfg)
+
+    def _check_unique(self, r: Run) -> None:
+        try:
+            self._seen.execute("INSERT INTO seen VALUES (?, ?)", (_signed(r.run_id), json.dumps(r.values)))
+        except sqlite3.IntegrityError:
+            (first,), = self._seen.execute("SELECT vals FROM seen WHERE id = ?", (_signed(r.run_id),))
+            raise ConfigError(f"{self.spec.label}: runs {json.loads(first)} and {r.values} resolve to the same "
+                              "config (every run must differ)", key="parameters") from None
+
+    def close(self) -> None:
+        self._seen.close()
+
+
+def expand(spec: SweepSpec) -> list[Run]:
+    """Every run of the sweep, each config resolved (ConfigError naming the key and the run's values).
+    In memory: :class:`RunStream` is the bounded form."""
+    stream = RunStream(spec)
+    return [r for window in stream.windows() for r in window]
