@@ -346,6 +346,19 @@ def _setup_logging(debug: bool):
     log.setLevel(logging.DEBUG if debug else logging.WARNING)
 
 
+def _partial_note(err) -> str:
+    """What a swim that failed mid-run wrote (eelsim.runs.swim: ``err.swim``), for its one line."""
+    swim = getattr(err, "swim", None)
+    if swim is None:
+        return ""
+    end = swim.summary.get("duration")
+    upto = f" up to t = {end:.6g} s" if isinstance(end, (int, float)) else ""
+    files = sorted(n for n in swim.files if not n.endswith(".png"))
+    figures = len(swim.files) - len(files)
+    shown = ", ".join(files) + (f" and {figures} figure{'s' * (figures != 1)}" if figures else "")
+    return f"; the swim{upto} is in {swim.out.path} ({shown}; summary.json's status says it failed)"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 on success)."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -385,8 +398,9 @@ def main(argv: list[str] | None = None) -> int:
         hint = hint() if callable(hint) else None
         msg = f"interrupted by {getattr(err, 'signal', None) or 'SIGINT'}" + (f"; {hint}" if hint else "")
     elif isinstance(err, (_UsageError, ConfigError, EelsimError, ValueError, TypeError, OSError, ImportError)):
-        msg = _one_line(err)
+        msg = _one_line(err) + _partial_note(err)
     else:
-        msg = f"internal error ({type(err).__name__}: {_one_line(err)}); rerun with --debug for the traceback"
+        msg = f"internal error ({type(err).__name__}: {_one_line(err)}); rerun with --debug for the traceback" + \
+            _partial_note(err)
     print(f"eelsim: error: {msg}", file=sys.stderr)
     return status

@@ -12,7 +12,7 @@ from ..control.primitives import Oscillators, Steering, Tracking, compiled_contr
 from ..dynamics.results import forward_layout
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
 from ..sim.rk4 import rk4
-from ..sim.torque import assemble
+from ..sim.torque import assemble, keep_partial
 from .kernels.motors import OUT_OF_WORKSPACE
 from .loops import samples as _ts
 from .loops import torque as _tl
@@ -118,12 +118,25 @@ def compiled_loop(system, plan, y, tick):
     motor = ctl.motor_output
     y = np.array(y, dtype=float)
     out = allocate(n, len(plan.records), len(y))
-    code, step, r_fail = _run(pk, ops, vals, ctl, y, plan, tick, motor, out)
+    code, step, r_fail, kept = _run(pk, ops, vals, ctl, y, plan, tick, motor, out)
     if code != 0:
         if r_fail is not None:  # a sample the second thread completed: replay its step from its state
             step, y = int(plan.records[r_fail]), out.y[r_fail]
-        raise_failure(system, plan, step, y, code)
+        try:
+            raise_failure(system, plan, step, y, code)
+        except Exception as exc:
+            keep_partial(exc, lambda: _partial(model, out, kept))
+            raise
     return to_result(model, out)
+
+
+def _partial(model, out, k):
+    """The SimulationResult of the first ``k`` (complete) samples of ``out``, or None if there are none."""
+    if k == 0:
+        return None
+    part = to_result(model, _ts.Samples(*(x[:k].copy() for x in out)))
+    part.info["loop"] = "compiled"
+    return part
 
 
 def compiled_parts(controller, model, m):
@@ -179,7 +192,8 @@ def _run(pk, ops, vals, ctl, y, plan, tick, motor, out):
     progress bar and, when :func:`eelsim.fast.runtime.threads.pipelined`, a second thread that completes
     the samples one chunk behind, as a prescribed swim's). Returns (code, step, sample): 0 when the run
     completed; else the failure code, and the step (from the plan's start) whose state ``y`` holds, or the
-    first sample whose completion failed (then ``y`` is past it)."""
+    first sample whose completion failed (then ``y`` is past it); and how many samples (from the first) are
+    complete and before the failing step."""
     pipeline = pipelined(len(plan.records))
     records, fail, r0, at = plan.records, np.zeros(1, dtype=np.int64), [0], [0]
 
@@ -199,11 +213,17 @@ def _run(pk, ops, vals, ctl, y, plan, tick, motor, out):
 
     st, code = run_chunks(plan.nsteps, plan.dt, tick, advance, complete if pipeline else None)
     if st != 0:
-        return st, at[0] + int(fail[0]), None
+        step = at[0] + int(fail[0])
+        kept = int(np.searchsorted(records, step))  # the samples of the steps before the failing one
+        if pipeline and kept > r0[0]:  # stored by the failing chunk, not completed by the second thread
+            complete(r0[0], kept)
+        return st, step, None, kept
     if code != 0:
+        saved = out.fwd.copy()  # completing a sample again is not idempotent (the fluid wrenches add in place)
         r = next(r for r in range(len(records)) if complete(r, r + 1) != 0)
-        return code, None, r
-    return 0, None, None
+        out.fwd[:] = saved
+        return code, None, r, r
+    return 0, None, None, len(records)
 
 
 def raise_failure(system, plan, step, y, code):

@@ -92,6 +92,7 @@ def _run_locked(model, gait, path, identity, plan, per, duration, resume, progre
             pending.result()
     except BaseException as exc:
         finish_writes(writer, pending, exc)
+        _keep_partial(ck, exc, dt)
         raise
     else:
         finish_writes(writer, pending, None)
@@ -99,6 +100,22 @@ def _run_locked(model, gait, path, identity, plan, per, duration, resume, progre
         if bar is not None:
             bar.close()
     return ck
+
+
+def _keep_partial(ck, exc, dt) -> None:
+    """A chunk that failed after its first step: its samples before the failing step (``exc.result``)
+    become the checkpoint's last part, and ``exc.checkpoint`` the checkpoint, so the whole swim up to the
+    failure can be assembled (:func:`eelsim.runs.swim.run_swim` writes it). A part that would hold no new
+    sample (the chunk's first repeats the last part's) is not written."""
+    part = getattr(exc, "result", None)
+    if not isinstance(exc, Exception) or part is None:
+        return
+    try:
+        if len(part.time) > (1 if ck.parts else 0):
+            ck.append(part, int(round(float(part.time[-1]) / dt)))  # its steps: t = steps × dt from t = 0
+        exc.checkpoint = ck
+    except Exception:  # noqa: BLE001 — the swim's own error is what the user must see
+        pass
 
 
 def simulate_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, chunk: float = 5.0,

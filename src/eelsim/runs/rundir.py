@@ -122,6 +122,14 @@ class RunDir:
             return json.dumps({k: v for k, v in c.items() if k != "output"}, sort_keys=True, default=str)
         return isinstance(stored, dict) and same(stored) == same(config)
 
+    def _failed(self) -> str | None:
+        """summary.json's status when it says the run failed mid-run (its results are partial), else None."""
+        try:
+            status = json.loads((self.path / "summary.json").read_text(encoding="utf-8")).get("status")
+        except (OSError, ValueError, AttributeError):
+            return None
+        return status[len("failed: "):] if isinstance(status, str) and status.startswith("failed: ") else None
+
     def prepare(self, *, resume: bool = False, force: bool = False, config: dict | None = None) -> None:
         """Orphans removed, the no-overwrite rule applied, the manifest written (see module docstring)."""
         if self.path.is_symlink():
@@ -142,6 +150,11 @@ class RunDir:
             check_checkpoint_dir(self.checkpoint)  # before the run, not when it removes its checkpoint at the end
         except ValueError as exc:
             raise ConfigError(f"{self.key}: {exc}", key=self.key, value=str(self.path)) from None
+        failed = self._failed() if resume and self.finished(config) else None
+        if failed is not None:  # its results end where it failed; resuming would fail there again
+            raise ConfigError(f"--resume: {self.path} holds a run that failed ({failed}); its results end there "
+                              "and resuming would fail at the same step: change the config and pass --force",
+                              key="--resume", value=str(self.path))
         if resume and self.finished(config):  # the same run, complete: nothing to do
             if self.checkpoint.is_dir():
                 remove_checkpoint(self.checkpoint)  # what a crash left of the finished run's checkpoint removal

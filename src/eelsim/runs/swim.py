@@ -160,9 +160,12 @@ def _locked(cfg, model, driver, opts, actuators, out, every, report, resume, for
     if on_start is not None:
         on_start(out)
     start = time.perf_counter()
+    failure = None
     try:
         result, files = _run(model, driver, cfg, opts, out, every, resume, progress, should_stop,
                              report if full_report else None, on_chunks_done, actuators)
+    except _Partial as p:  # a swim that failed mid-run: what came before is written, then its error raised
+        failure, result, files = p.error, p.result, p.files
     except BaseException:
         out.discard()
         raise
@@ -175,6 +178,9 @@ def _locked(cfg, model, driver, opts, actuators, out, every, report, resume, for
         from ..analysis.control import control_summary
 
         summary.update(control_summary(result, actuators, output=getattr(driver, "output", None)))
+    summary["status"] = "ok" if failure is None else failure_status(failure)
+    if failure is not None:
+        summary["failed_at"] = getattr(failure, "time", None)
     summary["wall_time"] = elapsed
     if report is not None and full_report:
         summary.update(workspace_max_amplitude_scale=report.max_amplitude_scale, workspace_min_margin=report.min_margin)
@@ -189,9 +195,26 @@ def _locked(cfg, model, driver, opts, actuators, out, every, report, resume, for
         files.update({p.name: p for p in figs})
         out.record(*(p.name for p in figs))
     if every > 0:
-        remove_checkpoint(out.checkpoint)  # the run is complete: results.npz supersedes it
+        remove_checkpoint(out.checkpoint)  # the run is complete (or failed): results.npz supersedes it
         out.forget("checkpoint")
-    return Swim(summary, files, report, out, elapsed)
+    swim = Swim(summary, files, report, out, elapsed)
+    if failure is not None:
+        failure.swim = swim  # the CLI names what was written
+        raise failure
+    return swim
+
+
+def failure_status(exc) -> str:
+    """summary.json's ``status`` of a swim that failed mid-run: "failed: <error class>: <message>"."""
+    return f"failed: {type(exc).__name__}: {' '.join(str(exc).split())}"
+
+
+class _Partial(Exception):
+    """The swim failed mid-run with ``error``; ``result`` and ``files``: what was written of it."""
+
+    def __init__(self, error, result, files):
+        super().__init__(str(error))
+        self.error, self.result, self.files = error, result, files
 
 
 def _compile_notice(on_compile):
@@ -236,24 +259,42 @@ def _run(model, gait, cfg, opts, out, every, resume, progress, should_stop, ws, 
     duration, dt = opts.pop("duration"), opts.pop("dt")
     if every > 0:
         out.record("checkpoint")
-        ck = run_in_chunks(model, gait, duration, dt, out.checkpoint, chunk=every, resume=resume,
-                           fingerprint=fingerprint(cfg), progress=progress, should_stop=should_stop,
-                           check_workspace=False, **opts)  # checked above
+        try:
+            ck = run_in_chunks(model, gait, duration, dt, out.checkpoint, chunk=every, resume=resume,
+                               fingerprint=fingerprint(cfg), progress=progress, should_stop=should_stop,
+                               check_workspace=False, **opts)  # checked above
+        except Exception as exc:
+            ck = getattr(exc, "checkpoint", None)
+            if ck is None or not ck.parts:
+                raise
+            raise _Partial(exc, *_save_checkpoint(ck, model, cfg, out, dt, opts, ws)) from None
         if on_chunks_done is not None:
             on_chunks_done()
-        info = ck.info()
-        arrays = {**ck.pieces(), "dt": np.array(float(dt)), "record_every": np.array(int(opts["record_every"]))}
-        if info.get("model_fingerprint"):
-            arrays["model_fingerprint"] = np.array(str(info["model_fingerprint"]))
-        files = save_results(arrays, model, cfg, out.path, workspace=ws)
-        out.record(*files)
-        return load_results(out.path / "results.npz", mmap=True), files
+        return _save_checkpoint(ck, model, cfg, out, dt, opts, ws)
     bar, tick = progress_bar(duration) if progress else (None, False)
     try:
         result = simulate(model, gait, duration, dt, progress=tick, check_workspace=False, **opts)  # checked above
+    except Exception as exc:
+        part = getattr(exc, "result", None)
+        if part is None:
+            raise
+        files = save_results(part, model, cfg, out.path, workspace=ws)
+        out.record(*files)
+        raise _Partial(exc, part, files) from None
     finally:
         if bar is not None:
             bar.close()
     files = save_results(result, model, cfg, out.path, workspace=ws)
     out.record(*files)
     return result, files
+
+
+def _save_checkpoint(ck, model, cfg, out, dt, opts, ws):
+    """results.npz and head.csv of the checkpoint's parts: (the result, memory-mapped; the files)."""
+    info = ck.info()
+    arrays = {**ck.pieces(), "dt": np.array(float(dt)), "record_every": np.array(int(opts["record_every"]))}
+    if info.get("model_fingerprint"):
+        arrays["model_fingerprint"] = np.array(str(info["model_fingerprint"]))
+    files = save_results(arrays, model, cfg, out.path, workspace=ws)
+    out.record(*files)
+    return load_results(out.path / "results.npz", mmap=True), files

@@ -34,7 +34,7 @@ from .results import SimulationResult
 from .rk4 import rk4
 from .state import MAX_JOINT_RATE, ORIENTATION, POSITION, STATE_SIZE, TWIST, check_state, state_rate
 
-__all__ = ["TorqueSystem", "simulate_torque", "assemble", "run_info", "MAX_JOINT_RATE"]
+__all__ = ["TorqueSystem", "simulate_torque", "assemble", "run_info", "keep_partial", "MAX_JOINT_RATE"]
 
 
 def reference_actuation(model, theta, theta_dot, time):
@@ -252,16 +252,37 @@ def simulate_torque(model, controller, duration=20.0, dt=5e-3, *, record_every=1
     t_start = plan.t0 + plan.start_step * plan.dt
     y = system.initial(t_start, initial_state, initial_theta, initial_theta_dot)
     bar, tick = progress_callback(progress, plan.nsteps * plan.dt)
+    loop = "python"
     try:
         result = None if system.loop is None else system.loop(system, plan, y, tick)
-        loop = "compiled" if result is not None else "python"
-        if result is None:  # a controller the compiled loop does not run
+        if result is not None:
+            loop = "compiled"
+        else:  # a controller the compiled loop does not run
             result = _assemble(system, _rk4(system, plan, y, tick))
+    except Exception as exc:
+        part = getattr(exc, "result", None)
+        if part is not None:  # the samples before the failing step (keep_partial); a compiled loop's says so
+            part.info.update(run_info(system, plan, part.info.get("loop", loop)))
+        raise
     finally:
         if bar is not None:
             bar.close()
     result.info.update(run_info(system, plan, loop))
     return result
+
+
+def keep_partial(exc: BaseException, build) -> None:
+    """Give the failure ``exc`` of a swim the samples recorded before its failing step: ``exc.result``, the
+    SimulationResult ``build()`` makes, when there is at least one (docs/control.md §6). A failure to build it
+    (it should not happen: those samples passed) leaves the error as it is."""
+    if not isinstance(exc, Exception) or getattr(exc, "result", None) is not None:
+        return
+    try:
+        part = build()
+    except Exception:  # noqa: BLE001 — the swim's own error is what the user must see
+        return
+    if part is not None:
+        exc.result = part
 
 
 def run_info(system, plan, loop: str) -> dict:
@@ -274,9 +295,15 @@ def run_info(system, plan, loop: str) -> dict:
 
 
 def _rk4(system, plan, y, tick):
-    """RK4 (:func:`eelsim.sim.rk4.rk4`) of the torque-driven state; the legs are checked at stage 1."""
-    return rk4(plan, y, lambda t, y, record: system.evaluate(t, y, record=record, legs_check=True),
-               lambda t, y: system.evaluate(t, y)[0], system.check, tick)
+    """RK4 (:func:`eelsim.sim.rk4.rk4`) of the torque-driven state; the legs are checked at stage 1. A failure
+    carries the samples before its step (:func:`keep_partial`)."""
+    out = []
+    try:
+        return rk4(plan, y, lambda t, y, record: system.evaluate(t, y, record=record, legs_check=True),
+                   lambda t, y: system.evaluate(t, y)[0], system.check, tick, out)
+    except Exception as exc:
+        keep_partial(exc, lambda: _assemble(system, out) if out else None)
+        raise
 
 
 def _assemble(system, records) -> SimulationResult:
