@@ -198,6 +198,74 @@ def test_mujoco_fluid_and_servo_options(model):
             export.to_mjcf(model, **kw)
 
 
+def test_torque_motors_on_every_hinge_with_the_given_range(model):
+    mj = _mujoco()
+    mm = mj.MjModel.from_xml_string(export.to_mjcf(model, actuators="torque", torque_limit=[0.5, 1.0, 2.0]))
+    assert mm.nu == 3 * N
+    names = [mj.mj_id2name(mm, mj.mjtObj.mjOBJ_ACTUATOR, i) for i in range(mm.nu)]
+    assert names == [f"m{k}_{a}" for k in range(1, N + 1) for a in ("roll", "pitch", "yaw")]
+    assert np.all(mm.actuator_trntype == mj.mjtTrn.mjTRN_JOINT)
+    assert [mj.mj_id2name(mm, mj.mjtObj.mjOBJ_JOINT, int(j)) for j in mm.actuator_trnid[:, 0]] == names
+    np.testing.assert_array_equal(mm.actuator_gear[:, 0], 1.0)
+    np.testing.assert_array_equal(mm.actuator_ctrlrange, np.tile([[-0.5, 0.5], [-1.0, 1.0], [-2.0, 2.0]], (N, 1)))
+    assert np.all(mm.actuator_ctrllimited == 1)
+    free = mj.MjModel.from_xml_string(export.to_mjcf(model, actuators="torque"))  # no limit: unlimited motors
+    assert free.nu == 3 * N and np.all(free.actuator_ctrllimited == 0)
+    servo = mj.MjModel.from_xml_string(export.to_mjcf(model, actuators="position", position_gain=50.0))
+    np.testing.assert_array_equal(servo.actuator_gainprm[:, 0], 50.0)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(actuators="motor"), "actuators: expected one of \\['torque', 'position'\\] or None, got 'motor'"),
+    (dict(actuators="position"), "position_gain: the position servos"),
+    (dict(torque_limit=1.0), "torque_limit: only for actuators=\"torque\", got actuators=None"),
+    (dict(actuators="torque", position_gain=5.0), "position_gain: only for actuators=\"position\""),
+    (dict(actuators="torque", torque_limit=-1.0), "torque_limit: expected a finite number > 0 \\[N m\\]"),
+    (dict(actuators="torque", torque_limit=[1.0, 2.0]), "torque_limit: expected .* or 3 of them"),
+    (dict(actuators="torque", torque_limit="1"), "torque_limit: expected"),
+    (dict(actuators="torque", torque_limit=[1.0, "a", 2.0]), "torque_limit: expected"),
+])
+def test_bad_actuator_options_are_refused_naming_the_argument(model, kw, match):
+    with pytest.raises(ValueError, match=match):
+        export.to_mjcf(model, **kw)
+
+
+class _Held(eelsim.control.Controller):
+    """Constant joint torques τ_Θ (n, 3)."""
+
+    output = "joint"
+
+    def __init__(self, tau):
+        self.tau = np.asarray(tau, dtype=float)
+
+    def torques(self, t, state):
+        return self.tau
+
+
+def test_a_mujoco_swim_under_joint_torques_agrees_with_eelsim_in_vacuum(model):
+    """The same constant joint torques on the torque motors and on eelsim's torque-driven swim, in vacuum,
+    RK4 at the same 1 ms step, 1 s (the hinges are not limited): measured 1.4e-13 m (head position) and
+    1.4e-13 rad (joint angles, which swing up to 3.3 rad) apart; the bound is the issue's 1e-8."""
+    mj = _mujoco()
+    # the legless robot: no workspace to leave (with legs these torques leave it at 0.41 s)
+    tau = 0.02 * np.array([[1.0, -0.5, 0.8], [-0.3, 0.6, -1.0], [0.7, 0.2, 0.5], [-0.9, -0.4, 0.3], [0.4, 0.9, -0.6]])
+    dt = 1e-3
+    ours = eelsim.simulate(model, _Held(tau), 1.0, dt, backend="fast")
+    mm = mj.MjModel.from_xml_string(export.to_mjcf(model, timestep=dt, integrator="RK4", actuators="torque",
+                                                   torque_limit=1.0))
+    d = mj.MjData(mm)
+    d.ctrl[:] = tau.ravel()
+    head, theta = [d.qpos[:3].copy()], [d.qpos[7:].copy()]
+    for _ in range(len(ours.time) - 1):
+        mj.mj_step(mm, d)
+        head.append(d.qpos[:3].copy())
+        theta.append(d.qpos[7:].copy())
+    head, theta = np.array(head), np.array(theta).reshape(-1, N, 3)
+    assert np.abs(theta[-1]).max() > 0.05  # the joints moved
+    assert np.abs(head - ours.head_position).max() <= 1e-8
+    assert np.abs(theta - ours.theta).max() <= 1e-8
+
+
 def test_write_mjcf_is_atomic_and_complete(model, tmp_path):
     path = export.write_mjcf(model, tmp_path / "eel.xml", fluid=True)
     assert path.read_text() == export.to_mjcf(model, fluid=True)
@@ -216,6 +284,33 @@ def test_cli_export_writes_a_loadable_mjcf(tmp_path, capsys):
     mm = mj.MjModel.from_xml_string(out.read_text())
     assert mm.nbody == 5 and mm.opt.timestep == 0.0078125 and mm.opt.density == 0.0  # no --mujoco-fluid
     assert sorted(p.name for p in tmp_path.iterdir()) == ["eel.xml", "small.toml"]
+
+
+def test_cli_export_torque_motors(tmp_path, capsys):
+    mj = _mujoco()
+    out = tmp_path / "eel.xml"
+    assert main(["export", "--mjcf", str(out), "--actuators", "torque", "--torque-limit", "1.5"]) == 0
+    mm = mj.MjModel.from_xml_string(out.read_text())
+    assert mm.nu == 36 and np.all(mm.actuator_ctrlrange == [-1.5, 1.5])
+    urdf = tmp_path / "eel.urdf"
+    assert main(["export", "--out", str(urdf), "--torque-limit", "1.5"]) == 0
+    assert 'effort="1.5"' in urdf.read_text()
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("argv, start", [
+    (["--mjcf", "{o}.xml", "--torque-limit", "1"], "--torque-limit: the torque motors' range, so it needs --actuators"),
+    (["--out", "{o}.urdf", "--actuators", "torque"], "--actuators: only for --format mjcf"),
+    (["--mjcf", "{o}.xml", "--actuators", "position"], "--position-gain: the position servos"),
+    (["--mjcf", "{o}.xml", "--actuators", "torque", "--torque-limit", "-2"], "--torque-limit: expected a finite"),
+    (["--mjcf", "{o}.xml", "--position-gain", "3"], "--position-gain: the position servos' stiffness, so it needs"),
+])
+def test_cli_export_actuator_errors_are_one_line(tmp_path, capsys, argv, start):
+    o = str(tmp_path / "o")
+    assert main(["export", *[a.replace("{o}", o) for a in argv]]) in (1, 2)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("eelsim: error: " + start), lines
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("argv, status, start", [

@@ -148,6 +148,15 @@ def test_urdf_links_joints_inertias_and_cylinders(model):
     assert joints[3].find("origin").get("xyz") == f"{float(model.joint_offsets[1])!r} 0 0"
 
 
+def test_the_torque_limit_is_every_joints_effort(model):
+    joints = ET.fromstring(export.to_urdf(model, torque_limit=[0.5, 1.0, 2.0])).findall("joint")
+    assert [float(j.find("limit").get("effort")) for j in joints] == [0.5, 1.0, 2.0] * N
+    default = ET.fromstring(export.to_urdf(model)).findall("joint")
+    assert {float(j.find("limit").get("effort")) for j in default} == {export.urdf.EFFORT}
+    with pytest.raises(ValueError, match="torque_limit: expected a finite number > 0"):
+        export.to_urdf(model, torque_limit=0.0)
+
+
 def test_joint_limits_are_the_single_axis_reach_of_the_workspace(model):
     # the limit along each axis is where the legs stop reaching (or go singular): just inside, every
     # module is in its workspace, just outside it is not (docs/model.md §9)

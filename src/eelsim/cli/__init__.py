@@ -300,22 +300,37 @@ def _export(args) -> int:
     fmt, out = _export_target(args)
     if args.mujoco_fluid and fmt != "mjcf":
         raise _UsageError(f"--mujoco-fluid: only for --format mjcf (MuJoCo's fluid model), got --format {fmt}")
+    for opt, value in (("--actuators", args.actuators), ("--position-gain", args.position_gain)):
+        if value is not None and fmt != "mjcf":
+            raise _UsageError(f"{opt}: only for --format mjcf (URDF has no actuators), got --format {fmt}")
+    if args.torque_limit is not None and fmt == "mjcf" and args.actuators != "torque":
+        raise _UsageError(f"--torque-limit: the torque motors' range, so it needs --actuators torque (got "
+                          f"--actuators {args.actuators})")
+    if args.position_gain is not None and args.actuators != "position":
+        raise _UsageError(f"--position-gain: the position servos' stiffness, so it needs --actuators position (got "
+                          f"--actuators {args.actuators})")
     option = "--mjcf" if args.mjcf is not None else "--out"
     if out != "-":
         out = _output_file(out, args, (args.config,), option)
     cfg = C.load_config(args.config)
     model = C.model_from_config(cfg)
-    if out == "-":  # the text on standard output
-        from ..export import to_mjcf, to_urdf
+    try:
+        if fmt == "urdf":
+            options = dict(torque_limit=args.torque_limit)
+        else:
+            options = dict(fluid=args.mujoco_fluid, timestep=cfg["simulation"]["dt"], actuators=args.actuators,
+                           torque_limit=args.torque_limit, position_gain=args.position_gain)
+        if out == "-":  # the text on standard output
+            from ..export import to_mjcf, to_urdf
 
-        text = to_urdf(model) if fmt == "urdf" else to_mjcf(model, fluid=args.mujoco_fluid,
-                                                             timestep=cfg["simulation"]["dt"])
-        sys.stdout.write(text)
-        return 0
-    if fmt == "urdf":
-        path = write_urdf(model, out, replace=args.force)
-    else:
-        path = write_mjcf(model, out, replace=args.force, fluid=args.mujoco_fluid, timestep=cfg["simulation"]["dt"])
+            sys.stdout.write(to_urdf(model, **options) if fmt == "urdf" else to_mjcf(model, **options))
+            return 0
+        path = (write_urdf if fmt == "urdf" else write_mjcf)(model, out, replace=args.force, **options)
+    except ValueError as exc:
+        name = str(exc).split(":")[0]
+        if name in ("torque_limit", "position_gain"):  # the CLI's spelling of the argument
+            raise _UsageError("--" + name.replace("_", "-") + str(exc)[len(name):]) from None
+        raise
     print(f"wrote {fmt.upper()}: {path}")
     return 0
 

@@ -120,6 +120,14 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--force", action="store_true", help="replace --out if it exists")
     e.add_argument("--mujoco-fluid", action="store_true",
                    help="MJCF only: add MuJoCo's own ellipsoid fluid model (not the paper's Morison strips)")
+    e.add_argument("--actuators", choices=("torque", "position"),
+                   help="MJCF only: a torque motor (ctrl = the joint torque, N m) or a position servo (needs "
+                   "--position-gain) on every hinge; default none")
+    e.add_argument("--torque-limit", type=float, metavar="T",
+                   help="the joint torque limit [N m]: the torque motors' ctrlrange ±T (MJCF, --actuators torque), "
+                   "each joint's effort (URDF)")
+    e.add_argument("--position-gain", type=float, metavar="K",
+                   help="MJCF only: the position servos' stiffness [N m/rad] (--actuators position)")
 
     c = sub.add_parser("config", help="print a config as TOML (default: the paper preset, commented)",
                        description="Print the paper preset (to start a config from), or the resolved CONFIG.")

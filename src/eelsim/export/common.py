@@ -59,3 +59,19 @@ def write_export(path, text: str, replace: bool):
     from ..io.atomic import write_bytes
 
     return write_bytes(path, text.encode(), replace=replace)
+
+
+def per_hinge(name, value, unit) -> np.ndarray | None:
+    """None, or a number or 3 per-axis values (roll, pitch, yaw), each finite and > 0, as (3,)."""
+    if value is None:
+        return None
+    try:
+        a = np.array([np.nan]) if isinstance(value, (bool, str)) else np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        a = np.array([np.nan])
+    if a.ndim == 0:
+        a = np.full(3, float(a))
+    if a.shape != (3,) or not np.all(np.isfinite(a) & (a > 0)):
+        raise ValueError(f"{name}: expected a finite number > 0 [{unit}] or 3 of them (roll, pitch, yaw), or None, "
+                         f"got {value!r}")
+    return a

@@ -12,13 +12,13 @@ import math
 
 import numpy as np
 
-from .common import body_inertias, check_model, write_export
+from .common import body_inertias, check_model, per_hinge, write_export
 from .common import fmt as _f
 from .common import fmt_vec as _vec
 
 MUJOCO_MINVAL = 1e-15  # mjMINVAL of mujoco/mjmodel.h: the least mass and inertia of a moving body
 
-__all__ = ["to_mjcf", "write_mjcf", "INTEGRATORS", "WATER_VISCOSITY"]
+__all__ = ["to_mjcf", "write_mjcf", "INTEGRATORS", "WATER_VISCOSITY", "ACTUATORS"]
 
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 WATER_VISCOSITY = 0.0009  # [Pa·s] water near 25 °C, for MuJoCo's fluid model only
@@ -34,8 +34,11 @@ def _inertial(m, c, inertia) -> str:
     return f'<inertial pos="{_vec(c)}" mass="{_f(m)}" {spec}/>'
 
 
+ACTUATORS = ("torque", "position")
+
+
 def to_mjcf(model, *, fluid: bool = False, timestep: float = 1e-3, integrator: str = "RK4",
-            position_gain: float | None = None) -> str:
+            actuators: str | None = None, torque_limit=None, position_gain: float | None = None) -> str:
     """The rigid robot as MuJoCo MJCF text.
 
     Bodies ``b0`` (the head, with a free joint) … ``b{n}``; module k has hinges ``m{k}_roll``,
@@ -55,20 +58,39 @@ def to_mjcf(model, *, fluid: bool = False, timestep: float = 1e-3, integrator: s
         Morison strips (eq. 29–40) and from eelsim's other fluid models: swims do not agree.
     timestep : float  MuJoCo's time step [s], > 0.
     integrator : str  one of "Euler", "RK4", "implicit", "implicitfast".
-    position_gain : float or None  if given, a position servo of this stiffness [N·m/rad] on every hinge.
+    actuators : None, "torque" or "position"  one actuator per hinge, named as the hinge: "torque", a
+        ``<motor>`` (gear 1: ctrl is the joint torque τ_Θ [N m]) whose ``ctrlrange`` is ±``torque_limit``
+        (unlimited without one); "position", a ``<position>`` servo of stiffness ``position_gain``. None:
+        no actuator, or position servos when ``position_gain`` is given (as before ``actuators`` existed).
+        The motors' own limits (Γ through the legs, eelsim.control.Actuators with motor output) cannot be
+        represented: MuJoCo has no legs.
+    torque_limit : None, a number or 3 per-axis values [N m]  the joint torque limit of the torque motors.
+    position_gain : float or None  the position servos' stiffness [N·m/rad].
 
     Raises
     ------
     TypeError  ``model`` is not an :class:`eelsim.EelModel`.
-    ValueError  a bad ``timestep``, ``integrator`` or ``position_gain``.
+    ValueError  a bad ``timestep``, ``integrator``, ``actuators``, ``torque_limit`` or ``position_gain``.
     """
     check_model(model)
     if isinstance(timestep, bool) or not isinstance(timestep, (int, float)) or not 0 < timestep < math.inf:
         raise ValueError(f"timestep: expected a finite number of seconds > 0, got {timestep!r}")
     if integrator not in INTEGRATORS:
         raise ValueError(f"integrator: expected one of {list(INTEGRATORS)}, got {integrator!r}")
-    if position_gain is not None and not (isinstance(position_gain, (int, float)) and 0 < position_gain < math.inf):
+    if position_gain is not None and (isinstance(position_gain, bool) or not isinstance(position_gain, (int, float))
+                                      or not 0 < position_gain < math.inf):
         raise ValueError(f"position_gain: expected a finite number > 0 or None, got {position_gain!r}")
+    if actuators is None and position_gain is not None:
+        actuators = "position"
+    if actuators is not None and actuators not in ACTUATORS:
+        raise ValueError(f"actuators: expected one of {list(ACTUATORS)} or None, got {actuators!r}")
+    if actuators == "position" and position_gain is None:
+        raise ValueError("position_gain: the position servos (actuators=\"position\") need a stiffness [N·m/rad]")
+    if torque_limit is not None and actuators != "torque":
+        raise ValueError(f"torque_limit: only for actuators=\"torque\", got actuators={actuators!r}")
+    if position_gain is not None and actuators != "position":
+        raise ValueError(f"position_gain: only for actuators=\"position\", got actuators={actuators!r}")
+    limit = per_hinge("torque_limit", torque_limit, "N m")
     mass, com, inertia = body_inertias(model)
     for k in range(len(mass)):  # MuJoCo's compiler refuses a moving body lighter than mjMINVAL
         least = float(np.min(np.linalg.eigvalsh(inertia[k])))
@@ -104,10 +126,20 @@ def to_mjcf(model, *, fluid: bool = False, timestep: float = 1e-3, integrator: s
         s = s[:-2]
         out.append(f"{s}</body>\n")
     out.append("    </body>\n  </worldbody>\n")
-    if position_gain is not None:
+    hinges = [(k, i, name) for k in range(1, model.n_modules + 1) for i, name in enumerate(("roll", "pitch", "yaw"))]
+    if actuators == "position":
         out.append("  <actuator>\n")
-        out += [f'    <position joint="m{k}_{name}" kp="{_f(position_gain)}"/>\n'
-                for k in range(1, model.n_modules + 1) for name in ("roll", "pitch", "yaw")]
+        out += [f'    <position name="m{k}_{name}" joint="m{k}_{name}" kp="{_f(position_gain)}"/>\n'
+                for k, _, name in hinges]
+        out.append("  </actuator>\n")
+    elif actuators == "torque":
+        def ctrl(i):
+            if limit is None:
+                return 'ctrllimited="false"'
+            return f'ctrllimited="true" ctrlrange="{_f(-limit[i])} {_f(limit[i])}"'
+
+        out.append("  <actuator>\n")
+        out += [f'    <motor name="m{k}_{name}" joint="m{k}_{name}" gear="1" {ctrl(i)}/>\n' for k, i, name in hinges]
         out.append("  </actuator>\n")
     out.append("</mujoco>\n")
     return "".join(out)

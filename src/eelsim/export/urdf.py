@@ -30,7 +30,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .common import body_inertias, check_model, fmt, fmt_vec, write_export
+from .common import body_inertias, check_model, fmt, fmt_vec, per_hinge, write_export
 
 __all__ = ["to_urdf", "write_urdf", "joint_limits", "WIDE_LIMITS", "EFFORT", "VELOCITY", "MUJOCO_BOUND"]
 
@@ -80,7 +80,7 @@ def _xml_char(c: str) -> bool:
     return o in (0x9, 0xA, 0xD) or 0x20 <= o <= 0xD7FF or 0xE000 <= o <= 0xFFFD or 0x10000 <= o <= 0x10FFFF
 
 
-def to_urdf(model, *, name: str = "eelsim") -> str:
+def to_urdf(model, *, name: str = "eelsim", torque_limit=None) -> str:
     """The rigid robot as URDF text (module docstring: links, joints, display cylinders).
 
     Joints are ``revolute`` with :func:`joint_limits`; link ``b0`` is the root, with frame Σ_0 at O_0.
@@ -92,12 +92,14 @@ def to_urdf(model, *, name: str = "eelsim") -> str:
     ----------
     model : EelModel  the robot; its fluid model and legs are not exported.
     name : str  the ``<robot name>``, non-empty.
+    torque_limit : None, a number or 3 per-axis values (roll, pitch, yaw) [N m]  each joint's ``effort``
+        limit, the joint torque τ_Θ (default :data:`EFFORT`, a large value: eelsim has no joint limit).
 
     Raises
     ------
     TypeError  ``model`` is not an :class:`eelsim.EelModel`.
-    ValueError  an empty ``name``, or one with a character XML cannot hold (U+0000–U+001F but tab and line
-        breaks, surrogates, U+FFFE, U+FFFF: not even as ``&#…;``).
+    ValueError  a bad ``torque_limit``; an empty ``name``, or one with a character XML cannot hold
+        (U+0000–U+001F but tab and line breaks, surrogates, U+FFFE, U+FFFF: not even as ``&#…;``).
     """
     check_model(model)
     if not isinstance(name, str) or not name.strip():
@@ -108,6 +110,8 @@ def to_urdf(model, *, name: str = "eelsim") -> str:
                          "printable text")
     mass, com, inertia = body_inertias(model)
     limits = joint_limits(model)
+    effort = per_hinge("torque_limit", torque_limit, "N m")
+    effort = np.full(3, EFFORT) if effort is None else effort
 
     def link(k):
         half, r = 0.5 * float(model.lengths[k]), math.sqrt(float(model.semi_y[k]) * float(model.semi_z[k]))
@@ -132,7 +136,7 @@ def to_urdf(model, *, name: str = "eelsim") -> str:
             out.append(f'  <joint name="m{k}_{axis_name}" type="revolute">\n'
                        f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
                        f'    <origin xyz="{xyz}" rpy="0 0 0"/>\n    <axis xyz="{axis}"/>\n'
-                       f'    <limit lower="{fmt(lo)}" upper="{fmt(hi)}" effort="{fmt(EFFORT)}" '
+                       f'    <limit lower="{fmt(lo)}" upper="{fmt(hi)}" effort="{fmt(effort[i])}" '
                        f'velocity="{fmt(VELOCITY)}"/>\n  </joint>\n')
             if axis_name != "yaw":
                 out.append(f'  <link name="{child}"/>\n')  # mass 0, as URDF reads a link without <inertial>
