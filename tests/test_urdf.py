@@ -157,19 +157,13 @@ def test_the_torque_limit_is_every_joints_effort(model):
         export.to_urdf(model, torque_limit=0.0)
 
 
-def test_joint_limits_are_the_single_axis_reach_of_the_workspace(model):
-    # the limit along each axis is where the legs stop reaching (or go singular): just inside, every
-    # module is in its workspace, just outside it is not (docs/model.md §9)
-    from eelsim.mechanism.workspace import workspace_margin
+def test_joint_limits_are_the_modules_stop_box(model):
+    # with legs: the box inscribed in each module's workspace (tests/test_stop_box.py); without: wide
+    from eelsim.mechanism.workspace import stop_box
 
     lim = export.joint_limits(model)
     assert lim.shape == (N, 3, 2) and np.all(lim[..., 0] < 0) and np.all(lim[..., 1] > 0)
-    for i in range(3):
-        for side in (0, 1):
-            th = np.zeros((N, 3))
-            th[:, i] = lim[:, i, side]
-            assert np.all(workspace_margin(model.modules, 0.999 * th) > 1.0)
-            assert np.all(workspace_margin(model.modules, 1.001 * th) < 1.0)
+    np.testing.assert_array_equal(lim, [stop_box(g) for g in model.modules])
     wide = export.joint_limits(model.replace(modules=()))  # no legs: the documented wide range
     np.testing.assert_array_equal(wide[0], [[-math.pi, math.pi], [-math.acos(1e-3), math.acos(1e-3)],
                                             [-math.pi, math.pi]])

@@ -60,8 +60,10 @@ def to_mjcf(model, *, fluid: bool = False, timestep: float = 1e-3, integrator: s
     integrator : str  one of "Euler", "RK4", "implicit", "implicitfast".
     actuators : None, "torque" or "position"  one actuator per hinge, named as the hinge: "torque", a
         ``<motor>`` (gear 1: ctrl is the joint torque τ_Θ [N m]) whose ``ctrlrange`` is ±``torque_limit``
-        (unlimited without one); "position", a ``<position>`` servo of stiffness ``position_gain``. None:
-        no actuator, or position servos when ``position_gain`` is given (as before ``actuators`` existed).
+        (unlimited without one), and, with leg geometry, every hinge ``limited`` to the module's joint
+        stops (:func:`eelsim.export.joint_limits`: the box inscribed in the legs' workspace); "position",
+        a ``<position>`` servo of stiffness ``position_gain``. None: no actuator, or position servos when
+        ``position_gain`` is given (as before ``actuators`` existed).
         The motors' own limits (Γ through the legs, eelsim.control.Actuators with motor output) cannot be
         represented: MuJoCo has no legs.
     torque_limit : None, a number or 3 per-axis values [N m]  the joint torque limit of the torque motors.
@@ -113,14 +115,25 @@ def to_mjcf(model, *, fluid: bool = False, timestep: float = 1e-3, integrator: s
                 f'size="{_f(half)} {_f(model.semi_y[k])} {_f(model.semi_z[k])}" '
                 f'contype="0" conaffinity="0" mass="0"{geom_fluid}/>\n')
 
+    stops = None
+    if actuators == "torque" and model.modules:  # the joints' stop box (what keeps the legs in their workspace)
+        from .urdf import joint_limits
+
+        stops = joint_limits(model)
+
+    def hinge_range(k, i):
+        if stops is None:
+            return ""
+        return f' limited="true" range="{_f(stops[k - 1, i, 0])} {_f(stops[k - 1, i, 1])}"'
+
     out = [f'<mujoco model="eelsim">\n  <compiler angle="radian" inertiafromgeom="false"/>\n  <option {opt}/>\n'
            '  <worldbody>\n    <body name="b0">\n      <freejoint name="head"/>\n', body(0, " " * 6)]
     s = " " * 6
     for k in range(1, model.n_modules + 1):
         out.append(f'{s}<body name="b{k}" pos="{_f(model.joint_offsets[k - 1])} 0 0">\n')
         s += "  "
-        out += [f'{s}<joint name="m{k}_{name}" type="hinge" axis="{axis}"/>\n'
-                for name, axis in (("roll", "1 0 0"), ("pitch", "0 1 0"), ("yaw", "0 0 1"))]
+        out += [f'{s}<joint name="m{k}_{name}" type="hinge" axis="{axis}"{hinge_range(k, i)}/>\n'
+                for i, (name, axis) in enumerate((("roll", "1 0 0"), ("pitch", "0 1 0"), ("yaw", "0 0 1")))]
         out.append(body(k, s))
     for _ in range(model.n_modules):
         s = s[:-2]

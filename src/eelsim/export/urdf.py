@@ -48,23 +48,18 @@ MUJOCO_BOUND = 1e-14  # [kg], [kg m²]: MuJoCo's lower bound on the massless lin
 def joint_limits(model) -> np.ndarray:
     """Lower and upper limits of every module's three joints, (n, 3, 2) [rad] (columns θ, φ, ψ).
 
-    With leg geometry (``model.modules``), each limit is the module's reach along that axis alone, the
-    other two angles zero: the workspace margin (:func:`eelsim.mechanism.workspace.workspace_margin`,
-    docs/model.md §9) of the unit rays ±e_i, capped at :data:`WIDE_LIMITS`. The workspace is not a
-    box: a pose inside these limits may still leave it (``eelsim check-gait`` decides). Without
-    legs, :data:`WIDE_LIMITS` (±π, ±acos(1e-3), ±π).
+    With leg geometry (``model.modules``), each module's joint stops: the box
+    :func:`eelsim.mechanism.workspace.stop_box` inscribed in its workspace (every pose inside reachable and
+    non-singular; the paper's module ±0.128, ±0.136, ±0.8 rad). Without legs, :data:`WIDE_LIMITS` (±π,
+    ±acos(1e-3), ±π).
     """
     check_model(model)
     n = model.n_modules
-    wide = np.broadcast_to(np.array(WIDE_LIMITS)[None, :, None] * [-1.0, 1.0], (n, 3, 2)).copy()
     if not model.modules:
-        return wide
-    from ..mechanism.workspace import workspace_margin
+        return np.broadcast_to(np.array(WIDE_LIMITS)[None, :, None] * [-1.0, 1.0], (n, 3, 2)).copy()
+    from ..mechanism.workspace import stop_box
 
-    rays = np.concatenate([np.eye(3), -np.eye(3)])  # +e_θ, +e_φ, +e_ψ, then −
-    geometry = [g for g in model.modules for _ in range(6)]
-    reach = workspace_margin(geometry, np.tile(rays, (n, 1)), s_max=math.pi).reshape(n, 2, 3)
-    return np.minimum(np.stack([reach[:, 1], reach[:, 0]], axis=-1), wide[..., 1:]) * [-1.0, 1.0]
+    return np.stack([stop_box(model.modules[k]) for k in range(n)])
 
 
 def _inertial(m, c, inertia, s) -> str:

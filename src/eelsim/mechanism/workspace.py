@@ -24,11 +24,13 @@ import numpy as np
 from .geometry import SINGULAR_TOL, GeometryArrays, GeometryLike, geometry_arrays
 from .legs import feasibility, module_array
 
-__all__ = ["workspace_margin", "ray_margins", "POSE_STEP"]
+__all__ = ["workspace_margin", "ray_margins", "stop_box", "POSE_STEP", "YAW_STOP"]
 
 _CHUNK = 1 << 16  # scan elements (samples × rays) per batch: bounds the memory of the temporaries
 _RAYS = 40000  # rays per search (bounds the memory of the scan table)
 POSE_STEP = 0.05  # [rad] coarsest scan step in pose space (the default grid has 0.1 ‖Θ‖ per step)
+YAW_STOP = 0.8  # [rad] the default stops' yaw half-width (stop_box): the swimming axis first
+_PITCH_CAP = math.acos(SINGULAR_TOL)  # |cos φ| = 1e-3: Ω of eq. 12 is singular beyond
 
 
 def workspace_margin(geometry: GeometryLike, theta, *, s_max: float = 10.0, samples: int = 101,
@@ -142,3 +144,59 @@ def _golden(G, theta, rays, a, b, iterations):
     found[act[fail_x]] = x[fail_x]
     f = ~np.isnan(found)
     return rays[f], a0[f], found[f]
+
+
+def stop_box(geometry) -> np.ndarray:
+    """The default joint stops of a module of ``geometry``: a box ``[[θ_lo, θ_hi], [φ_lo, φ_hi], [ψ_lo, ψ_hi]]``
+    (3, 2) [rad], centred on the home pose and inscribed in the workspace (every pose in it reachable and
+    non-singular), computed once per geometry (cached).
+
+    The workspace is far from a box: its yaw range shrinks fast with pitch (the paper's module: ψ ∈ ±1.565
+    at θ = φ = 0, [−0.995, 1.345] at φ = 0.1), so the box of largest volume (±0.29, ±0.31, ±0.35 rad) would
+    stop the paper's gait, whose tail joint swings to 0.664 rad in yaw. The swimming axis comes first: the
+    yaw half-width is :data:`YAW_STOP` (or 90 % of the module's planar yaw reach, if less), and roll and
+    pitch get the largest half-widths the workspace then admits, in proportion to their single-axis reaches
+    (the paper's module: ±0.128, ±0.136, ±0.8 rad; docs/model.md §9). Found by bisection on a 17³ grid of
+    the box, then checked along 1014 rays to its surface (:func:`ray_margins`, every pose of each segment),
+    shrunk by 0.5 % steps until that holds.
+    """
+    g = geometry_arrays(geometry, 1)
+    key = tuple(np.ascontiguousarray(getattr(g, f)).tobytes() for f in g.__dataclass_fields__)
+    if key not in _BOXES:
+        _BOXES[key] = _stop_box(g)
+    return _BOXES[key].copy()
+
+
+_BOXES: dict = {}
+
+
+def _stop_box(g) -> np.ndarray:
+    rays = np.concatenate([np.eye(3), -np.eye(3)])
+    reach = ray_margins(g.take(np.zeros(6, dtype=int)), rays, math.pi, 101, 50)[0]
+    reach = np.minimum(reach.reshape(2, 3).min(0), [math.pi, _PITCH_CAP, math.pi])  # the nearer side of each axis
+    yaw = min(YAW_STOP, 0.9 * float(reach[2]))
+    u = np.linspace(-1.0, 1.0, 17)
+    grid = np.stack(np.meshgrid(u, u, u, indexing="ij"), -1).reshape(-1, 3)
+
+    def inside(half):
+        return bool(feasibility(g, (grid * half)[:, None, :])[:, 0].min() >= SINGULAR_TOL)
+
+    lo, hi = 0.0, 1.0  # the roll and pitch scale, of their reaches
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if inside(np.array([mid * reach[0], mid * reach[1], yaw])) else (lo, mid)
+    half = np.array([lo * reach[0], lo * reach[1], yaw])
+    face = np.linspace(-1.0, 1.0, 13)
+    A, B = (x.ravel() for x in np.meshgrid(face, face, indexing="ij"))
+    surface = []
+    for ax in range(3):
+        o = [a for a in range(3) if a != ax]
+        for side in (-1.0, 1.0):
+            pts = np.empty((len(A), 3))
+            pts[:, ax], pts[:, o[0]], pts[:, o[1]] = side, A, B
+            surface.append(pts)
+    surface = np.concatenate(surface)
+    G = g.take(np.zeros(len(surface), dtype=int))
+    while ray_margins(G, surface * half, 1.0, 11, 30)[0].min() < 1.0:  # every pose of every segment from home
+        half = 0.995 * half
+    return np.stack([-half, half], axis=-1)
