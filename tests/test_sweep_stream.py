@@ -218,3 +218,45 @@ def test_executors_pull_a_task_only_when_they_have_room(make):
     finally:
         ex.close()
     assert sorted(seen) == sorted((t[0][0], [t[0][0]]) for t in tasks)
+
+
+# --- swept keys no run reads ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("raw, key, why", [
+    ({"parameters": [{"key": "control.kp", "values": [10.0, 20.0]}]}, "control.kp",
+     'control.type is "none" in every run: the swims are prescribed'),
+    ({"parameters": [{"key": "control.type", "values": ["none"]}, {"key": "control.passive.stiffness",
+                                                                    "values": [0.1, 0.2]}]},
+     "control.passive.stiffness", 'control.type is "none" in every run'),
+    ({"parameters": [{"key": "control.type", "values": ["pd", "computed_torque"]},
+                     {"key": "control.coupling", "values": [1.0, 2.0]}]}, "control.coupling",
+     'control.type is "cpg" in no run'),
+    ({"parameters": [{"key": "control.type", "values": ["pd"]}, {"key": "control.heading_kp", "values": [1.0, 2.0]}]},
+     "control.heading_kp", 'control.steer is "none" in every run'),
+    ({"parameters": [{"key": "control.type", "values": ["pd"]}, {"key": "control.steer", "values": ["heading"]},
+                     {"key": "control.waypoint", "values": [[1.0, 2.0], [3.0, 4.0]]}]}, "control.waypoint",
+     'control.steer is "waypoint" in no run'),
+    ({"parameters": [{"key": "control.type", "values": ["pd"]}, {"key": "control.passive.damping",
+                                                                  "values": [0.1, 0.2]}]},
+     "control.passive.damping", "control.passive.modules is empty in every run"),
+])
+def test_a_swept_key_no_run_reads_is_refused_in_one_line(raw, key, why):
+    with pytest.raises(ConfigError) as exc:
+        parse_sweep(raw)
+    msg = str(exc.value)
+    assert "\n" not in msg and exc.value.key == key
+    assert f"({key}): no run reads it ({why}" in msg and "drop the parameter" in msg
+
+
+@pytest.mark.parametrize("raw", [
+    {"parameters": [{"key": "control.type", "values": ["none", "pd"]}, {"key": "control.kp", "values": [1.0, 2.0]}]},
+    {"parameters": [{"key": "control.type", "values": ["cpg", "pd"]},
+                    {"key": "control.coupling", "values": [1.0, 2.0]}]},
+    {"parameters": [{"key": "control.type", "values": ["pd"]}, {"key": "control.steer", "values": ["none", "heading"]},
+                    {"key": "control.heading_kp", "values": [1.0, 2.0]}]},
+    {"parameters": [{"key": "control.type", "values": ["pd"]}, {"key": "control.passive.modules", "values": [[], [3]]},
+                    {"key": "control.passive.damping", "values": [0.1, 0.2]}]},
+    {"parameters": [{"key": "gait.period", "values": [2.0, 3.0]}]},
+])
+def test_a_key_some_run_reads_is_accepted(raw):
+    assert parse_sweep(raw).parameters

@@ -134,6 +134,29 @@ def _limit(v):
     return None if v == 0 else v
 
 
+DECIDING = ("type", "steer", "passive.modules")  # the control keys that decide which of the others are read
+
+
+def control_reads(key: str, c: dict) -> bool:
+    """Whether :func:`controller_from_config` reads ``control.<key>`` (dotted below [control], e.g. "kp",
+    "passive.stiffness") for the resolved [control] table ``c``: a sweep refuses a key no run reads."""
+    if key == "type":
+        return True
+    if c["type"] == "none":
+        return False
+    if key in ("coupling", "convergence"):
+        return c["type"] == "cpg"
+    if key == "heading":
+        return c["steer"] == "heading"
+    if key == "waypoint":
+        return c["steer"] == "waypoint"
+    if key in ("heading_kp", "heading_ki", "heading_kd", "max_offset"):
+        return c["steer"] != "none"
+    if key in ("passive.stiffness", "passive.damping"):
+        return bool(c["passive"]["modules"])
+    return True
+
+
 def controller_from_config(cfg, model, gait):
     """(driver, actuators) of a resolved config: the gait itself and None for ``type = "none"``."""
     c = cfg["control"]
