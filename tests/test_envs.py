@@ -169,3 +169,38 @@ def test_registered_once():
 def test_eelsim_imports_without_the_envs():
     code = "import sys, eelsim; assert 'eelsim.envs' not in sys.modules and 'gymnasium' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("action, words", [
+    (np.array([True] * (3 * N)), ["booleans", "dtype bool"]),
+    (np.zeros(3 * N, dtype=complex), ["complex numbers"]),
+    (np.array([0.0] * (3 * N), dtype=object), ["Python objects"]),
+    ("fast", ["str", "real numbers"]),
+    ([[0.0, 1.0], [0.0]], ["Python objects"]),
+    (np.r_[np.zeros(3 * N - 1), np.inf], ["finite actions", f"inf at index {3 * N - 1}"]),
+    (np.zeros(3 * N + 1), ["shape", f"got shape ({3 * N + 1},)"]),
+])
+def test_an_action_that_is_not_real_numbers_is_refused_in_one_line(action, words):
+    env = EelSwimEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError) as exc:
+        env.step(action)
+    msg = str(exc.value)
+    assert "\n" not in msg and msg.startswith("EelSwimEnv.step: action (action='torques'): ")
+    for w in words:
+        assert w in msg, (w, msg)
+    # integers and float32 are real numbers: accepted, and out-of-range values clipped
+    env.step(np.zeros(3 * N, dtype=np.int64))
+    env.step(np.full(3 * N, 7.0, dtype=np.float32))
+    assert np.all(env.controller.tau == env.torque_limit)  # 7 clipped to 1 (× torque_limit)
+
+
+def test_a_step_after_truncation_is_refused_until_reset():
+    env = EelSwimEnv(episode_time=0.2)  # two control periods of 0.1 s
+    env.reset(seed=0)
+    assert not env.step(np.zeros(3 * N))[3]
+    assert env.step(np.zeros(3 * N))[3]  # truncated
+    with pytest.raises(RuntimeError, match=r"truncated after 2 steps \(episode_time = 0.2 s\); call reset\(\)"):
+        env.step(np.zeros(3 * N))
+    env.reset(seed=1)
+    assert not env.step(np.zeros(3 * N))[3]

@@ -19,9 +19,11 @@ Reward per period: the forward speed, the head's displacement along its nose dir
 period's start divided by the period, minus ``energy_weight`` × the energy the actuators spent,
 ∫ Σ max(τ θ̇, 0) dt (per joint axis; Γ q̇ per motor for a motor-output controller), by the trapezoid
 rule over the period's steps. A swim that diverges, or drives a leg out of its workspace or into a
-singularity, terminates with reward −``termination_penalty`` and ``info["error"]`` the message (a
-further step raises RuntimeError until :meth:`~EelSwimEnv.reset`); an episode is truncated after
-``episode_time``. Nothing is random but the perturbation ``reset(options={"randomize": True})`` draws
+singularity, terminates with reward −``termination_penalty`` and ``info["error"]`` the message; an
+episode is truncated after ``episode_time``; after either, a further step raises RuntimeError until
+:meth:`~EelSwimEnv.reset`. Actions of any real dtype are accepted and clipped to [−1, 1]; NaN, inf,
+booleans, complex numbers, objects, text and a wrong shape are refused in one line naming the env,
+the field and what was given. Nothing is random but the perturbation ``reset(options={"randomize": True})`` draws
 from ``np_random``: the same seed and actions give the same observations, bit for bit.
 """
 
@@ -153,18 +155,27 @@ class EelSwimEnv(gym.Env):
         return CPGDrive(f, np.clip(amp * base.amplitudes(n), -1.0, 1.0), lag * base.lags(n), offset)
 
     def _check_action(self, action) -> np.ndarray:
-        shape = self.action_space.shape
+        """The action as float64, clipped to [−1, 1]; ValueError in one line for anything but real numbers of
+        the action's shape (bool, complex, object, text and non-finite values are refused, not cast)."""
+        shape, where = self.action_space.shape, f"EelSwimEnv.step: action (action={self.mode!r})"
         try:
-            a = np.asarray(action, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"EelSwimEnv: expected an action of {shape[0]} numbers in [-1, 1] "
-                             f"(action={self.mode!r}), got {type(action).__name__}") from None
+            raw = np.asarray(action)
+        except (TypeError, ValueError):  # ragged nesting
+            raw = np.asarray(action, dtype=object)
+        if raw.dtype.kind not in "iuf":
+            kind = {"b": "booleans", "c": "complex numbers", "O": "Python objects", "U": "text", "S": "bytes"}
+            got = type(action).__name__ if raw.ndim == 0 else f"{kind.get(raw.dtype.kind, raw.dtype.name)}"
+            raise ValueError(f"{where}: expected an action of {shape[0]} real numbers in [-1, 1], got {got} "
+                             f"(dtype {raw.dtype.name})")
+        a = raw.astype(float)
         if a.shape != shape:
             what = f"{self.n} modules × 3 joint torques" if self.mode == "torques" else ", ".join(CPG_INPUTS)
-            raise ValueError(f"EelSwimEnv: expected an action of shape {shape} ({what}, in [-1, 1]), got shape "
+            raise ValueError(f"{where}: expected an action of shape {shape} ({what}, in [-1, 1]), got shape "
                              f"{a.shape}")
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"EelSwimEnv: expected finite actions, got {a.tolist()}")
+            bad = np.flatnonzero(~np.isfinite(a))
+            raise ValueError(f"{where}: expected finite actions, got {a[bad[0]]} at index {int(bad[0])}"
+                             + (f" ({len(bad) - 1} more)" if len(bad) > 1 else ""))
         return np.clip(a, -1.0, 1.0)
 
     # -- the Gymnasium interface ----------------------------------------------------------------
@@ -201,6 +212,9 @@ class EelSwimEnv(gym.Env):
             raise RuntimeError("EelSwimEnv.step: call reset() first")
         if self._failed:
             raise RuntimeError("EelSwimEnv.step: the episode terminated (the swim failed); call reset()")
+        if self._steps >= self.max_steps:
+            raise RuntimeError(f"EelSwimEnv.step: the episode was truncated after {self._steps} steps "
+                               f"(episode_time = {self.max_steps * self.period_steps * self.dt:g} s); call reset()")
         a = self._check_action(action)
         if self.mode == "torques":
             self.controller.tau = a.reshape(self.n, 3) * self.torque_limit
