@@ -204,3 +204,21 @@ def test_a_step_after_truncation_is_refused_until_reset():
         env.step(np.zeros(3 * N))
     env.reset(seed=1)
     assert not env.step(np.zeros(3 * N))[3]
+
+
+@pytest.mark.parametrize("code", [
+    # import eelsim first: Gymnasium is not imported, and learns the id when it is
+    "import sys, eelsim; assert 'gymnasium' not in sys.modules; import gymnasium as gym; "
+    "e = gym.make('eelsim/EelSwim-v0', action='cpg'); assert type(e.unwrapped).__name__ == 'EelSwimEnv'",
+    # Gymnasium first
+    "import gymnasium as gym, eelsim; assert type(gym.make('eelsim/EelSwim-v0').unwrapped).__name__ == 'EelSwimEnv'",
+    # both, then eelsim.envs too: registered once
+    "import eelsim, gymnasium as gym, eelsim.envs; assert [k for k in gym.registry if 'EelSwim' in k] == "
+    "['eelsim/EelSwim-v0']; assert not any(type(f).__name__ == '_Hook' for f in __import__('sys').meta_path)",
+])
+def test_import_eelsim_registers_the_env_without_importing_gymnasium(code):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

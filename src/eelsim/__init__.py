@@ -8,7 +8,8 @@ recursive Newton–Euler algorithm with a free base and a Morison strip model of
 Layers, lowest first; a module imports only from its own layer and those below
 (tests/test_architecture.py checks it):
 
-0. ``errors``, ``core``        spatial algebra, rotations, input checks
+0. ``errors``, ``core``        spatial algebra, rotations, input checks; ``gym_registration``, the
+                               Gymnasium id registered without importing Gymnasium
 1. ``mechanism``, ``fluid``    the parallel modules' legs and actuation; the fluid models
 2. ``robot``                   bodies, the model, the paper's preset, gaits, the gait's workspace check
 3. ``dynamics``                the reference kinematics, the three passes and the forward dynamics
@@ -49,6 +50,7 @@ from .errors import (
     WorkspaceError,
 )
 from .fluid import FLUID_MODELS, FluidModel, FluidTerms, Kirchhoff, Lighthill, Morison
+from .gym_registration import register_lazily as _register_gym
 from .mechanism import ModuleGeometry, module_geometries
 from .robot.bodies import Ballast
 from .robot.gait import FunctionGait, GaitSum, JointMotion, SampledGait, TravellingWave
@@ -57,6 +59,8 @@ from .robot.model import EelModel, build_model
 from .robot.paper import paper_model
 from .sim.results import BatchResult, SimulationResult
 from .version import __version__
+
+_register_gym()  # gymnasium.make("eelsim/EelSwim-v0") once Gymnasium is imported: no import here
 
 __all__ = [
     "__version__", "AsymmetricWave", "Ballast", "BatchResult", "build_model", "check_gait",
