@@ -6,6 +6,13 @@
   Γ_max (1 − |q̇|/q̇_max)₊ (no drive at or above q̇_max), a braking torque to Γ_max.
 * Passive modules (a passive tail): their motors are unpowered (the command is replaced by 0; the
   legs and rotor inertia stay) and a spring and damper act on Θ: τ_Θ = −K Θ − C Θ̇.
+* Joint stops (opt-in, ``stops="box"`` or explicit [lo, hi] per axis): past a stop, by the penetration
+  p > 0, a compliant unilateral spring–damper acts on the joint, τ = ∓(k p + c(p) ṗ), potential ½ k p²,
+  k = I_ref (2π/τ_s)² with τ_s = :data:`STOP_PERIOD` and I_ref the inertia the axis feels at rest, with
+  the fluid's added inertia, the head and the other joints free (1 / (M⁻¹)_ii of :func:`eelsim.mass_matrix`
+  at Θ = 0), c(p) = 2 √(k I_ref) min(p /
+  :data:`STOP_DEPTH`, 1): critically damped once p ≥ STOP_DEPTH, and 0 at contact so the torque is
+  continuous (docs/control.md §5).
 """
 
 from __future__ import annotations
@@ -16,7 +23,10 @@ import numpy as np
 
 from ..core.validation import real_array
 
-__all__ = ["Actuators", "Passive"]
+__all__ = ["Actuators", "Passive", "Stops", "STOP_PERIOD", "STOP_DEPTH"]
+
+STOP_PERIOD = 0.02  # [s] τ_s: the stop's natural period on the axis's inertia
+STOP_DEPTH = 0.01  # [rad] the penetration from which a stop is critically damped
 
 
 def _per_axis(name, value, unit, *, positive=False):
@@ -64,15 +74,80 @@ class Passive:
         return np.where(self.mask(n)[:, None], tau, 0.0)
 
 
+@dataclass(frozen=True, eq=False)
+class Stops:
+    """The joint stops of a model: ``lo``, ``hi`` (n, 3) [rad], stiffness ``k`` [N m/rad] and critical damping
+    ``c`` [N m s/rad] (n, 3) per axis (module docstring)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    k: np.ndarray
+    c: np.ndarray
+
+    def penetration(self, theta) -> np.ndarray:
+        """p (n, 3): > 0 past the upper stop, < 0 past the lower one, 0 between."""
+        theta = np.asarray(theta, dtype=float)
+        return np.where(theta > self.hi, theta - self.hi, np.where(theta < self.lo, theta - self.lo, 0.0))
+
+    def torques(self, theta, theta_dot) -> np.ndarray:
+        """The stops' τ_Θ (n, 3): −(k p + c min(|p|/STOP_DEPTH, 1) ṗ) past a stop (p signed), 0 between."""
+        p = self.penetration(theta)
+        c = self.c * np.minimum(np.abs(p) / STOP_DEPTH, 1.0)
+        return np.where(p != 0.0, -(self.k * p + c * np.asarray(theta_dot, dtype=float)), 0.0)
+
+    def energy(self, theta) -> np.ndarray:
+        """The stops' stored energy ½ k p² (n, 3) [J]."""
+        p = self.penetration(theta)
+        return 0.5 * self.k * p * p
+
+
+def _nested(x):
+    return tuple(_nested(v) for v in x) if isinstance(x, list) else x
+
+
+def stops_of(model, stops) -> Stops | None:
+    """The :class:`Stops` of ``Actuators.stops`` on ``model``: None; "box", each module's stop box
+    (:func:`eelsim.mechanism.workspace.stop_box`, needs the legs); or explicit [lo, hi] per axis, (3, 2) for
+    every module or (n, 3, 2)."""
+    if stops is None:
+        return None
+    n = model.n_modules
+    if isinstance(stops, str):
+        if stops != "box":
+            raise ValueError(f"stops: expected None, \"box\" or [lo, hi] per axis, got {stops!r}")
+        if not model.modules:
+            raise ValueError("stops: \"box\" is the legs' workspace box, but the model has no legs "
+                             "(robot.leg_length); give [lo, hi] per axis")
+        from ..mechanism.workspace import stop_box
+
+        box = np.stack([stop_box(model.modules[k]) for k in range(n)])
+    else:
+        box = real_array("stops", stops, "[lo, hi] per axis: (3, 2) or (n, 3, 2) [rad]")
+        box = np.broadcast_to(box, (n, 3, 2)) if box.shape == (3, 2) else box
+        if box.shape != (n, 3, 2) or not np.all(np.isfinite(box)) or not np.all(box[..., 0] < box[..., 1]):
+            raise ValueError(f"stops: expected finite [lo, hi] with lo < hi per axis, (3, 2) or ({n}, 3, 2) [rad], "
+                             f"got shape {np.shape(stops)}")
+    from ..dynamics.mass_matrix import mass_matrix
+
+    # I_ref: the inertia the axis itself feels, the head and every other joint free, 1 / (M⁻¹)_ii at rest. The
+    # diagonal M_ii (the rest locked) is the whole distal chain's, up to 10⁴× more: stops tuned on it were far
+    # too stiff for the body that meets them, and the 1 N m PD diverged at its first contact even at dt = 1 ms
+    inertia = 1.0 / np.diag(np.linalg.inv(mass_matrix(model, np.zeros((n, 3)))))[6:].reshape(n, 3)
+    k = inertia * (2 * np.pi / STOP_PERIOD) ** 2
+    return Stops(np.array(box[..., 0]), np.array(box[..., 1]), k, 2.0 * np.sqrt(k * inertia))
+
+
 @dataclass(frozen=True)
 class Actuators:
     """Limits and passive modules. ``torque_limit`` [N m] and ``speed_limit`` [rad/s]: None (none), a
     number or 3 per-axis values (per motor label with a motor-output controller, per joint axis with a
-    joint-output one); ``passive``: a :class:`Passive` or None."""
+    joint-output one); ``passive``: a :class:`Passive` or None; ``stops``: None (no joint stops), "box"
+    (each module's stop box) or [lo, hi] per axis (:func:`stops_of`)."""
 
     torque_limit: object = None
     speed_limit: object = None
     passive: Passive | None = None
+    stops: object = None
 
     def __post_init__(self):
         if self.torque_limit is not None:
@@ -83,6 +158,13 @@ class Actuators:
                                _per_axis("limits.speed", self.speed_limit, "rad/s", positive=True))
         if self.passive is not None and not isinstance(self.passive, Passive):
             raise TypeError(f"passive: expected an eelsim.control.Passive, got {type(self.passive).__name__}")
+        if self.stops is not None and not isinstance(self.stops, str):  # held as nested tuples: hashable
+            a = real_array("stops", self.stops, "[lo, hi] per axis: (3, 2) or (n, 3, 2) [rad]")
+            if a.shape[-2:] != (3, 2) or a.ndim not in (2, 3):
+                raise ValueError(f"stops: expected [lo, hi] per axis, (3, 2) or (n, 3, 2) [rad], got shape {a.shape}")
+            object.__setattr__(self, "stops", _nested(a.tolist()))
+        elif isinstance(self.stops, str) and self.stops != "box":
+            raise ValueError(f"stops: expected None, \"box\" or [lo, hi] per axis, got {self.stops!r}")
 
     @property
     def limited(self) -> bool:

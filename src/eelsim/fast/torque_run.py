@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..control.actuators import STOP_DEPTH, stops_of
 from ..control.primitives import Oscillators, Steering, Tracking, compiled_controller
 from ..dynamics.results import forward_layout
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
@@ -79,6 +80,10 @@ def pack_control(parts, model, actuators) -> _tl.Control:
              heading_period=0.0, waypoint_mode=False, heading_target=0.0, waypoint=np.zeros(2),
              cpg_frequency=0.0, cpg_offset=0.0, cpg_coupling=0.0, cpg_convergence=0.0, cpg_axis=0,
              cpg_amplitudes=np.zeros(n), cpg_lags=np.zeros(1))
+    stops = stops_of(model, act.stops)
+    none = np.zeros((n, 3))
+    f.update(stops=stops is not None, stop_depth=STOP_DEPTH, **{f"stop_{a}": none if stops is None else
+             np.ascontiguousarray(getattr(stops, a), dtype=np.float64) for a in ("lo", "hi", "k", "c")})
     if steer is not None:
         h = steer
         f.update(heading=True, heading_kp=float(h.kp), heading_ki=float(h.ki), heading_kd=float(h.kd),

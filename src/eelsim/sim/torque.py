@@ -18,7 +18,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..control.actuators import Actuators
+from ..control.actuators import Actuators, stops_of
 from ..control.base import ControlState, check_output
 from ..core.rotations import quat_to_matrix
 from ..dynamics.forward import articulated_body
@@ -98,6 +98,7 @@ class TorqueSystem:
                              "(robot.leg_length); use output='joint'")
         if actuators.passive is not None:
             actuators.passive.mask(model.n_modules)  # refuses a module that does not exist
+        stops_of(model, actuators.stops)  # refuses stops that do not fit the model, before any step
         m = int(controller.state_size(model))
         return cls(model, controller, actuators, model.n_modules, m, forward, actuation, inverse, motors, rate, backend,
                    loop)
@@ -109,6 +110,19 @@ class TorqueSystem:
             return True
         g = geometry_arrays(self.model.modules, self.n)
         return not (np.any(g.Ia) or np.any(g.Fv) or np.any(g.Fs))
+
+    @cached_property
+    def stops(self):
+        """The joint stops (control.actuators.Stops), or None."""
+        return stops_of(self.model, self.actuators.stops)
+
+    def joint_extra(self, theta, theta_dot):
+        """τ_Θ acting on the joints besides the actuators: the passive springs and the stops, or None."""
+        passive = self.actuators.passive_torques(theta, theta_dot)
+        if self.stops is None or not np.any(self.stops.penetration(theta)):  # off the stops: as without them
+            return passive
+        stop = self.stops.torques(theta, theta_dot)
+        return stop if passive is None else passive + stop
 
     @property
     def size(self) -> int:
@@ -147,7 +161,7 @@ class TorqueSystem:
         motor = ctrl.output == "motor"
         lg = legs() if (motor or legs_check) and model.modules else None
         applied = act.apply(cmd, lg.q_dot if motor else thd)
-        passive = act.passive_torques(th, thd)
+        passive = self.joint_extra(th, thd)  # the springs and the stops
         if motor:
             tau, gamma = self._delivered(t, raw, cmd, applied, passive)
             fwd = self.forward(model, head[TWIST], th, thd, tau, gamma, t, lg, quat)

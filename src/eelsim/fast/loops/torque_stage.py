@@ -57,6 +57,8 @@ CONTROL_FIELDS = (
     "cpg_amplitudes", "cpg_lags",  # (n,) R, (max(n − 1, 1),) phase lags
     "own_model", "ct_buf", "ct_hdr", "ct_flat_size",  # a computed torque's own model: bool, packed, work size
     "kv",  # (3,) the PD's velocity feed-forward K_v Θ̇_ref (control.tracking.PD)
+    "stops", "stop_lo", "stop_hi", "stop_k", "stop_c", "stop_depth",  # bool; (n, 3) ×4; float: the joint stops
+    # (control.actuators.Stops, STOP_DEPTH)
 )
 Control = namedtuple("Control", CONTROL_FIELDS)
 """The controller of a compiled torque-driven swim (packed by :func:`eelsim.fast.torque_run.pack_control`)."""
@@ -290,14 +292,21 @@ def _dynamics(s, y, th, thd, w):
 
 @njit(**INLINE)
 def _joint_forces(s, th, thd, w, rotors):
-    """τ_Θ on the joints into w.tau: the passive springs and dampers, plus the applied torques (joint
-    output) or Hᵀ Γ (motor output; with rotors also M_r, from the start of the stage's H and Γ⁰)."""
+    """τ_Θ on the joints into w.tau: the passive springs and dampers and the joint stops, plus the applied
+    torques (joint output) or Hᵀ Γ (motor output; with rotors also M_r, from the start of the stage's H and
+    Γ⁰). The stops as control.actuators.Stops.torques, in the same order of operations."""
     ctl, tau, app, cmd, H = s.ctl, w.tau, w.app, w.cmd, w.H
     motor, passive = ctl.motor_output, ctl.passive
     n = s.hdr[H_N]
     for j in range(n):
         for i in range(3):
             tau[j, i] = -(ctl.stiffness[i] * th[j, i] + ctl.damping[i] * thd[j, i]) if passive[j] else 0.0
+            if ctl.stops:
+                x, lo, hi = th[j, i], ctl.stop_lo[j, i], ctl.stop_hi[j, i]
+                p = x - hi if x > hi else (x - lo if x < lo else 0.0)
+                if p != 0.0:
+                    c = ctl.stop_c[j, i] * min(abs(p) / ctl.stop_depth, 1.0)
+                    tau[j, i] += -(ctl.stop_k[j, i] * p + c * thd[j, i])
             if not motor:
                 tau[j, i] += app[j, i]
     if rotors:
