@@ -81,9 +81,8 @@ def pack_control(parts, model, actuators) -> _tl.Control:
              cpg_frequency=0.0, cpg_offset=0.0, cpg_coupling=0.0, cpg_convergence=0.0, cpg_axis=0,
              cpg_amplitudes=np.zeros(n), cpg_lags=np.zeros(1))
     stops = stops_of(model, act.stops)
-    none = np.zeros((n, 3))
-    f.update(stops=stops is not None, stop_depth=STOP_DEPTH, **{f"stop_{a}": none if stops is None else
-             np.ascontiguousarray(getattr(stops, a), dtype=np.float64) for a in ("lo", "hi", "k", "c")})
+    law = np.zeros((4, n, 3)) if stops is None else np.stack([stops.lo, stops.hi, stops.k, stops.c]).astype(np.float64)
+    f.update(stops=stops is not None, stop_law=np.ascontiguousarray(law), stop_depth=STOP_DEPTH)
     if steer is not None:
         h = steer
         f.update(heading=True, heading_kp=float(h.kp), heading_ki=float(h.ki), heading_kd=float(h.kd),

@@ -57,8 +57,8 @@ CONTROL_FIELDS = (
     "cpg_amplitudes", "cpg_lags",  # (n,) R, (max(n − 1, 1),) phase lags
     "own_model", "ct_buf", "ct_hdr", "ct_flat_size",  # a computed torque's own model: bool, packed, work size
     "kv",  # (3,) the PD's velocity feed-forward K_v Θ̇_ref (control.tracking.PD)
-    "stops", "stop_lo", "stop_hi", "stop_k", "stop_c", "stop_depth",  # bool; (n, 3) ×4; float: the joint stops
-    # (control.actuators.Stops, STOP_DEPTH)
+    "stops", "stop_law", "stop_depth",  # bool; (4, n, 3) lo, hi, k, c; float: the joint stops (control.actuators.
+    # Stops, STOP_DEPTH), one array: each member of the record costs every call that takes it
 )
 Control = namedtuple("Control", CONTROL_FIELDS)
 """The controller of a compiled torque-driven swim (packed by :func:`eelsim.fast.torque_run.pack_control`)."""
@@ -302,11 +302,12 @@ def _joint_forces(s, th, thd, w, rotors):
         for i in range(3):
             tau[j, i] = -(ctl.stiffness[i] * th[j, i] + ctl.damping[i] * thd[j, i]) if passive[j] else 0.0
             if ctl.stops:
-                x, lo, hi = th[j, i], ctl.stop_lo[j, i], ctl.stop_hi[j, i]
+                law = ctl.stop_law
+                x, lo, hi = th[j, i], law[0, j, i], law[1, j, i]
                 p = x - hi if x > hi else (x - lo if x < lo else 0.0)
                 if p != 0.0:
-                    c = ctl.stop_c[j, i] * min(abs(p) / ctl.stop_depth, 1.0)
-                    tau[j, i] += -(ctl.stop_k[j, i] * p + c * thd[j, i])
+                    c = law[3, j, i] * min(abs(p) / ctl.stop_depth, 1.0)
+                    tau[j, i] += -(law[2, j, i] * p + c * thd[j, i])
             if not motor:
                 tau[j, i] += app[j, i]
     if rotors:
