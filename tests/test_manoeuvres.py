@@ -110,6 +110,8 @@ def test_sequence_blends_are_c2(model):
     (lambda: JointOffset("yaw", 7.0), "JointOffset.offset"),
     (lambda: JointOffset("yaw", float("nan")), "JointOffset.offset"),
     (lambda: JointOffset("yaw", 0.1, start=-1.0), "JointOffset.start"),
+    (lambda: TurnBias(TravellingWave(), 0.1, start=-1.0), "TurnBias.start: expected .*≥ 0"),
+    (lambda: TurnBias(TravellingWave(), 0.1, start=1e300), "TurnBias.start"),
     (lambda: JointOffset("yaw", 0.1, start=2.0, ramp_time=2.0, stop=3.0), "JointOffset.stop"),
     (lambda: JointOffset("yaw", 0.1, modules=(0, 2)), "JointOffset.modules"),
     (lambda: JointOffset("yaw", 0.1, modules=()), "JointOffset.modules"),

@@ -17,7 +17,7 @@ from ..core.validation import real_array, real_number
 from ..dynamics.passes import inverse_dynamics
 from ..mechanism.actuation import joint_actuation
 from ..robot.gait import AXES, JointMotion, quintic_ramp, sample_angles
-from ..robot.manoeuvres import ramp_series
+from ..robot.manoeuvres import OFFSET_BOUNDS, ramp_series
 from ..robot.primitives import Offset, Sum
 from .base import OUTPUTS, Controller, gains
 from .primitives import Tracking
@@ -229,7 +229,9 @@ class TurnBias:
         _law("TurnBias", self.gait)
         object.__setattr__(self, "offset", real_number("TurnBias.offset", self.offset, low=-1.0, high=1.0,
                                                        unit="rad"))
-        object.__setattr__(self, "start", real_number("TurnBias.start", self.start, unit="s"))
+        low, high, unit, why = OFFSET_BOUNDS["start"]  # TurnBias(g, δ) is GaitSum((g, JointOffset("yaw", δ)))
+        object.__setattr__(self, "start", real_number("TurnBias.start", self.start, low=low, high=high, unit=unit,
+                                                      why=why))
         object.__setattr__(self, "ramp_time", real_number("TurnBias.ramp_time", self.ramp_time, low=0.0,
                                                           high=1e6, unit="s"))
 
