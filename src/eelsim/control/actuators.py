@@ -89,9 +89,10 @@ class Stops:
         theta = np.asarray(theta, dtype=float)
         return np.where(theta > self.hi, theta - self.hi, np.where(theta < self.lo, theta - self.lo, 0.0))
 
-    def torques(self, theta, theta_dot) -> np.ndarray:
-        """The stops' τ_Θ (n, 3): −(k p + c min(|p|/STOP_DEPTH, 1) ṗ) past a stop (p signed), 0 between."""
-        p = self.penetration(theta)
+    def torques(self, theta, theta_dot, p=None) -> np.ndarray:
+        """The stops' τ_Θ (n, 3): −(k p + c min(|p|/STOP_DEPTH, 1) ṗ) past a stop (p signed, :meth:`penetration`
+        of ``theta`` unless given), 0 between."""
+        p = self.penetration(theta) if p is None else p
         c = self.c * np.minimum(np.abs(p) / STOP_DEPTH, 1.0)
         return np.where(p != 0.0, -(self.k * p + c * np.asarray(theta_dot, dtype=float)), 0.0)
 

@@ -98,10 +98,11 @@ class TorqueSystem:
                              "(robot.leg_length); use output='joint'")
         if actuators.passive is not None:
             actuators.passive.mask(model.n_modules)  # refuses a module that does not exist
-        stops_of(model, actuators.stops)  # refuses stops that do not fit the model, before any step
         m = int(controller.state_size(model))
-        return cls(model, controller, actuators, model.n_modules, m, forward, actuation, inverse, motors, rate, backend,
-                   loop)
+        system = cls(model, controller, actuators, model.n_modules, m, forward, actuation, inverse, motors, rate,
+                     backend, loop)
+        system.stops  # noqa: B018 — refuses stops that do not fit the model before any step (and keeps them)
+        return system
 
     @cached_property
     def lean(self) -> bool:
@@ -119,9 +120,10 @@ class TorqueSystem:
     def joint_extra(self, theta, theta_dot):
         """τ_Θ acting on the joints besides the actuators: the passive springs and the stops, or None."""
         passive = self.actuators.passive_torques(theta, theta_dot)
-        if self.stops is None or not np.any(self.stops.penetration(theta)):  # off the stops: as without them
+        p = None if self.stops is None else self.stops.penetration(theta)
+        if p is None or not np.any(p):  # off the stops: as without them
             return passive
-        stop = self.stops.torques(theta, theta_dot)
+        stop = self.stops.torques(theta, theta_dot, p)
         return stop if passive is None else passive + stop
 
     @property

@@ -44,6 +44,7 @@ LOCK_TIMEOUT = 30.0  # [s] SQLite's busy wait per attempt
 LOCK_TRIES = 10
 FETCH = 2048  # rows read at a time through a cursor
 BATCH = 500  # ids per IN (...) query (SQLite's default variable limit is 32766)
+_KEPT = "(error IS NULL OR error NOT LIKE ?)"  # a recorded run that counts as done (its worker was not lost)
 
 
 def columns_of(keys) -> list[str]:
@@ -156,15 +157,14 @@ class RunStore:
     def done(self) -> set[str]:
         """The ids of the runs recorded (but those whose worker was lost: a resumed study runs them again)."""
         return self._retry("reading the runs done", lambda: {r[0] for r in self.db.execute(
-            "SELECT run_id FROM runs WHERE error IS NULL OR error NOT LIKE ?", (LOST + "%",))})
+            f"SELECT run_id FROM runs WHERE {_KEPT}", (LOST + "%",))})
 
     def done_of(self, ids) -> set[str]:
         """Those of ``ids`` that :meth:`done` holds, asked :data:`BATCH` at a time (nothing else read)."""
         ids, out = list(ids), set()
         for i in range(0, len(ids), BATCH):
             part = ids[i:i + BATCH]
-            sql = (f"SELECT run_id FROM runs WHERE run_id IN ({', '.join('?' * len(part))}) "
-                   "AND (error IS NULL OR error NOT LIKE ?)")
+            sql = f"SELECT run_id FROM runs WHERE run_id IN ({', '.join('?' * len(part))}) AND {_KEPT}"
             out |= self._retry("reading the runs done", lambda sql=sql, part=part: {
                 r[0] for r in self.db.execute(sql, (*part, LOST + "%"))})
         return out
