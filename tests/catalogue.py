@@ -151,7 +151,13 @@ def run(name, spec):
     model_fn, driver_fn, kw, _ = spec
     kw = {"duration": 1.0, "dt": 5e-3, **kw}
     res = eelsim.simulate(model_fn(), driver_fn(), **kw)
-    out = {"final_state": np.asarray(res.final_state, dtype=float), "head_position": res.head_position[::20],
+    state = np.asarray(res.final_state, dtype=float)
+    if res.stop_dissipation is not None:  # the joint stops (on by default since the catalogue was recorded) add
+        # their dissipated energy to the state: none of these swims touches a stop, so it is 0 and the rest as it was
+        if np.any(res.stop_torques != 0.0) or res.stop_dissipation[-1] != 0.0:
+            raise AssertionError(f"{name}: the swim touched a joint stop (the catalogue's cases must not)")
+        state = state[:-1]
+    out = {"final_state": state, "head_position": res.head_position[::20],
            "theta": res.theta[::20], "head_acceleration": res.head_acceleration[::20]}
     for key in ("applied_torques", "motor_torques"):
         value = getattr(res, key, None)

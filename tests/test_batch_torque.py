@@ -103,7 +103,7 @@ def test_refusals():
         eelsim.simulate_batch(MODEL, [PD(WAVE), WAVE], 0.1, 1e-2)
     with pytest.raises(ValueError, match=r"^gaits\[0\]: simulate_batch compiles the built-in controllers, got _Mine"):
         eelsim.simulate_batch(MODEL, [_Mine()], 0.1, 1e-2)
-    with pytest.raises(ValueError, match=r"^gaits\[1\]: its state has 40 values, gaits\[0\]'s 37: members share"):
+    with pytest.raises(ValueError, match=r"^gaits\[1\]: its state has 41 values, gaits\[0\]'s 38: members share"):
         eelsim.simulate_batch(MODEL, [PD(WAVE), Heading(PD(WAVE), heading=0.1)], 0.1, 1e-2)
     with pytest.raises(ValueError, match=r"^actuators\[0\]: only for torque-driven members"):
         eelsim.simulate_batch(MODEL, WAVE, 0.1, 1e-2, actuators=Actuators(torque_limit=1.0))

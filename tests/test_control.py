@@ -448,7 +448,7 @@ def test_review_regressions(legged_model, tmp_path):
     pitch = ComputedTorque(eelsim.TravellingWave(amplitude=0.42, axis="pitch"))
     for every in (1, 10000):
         with pytest.raises(eelsim.WorkspaceError, match="module 12"):
-            eelsim.simulate(legged_model, pitch, 2.8, 5e-3, record_every=every)
+            eelsim.simulate(legged_model, pitch, 2.8, 5e-3, record_every=every, actuators=Actuators(stops=None))
     pd = PD(GAIT, kp=20.0)
     pd.kp = 5.0
     a = eelsim.simulate(legged_model, pd, 0.5, 5e-3)

@@ -110,7 +110,7 @@ def test_cpg_at_the_paper_drive_swims_forward():
 
 
 def test_a_failing_swim_terminates_with_the_error():
-    env = EelSwimEnv(termination_penalty=7.0)
+    env = EelSwimEnv(termination_penalty=7.0, stops=None)  # no joint stops to hold the joints
     env.reset(seed=0)
     for _ in range(40):  # full roll and pitch torques drive the legs out of their workspace
         obs, reward, terminated, truncated, info = env.step(np.ones(3 * N, dtype=np.float32))

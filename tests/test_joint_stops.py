@@ -1,6 +1,6 @@
-"""Joint stops (issue 23, item 1, opt-in for now): ``Actuators(stops="box")`` puts a compliant unilateral
-spring–damper past each axis's stop (eelsim.control.actuators.Stops), in the compiled torque stage and in
-the reference loop alike.
+"""Joint stops (issue 23, item 1; on by default, tests/test_stop_books.py): ``Actuators(stops="box")`` puts a
+compliant unilateral spring–damper past each axis's stop (eelsim.control.actuators.Stops), in the compiled torque
+stage and in the reference loop alike.
 
 What is shown: the 1 N m PD run that died at the legs' singularity swims its 20 s; the compiled and the
 reference loops agree on runs that sit on the stops half the time; a run that never touches a stop is bit
@@ -29,13 +29,13 @@ def model():
 def test_the_one_newton_metre_pd_swims_its_twenty_seconds_on_the_stops(model):
     ctl = PD(eelsim.TravellingWave(), output="motor")
     with pytest.raises(SingularityError):  # without stops: module 10's yaw runs into the legs' singularity
-        eelsim.simulate(model, ctl, 5.0, DT, actuators=Actuators(torque_limit=1.0))
+        eelsim.simulate(model, ctl, 5.0, DT, actuators=Actuators(torque_limit=1.0, stops=None))
     r = eelsim.simulate(model, ctl, 20.0, DT, actuators=Actuators(torque_limit=1.0, stops="box"), record_every=4)
     stops = stops_of(model, "box")
     pen = stops.penetration(r.theta)
     on = (pen != 0).any(-1).mean(0)  # the fraction of samples on a stop, per module
-    # measured: modules 9, 10, 11 on their yaw stops 20 %, 34 %, 4 % of the time, at most 6 mrad past them
-    assert on[9] > 0.2 and np.all(on[:7] == 0) and np.abs(pen).max() < STOP_DEPTH
+    # measured: modules 9, 10, 11 on their yaw stops 21 %, 36 %, 6 % of the time, at most 14 mrad past them
+    assert on[9] > 0.2 and np.all(on[:5] == 0) and np.abs(pen).max() < 2 * STOP_DEPTH
     assert r.head_position[-1, 0] < -4.0  # it swims on, along −x_w
 
 
@@ -86,9 +86,17 @@ def test_the_law_is_continuous_at_contact_and_its_spring_conservative(model):
     # its stiffness: a period of STOP_PERIOD on the inertia the axis feels at rest (the rest free)
     from eelsim.dynamics.mass_matrix import mass_matrix
 
-    felt = 1.0 / np.diag(np.linalg.inv(mass_matrix(model, np.zeros((12, 3)))))[6:].reshape(12, 3)
-    np.testing.assert_allclose(2 * np.pi * np.sqrt(felt / stops.k), STOP_PERIOD, rtol=1e-12)
-    np.testing.assert_allclose(stops.c, 2 * np.sqrt(stops.k * felt), rtol=1e-12)  # critical once p ≥ STOP_DEPTH
+    Minv = np.linalg.inv(mass_matrix(model, np.zeros((12, 3))))
+    felt = 1.0 / np.diag(Minv)[6:].reshape(12, 3)
+    rho = np.max(np.abs(np.linalg.eigvals(Minv[6:, 6:] * felt.ravel()[None, :])))
+    assert 2.5 < rho < 3.5  # measured 3.0: every joint on its stops, the modes couple
+    np.testing.assert_allclose(2 * np.pi * np.sqrt(felt / (rho * stops.k)), STOP_PERIOD, rtol=1e-12)
+    np.testing.assert_allclose(stops.c, 2 * np.sqrt(stops.k * felt / rho), rtol=1e-12)  # critical from STOP_DEPTH
+    # the fastest mode of M⁻¹ K, every stop engaged, has the period STOP_PERIOD
+    K = np.zeros_like(Minv)
+    K[6:, 6:] = np.diag(stops.k.ravel())
+    fastest = np.sqrt(np.max(np.linalg.eigvals(Minv @ K).real))
+    assert fastest == pytest.approx(2 * np.pi / STOP_PERIOD, rel=1e-9)
 
 
 class _Zero(Controller):
@@ -116,7 +124,7 @@ def test_a_joint_thrown_at_its_stop_comes_back_with_less_energy():
 
 
 @pytest.mark.parametrize("stops, match", [
-    ("boxes", 'stops: expected None, "box" or \\[lo, hi\\] per axis, got \'boxes\''),
+    ("boxes", 'stops: expected None, "auto", "box" or \\[lo, hi\\] per axis, got \'boxes\''),
     ([[0.1, -0.1], [-0.1, 0.1], [-0.1, 0.1]], "lo < hi"),
     ([[-0.1, 0.1], [-0.1, 0.1]], "got shape \\(2, 2\\)"),
     ([[-0.1, np.nan], [-0.1, 0.1], [-0.1, 0.1]], "stops"),

@@ -189,7 +189,7 @@ def test_compiled_heading_cpg_and_limits_match_their_python_twins_per_call():
             inner = state.inner(state.controller[3:], delta)
             ref = cpg.reference(0.0, inner, MODEL)
             rates = cpg.controller_rate(0.0, inner)
-            for got, want in ((thr, ref.theta), (thdr, ref.theta_dot), (dy[m0 + 3:], rates)):
+            for got, want in ((thr, ref.theta), (thdr, ref.theta_dot), (dy[m0 + 3:m0 + 3 + 3 * N], rates)):
                 assert np.abs(got - want).max() <= 1e-14 * max(1.0, np.abs(want).max())
             cmd, speed, out = rng.normal(scale=0.5, size=(N, 3)), rng.normal(scale=3.0, size=(N, 3)), np.empty((N, 3))
             kc.limit(cmd, speed, c, out)
@@ -208,8 +208,8 @@ def test_a_torque_driven_failure_is_raised_from_the_compiled_code_replaying_one_
         return real(self, *a, **k)
 
     monkeypatch.setattr(TorqueSystem, "evaluate", counted)
-    with pytest.raises((WorkspaceError, SingularityError)) as err:
-        eelsim.simulate(model, ctl, 2.0, 5e-3)
+    with pytest.raises((WorkspaceError, SingularityError)) as err:  # without the stops that would hold it
+        eelsim.simulate(model, ctl, 2.0, 5e-3, actuators=control.Actuators(stops=None))
     assert err.value.module == 5 and 1.5 < err.value.time < 1.6  # the reference's message and data
     assert 1 <= len(calls) <= 4 and min(calls) >= err.value.time - 5e-3  # one step replayed, not the swim
 

@@ -57,7 +57,7 @@ def _same(a, b, n=None):
 @pytest.fixture(scope="module")
 def singular(model, gait):
     """The PD swim with a 1 N m limit, failed, per (backend, record_every): (controller, actuators, error)."""
-    ctl, act, done = PD(gait, output="motor"), Actuators(torque_limit=1.0), {}
+    ctl, act, done = PD(gait, output="motor"), Actuators(torque_limit=1.0, stops=None), {}  # no stops to hold it
 
     def get(backend, every):
         if (backend, every) not in done:
@@ -138,7 +138,7 @@ def test_a_failure_in_the_first_step_carries_no_result(model, gait):
 
 def _config(tmp_path, every):
     f = tmp_path / "pd.toml"
-    f.write_text(f'[control]\ntype = "pd"\noutput = "motor"\ntorque_limit = 1.0\n'
+    f.write_text(f'[control]\ntype = "pd"\noutput = "motor"\ntorque_limit = 1.0\nstops = {{type = "none"}}\n'
                  f'[output]\ndir = "{(tmp_path / "run").as_posix()}"\ncheckpoint_every = {every}\n'
                  f'[simulation]\nduration = 6.0\n')
     return f

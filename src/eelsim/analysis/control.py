@@ -1,4 +1,5 @@
-"""Metrics of a torque-driven swim: tracking, torques against their limits, saturation (docs/control.md §8)."""
+"""Metrics of a torque-driven swim: tracking, torques against their limits, saturation, time on the joint stops
+(docs/control.md §8)."""
 
 from __future__ import annotations
 
@@ -28,7 +29,10 @@ def control_summary(result, actuators=None, *, output: str | None = None) -> dic
     run; None without a reference); peak_commanded_torque, peak_applied_torque [N m]; torque_limit [N m]
     (max over axes, None when unlimited); saturated_fraction: the fraction of samples at which some
     driven actuator's applied torque differs from its command (passive modules excluded);
-    saturated_fraction_motor (3,): the same per motor label (or joint axis).
+    saturated_fraction_motor (3,): the same per motor label (or joint axis). With joint stops
+    (``stop_torques``): stop_time_module (n,) [s], the time each module spent past a stop (samples past one ×
+    the sample spacing), stop_time [s] the largest of them and stop_time_module_max its module (1-based), and
+    peak_stop_torque [N m].
     """
     if actuators is not None and not hasattr(actuators, "passive"):
         raise TypeError(f"actuators: expected the run's eelsim.control.Actuators or None, got "
@@ -46,6 +50,14 @@ def control_summary(result, actuators=None, *, output: str | None = None) -> dic
            "saturated_fraction_motor": diff.any(axis=1).mean(axis=0) if diff.size else np.zeros(3)}
     lim = None if actuators is None or actuators.torque_limit is None else float(np.max(actuators.torque_limit))
     out["torque_limit"] = lim
+    stop = _get(result, "stop_torques")
+    if stop is not None:
+        t, on = np.asarray(_get(result, "time")), np.any(np.asarray(stop) != 0.0, axis=2)
+        spacing = (t[-1] - t[0]) / (len(t) - 1) if len(t) > 1 else 0.0
+        per = on.sum(axis=0) * spacing
+        out.update(stop_time_module=per, stop_time=float(per.max()) if per.size else 0.0,
+                   stop_time_module_max=int(np.argmax(per)) + 1 if per.size else 0,
+                   peak_stop_torque=float(np.max(np.abs(stop))) if np.size(stop) else 0.0)
     err = _get(result, "tracking_error")
     if err is not None:
         e = np.asarray(err)

@@ -15,6 +15,13 @@ destroys on its own: zero for "kirchhoff" and "lighthill", Σ_k ∫ (m_a V)·(ω
 Works are cumulative integrals of the sampled powers by a quintic spline (error O(dt⁶)), split at
 the times where the gait is not smooth (the end t_f of the ramp: Θ⃛ jumps there, so the powers have
 a kink); see :func:`cumulative_integral`.
+
+Joint stops (a torque-driven swim's, docs/control.md §5) are booked from the swim's state, not by
+quadrature: their power has a kink at every contact (Θ⃛ jumps by k ṗ / I there), which no spline of the
+samples integrates to better than ~1 % (measured), so their work is −ΔU − ΔE_d, the stored energy
+U = Σ ½ k p² from Θ and the dissipated energy E_d the swim integrated as a state. Per sample,
+
+    stop_power = −dU/dt − stop_dissipation_rate,   dU/dt = Σ k p ṗ,   stop_dissipation_rate = Σ c(p) ṗ².
 """
 
 from __future__ import annotations
@@ -56,6 +63,10 @@ class EnergyBudget:
     breakpoints : times where the quadrature was split.
     gravity_power, gravity_work : Σ F_gk·V_k, the power the weight and buoyancy give the bodies (the rate
         at which their potential energy falls, docs/model.md §21), and its work; zero at g = 0.
+    stop_power : Σ τ_stop·Θ̇, the power the joint stops give the joints (part of joint_power); zero without stops.
+    stop_energy : U = Σ ½ k p², the energy the stops hold;  stop_energy_rate : its exact rate Σ k p ṗ.
+    stop_dissipation : E_d − E_d(t_0), the energy the stops' dampers dissipated (the swim's state);
+    stop_dissipation_rate : Σ c(p) ṗ² ≥ 0.   stop_work : −ΔU − ΔE_d, the stops' work on the joints.
     """
 
     time: np.ndarray
@@ -80,6 +91,17 @@ class EnergyBudget:
     breakpoints: tuple = ()
     gravity_power: np.ndarray | None = None  # energy_budget always fills both (zeros at g = 0)
     gravity_work: np.ndarray | None = None
+    stop_power: np.ndarray | None = None  # energy_budget fills the stops' books (zeros without stops)
+    stop_energy: np.ndarray | None = None
+    stop_energy_rate: np.ndarray | None = None
+    stop_dissipation: np.ndarray | None = None
+    stop_dissipation_rate: np.ndarray | None = None
+    stop_work: np.ndarray | None = None
+
+    @property
+    def stop_power_residual(self) -> np.ndarray:
+        """stop_power + stop_energy_rate + stop_dissipation_rate (N,): zero to round-off at every sample."""
+        return self.stop_power + self.stop_energy_rate + self.stop_dissipation_rate
 
     @property
     def kinetic(self) -> np.ndarray:
@@ -220,7 +242,34 @@ def _rate(J, V, acc):
     return np.einsum("nka,kab,nkb->n", V, J, Vp)
 
 
-def energy_budget(model, result, *, breakpoints=None, gait=None) -> EnergyBudget:
+def _stop_books(model, result, stops, t):
+    """(power, U, dU/dt, E_d, D, work) of the joint stops (module docstring), zeros without them."""
+    from ..control.actuators import STOP_DEPTH, stops_of
+
+    zero = np.zeros(t.shape)
+    if result.stop_torques is None:
+        return zero, zero, zero, zero, zero, zero
+    spec = stops if stops is not None else _as_spec(getattr(result, "info", {}).get("stops", "auto"))
+    st = stops_of(model, spec)
+    if st is None:
+        raise ValueError("stops: the result has stop torques but the stops it was swum with are not known "
+                         "(result.info['stops']); pass stops=, as given to Actuators(stops=…)")
+    th, thd = result.theta, result.theta_dot
+    p = st.penetration(th)
+    power = np.einsum("nka,nka->n", result.stop_torques, thd)
+    U = 0.5 * np.sum(st.k * p * p, axis=(1, 2))
+    dU = np.einsum("ka,nka,nka->n", st.k, p, thd)
+    c = st.c * np.minimum(np.abs(p) / STOP_DEPTH, 1.0)
+    D = np.einsum("nka,nka,nka->n", c, thd, thd)
+    E = result.stop_dissipation - result.stop_dissipation[0]
+    return power, U, dU, E, D, -(U - U[0]) - E
+
+
+def _as_spec(x):
+    return np.array(x, dtype=float) if isinstance(x, list) else x
+
+
+def energy_budget(model, result, *, breakpoints=None, gait=None, stops=None) -> EnergyBudget:
     """Energy bookkeeping of a swim: kinetic energies, powers and works (see :class:`EnergyBudget`).
 
     Parameters
@@ -230,6 +279,8 @@ def energy_budget(model, result, *, breakpoints=None, gait=None) -> EnergyBudget
     breakpoints : sequence of float, optional  times where the powers have kinks; default: those of
         ``gait`` (:func:`gait_breakpoints`), else none.
     gait : motion law, optional  only used for the default breakpoints.
+    stops : the ``Actuators.stops`` the swim had, optional  default: the result's ``info["stops"]`` (what
+        :func:`eelsim.simulate` records), else "auto"; only read when the result has ``stop_torques``.
     """
     _check_result(model, result, "energy_budget", _BUDGET_FIELDS)
     swum = getattr(result, "info", {}).get("model_fingerprint")
@@ -264,6 +315,7 @@ def energy_budget(model, result, *, breakpoints=None, gait=None) -> EnergyBudget
         motor_work = cumulative_integral(t, motor_total, breakpoints)
     imbalance = reactive - rate_f - wake
     bp = tuple(breakpoints)
+    sp, s_u, s_du, s_e, s_d, s_work = _stop_books(model, result, stops, t)  # joint_work: the stops' from the state
     gravity = gravity_work = zero
     if getattr(model, "gravity", 0.0):  # F_gk = [Δm_k g_k; ΔMS_k × g_k] with g_k = ^kR_w [0, 0, −g] (§21)
         g_k = -model.gravity * result.body_rotations[..., 2, :]  # row z of ^wR_k = ^kR_w [0, 0, 1]
@@ -274,10 +326,11 @@ def energy_budget(model, result, *, breakpoints=None, gait=None) -> EnergyBudget
         time=t, body_kinetic=ke_b, fluid_kinetic=ke_f, body_kinetic_rate=rate_b, fluid_kinetic_rate=rate_f,
         module_power=module, joint_power=joint, motor_power=motor, motor_power_total=motor_total, drag_power=drag,
         reactive_power=reactive, wake_power=wake, imbalance_power=imbalance,
-        joint_work=cumulative_integral(t, joint, bp), motor_work=motor_work,
+        joint_work=cumulative_integral(t, joint - sp, bp) + s_work, motor_work=motor_work,
         drag_work=cumulative_integral(t, drag, bp), reactive_work=cumulative_integral(t, reactive, bp),
         wake_work=cumulative_integral(t, wake, bp), imbalance_work=cumulative_integral(t, imbalance, bp),
-        breakpoints=bp, gravity_power=gravity, gravity_work=gravity_work)
+        breakpoints=bp, gravity_power=gravity, gravity_work=gravity_work, stop_power=sp, stop_energy=s_u,
+        stop_energy_rate=s_du, stop_dissipation=s_e, stop_dissipation_rate=s_d, stop_work=s_work)
     _warn_decimated(budget, getattr(result, "info", {}).get("record_every"))
     return budget
 

@@ -305,6 +305,9 @@ METRIC_INFO: dict[str, tuple[str, str, str, float]] = {
     "peak_applied_torque": ("peak applied torque", "N m", ".4g", 1.0),
     "torque_limit": ("torque limit", "N m", ".4g", 1.0),
     "saturated_fraction": ("fraction of samples with a saturated actuator", "%", ".2f", 100.0),
+    "stop_time": ("longest time a module spent on its joint stops", "s", ".3f", 1.0),
+    "stop_time_module_max": ("  module", "", "d", 1),
+    "peak_stop_torque": ("peak joint-stop torque", "N m", ".4g", 1.0),
     "workspace_max_amplitude_scale": ("largest amplitude scale inside the workspace (gait check; capped at 10)", "",
                                       ".4g", 1.0),
 }

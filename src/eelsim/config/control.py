@@ -9,6 +9,8 @@ from __future__ import annotations
 import inspect
 import math
 
+import numpy as np
+
 from ..control import CPG, PD, Actuators, ComputedTorque, Heading, Passive, TurnBias
 from ..errors import ConfigError
 from .values import Key
@@ -85,7 +87,18 @@ CONTROL: dict[str, Key] = {
         "damping": Key("numbers", 0.0, "C, damper on Θ̇: a number or [θ, φ, ψ]", "N m s/rad", **_TORQUE,
                        source="assumed"),
     }, source="assumed: every module driven"),
+    "stops": Key("table", {}, "joint stops: a compliant spring–damper past a [lo, hi] range on each joint axis "
+                 "(docs/control.md §5)", schema={
+        "type": Key("string", "box", "box: each module's stop box inscribed in its legs' workspace (none without "
+                    "legs), any axis given below replacing the box's; none: no stops",
+                    choices=("box", "none"), source="assumed: a real module has end stops (docs/model.md §9.4)"),
+        **{axis: Key("range", [], f"[lo, hi] of the {axis} angle {sym} on every module; []: the box's", "rad",
+                     low=-math.pi, high=math.pi, why="a joint angle is an angle", source="assumed: the box's")
+           for axis, sym in (("roll", "θ"), ("pitch", "φ"), ("yaw", "ψ"))},
+    }, source="assumed: the stop box when the legs are modelled"),
 }
+
+STOP_AXES = ("roll", "pitch", "yaw")
 
 
 def _three(path, value):
@@ -112,6 +125,7 @@ def check_control(cfg):
     if any(m > n for m in mods) or len(set(mods)) != len(mods):
         raise ConfigError(f"control.passive.modules: expected distinct module numbers 1 … robot.n_modules = {n}, got "
                           f"{mods!r}", key="control.passive.modules", value=mods)
+    _check_stops(c["stops"], cfg["modules"]["legs"])
     if len(c["waypoint"]) != 2 if isinstance(c["waypoint"], list) else True:
         raise ConfigError(f"control.waypoint: expected [x, y], got {c['waypoint']!r}", key="control.waypoint",
                           value=c["waypoint"])
@@ -126,6 +140,37 @@ def check_control(cfg):
     if cfg["gait"]["waves"] and c["type"] == "cpg":
         raise ConfigError('control.type: "cpg" locks to one travelling wave; [[gait.waves]] superposes several',
                           key="control.type", value="cpg")
+
+
+def _check_stops(s, legs):
+    given = [a for a in STOP_AXES if s[a] != []]
+    if s["type"] == "none" and given:
+        raise ConfigError(f'control.stops.{given[0]}: not read with control.stops.type = "none" (no stops); remove '
+                          'it or use type = "box"', key=f"control.stops.{given[0]}", value=s[given[0]])
+    if s["type"] == "box" and given and not legs and len(given) < 3:
+        missing = [a for a in STOP_AXES if a not in given]
+        raise ConfigError(f"control.stops.{missing[0]}: without the legs (modules.legs = false) there is no stop box "
+                          f"to take the other axes from; give roll, pitch and yaw, or none of them",
+                          key=f"control.stops.{missing[0]}")
+
+
+def _stops(s, model):
+    """Actuators.stops of the resolved [control.stops] table: None, "auto", or the (n, 3, 2) ranges."""
+    if s["type"] == "none":
+        return None
+    given = {i: s[a] for i, a in enumerate(STOP_AXES) if s[a] != []}
+    if not given:
+        return "auto"
+    n = model.n_modules
+    if model.modules:
+        from ..mechanism.workspace import stop_box
+
+        box = np.stack([stop_box(model.modules[k]) for k in range(n)])
+    else:
+        box = np.zeros((n, 3, 2))
+    for i, v in given.items():
+        box[:, i] = v
+    return box
 
 
 def _limit(v):
@@ -178,7 +223,7 @@ def controller_from_config(cfg, model, gait):
                         max_offset=c["max_offset"], period=_period(gait))
     p = c["passive"]
     passive = Passive(p["modules"], p["stiffness"], p["damping"]) if p["modules"] else None
-    return inner, Actuators(_limit(c["torque_limit"]), _limit(c["speed_limit"]), passive)
+    return inner, Actuators(_limit(c["torque_limit"]), _limit(c["speed_limit"]), passive, _stops(c["stops"], model))
 
 
 def _ramp(gait):

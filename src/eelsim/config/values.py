@@ -177,8 +177,22 @@ def _integers(path, value, key: Key):
     return [_integer(f"{path}[{i}]", v, key) for i, v in enumerate(value)]
 
 
+def _range(path, value, key: Key):
+    """[] (not given) or [lo, hi] with lo < hi."""
+    if value == []:
+        return []
+    if not isinstance(value, list) or len(value) != 2:
+        raise ConfigError(f"{path}: expected [lo, hi]{bounds(key)} or [] (not given), got {show(value)}", key=path,
+                          value=value)
+    lo, hi = (_number(f"{path}[{i}]", v, key) for i, v in enumerate(value))
+    if not lo < hi:
+        raise ConfigError(f"{path}: expected [lo, hi] with lo < hi, got {show(value)}", key=path, value=value)
+    return [lo, hi]
+
+
 KINDS: dict[str, Callable] = {"number": _number, "integer": _integer, "boolean": _boolean, "string": _string,
-                               "numbers": _numbers, "vectors": _vectors, "motors": _motors, "integers": _integers}
+                               "numbers": _numbers, "vectors": _vectors, "motors": _motors, "integers": _integers,
+                               "range": _range}
 
 
 def hint(word, options) -> str:

@@ -6,11 +6,13 @@
   Γ_max (1 − |q̇|/q̇_max)₊ (no drive at or above q̇_max), a braking torque to Γ_max.
 * Passive modules (a passive tail): their motors are unpowered (the command is replaced by 0; the
   legs and rotor inertia stay) and a spring and damper act on Θ: τ_Θ = −K Θ − C Θ̇.
-* Joint stops (opt-in, ``stops="box"`` or explicit [lo, hi] per axis): past a stop, by the penetration
+* Joint stops (by default each module's stop box when the legs are modelled, ``stops="auto"``; ``"box"``,
+  explicit [lo, hi] per axis, or None for none): past a stop, by the penetration
   p > 0, a compliant unilateral spring–damper acts on the joint, τ = ∓(k p + c(p) ṗ), potential ½ k p²,
-  k = I_ref (2π/τ_s)² with τ_s = :data:`STOP_PERIOD` and I_ref the inertia the axis feels at rest, with
+  k = I_ref (2π/τ_s)² / ρ with τ_s = :data:`STOP_PERIOD` and I_ref the inertia the axis feels at rest, with
   the fluid's added inertia, the head and the other joints free (1 / (M⁻¹)_ii of :func:`eelsim.mass_matrix`
-  at Θ = 0), c(p) = 2 √(k I_ref) min(p /
+  at Θ = 0), ρ the spectral radius of M⁻¹ diag(I_ref) (every stop engaged, the fastest mode keeps τ_s),
+  c(p) = 2 √(k I_ref / ρ) min(p /
   :data:`STOP_DEPTH`, 1): critically damped once p ≥ STOP_DEPTH, and 0 at contact so the torque is
   continuous (docs/control.md §5).
 """
@@ -27,6 +29,7 @@ __all__ = ["Actuators", "Passive", "Stops", "STOP_PERIOD", "STOP_DEPTH"]
 
 STOP_PERIOD = 0.02  # [s] τ_s: the stop's natural period on the axis's inertia
 STOP_DEPTH = 0.01  # [rad] the penetration from which a stop is critically damped
+STOP_CHOICES = ("auto", "box")  # Actuators.stops besides None and explicit ranges
 
 
 def _per_axis(name, value, unit, *, positive=False):
@@ -101,21 +104,51 @@ class Stops:
         p = self.penetration(theta)
         return 0.5 * self.k * p * p
 
+    def dissipation(self, theta, theta_dot, p=None) -> float:
+        """The power the stops' dampers dissipate, Σ c min(|p|/STOP_DEPTH, 1) ṗ² ≥ 0 [W] (ṗ = Θ̇ past a stop): the
+        rate of the dissipated energy the swim integrates as a state (docs/control.md §5). In the compiled
+        stage's order of operations (row by row, axis by axis)."""
+        p = self.penetration(theta) if p is None else p
+        if not np.any(p):
+            return 0.0
+        c = self.c * np.minimum(np.abs(p) / STOP_DEPTH, 1.0)
+        d = np.where(p != 0.0, c * np.asarray(theta_dot, dtype=float) * np.asarray(theta_dot, dtype=float), 0.0)
+        total = 0.0
+        for x in d.ravel():  # a sequential sum, as the compiled loop adds them
+            total += float(x)
+        return total
+
 
 def _nested(x):
     return tuple(_nested(v) for v in x) if isinstance(x, list) else x
 
 
+_RESOLVED: dict = {}  # (model fingerprint, stops) → Stops: a swim per env step must not redo the mass matrix
+
+
 def stops_of(model, stops) -> Stops | None:
-    """The :class:`Stops` of ``Actuators.stops`` on ``model``: None; "box", each module's stop box
-    (:func:`eelsim.mechanism.workspace.stop_box`, needs the legs); or explicit [lo, hi] per axis, (3, 2) for
-    every module or (n, 3, 2)."""
-    if stops is None:
+    """The :class:`Stops` of ``Actuators.stops`` on ``model``: None; "auto", the stop boxes when the legs are
+    modelled, else none; "box", each module's stop box (:func:`eelsim.mechanism.workspace.stop_box`, needs the
+    legs); or explicit [lo, hi] per axis, (3, 2) for every module or (n, 3, 2). Resolved once per model and
+    stops (a few ms for the paper's robot), then shared: treat it as read-only."""
+    if stops is None or (isinstance(stops, str) and stops == "auto" and not model.modules):
         return None
+    key = (model.fingerprint, stops if isinstance(stops, (str, tuple)) else None)
+    if key[1] is not None and key in _RESOLVED:
+        return _RESOLVED[key]
+    out = _resolve(model, stops)
+    if key[1] is not None:
+        if len(_RESOLVED) > 256:
+            _RESOLVED.clear()
+        _RESOLVED[key] = out
+    return out
+
+
+def _resolve(model, stops) -> Stops:
     n = model.n_modules
     if isinstance(stops, str):
-        if stops != "box":
-            raise ValueError(f"stops: expected None, \"box\" or [lo, hi] per axis, got {stops!r}")
+        if stops not in STOP_CHOICES:
+            raise ValueError(f"stops: expected None, \"auto\", \"box\" or [lo, hi] per axis, got {stops!r}")
         if not model.modules:
             raise ValueError("stops: \"box\" is the legs' workspace box, but the model has no legs "
                              "(robot.leg_length); give [lo, hi] per axis")
@@ -133,22 +166,32 @@ def stops_of(model, stops) -> Stops | None:
     # I_ref: the inertia the axis itself feels, the head and every other joint free, 1 / (M⁻¹)_ii at rest. The
     # diagonal M_ii (the rest locked) is the whole distal chain's, up to 10⁴× more: stops tuned on it were far
     # too stiff for the body that meets them, and the 1 N m PD diverged at its first contact even at dt = 1 ms
-    inertia = 1.0 / np.diag(np.linalg.inv(mass_matrix(model, np.zeros((n, 3)))))[6:].reshape(n, 3)
-    k = inertia * (2 * np.pi / STOP_PERIOD) ** 2
-    return Stops(np.array(box[..., 0]), np.array(box[..., 1]), k, 2.0 * np.sqrt(k * inertia))
+    Minv = np.linalg.inv(mass_matrix(model, np.zeros((n, 3))))
+    inertia = 1.0 / np.diag(Minv)[6:].reshape(n, 3)
+    # Every joint on its stops at once: the modes couple, and the fastest one of M⁻¹ K with K = I_ref ω² is
+    # √ρ × ω, ρ the spectral radius of M⁻¹ diag(I_ref) (3.0 on the paper's robot): K and C are divided by ρ so
+    # that mode keeps the period τ_s, critically damped (tuned per axis alone, random torques diverged at 5 ms)
+    rho = float(np.max(np.abs(np.linalg.eigvals(Minv[6:, 6:] * inertia.ravel()[None, :])))) if n else 1.0
+    rho = max(rho, 1.0)
+    k = inertia * (2 * np.pi / STOP_PERIOD) ** 2 / rho
+    out = Stops(np.array(box[..., 0]), np.array(box[..., 1]), k, 2.0 * np.sqrt(k * inertia / rho))
+    for a in (out.lo, out.hi, out.k, out.c):
+        a.flags.writeable = False
+    return out
 
 
 @dataclass(frozen=True)
 class Actuators:
     """Limits and passive modules. ``torque_limit`` [N m] and ``speed_limit`` [rad/s]: None (none), a
     number or 3 per-axis values (per motor label with a motor-output controller, per joint axis with a
-    joint-output one); ``passive``: a :class:`Passive` or None; ``stops``: None (no joint stops), "box"
-    (each module's stop box) or [lo, hi] per axis (:func:`stops_of`)."""
+    joint-output one); ``passive``: a :class:`Passive` or None; ``stops``: "auto" (the default: each module's
+    stop box when the model has legs, none without), "box" (the stop boxes; the legs needed), [lo, hi] per axis,
+    or None (no joint stops) (:func:`stops_of`)."""
 
     torque_limit: object = None
     speed_limit: object = None
     passive: Passive | None = None
-    stops: object = None
+    stops: object = "auto"
 
     def __post_init__(self):
         if self.torque_limit is not None:
@@ -164,8 +207,8 @@ class Actuators:
             if a.shape[-2:] != (3, 2) or a.ndim not in (2, 3):
                 raise ValueError(f"stops: expected [lo, hi] per axis, (3, 2) or (n, 3, 2) [rad], got shape {a.shape}")
             object.__setattr__(self, "stops", _nested(a.tolist()))
-        elif isinstance(self.stops, str) and self.stops != "box":
-            raise ValueError(f"stops: expected None, \"box\" or [lo, hi] per axis, got {self.stops!r}")
+        elif isinstance(self.stops, str) and self.stops not in STOP_CHOICES:
+            raise ValueError(f"stops: expected None, \"auto\", \"box\" or [lo, hi] per axis, got {self.stops!r}")
 
     @property
     def limited(self) -> bool:

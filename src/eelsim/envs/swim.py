@@ -84,6 +84,7 @@ class EelSwimEnv(gym.Env):
     termination_penalty : float  the reward of a step that ends in a failure is −penalty.
     gait : TravellingWave, optional   the ``"cpg"`` mode's base drive (default the paper's gait).
     kp, kd : the CPG's PD gains.
+    stops : the joint stops, as ``Actuators(stops=…)``: "auto" (the default: the stop boxes with legs), None.
     render_mode : None (no rendering is implemented).
     """
 
@@ -91,7 +92,8 @@ class EelSwimEnv(gym.Env):
 
     def __init__(self, model=None, *, action: str = "torques", control_period: float = 0.1, dt: float = 5e-3,
                  episode_time: float = 20.0, torque_limit: float | None = 5.0, energy_weight: float = 0.01,
-                 termination_penalty: float = 10.0, gait=None, kp=20.0, kd=0.5, render_mode=None):
+                 termination_penalty: float = 10.0, gait=None, kp=20.0, kd=0.5, render_mode=None,
+                 stops="auto"):
         if action not in ACTIONS:
             raise ValueError(f"action: expected one of {list(ACTIONS)}, got {action!r}")
         if render_mode is not None:
@@ -111,7 +113,7 @@ class EelSwimEnv(gym.Env):
             real_number("torque_limit", torque_limit, low=0.0, strict=True, high=1e6, unit="N m")
         self.energy_weight = real_number("energy_weight", energy_weight, low=0.0)
         self.termination_penalty = real_number("termination_penalty", termination_penalty, low=0.0)
-        self.actuators = Actuators(torque_limit=self.torque_limit)
+        self.actuators = Actuators(torque_limit=self.torque_limit, stops=stops)
         if action == "torques":
             self.controller = _Held(n)
             self.action_space = spaces.Box(-1.0, 1.0, (3 * n,), dtype=np.float32)
@@ -247,7 +249,7 @@ class EelSwimEnv(gym.Env):
         n, s = self.n, STATE_SIZE
         parts = [y[TWIST], y[ORIENTATION], y[s:s + 6 * n]]
         if self.mode == "cpg":
-            c = y[s + 6 * n:]
+            c = y[s + 6 * n:s + 9 * n]  # the CPG's [φ, r, ṙ]; the joint stops' dissipated energy after it
             phi = c[:n]
             parts += [np.sin(phi), np.cos(phi), c[n:]]
         obs = np.concatenate(parts).astype(np.float32)

@@ -205,7 +205,7 @@ def _torque_batch(mlist, glist, alist, states, plan, full, errors, threads):
                              "eelsim.simulate for each member instead")
         if b and len(y) != len(ys[0]):
             raise ValueError(f"gaits[{b}]: its state has {len(y)} values, gaits[0]'s {len(ys[0])}: members share "
-                             "one controller state size (e.g. all steered by a Heading or none)")
+                             "one state size (e.g. all steered by a Heading or none, all with joint stops or none)")
         systems.append(s)
         ys.append(y)
         parts.append(p)
@@ -239,7 +239,7 @@ def _torque_batch(mlist, glist, alist, states, plan, full, errors, threads):
     if full:
         results = []
         for b in range(B):
-            res = torque_result(mlist[b], _ts.Samples(*(x[b] for x in out)))
+            res = torque_result(mlist[b], _ts.Samples(*(x[b] for x in out)), systems[b].stops)
             res.info.update(run_info(systems[b], plan, "compiled"), threads=info["threads"])
             results.append(res)
         check_tails(mlist, results[0].time, lambda b: results[b].body_twists[:, -1, 0], failed)

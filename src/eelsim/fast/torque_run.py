@@ -129,16 +129,16 @@ def compiled_loop(system, plan, y, tick):
         try:
             raise_failure(system, plan, step, y, code)
         except Exception as exc:
-            keep_partial(exc, lambda: _partial(model, out, kept))
+            keep_partial(exc, lambda: _partial(model, out, kept, system.stops))
             raise
-    return to_result(model, out)
+    return to_result(model, out, system.stops)
 
 
-def _partial(model, out, k):
+def _partial(model, out, k, stops):
     """The SimulationResult of the first ``k`` (complete) samples of ``out``, or None if there are none."""
     if k == 0:
         return None
-    part = to_result(model, _ts.Samples(*(x[:k].copy() for x in out)))
+    part = to_result(model, _ts.Samples(*(x[:k].copy() for x in out)), stops)
     part.info["loop"] = "compiled"
     return part
 
@@ -175,8 +175,9 @@ def allocate(n, N, size, batch=(), compact=False):
                        a(N, n, 3, fill=np.nan), a(N, n + 1, 3), a(N, n + 1, 3, 3))
 
 
-def to_result(model, out):
-    """The SimulationResult of one swim's samples ``out`` (:func:`allocate`, not compact)."""
+def to_result(model, out, stops=None):
+    """The SimulationResult of one swim's samples ``out`` (:func:`allocate`, not compact) under the joint
+    ``stops`` (control.actuators.Stops) or none."""
     n, N = model.n_modules, len(out.t)
     layout = forward_layout(n)[0]
     fields = {}
@@ -188,7 +189,7 @@ def to_result(model, out):
     else:
         for name in ("motor_angles", "motor_rates", "motor_accelerations"):
             del fields[name]
-    return assemble(model, out.t, out.y, fields, out.cmd, out.app, out.ref, poses=(out.rot, out.pos))
+    return assemble(model, out.t, out.y, fields, out.cmd, out.app, out.ref, poses=(out.rot, out.pos), stops=stops)
 
 
 def _run(pk, ops, vals, ctl, y, plan, tick, motor, out):

@@ -218,10 +218,11 @@ class Checkpoint:
 
     def final_state(self) -> np.ndarray:
         """The state at the last sample, to continue the run bit for bit: (13,), or for a torque-driven
-        run the whole (13 + 6n + m,) [head, Θ, Θ̇, controller] (as ``SimulationResult.final_state``)."""
-        torque = "controller_state" in self._part_headers(self.parts - 1)
+        run the whole (13 + 6n + m + d,) [head, Θ, Θ̇, controller, stops] (as ``SimulationResult.final_state``)."""
+        have = self._part_headers(self.parts - 1)
         names = ("head_position", "head_orientation", "head_twist") + (
-            ("theta", "theta_dot", "controller_state") if torque else ())
+            ("theta", "theta_dot", "controller_state") if "controller_state" in have else ()) + (
+            ("stop_dissipation",) if "stop_dissipation" in have else ())
         last = self._part(self.parts - 1, names)
         return np.concatenate([np.ravel(last[k][-1]) for k in names])
 

@@ -78,6 +78,10 @@ RESULT_KEYS: tuple[ResultKey, ...] = (
               "torque-driven: the controller's output after the limits and passive modules", required=False),
     ResultKey("tracking_error", ("N", "n", 3), "rad", "torque-driven: Θ_ref − Θ", required=False),
     ResultKey("controller_state", ("N", "m"), "", "torque-driven: the controller's internal state", required=False),
+    ResultKey("stop_torques", ("N", "n", 3), "N m", "torque-driven with joint stops: their τ_Θ (0 between them)",
+              required=False),
+    ResultKey("stop_dissipation", ("N",), "J", "torque-driven with joint stops: the energy their dampers dissipated",
+              required=False),
     ResultKey("workspace_time", ("M",), "s", "sample times of the gait's workspace check", required=False),
     ResultKey("workspace_margin", ("M", "n"), "",
               "largest s with s Θ_k(t) reachable (inside iff ≥ 1; capped at 10), from the workspace check",
@@ -92,7 +96,8 @@ RESULT_KEYS: tuple[ResultKey, ...] = (
               required=False),
 )
 
-TORQUE_KEYS = ("joint_torques", "commanded_torques", "applied_torques", "tracking_error", "controller_state")
+TORQUE_KEYS = ("joint_torques", "commanded_torques", "applied_torques", "tracking_error", "controller_state",
+               "stop_torques", "stop_dissipation")
 """The keys only a torque-driven swim writes."""
 _MODEL_KEYS = ("lengths", "semi_y", "semi_z", "nose_length")
 _EXTRA_KEYS = _MODEL_KEYS + ("workspace_time", "workspace_margin")

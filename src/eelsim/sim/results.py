@@ -35,6 +35,9 @@ class SimulationResult:
                                     actuators' limits and passive modules
     tracking_error : (N, n, 3) or None   Θ_ref − Θ when the controller tracks a reference
     controller_state : (N, m) or None    the controller's internal state (torque-driven)
+    stop_torques : (N, n, 3) or None     torque-driven with joint stops: their τ_Θ (0 between the stops)
+    stop_dissipation : (N,) or None      torque-driven with joint stops: the energy their dampers have
+                                    dissipated since the start [J], integrated with the swim (a state)
     info : dict                     how it was computed: method, dt, backend, record_every,
                                     model_fingerprint, …
     extras : dict                   arrays stored beside the swim in a results file: the model's
@@ -64,6 +67,8 @@ class SimulationResult:
     applied_torques: np.ndarray | None = None
     tracking_error: np.ndarray | None = None
     controller_state: np.ndarray | None = None
+    stop_torques: np.ndarray | None = None
+    stop_dissipation: np.ndarray | None = None
     info: dict = field(default_factory=dict)
     extras: dict = field(default_factory=dict)
 
@@ -82,12 +87,14 @@ class SimulationResult:
     @property
     def final_state(self) -> np.ndarray:
         """(13,) [p_0, q_0, v, ω] at the last sample — for a torque-driven swim the whole state
-        (13 + 6n + m,) [head, Θ, Θ̇, controller] — : pass as ``initial_state`` (with ``start_step`` =
-        the steps done) to continue the run bit for bit."""
+        (13 + 6n + m + d,) [head, Θ, Θ̇, controller, the stops' dissipated energy] — : pass as ``initial_state``
+        (with ``start_step`` = the steps done) to continue the run bit for bit."""
         head = [self.head_position[-1], self.head_orientation[-1], self.head_twist[-1]]
         if self.controller_state is None:
             return np.concatenate(head)
-        return np.concatenate(head + [self.theta[-1].ravel(), self.theta_dot[-1].ravel(), self.controller_state[-1]])
+        tail = [] if self.stop_dissipation is None else [self.stop_dissipation[-1:]]
+        return np.concatenate(head + [self.theta[-1].ravel(), self.theta_dot[-1].ravel(), self.controller_state[-1]]
+                              + tail)
 
     def series(self) -> dict[str, np.ndarray]:
         """The time series by name (the fields of :data:`SERIES` that are not None)."""

@@ -1,11 +1,12 @@
 """Torque-driven swimming, the reference integrator (docs/control.md §6).
 
-The state is y = [p_0 (3), q_0 (4), ν (6), Θ (3n), Θ̇ (3n), c (m)]: the head state of
-:mod:`eelsim.sim.state`, the joints, and the controller's internal state. Each RK4 stage asks the
-controller for its torques, passes them through the actuators (limits, passive modules) and runs
-the forward dynamics (:func:`eelsim.dynamics.forward.articulated_body`) for V̇_0 and Θ̈:
+The state is y = [p_0 (3), q_0 (4), ν (6), Θ (3n), Θ̇ (3n), c (m), E_d (d)]: the head state of
+:mod:`eelsim.sim.state`, the joints, the controller's internal state and, with joint stops (d = 1), the
+energy their dampers have dissipated. Each RK4 stage asks the controller for its torques, passes them
+through the actuators (limits, passive modules, stops) and runs the forward dynamics
+(:func:`eelsim.dynamics.forward.articulated_body`) for V̇_0 and Θ̈:
 
-    ẏ = [state_rate(head, V̇_0), Θ̇, Θ̈, ċ].
+    ẏ = [state_rate(head, V̇_0), Θ̇, Θ̈, ċ, Σ c(p) ṗ²].
 
 Steps are at t0 + (start_step + i)·dt as for a prescribed swim, so a run continued from
 ``result.final_state`` (which is the whole y here) is bit-identical to one long run.
@@ -127,13 +128,18 @@ class TorqueSystem:
         return stop if passive is None else passive + stop
 
     @property
+    def d(self) -> int:
+        """1 with joint stops (y ends with the energy their dampers dissipated), else 0."""
+        return 0 if self.stops is None else 1
+
+    @property
     def size(self) -> int:
-        return STATE_SIZE + 6 * self.n + self.m
+        return STATE_SIZE + 6 * self.n + self.m + self.d
 
     def split(self, y):
         """Read-only views (head, Θ, Θ̇, controller) of y: a controller cannot write the integrator's state."""
-        n, s = self.n, STATE_SIZE
-        parts = y[:s], y[s:s + 3 * n].reshape(n, 3), y[s + 3 * n:s + 6 * n].reshape(n, 3), y[s + 6 * n:]
+        n, s, c = self.n, STATE_SIZE, STATE_SIZE + 6 * self.n
+        parts = y[:s], y[s:s + 3 * n].reshape(n, 3), y[s + 3 * n:c].reshape(n, 3), y[c:c + self.m]
         for p in parts:
             p.flags.writeable = False
         return parts
@@ -178,7 +184,10 @@ class TorqueSystem:
                 raise ValueError(f"{type(ctrl).__name__}.controller_rate at t = {t:.6g} s: expected {self.m} finite "
                                  f"values, got shape {dc.shape}" + ("" if dc.shape != (self.m,) else " with non-finite"
                                                                      " entries"))
-        dy = np.concatenate([self.rate(head, fwd.head_acceleration), thd.ravel(), fwd.theta_ddot.ravel(), dc])
+        parts = [self.rate(head, fwd.head_acceleration), thd.ravel(), fwd.theta_ddot.ravel(), dc]
+        if self.d:  # the stops' dampers' power, integrated: the energy they dissipated (analysis.energy)
+            parts.append([self.stops.dissipation(th, thd)])
+        dy = np.concatenate(parts)
         if not record:
             return dy, None
         ref = ctrl.reference(t, st, model)  # Θ_ref copied, as the torques are (control.base.check_output)
@@ -206,7 +215,8 @@ class TorqueSystem:
         """SimulationDivergedError if the head or the joints blow up (time and quantity named)."""
         head, th, thd, c = self.split(y)
         check_state(t, head)
-        for name, a in (("theta", th), ("theta_dot", thd), ("controller_state", c)):
+        dissipated = y[self.size - self.d:]
+        for name, a in (("theta", th), ("theta_dot", thd), ("controller_state", c), ("stop_dissipation", dissipated)):
             if not np.all(np.isfinite(a)):
                 raise SimulationDivergedError(f"simulation diverged at t = {t:.6g} s: {name} is not finite",
                                               time=t, quantity=name)
@@ -224,6 +234,8 @@ class TorqueSystem:
 
         n = self.n
         y = np.asarray(initial_state, dtype=float) if initial_state is not None else None
+        if self.d and y is not None and y.shape == (self.size - 1,) and self.size - 1 != STATE_SIZE:
+            y = np.append(y, 0.0)  # a state without the stops' dissipated energy: none dissipated yet
         if y is not None and y.shape == (self.size,) and self.size != STATE_SIZE:
             if initial_theta is not None or initial_theta_dot is not None:
                 raise ValueError("initial_theta, initial_theta_dot: not with a full initial_state (it holds Θ, Θ̇)")
@@ -234,7 +246,8 @@ class TorqueSystem:
             return out
         if y is not None and y.shape != (STATE_SIZE,):
             raise ValueError(f"initial_state: expected the head state (13 values) or the whole torque-driven state "
-                             f"({self.size} = 13 + 6n + {self.m}: head, Θ, Θ̇, controller), got shape {y.shape}")
+                             f"({self.size} = 13 + 6n + {self.m} + {self.d}: head, Θ, Θ̇, controller, the stops' "
+                             f"dissipated energy), got shape {y.shape}")
         head = head_state(initial_state)
         ref = self.controller.reference(t0, None, self.model)
         th = _joint("initial_theta", initial_theta, n, None if ref is None else ref.theta)
@@ -243,7 +256,7 @@ class TorqueSystem:
         if c.shape != (self.m,) or not np.all(np.isfinite(c)):
             raise ValueError(f"{type(self.controller).__name__}.initial_controller_state: expected {self.m} finite "
                              f"values, got shape {c.shape}")
-        return np.concatenate([head, th.ravel(), thd.ravel(), c])
+        return np.concatenate([head, th.ravel(), thd.ravel(), c, np.zeros(self.d)])
 
 
 def _joint(name, value, n, default):
@@ -307,7 +320,13 @@ def run_info(system, plan, loop: str) -> dict:
     c = system.controller
     return dict(method="rk4", dt=plan.dt, backend=system.backend, record_every=plan.record_every,
                 model_fingerprint=system.model.fingerprint, driver="controller", controller=repr(c),
-                control_output=c.output, controller_state_size=system.m, loop=loop)
+                control_output=c.output, controller_state_size=system.m, loop=loop,
+                stops=_listed(system.actuators.stops))
+
+
+def _listed(x):
+    """Actuators.stops as JSON holds it: None, a name, or nested lists of [lo, hi]."""
+    return [_listed(v) for v in x] if isinstance(x, tuple) else x
 
 
 def _rk4(system, plan, y, tick):
@@ -344,16 +363,18 @@ def _assemble(system, records) -> SimulationResult:
     refs = [s["reference"] for s in samples]
     reference = None if refs[0] is None else np.array(refs)
     return assemble(model, t, Y, fields, np.array([s["commanded"] for s in samples]),
-                    np.array([s["applied"] for s in samples]), reference)
+                    np.array([s["applied"] for s in samples]), reference, stops=system.stops)
 
 
-def assemble(model, t, Y, fields, commanded, applied, reference=None, poses=None) -> SimulationResult:
-    """The SimulationResult of N samples: times t (N,), states Y (N, 13 + 6n + m), the forward dynamics'
+def assemble(model, t, Y, fields, commanded, applied, reference=None, poses=None, stops=None) -> SimulationResult:
+    """The SimulationResult of N samples: times t (N,), states Y (N, 13 + 6n + m + d), the forward dynamics'
     series ``fields`` (head_acceleration, theta_ddot, wrenches, fluid_wrenches, body_twists,
     generalized_forces and, with legs, the motor series), the commanded and applied torques (N, n, 3),
-    the reference Θ (N, n, 3) or None, and the bodies' world poses (R_wk (N, n+1, 3, 3), p_wk (N, n+1, 3))
-    when the compiled loop has them (else computed here)."""
+    the reference Θ (N, n, 3) or None, the bodies' world poses (R_wk (N, n+1, 3, 3), p_wk (N, n+1, 3))
+    when the compiled loop has them (else computed here), and the joint stops (control.actuators.Stops, d = 1:
+    their torques from each sample's Θ, Θ̇, as the stage computed them, and the dissipated energy y[-1])."""
     n = model.n_modules
+    d = 0 if stops is None else 1
     head = Y[:, :STATE_SIZE]
     th = Y[:, STATE_SIZE:STATE_SIZE + 3 * n].reshape(-1, n, 3)
     thd = Y[:, STATE_SIZE + 3 * n:STATE_SIZE + 6 * n].reshape(-1, n, 3)
@@ -368,4 +389,8 @@ def assemble(model, t, Y, fields, commanded, applied, reference=None, poses=None
         motor_rates=fields.get("motor_rates"), motor_accelerations=fields.get("motor_accelerations"),
         motor_torques=fields.get("motor_torques"), joint_torques=fields["generalized_forces"],
         commanded_torques=commanded, applied_torques=applied,
-        tracking_error=None if reference is None else reference - th, controller_state=Y[:, STATE_SIZE + 6 * n:])
+        tracking_error=None if reference is None else reference - th,
+        controller_state=Y[:, STATE_SIZE + 6 * n:Y.shape[1] - d],
+        stop_torques=None if stops is None else np.array([stops.torques(a, b) for a, b in zip(th, thd, strict=True)]
+                                                         ).reshape(-1, n, 3),
+        stop_dissipation=None if stops is None else Y[:, -1])

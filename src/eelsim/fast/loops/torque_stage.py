@@ -171,7 +171,38 @@ def stage(s, t, y, dy, w, first, recording, step):
         for i in range(3):
             dy[_S + 3 * j + i] = thd[j, i]
             dy[_S + 3 * n + 3 * j + i] = thdd[j, i]
+    if s.ctl.stops:  # y ends with the energy the stops' dampers dissipated (sim.torque.TorqueSystem.d)
+        dy[y.shape[0] - 1] = _stop_dissipation(s.ctl, th, thd, n)
     return 0
+
+
+@njit(**INLINE)
+def _stop_penetration(law, th, j, i):
+    """p of axis i of module j + 1 past its stops (control.actuators.Stops.penetration)."""
+    x, lo, hi = th[j, i], law[0, j, i], law[1, j, i]
+    return x - hi if x > hi else (x - lo if x < lo else 0.0)
+
+
+@njit(**INLINE)
+def _stop_dissipation(ctl, th, thd, n):
+    """Σ c min(|p|/depth, 1) ṗ², control.actuators.Stops.dissipation in its order of operations."""
+    law, total = ctl.stop_law, 0.0
+    for j in range(n):
+        for i in range(3):
+            p = _stop_penetration(law, th, j, i)
+            total += law[3, j, i] * min(abs(p) / ctl.stop_depth, 1.0) * thd[j, i] * thd[j, i] if p != 0.0 else 0.0
+    return total
+
+
+@njit(**INLINE)
+def _on_stops(ctl, th, n):
+    """Whether any joint is past one of its stops."""
+    if ctl.stops:
+        for j in range(n):
+            for i in range(3):
+                if _stop_penetration(ctl.stop_law, th, j, i) != 0.0:
+                    return True
+    return False
 
 
 @njit(**INLINE)
@@ -278,7 +309,7 @@ def _dynamics(s, y, th, thd, w):
     ctl = s.ctl
     n = s.hdr[H_N]
     shared = ctl.law == COMPUTED_TORQUE and not ctl.own_model
-    if shared and _delivered(w.cmd, w.app, ctl.passive):
+    if shared and _delivered(w.cmd, w.app, ctl.passive) and not _on_stops(ctl, th, n):
         for j in range(n):
             if abs(w.trig[j, 2]) < 1e-3:  # the forward dynamics' RPY singularity (articulated's code 2)
                 return 2
@@ -303,8 +334,7 @@ def _joint_forces(s, th, thd, w, rotors):
             tau[j, i] = -(ctl.stiffness[i] * th[j, i] + ctl.damping[i] * thd[j, i]) if passive[j] else 0.0
             if ctl.stops:
                 law = ctl.stop_law
-                x, lo, hi = th[j, i], law[0, j, i], law[1, j, i]
-                p = x - hi if x > hi else (x - lo if x < lo else 0.0)
+                p = _stop_penetration(law, th, j, i)
                 if p != 0.0:
                     c = law[3, j, i] * min(abs(p) / ctl.stop_depth, 1.0)
                     tau[j, i] += -(law[2, j, i] * p + c * thd[j, i])
