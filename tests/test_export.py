@@ -242,14 +242,13 @@ class _Held(eelsim.control.Controller):
         return self.tau
 
 
-def test_a_mujoco_swim_under_joint_torques_agrees_with_eelsim_in_vacuum(model):
-    """The same constant joint torques on the torque motors and on eelsim's torque-driven swim, in vacuum,
-    RK4 at the same 1 ms step, 1 s (the hinges are not limited): measured 1.4e-13 m (head position) and
-    1.4e-13 rad (joint angles, which swing up to 3.3 rad) apart; the bound is the issue's 1e-8."""
+def _both_swims(model, scale, dt=1e-3):
+    """eelsim's and MuJoCo's 1 s swims (RK4, ``dt``) under the constant joint torques ``scale`` × a fixed
+    pattern, on the torque motors of ``model``'s MJCF: (eelsim's result, the MjModel, MuJoCo's head positions
+    (N, 3) and joint angles (N, n, 3))."""
     mj = _mujoco()
-    # the legless robot: no workspace to leave (with legs these torques leave it at 0.41 s)
-    tau = 0.02 * np.array([[1.0, -0.5, 0.8], [-0.3, 0.6, -1.0], [0.7, 0.2, 0.5], [-0.9, -0.4, 0.3], [0.4, 0.9, -0.6]])
-    dt = 1e-3
+    tau = scale * np.array([[1.0, -0.5, 0.8], [-0.3, 0.6, -1.0], [0.7, 0.2, 0.5], [-0.9, -0.4, 0.3],
+                            [0.4, 0.9, -0.6]])
     ours = eelsim.simulate(model, _Held(tau), 1.0, dt, backend="fast")
     mm = mj.MjModel.from_xml_string(export.to_mjcf(model, timestep=dt, integrator="RK4", actuators="torque",
                                                    torque_limit=1.0))
@@ -260,8 +259,27 @@ def test_a_mujoco_swim_under_joint_torques_agrees_with_eelsim_in_vacuum(model):
         mj.mj_step(mm, d)
         head.append(d.qpos[:3].copy())
         theta.append(d.qpos[7:].copy())
-    head, theta = np.array(head), np.array(theta).reshape(-1, N, 3)
+    return ours, mm, np.array(head), np.array(theta).reshape(-1, N, 3)
+
+
+def test_a_mujoco_swim_under_joint_torques_agrees_with_eelsim_in_vacuum(model):
+    """The same constant joint torques on the torque motors and on eelsim's torque-driven swim, in vacuum,
+    RK4 at the same 1 ms step, 1 s (the hinges are not limited): measured 1.4e-13 m (head position) and
+    1.4e-13 rad (joint angles, which swing up to 3.3 rad) apart; the bound is the issue's 1e-8."""
+    # the legless robot: no workspace to leave (with legs these torques leave it at 0.41 s)
+    ours, mm, head, theta = _both_swims(model, 0.02)
     assert np.abs(theta[-1]).max() > 0.05  # the joints moved
+    assert np.abs(head - ours.head_position).max() <= 1e-8
+    assert np.abs(theta - ours.theta).max() <= 1e-8
+
+
+def test_with_legs_and_inside_the_stops_mujoco_agrees_too():
+    """The legged robot (its hinges limited to the stop boxes in the MJCF, eelsim's stops on): torques small
+    enough that no joint reaches a stop in 1 s (roll's ±0.089 rad is reached by 1 mN m on 0.0045 kg m²);
+    measured 7e-17 m and 8e-16 rad apart (the legs add nothing in joint space: massless, no rotors)."""
+    ours, mm, head, theta = _both_swims(eelsim.paper_model(N, fluid=None), 0.0005)
+    assert np.all(ours.stop_torques == 0.0) and np.abs(ours.theta).max() > 0.01  # moved, never on a stop
+    assert mm.nu == 3 * N and mm.jnt_limited[1:].all()
     assert np.abs(head - ours.head_position).max() <= 1e-8
     assert np.abs(theta - ours.theta).max() <= 1e-8
 

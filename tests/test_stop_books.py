@@ -17,7 +17,7 @@ from eelsim.analysis.control import control_summary
 from eelsim.analysis.energy import energy_budget
 from eelsim.config import load_config
 from eelsim.config.build import run_parts
-from eelsim.control import CPG, PD, Actuators, ComputedTorque
+from eelsim.control import CPG, PD, Actuators, ComputedTorque, HeldTorques
 from eelsim.control.actuators import stops_of
 from eelsim.errors import ConfigError
 from eelsim.mechanism.workspace import stop_box
@@ -148,3 +148,50 @@ def test_the_config_stops_table(tmp_path):
 def test_bad_config_stops_are_refused_naming_the_key(tmp_path, text, match):
     with pytest.raises(ConfigError, match=match):
         _stops_of_config(tmp_path, text)
+
+
+def test_random_joint_torques_swim_on_the_stops_without_leaving_the_workspace(model):
+    """The issue's random-torque study, shortened (benchmarks/random_torques.py runs it whole: 100 runs × 20 s
+    per level; measured ±1 and ±0.1 N m 100/100, ±5 N m 0/100 at the default stops and dt = 5 ms)."""
+    for level in (1.0, 0.1):
+        for seed in range(5):
+            values = np.random.default_rng(seed).uniform(-level, level, size=(51, 12, 3))
+            r = eelsim.simulate(model, HeldTorques(values, 0.1), 5.0, DT, record_every=20)
+            assert r.time[-1] == pytest.approx(5.0) and r.info["loop"] == "compiled"
+    assert np.any(r.stop_torques != 0.0)  # they did press the stops
+    with pytest.raises(eelsim.errors.EelsimError):  # without the stops: out of the workspace or diverged, early
+        eelsim.simulate(model, HeldTorques(values * 10, 0.1), 5.0, DT, actuators=Actuators(stops=None))
+
+
+@pytest.mark.parametrize("output", ["joint", "motor"])
+def test_held_torques_compile_and_agree_with_the_python_loop(small, output):
+    values = np.random.default_rng(3).uniform(-0.05, 0.05, size=(12, 4, 3))
+    ctl = HeldTorques(values, 0.1, t0=0.05, output=output)
+    fast = eelsim.simulate(small, ctl, 1.0, DT, backend="fast")
+    ref = eelsim.simulate(small, ctl, 1.0, DT, backend="reference")
+    assert fast.info["loop"] == "compiled" and ref.info["loop"] == "python"
+    assert fast.tracking_error is None and ref.tracking_error is None
+    np.testing.assert_array_equal(fast.commanded_torques, ref.commanded_torques)  # the same value at every sample
+    # value i on [t0 + 0.1 i, t0 + 0.1 (i + 1)), the first before t0, the last after the end
+    assert [ctl.index(t) for t in (0.0, 0.1, 0.16, 0.3, 1.24, 1.26, 9.0)] == [0, 0, 1, 2, 11, 11, 11]
+    for k, t in enumerate(fast.time):
+        np.testing.assert_array_equal(fast.commanded_torques[k], values[ctl.index(t)])
+    # measured 1e-16 rad after 1 s (no contact)
+    np.testing.assert_allclose(fast.theta, ref.theta, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(fast.head_position, ref.head_position, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(values=np.zeros((3, 4)), period=0.1), "values: expected finite torques of shape \\(K, n, 3\\)"),
+    (dict(values=np.full((3, 4, 3), np.nan), period=0.1), "non-finite"),
+    (dict(values=np.zeros((3, 4, 3)), period=0.0), "period"),
+    (dict(values=np.zeros((3, 4, 3)), period=0.1, output="legs"), "output: expected one of"),
+])
+def test_bad_held_torques_are_refused_naming_the_argument(kw, match):
+    with pytest.raises(ValueError, match=match):
+        HeldTorques(**kw)
+
+
+def test_held_torques_for_another_robot_are_refused(small):
+    with pytest.raises(ValueError, match="HeldTorques.values: 5 modules, the robot has 4"):
+        eelsim.simulate(small, HeldTorques(np.zeros((2, 5, 3)), 0.1), 0.1, DT, backend="reference")

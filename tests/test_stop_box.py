@@ -40,13 +40,15 @@ def test_every_pose_in_the_box_is_reachable_and_regular(module, rng):
 
 def test_the_box_holds_the_paper_numbers_and_is_tight(module):
     box = W.stop_box(module)
-    np.testing.assert_allclose(box[:, 1], [0.128, 0.136, 0.8], atol=5e-4)  # the numbers docs/model.md §9 gives
+    np.testing.assert_allclose(box[:, 1], [0.0892, 0.0966, 0.8], atol=5e-4)  # the numbers docs/model.md §9.4 gives
     np.testing.assert_array_equal(box[:, 0], -box[:, 1])
-    # 1 % more roll and pitch (the yaw kept) leaves the workspace somewhere in the box
+    # the margin is there: the box grown by STOP_MARGIN on every axis is inside the workspace, and tight (1 % more
+    # roll and pitch of the grown box, its yaw kept, leaves it somewhere)
     u = np.linspace(-1, 1, 25)
     grid = np.array(np.meshgrid(u, u, u, indexing="ij")).reshape(3, -1).T
-    wider = box[:, 1] * [1.01, 1.01, 1.0]
-    assert not _feasible(module, grid * wider).all()
+    grown = box[:, 1] + W.STOP_MARGIN
+    assert _feasible(module, grid * grown).all()
+    assert not _feasible(module, grid * (grown * [1.01, 1.01, 1.0])).all()
     # the trade-off: a box of larger volume is inscribed too, but it would stop the paper's yaw at 0.35 rad
     cube = np.array([0.288, 0.306, 0.35])
     assert _feasible(module, grid * cube).all() and np.prod(cube) > np.prod(box[:, 1])
@@ -74,7 +76,7 @@ def test_a_yaw_stop_beyond_the_reach_falls_back_to_ninety_percent_of_it(module, 
     monkeypatch.setattr(W, "_BOXES", {})
     reach = W.workspace_margin([module, module], [[0, 0, 1.0], [0, 0, -1.0]], s_max=np.pi).min()
     box = W.stop_box(module)
-    assert box[2, 1] == pytest.approx(0.9 * reach) and reach == pytest.approx(1.5698, abs=1e-4)
+    assert box[2, 1] == pytest.approx(0.9 * reach - W.STOP_MARGIN) and reach == pytest.approx(1.5698, abs=1e-4)
     assert _feasible(module, np.array(np.meshgrid(*box, indexing="ij")).reshape(3, -1).T).all()
     assert box[0, 1] < 0.05  # near the planar reach, roll and pitch have almost no room left
 

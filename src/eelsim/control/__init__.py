@@ -5,7 +5,8 @@
 :class:`CPG` (Ijspeert's coupled oscillators) and :class:`Heading` (a PID on the head's mean yaw
 that steers any of them through the turn offset). :class:`Actuators` holds the motors' torque and
 speed limits and the passive modules; :class:`TurnBias` is a motion law with a ramped yaw bias;
-:class:`MotorCommand` is motor torques that keep the τ_Θ they came from.
+:class:`MotorCommand` is motor torques that keep the τ_Θ they came from; :class:`HeldTorques` a
+piecewise-constant command (random or learned torques, compiled).
 Pass a controller to :func:`eelsim.simulate` instead of a gait.
 
 Imports core, mechanism, robot and dynamics only.
@@ -15,7 +16,8 @@ from .actuators import Actuators, Passive
 from .base import OUTPUTS, Controller, ControlState, nose_heading
 from .cpg import CPG, CPGDrive
 from .heading import Heading, wrap_angle
+from .held import HeldTorques
 from .tracking import PD, ComputedTorque, MotorCommand, TurnBias
 
 __all__ = ["Actuators", "ComputedTorque", "ControlState", "Controller", "CPG", "CPGDrive", "Heading",
-           "MotorCommand", "nose_heading", "OUTPUTS", "Passive", "PD", "TurnBias", "wrap_angle"]
+           "HeldTorques", "MotorCommand", "nose_heading", "OUTPUTS", "Passive", "PD", "TurnBias", "wrap_angle"]

@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 from ..robot.primitives import fallback_warning, unchanged_methods
 
-__all__ = ["Tracking", "Oscillators", "Steering", "CONTROLLER_METHODS", "compiled_controller"]
+__all__ = ["Tracking", "Oscillators", "Steering", "Held", "CONTROLLER_METHODS", "compiled_controller"]
 
 CONTROLLER_METHODS = ("torques", "reference", "controller_rate", "state_size", "initial_controller_state")
 
@@ -40,6 +40,14 @@ class Oscillators(NamedTuple):
     convergence: float
     axis: int
     gains: object
+    output: str
+
+
+class Held(NamedTuple):
+    """Held torques (control.held.HeldTorques): the command is the degree-0 spline ``law`` (a
+    robot.primitives.Samples of torques, evaluated as a motion law is), τ_Θ or Γ by ``output``."""
+
+    law: object
     output: str
 
 

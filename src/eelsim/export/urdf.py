@@ -50,7 +50,7 @@ def joint_limits(model) -> np.ndarray:
 
     With leg geometry (``model.modules``), each module's joint stops: the box
     :func:`eelsim.mechanism.workspace.stop_box` inscribed in its workspace (every pose inside reachable and
-    non-singular; the paper's module ±0.128, ±0.136, ±0.8 rad). Without legs, :data:`WIDE_LIMITS` (±π,
+    non-singular; the paper's module ±0.089, ±0.097, ±0.8 rad). Without legs, :data:`WIDE_LIMITS` (±π,
     ±acos(1e-3), ±π).
     """
     check_model(model)

@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba.typed import List as TypedList
 
+from ..control.primitives import Held
 from ..core.validation import integer, real_array
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
 from ..sim.options import check_memory, check_model, initial_state, is_controller, plan_run
@@ -239,7 +240,8 @@ def _torque_batch(mlist, glist, alist, states, plan, full, errors, threads):
     if full:
         results = []
         for b in range(B):
-            res = torque_result(mlist[b], _ts.Samples(*(x[b] for x in out)), systems[b].stops)
+            res = torque_result(mlist[b], _ts.Samples(*(x[b] for x in out)), systems[b].stops,
+                                not isinstance(parts[b][0], Held))
             res.info.update(run_info(systems[b], plan, "compiled"), threads=info["threads"])
             results.append(res)
         check_tails(mlist, results[0].time, lambda b: results[b].body_twists[:, -1, 0], failed)

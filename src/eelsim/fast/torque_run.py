@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..control.actuators import STOP_DEPTH, stops_of
-from ..control.primitives import Oscillators, Steering, Tracking, compiled_controller
+from ..control.primitives import Held, Oscillators, Steering, Tracking, compiled_controller
 from ..dynamics.results import forward_layout
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
 from ..sim.rk4 import rk4
@@ -33,7 +33,8 @@ def _parts(controller):
     steer = None
     if isinstance(p, Steering):
         steer, p = p, p.inner
-    if p is None or (isinstance(p, Tracking) and not law_supported(p.gait)):
+    if p is None or (isinstance(p, Tracking) and not law_supported(p.gait)) or (
+            isinstance(p, Held) and (steer is not None or not law_supported(p.law))):
         return None
     return p, steer
 
@@ -62,10 +63,10 @@ def pack_control(parts, model, actuators) -> _tl.Control:
     inner, steer = parts
     n = model.n_modules
     act, passive, zero3 = actuators, actuators.passive, np.zeros(3)
-    cpg = isinstance(inner, Oscillators)
-    kp, kd = inner.gains(n)
-    law = _tl.CPG_LAW if cpg else _tl.COMPUTED_TORQUE if inner.computed else _tl.PD_LAW
-    own = None if cpg else _own_model(inner, model)
+    cpg, held = isinstance(inner, Oscillators), isinstance(inner, Held)
+    kp, kd = (np.zeros((n, 3)), np.zeros((n, 3))) if held else inner.gains(n)
+    law = _tl.CPG_LAW if cpg else _tl.HELD_LAW if held else _tl.COMPUTED_TORQUE if inner.computed else _tl.PD_LAW
+    own = None if cpg or held else _own_model(inner, model)
     pk = packed(own if own else model)
     f = dict(law=int(law), motor_output=inner.output == "motor", kp=kp, kd=kd, own_model=bool(own), ct_buf=pk.buf,
              ct_hdr=pk.hdr, ct_flat_size=pk.work_size if own else 1,
@@ -119,6 +120,7 @@ def compiled_loop(system, plan, y, tick):
     pk = packed(model)
     ops, vals = compiled_law(parts, model)
     ctl = pack_control(parts, model, act)
+    tracks = not isinstance(parts[0], Held)
     motor = ctl.motor_output
     y = np.array(y, dtype=float)
     out = allocate(n, len(plan.records), len(y))
@@ -129,16 +131,16 @@ def compiled_loop(system, plan, y, tick):
         try:
             raise_failure(system, plan, step, y, code)
         except Exception as exc:
-            keep_partial(exc, lambda: _partial(model, out, kept, system.stops))
+            keep_partial(exc, lambda: _partial(model, out, kept, system.stops, tracks))
             raise
-    return to_result(model, out, system.stops)
+    return to_result(model, out, system.stops, tracks)
 
 
-def _partial(model, out, k, stops):
+def _partial(model, out, k, stops, tracks):
     """The SimulationResult of the first ``k`` (complete) samples of ``out``, or None if there are none."""
     if k == 0:
         return None
-    part = to_result(model, _ts.Samples(*(x[:k].copy() for x in out)), stops)
+    part = to_result(model, _ts.Samples(*(x[:k].copy() for x in out)), stops, tracks)
     part.info["loop"] = "compiled"
     return part
 
@@ -151,14 +153,16 @@ def compiled_parts(controller, model, m):
         return None
     cpg = isinstance(parts[0], Oscillators)
     if m != (3 if parts[1] is not None else 0) + (3 * model.n_modules if cpg else 0) or (
-            not cpg and _own_model(parts[0], model) is False):
+            isinstance(parts[0], Tracking) and _own_model(parts[0], model) is False):
         return None
     return parts
 
 
 def compiled_law(parts, model):
     """The packed table (ops, vals) of the motion law the controller tracks (the CPG reads none)."""
-    return no_law(model.n_modules) if isinstance(parts[0], Oscillators) else pack_law(parts[0].gait, model)
+    if isinstance(parts[0], Oscillators):
+        return no_law(model.n_modules)
+    return pack_law(parts[0].law if isinstance(parts[0], Held) else parts[0].gait, model)
 
 
 def allocate(n, N, size, batch=(), compact=False):
@@ -175,9 +179,10 @@ def allocate(n, N, size, batch=(), compact=False):
                        a(N, n, 3, fill=np.nan), a(N, n + 1, 3), a(N, n + 1, 3, 3))
 
 
-def to_result(model, out, stops=None):
+def to_result(model, out, stops=None, tracks=True):
     """The SimulationResult of one swim's samples ``out`` (:func:`allocate`, not compact) under the joint
-    ``stops`` (control.actuators.Stops) or none."""
+    ``stops`` (control.actuators.Stops) or none; ``tracks``: the controller has a reference (held torques
+    have none: out.ref holds their values)."""
     n, N = model.n_modules, len(out.t)
     layout = forward_layout(n)[0]
     fields = {}
@@ -189,7 +194,8 @@ def to_result(model, out, stops=None):
     else:
         for name in ("motor_angles", "motor_rates", "motor_accelerations"):
             del fields[name]
-    return assemble(model, out.t, out.y, fields, out.cmd, out.app, out.ref, poses=(out.rot, out.pos), stops=stops)
+    return assemble(model, out.t, out.y, fields, out.cmd, out.app, out.ref if tracks else None,
+                    poses=(out.rot, out.pos), stops=stops)
 
 
 def _run(pk, ops, vals, ctl, y, plan, tick, motor, out):

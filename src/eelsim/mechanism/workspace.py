@@ -24,12 +24,14 @@ import numpy as np
 from .geometry import SINGULAR_TOL, GeometryArrays, GeometryLike, geometry_arrays
 from .legs import feasibility, module_array
 
-__all__ = ["workspace_margin", "ray_margins", "stop_box", "POSE_STEP", "YAW_STOP"]
+__all__ = ["workspace_margin", "ray_margins", "stop_box", "POSE_STEP", "YAW_STOP", "STOP_MARGIN"]
 
 _CHUNK = 1 << 16  # scan elements (samples × rays) per batch: bounds the memory of the temporaries
 _RAYS = 40000  # rays per search (bounds the memory of the scan table)
 POSE_STEP = 0.05  # [rad] coarsest scan step in pose space (the default grid has 0.1 ‖Θ‖ per step)
 YAW_STOP = 0.8  # [rad] the default stops' yaw half-width (stop_box): the swimming axis first
+STOP_MARGIN = 0.03  # [rad] room left between the stops and the workspace's edge, on every axis: a compliant stop
+# is always penetrated (random joint torques of ±1 N m: up to 0.055, 0.041, 0.070 rad in roll, pitch, yaw)
 _PITCH_CAP = math.acos(SINGULAR_TOL)  # |cos φ| = 1e-3: Ω of eq. 12 is singular beyond
 
 
@@ -148,17 +150,19 @@ def _golden(G, theta, rays, a, b, iterations):
 
 def stop_box(geometry) -> np.ndarray:
     """The default joint stops of a module of ``geometry``: a box ``[[θ_lo, θ_hi], [φ_lo, φ_hi], [ψ_lo, ψ_hi]]``
-    (3, 2) [rad], centred on the home pose and inscribed in the workspace (every pose in it reachable and
-    non-singular), computed once per geometry (cached).
+    (3, 2) [rad], centred on the home pose, inside the workspace with :data:`STOP_MARGIN` to spare on every
+    axis (the box grown by the margin is inscribed in it: every pose reachable and non-singular), computed
+    once per geometry (cached).
 
     The workspace is far from a box: its yaw range shrinks fast with pitch (the paper's module: ψ ∈ ±1.565
     at θ = φ = 0, [−0.995, 1.345] at φ = 0.1), so the box of largest volume (±0.29, ±0.31, ±0.35 rad) would
     stop the paper's gait, whose tail joint swings to 0.664 rad in yaw. The swimming axis comes first: the
-    yaw half-width is :data:`YAW_STOP` (or 90 % of the module's planar yaw reach, if less), and roll and
-    pitch get the largest half-widths the workspace then admits, in proportion to their single-axis reaches
-    (the paper's module: ±0.128, ±0.136, ±0.8 rad; docs/model.md §9). Found by bisection on a 17³ grid of
-    the box, then checked along 1014 rays to its surface (:func:`ray_margins`, every pose of each segment),
-    shrunk by 0.5 % steps until that holds.
+    yaw half-width is :data:`YAW_STOP` (or 90 % of the module's planar yaw reach less the margin, if less),
+    and roll and pitch get the largest half-widths the workspace then admits with the margin, in proportion to
+    their single-axis reaches (the paper's module: ±0.089, ±0.097, ±0.8 rad; the grown box ±0.119, ±0.127,
+    ±0.83; docs/model.md §9.4). The grown box is found by bisection on a 17³ grid, then checked along 1014
+    rays to its surface (:func:`ray_margins`, every pose of each segment), shrunk by 0.5 % steps until that
+    holds; each half-width is the grown one less the margin, and at least half the grown one.
     """
     g = geometry_arrays(geometry, 1)
     key = tuple(np.ascontiguousarray(getattr(g, f)).tobytes() for f in g.__dataclass_fields__)
@@ -174,7 +178,7 @@ def _stop_box(g) -> np.ndarray:
     rays = np.concatenate([np.eye(3), -np.eye(3)])
     reach = ray_margins(g.take(np.zeros(6, dtype=int)), rays, math.pi, 101, 50)[0]
     reach = np.minimum(reach.reshape(2, 3).min(0), [math.pi, _PITCH_CAP, math.pi])  # the nearer side of each axis
-    yaw = min(YAW_STOP, 0.9 * float(reach[2]))
+    yaw = min(YAW_STOP + STOP_MARGIN, 0.9 * float(reach[2]))
     u = np.linspace(-1.0, 1.0, 17)
     grid = np.stack(np.meshgrid(u, u, u, indexing="ij"), -1).reshape(-1, 3)
 
@@ -199,4 +203,5 @@ def _stop_box(g) -> np.ndarray:
     G = g.take(np.zeros(len(surface), dtype=int))
     while ray_margins(G, surface * half, 1.0, 11, 30)[0].min() < 1.0:  # every pose of every segment from home
         half = 0.995 * half
+    half = np.maximum(half - STOP_MARGIN, 0.5 * half)  # the stops, the margin inside the grown box
     return np.stack([-half, half], axis=-1)

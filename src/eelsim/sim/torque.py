@@ -391,6 +391,5 @@ def assemble(model, t, Y, fields, commanded, applied, reference=None, poses=None
         commanded_torques=commanded, applied_torques=applied,
         tracking_error=None if reference is None else reference - th,
         controller_state=Y[:, STATE_SIZE + 6 * n:Y.shape[1] - d],
-        stop_torques=None if stops is None else np.array([stops.torques(a, b) for a, b in zip(th, thd, strict=True)]
-                                                         ).reshape(-1, n, 3),
+        stop_torques=None if stops is None else stops.torques(th, thd),  # (N, n, 3): the law broadcasts
         stop_dissipation=None if stops is None else Y[:, -1])

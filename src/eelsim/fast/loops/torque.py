@@ -30,6 +30,7 @@ from .torque_stage import (
     COMPUTED_TORQUE,
     CONTROL_FIELDS,
     CPG_LAW,
+    HELD_LAW,
     OPTIONS,
     PD_LAW,
     Control,
@@ -38,7 +39,7 @@ from .torque_stage import (
     stage,
 )
 
-__all__ = ["run_torque", "run_torque_batch", "Steps", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "Control",
+__all__ = ["run_torque", "run_torque_batch", "Steps", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "HELD_LAW", "Control",
            "CONTROL_FIELDS", "OPTIONS", "TorqueWork", "Stage"]
 
 _S = STATE_SIZE

@@ -39,12 +39,12 @@ from ..pack.model import H_LEG, H_LEGS, H_N, LEG_IA, LEG_WIDTH
 from ..runtime.cache import INLINE, KERNEL, OFF, ON
 from .prescribed import state_rates
 
-__all__ = ["stage", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "Control", "CONTROL_FIELDS", "OPTIONS", "TorqueWork",
-           "Stage"]
+__all__ = ["stage", "PD_LAW", "COMPUTED_TORQUE", "CPG_LAW", "HELD_LAW", "Control", "CONTROL_FIELDS", "OPTIONS",
+           "TorqueWork", "Stage"]
 
-PD_LAW, COMPUTED_TORQUE, CPG_LAW = 0, 1, 2
+PD_LAW, COMPUTED_TORQUE, CPG_LAW, HELD_LAW = 0, 1, 2, 3
 CONTROL_FIELDS = (
-    "law",  # int: PD_LAW, COMPUTED_TORQUE or CPG_LAW
+    "law",  # int: PD_LAW, COMPUTED_TORQUE, CPG_LAW or HELD_LAW (the motion law's table is the command)
     "motor_output",  # bool: the command is the motors' Γ (else the joints' τ_Θ)
     "kp", "kd",  # (n, 3) gains of the PD (the inner controller's)
     "torque_limited", "torque_limit",  # bool, (3,) Γmax per axis (control.actuators.Actuators)
@@ -254,6 +254,12 @@ def _command(s, y, th, thd, w):
     ctl = s.ctl
     n = s.hdr[H_N]
     kp, kd, acc_cmd, cmd = ctl.kp, ctl.kd, w.acc_cmd, w.cmd
+    if ctl.law == HELD_LAW:  # held torques (control.held): the table's value at t, τ_Θ or Γ as it is
+        for j in range(n):
+            for i in range(3):
+                cmd[j, i] = w.thr[j, i]
+                acc_cmd[j, i] = 0.0
+        return 0
     for j in range(n):
         for i in range(3):
             acc_cmd[j, i] = kp[j, i] * (w.thr[j, i] - th[j, i]) + kd[j, i] * (w.thdr[j, i] - thd[j, i])
@@ -349,7 +355,7 @@ def _joint_forces(s, th, thd, w, rotors):
     tcmd = w.scratch[0] if ctl.law == COMPUTED_TORQUE else w.acc_cmd  # the τ_Θ the command was solved from
     for j in range(n):
         finite = abs(cmd[j, 0]) + abs(cmd[j, 1]) + abs(cmd[j, 2]) < math.inf
-        if finite and _module_delivered(cmd, app, passive, j):
+        if finite and ctl.law != HELD_LAW and _module_delivered(cmd, app, passive, j):
             # Γ = Γ_cmd = H^{−T} τ_cmd: Hᵀ Γ is τ_cmd, without the round trip's rounding (which would move a
             # planar swim off its plane by ~1e-19 rad and off the planar shortcuts); as the Python loop does
             # (sim.torque.TorqueSystem._delivered). A non-finite Γ poisons the state.
