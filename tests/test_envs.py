@@ -192,7 +192,7 @@ def test_an_action_that_is_not_real_numbers_is_refused_in_one_line(action, words
     # integers and float32 are real numbers: accepted, and out-of-range values clipped
     env.step(np.zeros(3 * N, dtype=np.int64))
     env.step(np.full(3 * N, 7.0, dtype=np.float32))
-    assert np.all(env.controller.tau == env.torque_limit)  # 7 clipped to 1 (× torque_limit)
+    assert np.all(env.controller.values == env.torque_limit)  # 7 clipped to 1 (× torque_limit)
 
 
 def test_a_step_after_truncation_is_refused_until_reset():

@@ -36,7 +36,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..api import simulate
-from ..control import CPG, Actuators, Controller, CPGDrive
+from ..control import CPG, Actuators, CPGDrive, HeldTorques
 from ..core.rotations import quat_to_matrix
 from ..core.validation import real_number
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
@@ -54,18 +54,6 @@ CPG_HIGH = np.array([1.0, 1.5, 1.5, 0.1])
 FAILURES = (SimulationDivergedError, WorkspaceError, SingularityError)
 _ANGLE_BOUND = 1e3  # [rad] Θ's observation bound: no swim winds a joint this far
 _AMPLITUDE_BOUND = 10.0  # [rad, rad/s] the oscillators' r and ṙ (the drive's amplitudes are within ±1 rad)
-
-
-class _Held(Controller):
-    """The agent's joint torques, held constant over a control period."""
-
-    output = "joint"
-
-    def __init__(self, n: int):
-        self.tau = np.zeros((n, 3))
-
-    def torques(self, t, state):
-        return self.tau
 
 
 class EelSwimEnv(gym.Env):
@@ -114,8 +102,8 @@ class EelSwimEnv(gym.Env):
         self.energy_weight = real_number("energy_weight", energy_weight, low=0.0)
         self.termination_penalty = real_number("termination_penalty", termination_penalty, low=0.0)
         self.actuators = Actuators(torque_limit=self.torque_limit, stops=stops)
-        if action == "torques":
-            self.controller = _Held(n)
+        if action == "torques":  # the agent's joint torques, held over each control period (compiled)
+            self.controller = HeldTorques(np.zeros((1, n, 3)), self.period_steps * self.dt)
             self.action_space = spaces.Box(-1.0, 1.0, (3 * n,), dtype=np.float32)
         else:
             self.gait = TravellingWave() if gait is None else gait
@@ -201,7 +189,7 @@ class EelSwimEnv(gym.Env):
             ref = self.controller.reference(0.0, None, model)
             theta, theta_dot = np.array(ref.theta, dtype=float), np.array(ref.theta_dot, dtype=float)
         else:
-            self.controller.tau = np.zeros((n, 3))
+            self.controller = HeldTorques(np.zeros((1, n, 3)), self.period_steps * self.dt)
         if options.get("randomize", False):
             noise = real_number("reset noise", options.get("noise", 0.02), low=0.0, high=0.5, unit="rad")
             theta = theta + self.np_random.uniform(-noise, noise, size=(n, 3))
@@ -219,7 +207,7 @@ class EelSwimEnv(gym.Env):
                                f"(episode_time = {self.max_steps * self.period_steps * self.dt:g} s); call reset()")
         a = self._check_action(action)
         if self.mode == "torques":
-            self.controller.tau = a.reshape(self.n, 3) * self.torque_limit
+            self.controller = HeldTorques(a.reshape(1, self.n, 3) * self.torque_limit, self.period_steps * self.dt)
         else:
             self.controller.drive = self.drive(a)
         k, T = self._steps, self.period_steps * self.dt
