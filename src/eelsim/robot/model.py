@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -160,10 +161,11 @@ class EelModel:
         """X_k = Σ_{j≤k} d_j for k = 1..n+1, shape (n+1,): abscissa of O_k (O_{n+1} = tail tip)."""
         return np.cumsum(self.lengths)
 
-    @property
+    @cached_property
     def fingerprint(self) -> str:
         """A hash of the description (arrays bit for bit, fluid and leg parameters): equal models,
-        however built, have equal fingerprints."""
+        however built, have equal fingerprints. Computed once (the model is frozen, its arrays read-only): a
+        short swim asks for it several times (the env: 0.37 ms of its 1.4 ms step)."""
         h = hashlib.sha256()
         for a in (self.lengths, self.semi_y, self.semi_z, self.density, np.array([self.nose_length])):
             h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())

@@ -89,11 +89,16 @@ def default_record_every(dt: float, max_rate: float = 200.0) -> int:
     return max(1, int(math.ceil(1.0 / (max_rate * dt) - 1e-9)))
 
 
+SMALL_RUN = 16 << 20  # [bytes] a run that records at most this much is not checked (it reads /proc on each call)
+
+
 def check_memory(samples: int, bytes_per_sample: int, *, copies: int = 1, key: str = "record_every",
                  hint: str = "") -> None:
     """ResourceError when ``samples`` × ``bytes_per_sample`` × ``copies`` exceeds what this process can
     still allocate (:func:`eelsim.sim.resources.available_memory`)."""
     need = samples * bytes_per_sample * copies
+    if need <= SMALL_RUN:
+        return
     avail = available_memory()
     if avail is not None and need > avail:
         raise ResourceError(f"{key}: the run would record {samples} samples of {bytes_per_sample} bytes"
