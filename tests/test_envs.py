@@ -21,17 +21,18 @@ else:
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import eelsim.envs  # noqa: E402
+from eelsim.control import PD  # noqa: E402
 from eelsim.envs import ENV_ID, EelSwimEnv  # noqa: E402
 
 N = 12  # the paper's modules
 
 
-@pytest.mark.parametrize("mode", ["torques", "cpg"])
+@pytest.mark.parametrize("mode", ["torques", "cpg", "pd"])
 def test_gymnasium_checker_passes(mode):
     env = gymnasium.make(ENV_ID, action=mode, episode_time=2.0)
     n_obs = 10 + 6 * N + (4 * N if mode == "cpg" else 0)
     assert env.observation_space.shape == (n_obs,) and env.observation_space.dtype == np.float32
-    assert env.action_space.shape == ((3 * N,) if mode == "torques" else (4,))
+    assert env.action_space.shape == ((4,) if mode == "cpg" else (3 * N,))
     check_env(env.unwrapped)  # any warning of the checker is an error (pytest's filterwarnings)
     # the wrapped env: the only warning is that it is wrapped (pytest.warns re-emits any other one)
     with pytest.warns(UserWarning, match="different from the unwrapped"):
@@ -125,7 +126,7 @@ def test_a_failing_swim_terminates_with_the_error():
     env.step(np.zeros(3 * N, dtype=np.float32))  # a reset starts a new episode
 
 
-@pytest.mark.parametrize("mode, good", [("torques", 3 * N), ("cpg", 4)])
+@pytest.mark.parametrize("mode, good", [("torques", 3 * N), ("cpg", 4), ("pd", 3 * N)])
 def test_bad_actions_raise_a_clear_value_error(mode, good):
     env = EelSwimEnv(action=mode)
     env.reset(seed=0)
@@ -222,3 +223,51 @@ def test_import_eelsim_registers_the_env_without_importing_gymnasium(code):
 
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize("limit", [5.0, 1.0, 0.1])
+def test_random_actions_end_by_truncation_in_the_compiled_modes(limit):
+    """Issue 24's must-show, shortened: random uniform actions, 3 episodes of 5 s. "pd": every episode runs to
+    its end at every limit; "torques": at 1 and 0.1 N m (measured 100/100 episodes of 20 s each), not at 5
+    (0/100: the joints are pushed through their stops, docs/control.md §5)."""
+    for mode in ("pd", "torques"):
+        env = EelSwimEnv(action=mode, torque_limit=limit, episode_time=5.0)
+        ends = []
+        for ep in range(3):
+            env.reset(seed=ep)
+            rng = np.random.default_rng(ep)
+            while True:
+                _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, 3 * N).astype(np.float32))
+                if terminated or truncated:
+                    ends.append(bool(truncated and not terminated))
+                    break
+        assert all(ends) if (mode == "pd" or limit < 5.0) else not any(ends), (mode, limit, ends)
+
+
+def test_the_pd_mode_maps_the_action_onto_the_stop_box_and_runs_compiled():
+    env = EelSwimEnv(action="pd")
+    env.reset(seed=0)
+    box = eelsim.control.actuators.stops_of(env.model, "box")
+    np.testing.assert_array_equal(env.set_points(-np.ones(3 * N)), box.lo)
+    np.testing.assert_array_equal(env.set_points(np.ones(3 * N)), box.hi)
+    np.testing.assert_allclose(env.set_points(np.zeros(3 * N)), 0.0, atol=1e-15)
+    env.step(np.full(3 * N, 0.5, dtype=np.float32))
+    ref = env.controller.reference(0.05, None, env.model)
+    np.testing.assert_array_equal(ref.theta, env.set_points(np.full(3 * N, 0.5)))
+    assert np.all(ref.theta_dot == 0.0)
+    with pytest.raises(ValueError, match="'pd' maps the action onto the joint stops, and the model has none"):
+        EelSwimEnv(eelsim.paper_model(3, leg_length=None), action="pd")
+
+
+def test_held_poses_tracked_by_a_pd_compile_and_agree_with_the_python_loop():
+    from eelsim.robot.hold import HeldPoses
+
+    model = eelsim.paper_model(4)
+    poses = np.random.default_rng(2).uniform(-0.08, 0.08, size=(10, 4, 3))
+    ctl = PD(HeldPoses(poses, 0.1))
+    fast = eelsim.simulate(model, ctl, 1.0, 5e-3, backend="fast")
+    ref = eelsim.simulate(model, ctl, 1.0, 5e-3, backend="reference")
+    assert fast.info["loop"] == "compiled" and ref.info["loop"] == "python"
+    # measured 5e-17 rad: the set-points switch at the same steps in both loops
+    np.testing.assert_allclose(fast.theta, ref.theta, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(fast.tracking_error, ref.tracking_error, rtol=0, atol=1e-13)

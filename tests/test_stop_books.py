@@ -182,7 +182,7 @@ def test_held_torques_compile_and_agree_with_the_python_loop(small, output):
 
 
 @pytest.mark.parametrize("kw, match", [
-    (dict(values=np.zeros((3, 4)), period=0.1), "values: expected finite torques of shape \\(K, n, 3\\)"),
+    (dict(values=np.zeros((3, 4)), period=0.1), "values: expected finite values of shape \\(K, n, 3\\)"),
     (dict(values=np.full((3, 4, 3), np.nan), period=0.1), "non-finite"),
     (dict(values=np.zeros((3, 4, 3)), period=0.0), "period"),
     (dict(values=np.zeros((3, 4, 3)), period=0.1, output="legs"), "output: expected one of"),

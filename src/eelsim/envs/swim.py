@@ -11,6 +11,10 @@ bit for bit from the previous period's final state (``start_step`` = the steps d
   (:meth:`~eelsim.control.CPG.from_gait`): [frequency in [0.1, 1] Hz, amplitude scale in [0, 1.5],
   phase-lag scale in [0.5, 1.5], turn offset in [−0.1, 0.1] rad], each mapped linearly from [−1, 1].
   :meth:`EelSwimEnv.cpg_action` gives the action of a drive (``cpg_action()``: the gait's own).
+* ``action="pd"``: the action, 3n numbers in [−1, 1], is the joint set-points Θ_set (n, 3), mapped linearly
+  onto each joint's stop box ([−1, 1] → [lo, hi], :func:`eelsim.control.actuators.stops_of`), held over the
+  period (:class:`eelsim.robot.hold.HeldPoses`) and tracked by a PD (gains ``kp``, ``kd``, joint output,
+  saturated at ``torque_limit``): what most robot RL uses.
 
 Observation (float32): the head twist [v; ω] in Σ_0 (6), the head quaternion xyzw (4), Θ (3n), Θ̇ (3n);
 with ``"cpg"`` also the oscillators' sin φ, cos φ, amplitudes r and amplitude rates ṙ (n each).
@@ -36,18 +40,20 @@ import numpy as np
 from gymnasium import spaces
 
 from ..api import simulate
-from ..control import CPG, Actuators, CPGDrive, HeldTorques
+from ..control import CPG, PD, Actuators, CPGDrive, HeldTorques
+from ..control.actuators import stops_of
 from ..core.rotations import quat_to_matrix
 from ..core.validation import real_number
 from ..errors import SimulationDivergedError, SingularityError, WorkspaceError
 from ..robot.gait import TravellingWave
+from ..robot.hold import HeldPoses
 from ..robot.paper import paper_model
 from ..sim.state import MAX_SPEED, ORIENTATION, POSITION, STATE_SIZE, TWIST, rest_state
 from ..sim.torque import MAX_JOINT_RATE
 
 __all__ = ["EelSwimEnv", "ACTIONS", "CPG_LOW", "CPG_HIGH", "CPG_INPUTS"]
 
-ACTIONS = ("torques", "cpg")
+ACTIONS = ("torques", "cpg", "pd")
 CPG_INPUTS = ("frequency", "amplitude_scale", "phase_lag_scale", "offset")
 CPG_LOW = np.array([0.1, 0.0, 0.5, -0.1])  # Hz, ×, ×, rad
 CPG_HIGH = np.array([1.0, 1.5, 1.5, 0.1])
@@ -57,21 +63,21 @@ _AMPLITUDE_BOUND = 10.0  # [rad, rad/s] the oscillators' r and ṙ (the drive's 
 
 
 class EelSwimEnv(gym.Env):
-    """The eel swimming under an agent's joint torques or CPG drive (see the module docstring).
+    """The eel swimming under an agent's joint torques, joint set-points or CPG drive (see the module docstring).
 
     Parameters
     ----------
     model : EelModel, optional   default :func:`eelsim.paper_model` (12 modules).
-    action : "torques" | "cpg"   what the action drives.
+    action : "torques" | "cpg" | "pd"   what the action drives.
     control_period : float       how long an action is held [s]; a whole number of ``dt``.
     dt : float                   the RK4 step [s].
     episode_time : float         the truncation time [s]; a whole number of control periods.
     torque_limit : float         [N m] the actuators' limit; with ``"torques"`` the action's unit too.
-                                 With ``"cpg"`` it saturates the CPG's PD (None: no limit).
+                                 With ``"cpg"`` and ``"pd"`` it saturates the PD (None: no limit).
     energy_weight : float        [m/s per J] the weight of the actuators' energy in the reward.
     termination_penalty : float  the reward of a step that ends in a failure is −penalty.
     gait : TravellingWave, optional   the ``"cpg"`` mode's base drive (default the paper's gait).
-    kp, kd : the CPG's PD gains.
+    kp, kd : the PD gains (``"cpg"``, ``"pd"``).
     stops : the joint stops, as ``Actuators(stops=…)``: "auto" (the default: the stop boxes with legs), None.
     render_mode : None (no rendering is implemented).
     """
@@ -105,6 +111,15 @@ class EelSwimEnv(gym.Env):
         if action == "torques":  # the agent's joint torques, held over each control period (compiled)
             self.controller = HeldTorques(np.zeros((1, n, 3)), self.period_steps * self.dt)
             self.action_space = spaces.Box(-1.0, 1.0, (3 * n,), dtype=np.float32)
+        elif action == "pd":  # set-points on each joint's stop box, tracked by a PD (compiled)
+            box = stops_of(self.model, "box" if stops is None else stops)
+            if box is None:
+                raise ValueError("action: 'pd' maps the action onto the joint stops, and the model has none (no "
+                                 "legs): give stops=[[lo, hi]] × 3")
+            self.set_low, self.set_high = np.array(box.lo), np.array(box.hi)
+            self.kp, self.kd = kp, kd
+            self.controller = self._pd(np.zeros((n, 3)))
+            self.action_space = spaces.Box(-1.0, 1.0, (3 * n,), dtype=np.float32)
         else:
             self.gait = TravellingWave() if gait is None else gait
             self.controller = CPG.from_gait(self.gait, self.model, kp=kp, kd=kd)
@@ -121,6 +136,17 @@ class EelSwimEnv(gym.Env):
         self._failed = False  # the episode ended in a failure (step refuses to go on)
 
     # -- the action ---------------------------------------------------------------------------
+
+    def _pd(self, poses) -> PD:
+        return PD(HeldPoses(poses[None], self.period_steps * self.dt), kp=self.kp, kd=self.kd, output="joint")
+
+    def set_points(self, action) -> np.ndarray:
+        """The joint set-points Θ_set (n, 3) [rad] of a ``"pd"`` action (clipped to [−1, 1]): each joint's stop
+        box [lo, hi] from −1 to 1."""
+        if self.mode != "pd":
+            raise ValueError("set_points: only for action='pd'")
+        a = self._check_action(action).reshape(self.n, 3)
+        return self.set_low + (a + 1.0) / 2.0 * (self.set_high - self.set_low)
 
     def cpg_action(self, frequency: float | None = None, amplitude_scale: float = 1.0,
                    phase_lag_scale: float = 1.0, offset: float = 0.0) -> np.ndarray:
@@ -159,7 +185,8 @@ class EelSwimEnv(gym.Env):
                              f"(dtype {raw.dtype.name})")
         a = raw.astype(float)
         if a.shape != shape:
-            what = f"{self.n} modules × 3 joint torques" if self.mode == "torques" else ", ".join(CPG_INPUTS)
+            what = {"torques": f"{self.n} modules × 3 joint torques", "pd": f"{self.n} modules × 3 joint set-points",
+                    "cpg": ", ".join(CPG_INPUTS)}[self.mode]
             raise ValueError(f"{where}: expected an action of shape {shape} ({what}, in [-1, 1]), got shape "
                              f"{a.shape}")
         if not np.all(np.isfinite(a)):
@@ -188,6 +215,8 @@ class EelSwimEnv(gym.Env):
             c = np.asarray(self.controller.initial_controller_state(model, 0.0), dtype=float)
             ref = self.controller.reference(0.0, None, model)
             theta, theta_dot = np.array(ref.theta, dtype=float), np.array(ref.theta_dot, dtype=float)
+        elif self.mode == "pd":
+            self.controller = self._pd(np.zeros((n, 3)))
         else:
             self.controller = HeldTorques(np.zeros((1, n, 3)), self.period_steps * self.dt)
         if options.get("randomize", False):
@@ -208,6 +237,9 @@ class EelSwimEnv(gym.Env):
         a = self._check_action(action)
         if self.mode == "torques":
             self.controller = HeldTorques(a.reshape(1, self.n, 3) * self.torque_limit, self.period_steps * self.dt)
+        elif self.mode == "pd":
+            self.controller = self._pd(self.set_low + (a.reshape(self.n, 3) + 1.0) / 2.0 * (self.set_high
+                                                                                          - self.set_low))
         else:
             self.controller.drive = self.drive(a)
         k, T = self._steps, self.period_steps * self.dt
