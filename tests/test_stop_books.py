@@ -192,6 +192,67 @@ def test_bad_held_torques_are_refused_naming_the_argument(kw, match):
         HeldTorques(**kw)
 
 
-def test_held_torques_for_another_robot_are_refused(small):
-    with pytest.raises(ValueError, match="HeldTorques.values: 5 modules, the robot has 4"):
-        eelsim.simulate(small, HeldTorques(np.zeros((2, 5, 3)), 0.1), 0.1, DT, backend="reference")
+def _explicit_stop_swim(model):
+    act = Actuators(stops=[[-0.05, 0.05], [-0.05, 0.05], [-0.02, 0.02]])  # narrower than the box
+    th0 = np.zeros((model.n_modules, 3))
+    th0[:, 2] = 0.06  # every yaw past its stop at once
+    return act, eelsim.simulate(model, PD(WAVE), 0.3, DT, actuators=act, initial_theta=th0)
+
+
+def test_the_books_of_a_loaded_or_chunked_result_are_those_of_the_swim(small, tmp_path):
+    from eelsim.io import load_results, save_results
+    from eelsim.runs import simulate_in_chunks
+
+    act, r = _explicit_stop_swim(small)
+    assert np.abs(r.stop_torques).max() > 0.0
+    books = energy_budget(small, r)
+    save_results(r, small, None, tmp_path)
+    loaded = load_results(tmp_path / "results.npz")
+    np.testing.assert_array_equal(np.array(loaded.info["stop_ranges"]), np.array(r.info["stop_ranges"]))
+    again = energy_budget(small, loaded)
+    for name in ("stop_work", "joint_work", "stop_power_residual", "work_residual"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(books, name))
+    chunked = simulate_in_chunks(small, PD(WAVE), 0.3, DT, tmp_path / "ck", chunk=0.1, actuators=act,
+                                 initial_theta=r.theta[0])
+    np.testing.assert_array_equal(chunked.stop_dissipation, r.stop_dissipation)
+    np.testing.assert_array_equal(np.array(chunked.info["stop_ranges"]), np.array(r.info["stop_ranges"]))
+    del loaded.info["stop_ranges"]
+    with pytest.raises(ValueError, match="the result has stop torques but not the stops it was swum with"):
+        energy_budget(small, loaded)
+    np.testing.assert_array_equal(energy_budget(small, loaded, stops=act.stops).stop_work, books.stop_work)
+
+
+def test_a_checkpoint_is_not_resumed_under_other_stops(small, tmp_path):
+    from eelsim.runs import simulate_in_chunks
+
+    simulate_in_chunks(small, PD(WAVE), 0.2, DT, tmp_path / "ck", chunk=0.1)
+    with pytest.raises(ValueError, match="stop_ranges"):
+        simulate_in_chunks(small, PD(WAVE), 0.4, DT, tmp_path / "ck", chunk=0.1, resume=True,
+                           actuators=Actuators(stops=None))
+
+
+@pytest.mark.parametrize("stops, match", [
+    ([[0.1, -0.1], [-0.1, 0.1], [-0.1, 0.1]], r"got \[0.1, -0.1\] for roll"),
+    ([[-0.1, 0.1], [-0.1, np.inf], [-0.1, 0.1]], r"got \[-0.1, inf\] for pitch"),
+])
+def test_a_bad_stop_range_is_refused_at_once_naming_it(stops, match):
+    with pytest.raises(ValueError, match="stops: expected finite \\[lo, hi\\] with lo < hi \\[rad\\], " + match):
+        Actuators(stops=stops)
+
+
+def test_held_torques_for_another_robot_are_refused_on_either_backend(small):
+    for backend in ("fast", "reference"):
+        with pytest.raises(ValueError, match="HeldTorques.values: 5 modules, the robot has 4"):
+            eelsim.simulate(small, HeldTorques(np.zeros((2, 5, 3)), 0.1), 0.1, DT, backend=backend)
+
+
+def test_a_hold_switches_at_the_same_stage_whatever_the_rounding(small):
+    """Every switch of a 0.1 s hold at dt = 5 ms: the step ending on it takes the new value at its last stage
+    only, so the swim equals one under a controller that switches a hair early (1e-9 of the period)."""
+    values = np.random.default_rng(5).uniform(-0.05, 0.05, size=(20, 4, 3))
+    ctl = HeldTorques(values, 0.1)
+    assert [ctl.index(0.1 * i) for i in range(20)] == list(range(20))  # 0.1 × i rounds both ways of the step grid
+    assert [ctl.index(0.1 * i - 1e-6) for i in range(1, 20)] == list(range(19))
+    fast = eelsim.simulate(small, ctl, 1.0, DT, backend="fast")
+    ref = eelsim.simulate(small, ctl, 1.0, DT, backend="reference")
+    np.testing.assert_array_equal(fast.commanded_torques, ref.commanded_torques)

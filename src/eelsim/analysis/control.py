@@ -31,7 +31,8 @@ def control_summary(result, actuators=None, *, output: str | None = None) -> dic
     driven actuator's applied torque differs from its command (passive modules excluded);
     saturated_fraction_motor (3,): the same per motor label (or joint axis). With joint stops
     (``stop_torques``): stop_time_module (n,) [s], the time each module spent past a stop (samples past one ×
-    the sample spacing), stop_time [s] the largest of them and stop_time_module_max its module (1-based), and
+    the sample spacing), stop_time [s] the largest of them and stop_time_module_max its module (1-based; 0 when
+    no module touched a stop), and
     peak_stop_torque [N m].
     """
     if actuators is not None and not hasattr(actuators, "passive"):
@@ -56,7 +57,7 @@ def control_summary(result, actuators=None, *, output: str | None = None) -> dic
         spacing = (t[-1] - t[0]) / (len(t) - 1) if len(t) > 1 else 0.0
         per = on.sum(axis=0) * spacing
         out.update(stop_time_module=per, stop_time=float(per.max()) if per.size else 0.0,
-                   stop_time_module_max=int(np.argmax(per)) + 1 if per.size else 0,
+                   stop_time_module_max=int(np.argmax(per)) + 1 if per.size and per.max() > 0 else 0,
                    peak_stop_torque=float(np.max(np.abs(stop))) if np.size(stop) else 0.0)
     err = _get(result, "tracking_error")
     if err is not None:

@@ -249,11 +249,15 @@ def _stop_books(model, result, stops, t):
     zero = np.zeros(t.shape)
     if result.stop_torques is None:
         return zero, zero, zero, zero, zero, zero
-    spec = stops if stops is not None else _as_spec(getattr(result, "info", {}).get("stops", "auto"))
-    st = stops_of(model, spec)
+    spec = stops
+    if spec is None:
+        spec = getattr(result, "info", {}).get("stop_ranges")
+        spec = None if spec is None else np.array(spec, dtype=float)
+    st = None if spec is None else stops_of(model, spec)
     if st is None:
-        raise ValueError("stops: the result has stop torques but the stops it was swum with are not known "
-                         "(result.info['stops']); pass stops=, as given to Actuators(stops=…)")
+        raise ValueError("stops: the result has stop torques but not the stops it was swum with (its "
+                         "info['stop_ranges'], which eelsim.simulate and results.npz keep); pass stops=, as given "
+                         "to Actuators(stops=…)")
     th, thd = result.theta, result.theta_dot
     p = st.penetration(th)
     power = np.einsum("nka,nka->n", result.stop_torques, thd)
@@ -263,10 +267,6 @@ def _stop_books(model, result, stops, t):
     D = np.einsum("nka,nka,nka->n", c, thd, thd)
     E = result.stop_dissipation - result.stop_dissipation[0]
     return power, U, dU, E, D, -(U - U[0]) - E
-
-
-def _as_spec(x):
-    return np.array(x, dtype=float) if isinstance(x, list) else x
 
 
 def energy_budget(model, result, *, breakpoints=None, gait=None, stops=None) -> EnergyBudget:
@@ -279,8 +279,8 @@ def energy_budget(model, result, *, breakpoints=None, gait=None, stops=None) -> 
     breakpoints : sequence of float, optional  times where the powers have kinks; default: those of
         ``gait`` (:func:`gait_breakpoints`), else none.
     gait : motion law, optional  only used for the default breakpoints.
-    stops : the ``Actuators.stops`` the swim had, optional  default: the result's ``info["stops"]`` (what
-        :func:`eelsim.simulate` records), else "auto"; only read when the result has ``stop_torques``.
+    stops : the ``Actuators.stops`` the swim had, optional  default: the result's ``info["stop_ranges"]`` (what
+        :func:`eelsim.simulate` records and results.npz keeps); only read when the result has ``stop_torques``.
     """
     _check_result(model, result, "energy_budget", _BUDGET_FIELDS)
     swum = getattr(result, "info", {}).get("model_fingerprint")

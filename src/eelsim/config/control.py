@@ -151,7 +151,7 @@ def _check_stops(s, legs):
         missing = [a for a in STOP_AXES if a not in given]
         raise ConfigError(f"control.stops.{missing[0]}: without the legs (modules.legs = false) there is no stop box "
                           f"to take the other axes from; give roll, pitch and yaw, or none of them",
-                          key=f"control.stops.{missing[0]}")
+                          key=f"control.stops.{missing[0]}", value=s[missing[0]])
 
 
 def _stops(s, model):

@@ -119,6 +119,19 @@ class Stops:
         return total
 
 
+_AXES = ("roll", "pitch", "yaw")
+
+
+def _check_ranges(box):
+    """ValueError naming the first [lo, hi] (module, axis) of ``box`` (…, 3, 2) that is not finite with lo < hi."""
+    bad = ~(np.isfinite(box).all(-1) & (box[..., 0] < box[..., 1]))
+    if np.any(bad):
+        idx = np.argwhere(bad)[0]
+        where = f"module {idx[0] + 1} " if len(idx) == 2 else ""
+        raise ValueError(f"stops: expected finite [lo, hi] with lo < hi [rad], got {box[tuple(idx)].tolist()} for "
+                         f"{where}{_AXES[idx[-1]]}")
+
+
 def _nested(x):
     return tuple(_nested(v) for v in x) if isinstance(x, list) else x
 
@@ -158,9 +171,10 @@ def _resolve(model, stops) -> Stops:
     else:
         box = real_array("stops", stops, "[lo, hi] per axis: (3, 2) or (n, 3, 2) [rad]")
         box = np.broadcast_to(box, (n, 3, 2)) if box.shape == (3, 2) else box
-        if box.shape != (n, 3, 2) or not np.all(np.isfinite(box)) or not np.all(box[..., 0] < box[..., 1]):
-            raise ValueError(f"stops: expected finite [lo, hi] with lo < hi per axis, (3, 2) or ({n}, 3, 2) [rad], "
-                             f"got shape {np.shape(stops)}")
+        if box.shape != (n, 3, 2):
+            raise ValueError(f"stops: expected [lo, hi] per axis, (3, 2) or ({n}, 3, 2) [rad], got shape "
+                             f"{np.shape(stops)}")
+        _check_ranges(box)
     from ..dynamics.mass_matrix import mass_matrix
 
     # I_ref: the inertia the axis itself feels, the head and every other joint free, 1 / (M⁻¹)_ii at rest. The
@@ -206,6 +220,7 @@ class Actuators:
             a = real_array("stops", self.stops, "[lo, hi] per axis: (3, 2) or (n, 3, 2) [rad]")
             if a.shape[-2:] != (3, 2) or a.ndim not in (2, 3):
                 raise ValueError(f"stops: expected [lo, hi] per axis, (3, 2) or (n, 3, 2) [rad], got shape {a.shape}")
+            _check_ranges(a)
             object.__setattr__(self, "stops", _nested(a.tolist()))
         elif isinstance(self.stops, str) and self.stops not in STOP_CHOICES:
             raise ValueError(f"stops: expected None, \"auto\", \"box\" or [lo, hi] per axis, got {self.stops!r}")

@@ -33,6 +33,12 @@ class HeldTorques(Controller):
         """The value held at time t (:meth:`eelsim.robot.hold.ZeroOrderHold.index`)."""
         return self.hold.index(t)
 
+    def state_size(self, model) -> int:
+        """0 (no internal state); refuses values for another robot before the swim (either loop)."""
+        if self.values.shape[1] != model.n_modules:
+            raise ValueError(f"HeldTorques.values: {self.values.shape[1]} modules, the robot has {model.n_modules}")
+        return 0
+
     def torques(self, t, state):
         if self.values.shape[1] != state.theta.shape[0]:
             raise ValueError(f"HeldTorques.values: {self.values.shape[1]} modules, the robot has "

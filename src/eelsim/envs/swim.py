@@ -108,11 +108,13 @@ class EelSwimEnv(gym.Env):
         self.energy_weight = real_number("energy_weight", energy_weight, low=0.0)
         self.termination_penalty = real_number("termination_penalty", termination_penalty, low=0.0)
         self.actuators = Actuators(torque_limit=self.torque_limit, stops=stops)
+        self._d = 0 if stops_of(self.model, self.actuators.stops) is None else 1  # the state's E_d (sim.torque)
         if action == "torques":  # the agent's joint torques, held over each control period (compiled)
             self.controller = HeldTorques(np.zeros((1, n, 3)), self.period_steps * self.dt)
             self.action_space = spaces.Box(-1.0, 1.0, (3 * n,), dtype=np.float32)
         elif action == "pd":  # set-points on each joint's stop box, tracked by a PD (compiled)
-            box = stops_of(self.model, "box" if stops is None else stops)
+            spec = stops if stops not in (None, "auto") else "box" if self.model.modules else None
+            box = None if spec is None else stops_of(self.model, spec)
             if box is None:
                 raise ValueError("action: 'pd' maps the action onto the joint stops, and the model has none (no "
                                  "legs): give stops=[[lo, hi]] × 3")
@@ -222,7 +224,7 @@ class EelSwimEnv(gym.Env):
         if options.get("randomize", False):
             noise = real_number("reset noise", options.get("noise", 0.02), low=0.0, high=0.5, unit="rad")
             theta = theta + self.np_random.uniform(-noise, noise, size=(n, 3))
-        self._y = np.concatenate([rest_state(), theta.ravel(), theta_dot.ravel(), c])
+        self._y = np.concatenate([rest_state(), theta.ravel(), theta_dot.ravel(), c, np.zeros(self._d)])
         self._steps, self._failed = 0, False
         return self._observation(self._y), {"time": 0.0}
 

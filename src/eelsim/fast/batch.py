@@ -215,7 +215,7 @@ def _torque_batch(mlist, glist, alist, states, plan, full, errors, threads):
     ctls = TypedList([pack_control(p, m, s.actuators) for p, m, s in zip(parts, mlist, systems, strict=True)])
     Y = np.ascontiguousarray(ys)
     rec = plan.records
-    per = sample_bytes(n, True) + 8 * (4 * 3 * n + Y.shape[1]) if full else 8 * (Y.shape[1] + 8)
+    per = sample_bytes(n, True) + 8 * (5 * 3 * n + Y.shape[1] + 1) if full else 8 * (Y.shape[1] + 8)
     check_memory(len(rec), per, copies=B, hint="record fewer samples (record_every) or swim fewer members per call")
     out = allocate(n, len(rec), Y.shape[1], batch=(B,), compact=not full)
     status, fail = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)

@@ -57,7 +57,8 @@ log = logging.getLogger(__name__)
 CHECKPOINT_VERSION = 3  # 1: one checkpoint.npz holding the whole history (read, and converted on resume);
 #                        2: parts without their _part record (refused: they cannot be verified)
 PART_RECORD = "_part"  # the member of a part that ties it to its run and its place
-_IDENTITY = ("dt", "method", "record_every", "fingerprint", "n_modules", "model_fingerprint", "eelsim_version")
+_IDENTITY = ("dt", "method", "record_every", "fingerprint", "n_modules", "model_fingerprint", "eelsim_version",
+             "stop_ranges")  # the stops: a run resumed under other stops (or none) would change its physics
 _RECORD_IDENTITY = ("run_id", "fingerprint", "model_fingerprint", "eelsim_version")  # what each part repeats
 
 
@@ -232,7 +233,7 @@ class Checkpoint:
     def info(self) -> dict:
         return {"method": self.meta["method"], "dt": self.meta["dt"], "record_every": self.meta["record_every"],
                 **({"model_fingerprint": self.meta["model_fingerprint"]} if self.meta.get("model_fingerprint")
-                   else {})}
+                   else {}), **({"stop_ranges": self.meta["stop_ranges"]} if self.meta.get("stop_ranges") else {})}
 
     def pieces(self) -> dict[str, Pieces]:
         """Every series as :class:`~eelsim.io.npz.Pieces` read part by part (for a streamed results file),
@@ -327,7 +328,7 @@ def _convert_v1(legacy: Path, directory: Path, identity: dict) -> Checkpoint:
     if tmp.exists():
         clear_checkpoint(tmp)
     # a version-1 file has no model fingerprint nor eelsim version: the resuming run's stand in
-    ck = Checkpoint.create(tmp, {k: meta.get(k, identity[k]) for k in _IDENTITY})
+    ck = Checkpoint.create(tmp, {k: meta.get(k, identity.get(k)) for k in _IDENTITY})
     ck.append(result, int(meta["steps"]))
     if legacy == directory:  # the same path: park the file, move the directory in, then drop the file
         parked = legacy.with_name(f".{legacy.name}.v1")
@@ -378,9 +379,9 @@ def resume_checkpoint(path: Path, identity: dict, total: int, duration: float) -
     else:
         return None
     for key in _IDENTITY:
-        if ck.meta.get(key) != identity[key]:
+        if ck.meta.get(key) != identity.get(key):
             raise ValueError(f"{path}: the checkpoint was written by another run ({key} = {ck.meta.get(key)!r}, "
-                             f"this run has {identity[key]!r}); delete it or run without --resume")
+                             f"this run has {identity.get(key)!r}); delete it or run without --resume")
     try:
         ck.verify()
     except DamagedPart as exc:

@@ -91,17 +91,19 @@ RESULT_KEYS: tuple[ResultKey, ...] = (
     ResultKey("semi_z", ("n+1",), "m", "section semi-axes b along z_k"),
     ResultKey("nose_length", (), "m", "head nose-cap length c"),
     ResultKey("dt", (), "s", "the time step of the run", required=False),
+    ResultKey("stop_ranges", ("n", 3, 2), "rad", "torque-driven with joint stops: each joint axis's [lo, hi] (what "
+              "energy_budget rebuilds the stops from)", required=False),
     ResultKey("record_every", (), "", "samples kept every k-th step", required=False),
     ResultKey("model_fingerprint", (), "", "hash of the model's description (EelModel.fingerprint), text",
               required=False),
 )
 
 TORQUE_KEYS = ("joint_torques", "commanded_torques", "applied_torques", "tracking_error", "controller_state",
-               "stop_torques", "stop_dissipation")
+               "stop_torques", "stop_dissipation", "stop_ranges")
 """The keys only a torque-driven swim writes."""
 _MODEL_KEYS = ("lengths", "semi_y", "semi_z", "nose_length")
 _EXTRA_KEYS = _MODEL_KEYS + ("workspace_time", "workspace_margin")
-_INFO_KEYS = ("dt", "record_every", "model_fingerprint")
+_INFO_KEYS = ("dt", "record_every", "model_fingerprint", "stop_ranges")
 
 
 def results_table() -> str:
@@ -145,7 +147,8 @@ def result_arrays(result, model=None, *, workspace=None) -> dict[str, np.ndarray
     for name in _INFO_KEYS:
         value = result.info.get(name)
         if value is not None:
-            out[name] = np.array(value if name != "model_fingerprint" else str(value))
+            out[name] = np.array(value if name != "model_fingerprint" else str(value),
+                                 dtype=float if name == "stop_ranges" else None)
     out.update(_workspace_arrays(workspace))
     return out
 
@@ -325,5 +328,5 @@ def load_results(path, *, mmap: bool = False) -> SimulationResult:
     for name in _INFO_KEYS:
         if name in arrays:
             value = arrays[name][()]
-            result.info[name] = str(value) if name == "model_fingerprint" else value.item()
+            result.info[name] = str(value) if name == "model_fingerprint" else value.tolist()
     return result

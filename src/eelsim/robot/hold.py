@@ -16,11 +16,16 @@ from ..core.validation import real_array, real_number
 from .gait import JointMotion
 from .primitives import Samples
 
-__all__ = ["ZeroOrderHold", "HeldPoses"]
+__all__ = ["ZeroOrderHold", "HeldPoses", "SWITCH_EARLY"]
+
+SWITCH_EARLY = 1e-9  # of a period: how much before t0 + i·period the hold switches to value i
 
 
 class ZeroOrderHold:
-    """``values`` (K, n, 3) held for ``period`` [s] each from ``t0`` [s]; ``what`` names the values in errors."""
+    """``values`` (K, n, 3) held for ``period`` [s] each from ``t0`` [s]; ``what`` names the values in errors.
+    Value i holds from t0 + (i − :data:`SWITCH_EARLY`)·period: with a step of the RK4 loop ending on a switch
+    (the period a whole number of steps), that step's last stage takes the new value, in both loops, however
+    its time rounds."""
 
     def __init__(self, values, period: float, t0: float = 0.0, what: str = "values", unit: str = ""):
         v = real_array(what, values, f"(K, n, 3) [{unit}]")
@@ -31,7 +36,9 @@ class ZeroOrderHold:
         self.t0 = real_number("t0", t0, low=-1e6, high=1e6, unit="s")
         self.values = np.array(v, dtype=float)
         self.values.flags.writeable = False
-        self.breaks = self.t0 + self.period * np.arange(len(v) + 1, dtype=float)  # the pieces' starts, then the end
+        # the pieces' starts, then the end, each SWITCH_EARLY × period early: a step ending at a switch takes the new
+        # value at its last stage whatever the rounding of t0 + i·period against the steps' times
+        self.breaks = self.t0 + self.period * (np.arange(len(v) + 1, dtype=float) - SWITCH_EARLY)
         self.breaks.flags.writeable = False
 
     def index(self, t: float) -> int:

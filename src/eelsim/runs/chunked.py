@@ -18,7 +18,7 @@ from ..core.validation import real_number
 from ..errors import Interrupted
 from ..io.atomic import finish_writes
 from ..io.checkpoints import Checkpoint, resume_checkpoint, writer_lock
-from ..sim.options import plan_run
+from ..sim.options import is_controller, plan_run
 from ..sim.progress import progress_bar
 from ..sim.results import SimulationResult
 from ..version import __version__
@@ -46,9 +46,22 @@ def run_in_chunks(model, gait, duration: float, dt: float, checkpoint_path, *, c
     per = max(record_every, int(round(chunk / dt)) // record_every * record_every)
     identity = {"dt": float(dt), "method": method, "record_every": int(record_every), "fingerprint": fingerprint,
                 "n_modules": model.n_modules, "model_fingerprint": model.fingerprint, "eelsim_version": __version__}
+    ranges = _stop_ranges(model, gait, simulate_kwargs.get("actuators"))
+    if ranges is not None:  # part of the run's identity, and of its results file (the energy books need them)
+        identity["stop_ranges"] = ranges
     with writer_lock(path):
         return _run_locked(model, gait, path, identity, plan, per, duration, resume, progress, should_stop,
                            simulate_kwargs)
+
+
+def _stop_ranges(model, driver, actuators):
+    """The joint stops' ranges (sim.torque.stop_ranges) of a torque-driven run, else None."""
+    if not is_controller(driver):
+        return None
+    from ..control.actuators import Actuators, stops_of
+    from ..sim.torque import stop_ranges
+
+    return stop_ranges(stops_of(model, (actuators or Actuators()).stops))
 
 
 def _run_locked(model, gait, path, identity, plan, per, duration, resume, progress, should_stop, simulate_kwargs):

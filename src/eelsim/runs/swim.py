@@ -295,6 +295,8 @@ def _save_checkpoint(ck, model, cfg, out, dt, opts, ws):
     arrays = {**ck.pieces(), "dt": np.array(float(dt)), "record_every": np.array(int(opts["record_every"]))}
     if info.get("model_fingerprint"):
         arrays["model_fingerprint"] = np.array(str(info["model_fingerprint"]))
+    if info.get("stop_ranges"):
+        arrays["stop_ranges"] = np.array(info["stop_ranges"], dtype=float)
     files = save_results(arrays, model, cfg, out.path, workspace=ws)
     out.record(*files)
     return load_results(out.path / "results.npz", mmap=True), files

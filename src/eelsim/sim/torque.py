@@ -234,8 +234,6 @@ class TorqueSystem:
 
         n = self.n
         y = np.asarray(initial_state, dtype=float) if initial_state is not None else None
-        if self.d and y is not None and y.shape == (self.size - 1,) and self.size - 1 != STATE_SIZE:
-            y = np.append(y, 0.0)  # a state without the stops' dissipated energy: none dissipated yet
         if y is not None and y.shape == (self.size,) and self.size != STATE_SIZE:
             if initial_theta is not None or initial_theta_dot is not None:
                 raise ValueError("initial_theta, initial_theta_dot: not with a full initial_state (it holds Θ, Θ̇)")
@@ -275,7 +273,7 @@ def simulate_torque(model, controller, duration=20.0, dt=5e-3, *, record_every=1
     forward dynamics and legs ``backend`` = dict(forward=…, actuation=…, backend=name) gives."""
     system = TorqueSystem.build(model, controller, actuators, **(backend or {}))
     n, m = system.n, system.m
-    extra = 8 * (4 * 3 * n + m)  # joint_torques, commanded, tracking error, controller state
+    extra = 8 * (5 * 3 * n + m + 2)  # joint_torques, commanded, tracking error, stops, controller state, E_d
     plan = plan_run(duration, dt, record_every=record_every, t0=t0, start_step=start_step,
                     sample_bytes=sample_bytes(n, bool(model.modules)) + extra)
     t_start = plan.t0 + plan.start_step * plan.dt
@@ -321,12 +319,13 @@ def run_info(system, plan, loop: str) -> dict:
     return dict(method="rk4", dt=plan.dt, backend=system.backend, record_every=plan.record_every,
                 model_fingerprint=system.model.fingerprint, driver="controller", controller=repr(c),
                 control_output=c.output, controller_state_size=system.m, loop=loop,
-                stops=_listed(system.actuators.stops))
+                stop_ranges=stop_ranges(system.stops))
 
 
-def _listed(x):
-    """Actuators.stops as JSON holds it: None, a name, or nested lists of [lo, hi]."""
-    return [_listed(v) for v in x] if isinstance(x, tuple) else x
+def stop_ranges(stops):
+    """The joint stops' [lo, hi] per module and axis, (n, 3, 2) as nested lists (what a result's info and its
+    file keep, so its energy books can be redone), or None without stops."""
+    return None if stops is None else np.stack([stops.lo, stops.hi], axis=-1).tolist()
 
 
 def _rk4(system, plan, y, tick):
