@@ -271,3 +271,35 @@ def test_held_poses_tracked_by_a_pd_compile_and_agree_with_the_python_loop():
     # measured 5e-17 rad: the set-points switch at the same steps in both loops
     np.testing.assert_allclose(fast.theta, ref.theta, rtol=0, atol=1e-13)
     np.testing.assert_allclose(fast.tracking_error, ref.tracking_error, rtol=0, atol=1e-13)
+
+
+def test_save_episode_writes_a_results_file_view_and_animate_read(tmp_path):
+    from eelsim.io import load_arrays, load_results
+    from eelsim.io.outputs import OutputExistsError
+    from eelsim.viz.animate import animate
+    from eelsim.viz.view import view
+
+    env = EelSwimEnv(action="pd", record_episode=True)
+    with pytest.raises(ValueError, match="no step recorded since the last reset"):
+        env.save_episode(tmp_path / "ep.npz")
+    env.reset(seed=0)
+    finals = []
+    for _ in range(5):
+        env.step(env.action_space.sample())
+        finals.append(env._y.copy())
+    path = env.save_episode(tmp_path / "ep.npz")
+    got = load_results(path)
+    np.testing.assert_allclose(got.time, [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], rtol=0, atol=1e-12)
+    for k, y in enumerate(finals):  # each action's last sample is the state the next one starts from
+        np.testing.assert_array_equal(got.head_position[k + 1], y[:3])
+    assert got.stop_torques.shape == (6, N, 3) and got.info["stop_ranges"] is not None
+    assert view(path, tmp_path / "ep.html").exists() and animate(load_arrays(path), tmp_path / "ep.gif", frames=4)
+    with pytest.raises(OutputExistsError, match="pass replace=True"):
+        env.save_episode(path)
+    env.reset(seed=1)
+    env.step(env.action_space.sample())
+    assert len(load_results(env.save_episode(path, replace=True)).time) == 2  # a reset starts a new episode
+    with pytest.raises(ValueError, match="this env records no episode; make it with record_episode=True"):
+        EelSwimEnv().save_episode(tmp_path / "x.npz")
+    with pytest.raises(ValueError, match="expected a file name ending in .npz"):
+        env.save_episode(tmp_path / "ep.csv")

@@ -79,6 +79,7 @@ class EelSwimEnv(gym.Env):
     gait : TravellingWave, optional   the ``"cpg"`` mode's base drive (default the paper's gait).
     kp, kd : the PD gains (``"cpg"``, ``"pd"``).
     stops : the joint stops, as ``Actuators(stops=…)``: "auto" (the default: the stop boxes with legs), None.
+    record_episode : bool        keep one full sample per action (and the first), for :meth:`save_episode`.
     render_mode : None (no rendering is implemented).
     """
 
@@ -87,7 +88,7 @@ class EelSwimEnv(gym.Env):
     def __init__(self, model=None, *, action: str = "torques", control_period: float = 0.1, dt: float = 5e-3,
                  episode_time: float = 20.0, torque_limit: float | None = 5.0, energy_weight: float = 0.01,
                  termination_penalty: float = 10.0, gait=None, kp=20.0, kd=0.5, render_mode=None,
-                 stops="auto"):
+                 stops="auto", record_episode: bool = False):
         if action not in ACTIONS:
             raise ValueError(f"action: expected one of {list(ACTIONS)}, got {action!r}")
         if render_mode is not None:
@@ -136,6 +137,10 @@ class EelSwimEnv(gym.Env):
         self._y = None  # the whole simulator state at the current period's start
         self._steps = 0  # control periods done
         self._failed = False  # the episode ended in a failure (step refuses to go on)
+        if not isinstance(record_episode, bool):
+            raise ValueError(f"record_episode: expected True or False, got {record_episode!r}")
+        self.record_episode = record_episode
+        self._episode = []  # one-sample SimulationResults: the start, then each step's end (record_episode)
 
     # -- the action ---------------------------------------------------------------------------
 
@@ -225,7 +230,7 @@ class EelSwimEnv(gym.Env):
             noise = real_number("reset noise", options.get("noise", 0.02), low=0.0, high=0.5, unit="rad")
             theta = theta + self.np_random.uniform(-noise, noise, size=(n, 3))
         self._y = np.concatenate([rest_state(), theta.ravel(), theta_dot.ravel(), c, np.zeros(self._d)])
-        self._steps, self._failed = 0, False
+        self._steps, self._failed, self._episode = 0, False, []
         return self._observation(self._y), {"time": 0.0}
 
     def step(self, action):
@@ -255,6 +260,10 @@ class EelSwimEnv(gym.Env):
             when = getattr(exc, "time", None)
             info = {"time": float(self._steps * T if when is None else when), "error": f"{type(exc).__name__}: {exc}"}
             return self._observation(self._y), -self.termination_penalty, True, truncated, info
+        if self.record_episode:
+            if not self._episode:
+                self._episode.append(_sample(r, 0))
+            self._episode.append(_sample(r, -1))
         y0, self._y = self._y, r.final_state
         nose = -quat_to_matrix(y0[ORIENTATION])[:, 0]
         speed = float((self._y[POSITION] - y0[POSITION]) @ nose) / T
@@ -263,6 +272,38 @@ class EelSwimEnv(gym.Env):
         info = {"time": float(r.time[-1]), "forward_speed": speed, "energy": energy,
                 "head_position": self._y[POSITION].copy()}
         return self._observation(self._y), reward, False, truncated, info
+
+    def save_episode(self, path, *, replace: bool = False):
+        """Write the episode so far (since the last ``reset``; one full sample per action, the first at t = 0)
+        as a ``results.npz`` that ``eelsim view`` and ``eelsim animate`` read; atomically, and an existing
+        file only with ``replace``. Needs ``record_episode=True``. Returns the path."""
+        from pathlib import Path
+
+        from ..io.atomic import write_atomic
+        from ..io.npz import write_npz
+        from ..io.results import result_arrays
+        from ..sim.results import SERIES, SimulationResult
+
+        if not self.record_episode:
+            raise ValueError("save_episode: this env records no episode; make it with record_episode=True")
+        if not self._episode:
+            raise ValueError("save_episode: no step recorded since the last reset")
+        path = Path(path)
+        if path.suffix != ".npz":
+            raise ValueError(f"save_episode: path: expected a file name ending in .npz, got {str(path)!r}")
+        if path.exists() and not replace:
+            from ..io.outputs import OutputExistsError
+
+            raise OutputExistsError(f"save_episode: {path} exists; pass replace=True to replace it")
+        parts = self._episode
+        series = {name: None if getattr(parts[0], name) is None else
+                  np.concatenate([getattr(p, name) for p in parts]) for name in SERIES}
+        last = parts[-1].info
+        info = {k: last[k] for k in ("model_fingerprint", "stop_ranges") if last.get(k) is not None}
+        result = SimulationResult(**series, info={**info, "dt": float(self.period_steps * self.dt),
+                                                   "record_every": 1})
+        arrays = result_arrays(result, self.model)
+        return write_atomic(path.parent, {path.name: lambda fh: write_npz(fh, arrays)}, replace=replace)[path.name]
 
     def render(self):
         return None
@@ -284,6 +325,15 @@ def _whole(name, value, unit, unit_name) -> int:
     if k < 1 or not math.isclose(k * unit, value, rel_tol=1e-9, abs_tol=1e-12):
         raise ValueError(f"{name}: expected a whole number (≥ 1) of {unit_name} = {unit:g} s, got {value:g} s")
     return k
+
+
+def _sample(result, i):
+    """Sample i of a SimulationResult as a one-sample SimulationResult (its info kept)."""
+    from ..sim.results import SERIES, SimulationResult
+
+    j = slice(i, i + 1) if i >= 0 else slice(len(result.time) + i, len(result.time) + i + 1)
+    return SimulationResult(**{name: None if getattr(result, name) is None else np.array(getattr(result, name)[j])
+                               for name in SERIES}, info=dict(result.info))
 
 
 def _energy(result) -> float:
