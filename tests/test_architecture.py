@@ -27,9 +27,9 @@ SRC = Path(eelsim.__file__).resolve().parent
 # the layer of each top-level part of the package (eelsim/__init__.py's docstring)
 LAYERS = {"errors": 0, "version": 0, "gym_registration": 0, "core": 0, "mechanism": 1, "fluid": 1, "robot": 2,
           "dynamics": 3, "control": 4,
-          "sim": 5, "fast": 6, "api": 7, "analysis": 8, "io": 9, "config": 9, "envs": 9, "": 10, "viz": 10,
+          "sim": 5, "fast": 6, "api": 7, "analysis": 8, "io": 9, "config": 9, "envs": 11, "": 10, "viz": 10,
           "export": 10, "sweep": 10, "runs": 11, "cli": 12, "__main__": 13}
-EDGES = ("io", "config", "viz", "export", "sweep", "runs", "cli", "__main__")
+EDGES = ("io", "config", "viz", "export", "sweep", "runs", "envs", "cli", "__main__")
 
 
 def _modules():

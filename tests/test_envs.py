@@ -303,3 +303,19 @@ def test_save_episode_writes_a_results_file_view_and_animate_read(tmp_path):
         EelSwimEnv().save_episode(tmp_path / "x.npz")
     with pytest.raises(ValueError, match="expected a file name ending in .npz"):
         env.save_episode(tmp_path / "ep.csv")
+
+
+def test_rgb_array_frames_are_the_animations_view_of_the_state():
+    env = gymnasium.make(ENV_ID, action="pd", render_mode="rgb_array", episode_time=1.0)
+    check_env(env.unwrapped)  # the render check included (any warning is an error)
+    env.reset(seed=0)
+    first = env.render()
+    assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3 and first.shape[:2] == (448, 800)
+    for _ in range(5):
+        env.step(env.action_space.sample())
+    later = env.render()
+    assert later.shape == first.shape and np.mean(later != first) > 0.01  # the body and the time moved
+    assert EelSwimEnv().render() is None  # render_mode None: nothing drawn
+    with pytest.raises(ValueError, match=r"render_mode: expected None or one of \['rgb_array'\], got 'human'"):
+        EelSwimEnv(render_mode="human")
+    env.close()

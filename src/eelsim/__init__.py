@@ -18,11 +18,12 @@ Layers, lowest first; a module imports only from its own layer and those below
 6. ``fast``                    the compiled copy of 3 and 5
 7. ``api``                     one name per algorithm, with the backend switch
 8. ``analysis``                energy books, swim metrics, studies
-9. ``io``, ``config``, ``envs``  file formats (results, checkpoints, atomic writes); the config schema
-                               and its builders; the Gymnasium environment
+9. ``io``, ``config``          file formats (results, checkpoints, atomic writes); the config schema
+                               and its builders
 10. ``viz``, ``export``, ``sweep``  figures, animation and the HTML viewer; Pinocchio, MJCF and URDF models;
                                gait sweeps and optimisation
-11. ``runs``                   the ``eelsim simulate`` run: run folders, chunked and resumed runs, studies
+11. ``runs``, ``envs``         the ``eelsim simulate`` run: run folders, chunked and resumed runs, studies;
+                               the Gymnasium environment (its frames drawn by ``viz``)
 12. ``cli``                    the command line
 """
 

@@ -7,7 +7,7 @@ importing Gymnasium, which is optional) and on import of this package::
     import eelsim, gymnasium
     env = gymnasium.make("eelsim/EelSwim-v0", action="cpg")
 
-Imports errors, core, robot, control, sim and api only.
+Imports errors, core, robot, dynamics, control, sim, api, io (its saved episodes) and viz (its frames) only.
 """
 
 from __future__ import annotations

@@ -80,10 +80,11 @@ class EelSwimEnv(gym.Env):
     kp, kd : the PD gains (``"cpg"``, ``"pd"``).
     stops : the joint stops, as ``Actuators(stops=…)``: "auto" (the default: the stop boxes with legs), None.
     record_episode : bool        keep one full sample per action (and the first), for :meth:`save_episode`.
-    render_mode : None (no rendering is implemented).
+    render_mode : None, or "rgb_array": :meth:`render` returns the current frame of ``eelsim animate``'s view
+                                 (the body in 3-D, top and side views, the head's path), (H, W, 3) uint8.
     """
 
-    metadata = {"render_modes": [], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, model=None, *, action: str = "torques", control_period: float = 0.1, dt: float = 5e-3,
                  episode_time: float = 20.0, torque_limit: float | None = 5.0, energy_weight: float = 0.01,
@@ -91,9 +92,11 @@ class EelSwimEnv(gym.Env):
                  stops="auto", record_episode: bool = False):
         if action not in ACTIONS:
             raise ValueError(f"action: expected one of {list(ACTIONS)}, got {action!r}")
-        if render_mode is not None:
-            raise ValueError(f"render_mode: EelSwimEnv renders nothing (render_modes = []), got {render_mode!r}")
-        self.render_mode = None
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got "
+                             f"{render_mode!r}")
+        self.render_mode = render_mode
+        self._path = []  # the head's positions at the start and after each step (render's trace)
         self.model = paper_model() if model is None else model
         self.n = n = int(self.model.n_modules)
         self.mode = action
@@ -231,6 +234,7 @@ class EelSwimEnv(gym.Env):
             theta = theta + self.np_random.uniform(-noise, noise, size=(n, 3))
         self._y = np.concatenate([rest_state(), theta.ravel(), theta_dot.ravel(), c, np.zeros(self._d)])
         self._steps, self._failed, self._episode = 0, False, []
+        self._path = [self._y[POSITION].copy()]
         return self._observation(self._y), {"time": 0.0}
 
     def step(self, action):
@@ -265,6 +269,7 @@ class EelSwimEnv(gym.Env):
                 self._episode.append(_sample(r, 0))
             self._episode.append(_sample(r, -1))
         y0, self._y = self._y, r.final_state
+        self._path.append(self._y[POSITION].copy())
         nose = -quat_to_matrix(y0[ORIENTATION])[:, 0]
         speed = float((self._y[POSITION] - y0[POSITION]) @ nose) / T
         energy = _energy(r)
@@ -306,7 +311,28 @@ class EelSwimEnv(gym.Env):
         return write_atomic(path.parent, {path.name: lambda fh: write_npz(fh, arrays)}, replace=replace)[path.name]
 
     def render(self):
-        return None
+        """With ``render_mode="rgb_array"``: the frame (H, W, 3) uint8 of the current state, drawn as
+        ``eelsim animate`` draws a sample (eelsim.viz.animate), with the head's path since the reset; else None."""
+        if self.render_mode != "rgb_array":
+            return None
+        if self._y is None:
+            raise RuntimeError("EelSwimEnv.render: call reset() first")
+        from ..core.rotations import quat_to_matrix as rot
+        from ..dynamics.kinematics import body_poses
+        from ..viz.animate import frame_rgb
+
+        n, y = self.n, self._y
+        R, p = body_poses(self.model.joint_offsets, y[STATE_SIZE:STATE_SIZE + 3 * n].reshape(n, 3), rot(y[ORIENTATION]),
+                          y[POSITION])
+        path = np.array(self._path)
+        k = len(path)
+        th = y[STATE_SIZE:STATE_SIZE + 3 * n].reshape(n, 3)
+        d = {"time": np.arange(k) * self.period_steps * self.dt, "head_position": path,  # only sample k − 1 is drawn
+             "head_orientation": np.broadcast_to(y[ORIENTATION], (k, 4)), "theta": np.broadcast_to(th, (k, n, 3)),
+             "body_positions": np.broadcast_to(p, (k, *p.shape)), "body_rotations": np.broadcast_to(R, (k, *R.shape)),
+             **{name: np.asarray(getattr(self.model, name), dtype=float)
+                for name in ("lengths", "semi_y", "semi_z", "nose_length")}}
+        return frame_rgb(d, k - 1)
 
     def _observation(self, y) -> np.ndarray:
         n, s = self.n, STATE_SIZE

@@ -25,7 +25,7 @@ from ..errors import EelsimError
 from ..io.atomic import publish, remove_orphans, temp_name, write_bytes
 from .figures.body import body_mesh
 
-__all__ = ["animate", "save_frame", "MissingExtraError", "FORMATS", "MAX_FRAMES", "MAX_MB", "MIN_DPI"]
+__all__ = ["animate", "save_frame", "frame_rgb", "MissingExtraError", "FORMATS", "MAX_FRAMES", "MAX_MB", "MIN_DPI"]
 
 FORMATS = (".gif", ".mp4")
 MAX_FRAMES = 200  # default caps: frames and file size
@@ -327,6 +327,16 @@ def animate(results, out, *, frames: int = MAX_FRAMES, max_mb: float = MAX_MB, f
         return write_bytes(path, data, replace=replace)
     publish(data, path, replace=replace)
     return path
+
+
+def frame_rgb(d: dict, i: int, dpi: int = 80) -> np.ndarray:
+    """Sample i of the results arrays ``d`` drawn as a frame of the animation, (H, W, 3) uint8 (the RL env's
+    ``render``)."""
+    scene = _Scene(d, np.array([i]), dpi)
+    try:
+        return scene.rgb(0)
+    finally:
+        scene.fig.clear()
 
 
 def save_frame(results, out, *, time: float | None = None, dpi: int = 100) -> Path:
