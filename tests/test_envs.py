@@ -319,3 +319,21 @@ def test_rgb_array_frames_are_the_animations_view_of_the_state():
     with pytest.raises(ValueError, match=r"render_mode: expected None or one of \['rgb_array'\], got 'human'"):
         EelSwimEnv(render_mode="human")
     env.close()
+
+
+@pytest.mark.parametrize("mode", ["torques", "cpg", "pd"])
+def test_normalized_observations_are_the_raw_ones_in_fixed_units(mode):
+    raw, scaled = EelSwimEnv(action=mode), gymnasium.make(ENV_ID, action=mode, normalize=True).unwrapped
+    check_env(scaled)
+    centre, scale = scaled.observation_scales()
+    assert np.all(scale > 0) and scale[:3] == pytest.approx(raw.model.total_length)  # body lengths per second
+    box = eelsim.control.actuators.stops_of(raw.model, "box")
+    np.testing.assert_allclose(scale[10:10 + 3 * N], ((box.hi - box.lo) / 2).ravel(), rtol=1e-15)
+    a, b = raw.reset(seed=3, options={"randomize": True})[0], scaled.reset(seed=3, options={"randomize": True})[0]
+    for _ in range(3):
+        action = raw.action_space.sample()
+        a, b = raw.step(action)[0], scaled.step(action)[0]
+    np.testing.assert_allclose(b, ((a.astype(float) - centre) / scale).astype(np.float32), rtol=1e-6, atol=1e-6)
+    assert np.abs(b[10:10 + 3 * N]).max() < 3.0  # near their boxes (random 5 N m torques press past them): order 1
+    with pytest.raises(ValueError, match="normalize: expected True or False, got 1"):
+        EelSwimEnv(normalize=1)

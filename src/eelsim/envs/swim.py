@@ -80,6 +80,8 @@ class EelSwimEnv(gym.Env):
     kp, kd : the PD gains (``"cpg"``, ``"pd"``).
     stops : the joint stops, as ``Actuators(stops=…)``: "auto" (the default: the stop boxes with legs), None.
     record_episode : bool        keep one full sample per action (and the first), for :meth:`save_episode`.
+    normalize : bool             observations scaled by fixed, model-derived scales (:meth:`observation_scales`),
+                                 so a policy sees values of order 1; deterministic (no running statistics).
     render_mode : None, or "rgb_array": :meth:`render` returns the current frame of ``eelsim animate``'s view
                                  (the body in 3-D, top and side views, the head's path), (H, W, 3) uint8.
     """
@@ -89,7 +91,7 @@ class EelSwimEnv(gym.Env):
     def __init__(self, model=None, *, action: str = "torques", control_period: float = 0.1, dt: float = 5e-3,
                  episode_time: float = 20.0, torque_limit: float | None = 5.0, energy_weight: float = 0.01,
                  termination_penalty: float = 10.0, gait=None, kp=20.0, kd=0.5, render_mode=None,
-                 stops="auto", record_episode: bool = False):
+                 stops="auto", record_episode: bool = False, normalize: bool = False):
         if action not in ACTIONS:
             raise ValueError(f"action: expected one of {list(ACTIONS)}, got {action!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -135,6 +137,12 @@ class EelSwimEnv(gym.Env):
                                np.full(3 * n, MAX_JOINT_RATE)])
         if action == "cpg":
             high = np.concatenate([high, np.ones(2 * n), np.full(2 * n, _AMPLITUDE_BOUND)])
+        if not isinstance(normalize, bool):
+            raise ValueError(f"normalize: expected True or False, got {normalize!r}")
+        self.normalize = normalize
+        self._centre, self._scale = self.observation_scales()
+        if normalize:  # the raw bounds in the scaled units, from the centre outwards
+            high = np.maximum(np.abs(-high - self._centre), np.abs(high - self._centre)) / self._scale
         self._high = high.astype(np.float32)
         self.observation_space = spaces.Box(-self._high, self._high, dtype=np.float32)
         self._y = None  # the whole simulator state at the current period's start
@@ -334,6 +342,23 @@ class EelSwimEnv(gym.Env):
                 for name in ("lengths", "semi_y", "semi_z", "nose_length")}}
         return frame_rgb(d, k - 1)
 
+    def observation_scales(self):
+        """(centre, scale) of every observation value, each (size,): with ``normalize`` the observation is
+        (raw − centre) / scale. Fixed, from the model: the head's velocity in body lengths per second (scale
+        ΣL [m/s]), its spin in rad/s (1), the quaternion as it is; each joint angle centred on its stop box and
+        scaled by its half-width (π/2 without stops), each joint rate by that half-width × 2π rad/s (the box
+        crossed at 1 Hz); the CPG's sin φ, cos φ as they are, r in rad (1), ṙ in rad/s (1)."""
+        n = self.n
+        st = stops_of(self.model, self.actuators.stops)
+        centre_th = np.zeros(3 * n) if st is None else ((st.lo + st.hi) / 2).ravel()
+        half = np.full(3 * n, np.pi / 2) if st is None else ((st.hi - st.lo) / 2).ravel()
+        centre = np.concatenate([np.zeros(10), centre_th, np.zeros(3 * n)])
+        scale = np.concatenate([np.full(3, float(self.model.total_length)), np.ones(3), np.ones(4), half,
+                                2 * np.pi * half])
+        if self.mode == "cpg":
+            centre, scale = np.concatenate([centre, np.zeros(4 * n)]), np.concatenate([scale, np.ones(4 * n)])
+        return centre, scale
+
     def _observation(self, y) -> np.ndarray:
         n, s = self.n, STATE_SIZE
         parts = [y[TWIST], y[ORIENTATION], y[s:s + 6 * n]]
@@ -341,8 +366,10 @@ class EelSwimEnv(gym.Env):
             c = y[s + 6 * n:s + 9 * n]  # the CPG's [φ, r, ṙ]; the joint stops' dissipated energy after it
             phi = c[:n]
             parts += [np.sin(phi), np.cos(phi), c[n:]]
-        obs = np.concatenate(parts).astype(np.float32)
-        return np.clip(obs, -self._high, self._high)
+        obs = np.concatenate(parts)
+        if self.normalize:
+            obs = (obs - self._centre) / self._scale
+        return np.clip(obs.astype(np.float32), -self._high, self._high)
 
 
 def _whole(name, value, unit, unit_name) -> int:
