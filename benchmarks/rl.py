@@ -47,7 +47,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     import gymnasium as gym
 
-    import eelsim  # noqa: F401 (registers eelsim/EelSwim-v0)
+    import eelsim  # noqa: F401 (registers eelsim/EelSwim-v1)
 
     swimmer = gym.make("Swimmer-v5")
     rate, _ = rollout(swimmer, args.seconds)
@@ -55,12 +55,12 @@ def main(argv=None):
     rows = [record.row("Swimmer-v5 (MuJoCo)", base, "sim s/s", 1.0, f"{rate:.0f} steps/s × {swimmer.unwrapped.dt} s")]
     print(f"Swimmer-v5: {rate:.0f} steps/s = {base:.1f} simulated s per s")
     for mode, limit in (("torques", 1.0), ("pd", 5.0), ("cpg", 5.0)):
-        env = gym.make("eelsim/EelSwim-v0", action=mode, torque_limit=limit)
+        env = gym.make("eelsim/EelSwim-v1", action=mode, torque_limit=limit)
         rate, ends = rollout(env, args.seconds)
         sim = rate * env.unwrapped.control_period
-        print(f"EelSwim-v0 {mode:8s} (torque_limit {limit:g}): {rate:.0f} steps/s = {sim:.1f} simulated s per s, "
+        print(f"EelSwim-v1 {mode:8s} (torque_limit {limit:g}): {rate:.0f} steps/s = {sim:.1f} simulated s per s, "
               f"{sim / base:.2f} × Swimmer-v5; {ends} episodes ended")
-        rows.append(record.row(f"EelSwim-v0 \"{mode}\"", sim, "sim s/s", sim / base,
+        rows.append(record.row(f"EelSwim-v1 \"{mode}\"", sim, "sim s/s", sim / base,
                                f"{rate:.0f} steps/s × 0.1 s, torque_limit {limit:g}; ratio to Swimmer-v5"))
     record.write("rl", "The RL environment against Gymnasium's Swimmer-v5 (one env, one process)", rows,
                  extra={"seconds": args.seconds})

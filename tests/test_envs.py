@@ -1,4 +1,4 @@
-"""The Gymnasium environment eelsim.envs.EelSwimEnv ("eelsim/EelSwim-v0"): Gymnasium's own checker in
+"""The Gymnasium environment eelsim.envs.EelSwimEnv ("eelsim/EelSwim-v1"): Gymnasium's own checker in
 both action modes, determinism, a CPG swim at the paper's drive, failures and bad actions."""
 
 from __future__ import annotations
@@ -210,12 +210,12 @@ def test_a_step_after_truncation_is_refused_until_reset():
 @pytest.mark.parametrize("code", [
     # import eelsim first: Gymnasium is not imported, and learns the id when it is
     "import sys, eelsim; assert 'gymnasium' not in sys.modules; import gymnasium as gym; "
-    "e = gym.make('eelsim/EelSwim-v0', action='cpg'); assert type(e.unwrapped).__name__ == 'EelSwimEnv'",
+    "e = gym.make('eelsim/EelSwim-v1', action='cpg'); assert type(e.unwrapped).__name__ == 'EelSwimEnv'",
     # Gymnasium first
-    "import gymnasium as gym, eelsim; assert type(gym.make('eelsim/EelSwim-v0').unwrapped).__name__ == 'EelSwimEnv'",
+    "import gymnasium as gym, eelsim; assert type(gym.make('eelsim/EelSwim-v1').unwrapped).__name__ == 'EelSwimEnv'",
     # both, then eelsim.envs too: registered once
     "import eelsim, gymnasium as gym, eelsim.envs; assert [k for k in gym.registry if 'EelSwim' in k] == "
-    "['eelsim/EelSwim-v0']; assert not any(type(f).__name__ == '_Hook' for f in __import__('sys').meta_path)",
+    "['eelsim/EelSwim-v1']; assert not any(type(f).__name__ == '_Hook' for f in __import__('sys').meta_path)",
 ])
 def test_import_eelsim_registers_the_env_without_importing_gymnasium(code):
     import subprocess

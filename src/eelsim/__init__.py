@@ -61,7 +61,7 @@ from .robot.paper import paper_model
 from .sim.results import BatchResult, SimulationResult
 from .version import __version__
 
-_register_gym()  # gymnasium.make("eelsim/EelSwim-v0") once Gymnasium is imported: no import here
+_register_gym()  # gymnasium.make("eelsim/EelSwim-v1") once Gymnasium is imported: no import here
 
 __all__ = [
     "__version__", "AsymmetricWave", "Ballast", "BatchResult", "build_model", "check_gait",

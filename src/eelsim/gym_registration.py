@@ -1,4 +1,4 @@
-"""Gymnasium learns ``"eelsim/EelSwim-v0"`` once both are imported, in either order, without ``import
+"""Gymnasium learns ``"eelsim/EelSwim-v1"`` once both are imported, in either order, without ``import
 eelsim`` importing Gymnasium (docs/control.md §9).
 
 ``import eelsim`` calls :func:`register_lazily`: with Gymnasium already imported the id is registered at
@@ -19,7 +19,7 @@ import sys
 
 __all__ = ["ENV_ID", "ENTRY_POINT", "register", "register_lazily"]
 
-ENV_ID = "eelsim/EelSwim-v0"
+ENV_ID = "eelsim/EelSwim-v1"
 ENTRY_POINT = "eelsim.envs.swim:EelSwimEnv"
 
 

@@ -1,4 +1,4 @@
-"""The swimming eel as a Gymnasium environment (:class:`EelSwimEnv`, id ``"eelsim/EelSwim-v0"``).
+"""The swimming eel as a Gymnasium environment (:class:`EelSwimEnv`, id ``"eelsim/EelSwim-v1"``).
 
 An agent drives the torque-driven swim (:func:`eelsim.simulate` with a controller) one control
 period at a time; the action is held over the period (zero-order hold) and the run is continued
