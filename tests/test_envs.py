@@ -280,6 +280,7 @@ def test_save_episode_writes_a_results_file_view_and_animate_read(tmp_path):
     from eelsim.viz.view import view
 
     env = EelSwimEnv(action="pd", record_episode=True)
+    env.action_space.seed(0)  # the same actions every run
     with pytest.raises(ValueError, match="no step recorded since the last reset"):
         env.save_episode(tmp_path / "ep.npz")
     env.reset(seed=0)
@@ -308,6 +309,7 @@ def test_save_episode_writes_a_results_file_view_and_animate_read(tmp_path):
 def test_rgb_array_frames_are_the_animations_view_of_the_state():
     env = gymnasium.make(ENV_ID, action="pd", render_mode="rgb_array", episode_time=1.0)
     check_env(env.unwrapped)  # the render check included (any warning is an error)
+    env.action_space.seed(0)
     env.reset(seed=0)
     first = env.render()
     assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3 and first.shape[:2] == (448, 800)
@@ -330,10 +332,11 @@ def test_normalized_observations_are_the_raw_ones_in_fixed_units(mode):
     box = eelsim.control.actuators.stops_of(raw.model, "box")
     np.testing.assert_allclose(scale[10:10 + 3 * N], ((box.hi - box.lo) / 2).ravel(), rtol=1e-15)
     a, b = raw.reset(seed=3, options={"randomize": True})[0], scaled.reset(seed=3, options={"randomize": True})[0]
+    rng = np.random.default_rng(0)  # seeded, and mild (±1 N m in "torques"): the episode must not end here
     for _ in range(3):
-        action = raw.action_space.sample()
+        action = rng.uniform(-0.2, 0.2, raw.action_space.shape).astype(np.float32)
         a, b = raw.step(action)[0], scaled.step(action)[0]
     np.testing.assert_allclose(b, ((a.astype(float) - centre) / scale).astype(np.float32), rtol=1e-6, atol=1e-6)
-    assert np.abs(b[10:10 + 3 * N]).max() < 3.0  # near their boxes (random 5 N m torques press past them): order 1
+    assert np.abs(b[10:10 + 3 * N]).max() < 3.0  # near or inside their boxes: values of order 1
     with pytest.raises(ValueError, match="normalize: expected True or False, got 1"):
         EelSwimEnv(normalize=1)
