@@ -244,7 +244,7 @@ def _rate(J, V, acc):
 
 def _stop_books(model, result, stops, t):
     """(power, U, dU/dt, E_d, D, work) of the joint stops (module docstring), zeros without them."""
-    from ..control.actuators import STOP_DEPTH, stops_of
+    from ..control.actuators import stops_of
 
     zero = np.zeros(t.shape)
     if result.stop_torques is None:
@@ -263,8 +263,7 @@ def _stop_books(model, result, stops, t):
     power = np.einsum("nka,nka->n", result.stop_torques, thd)
     U = 0.5 * np.sum(st.k * p * p, axis=(1, 2))
     dU = np.einsum("ka,nka,nka->n", st.k, p, thd)
-    c = st.c * np.minimum(np.abs(p) / STOP_DEPTH, 1.0)
-    D = np.einsum("nka,nka,nka->n", c, thd, thd)
+    D = np.einsum("nka,nka,nka->n", st.damping(p), thd, thd)
     E = result.stop_dissipation - result.stop_dissipation[0]
     return power, U, dU, E, D, -(U - U[0]) - E
 

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from ..control import CPG, PD, Actuators, ComputedTorque, Heading, Passive, TurnBias
+from ..control.actuators import stop_boxes
 from ..errors import ConfigError
 from .values import Key
 
@@ -161,13 +162,7 @@ def _stops(s, model):
     given = {i: s[a] for i, a in enumerate(STOP_AXES) if s[a] != []}
     if not given:
         return "auto"
-    n = model.n_modules
-    if model.modules:
-        from ..mechanism.workspace import stop_box
-
-        box = np.stack([stop_box(model.modules[k]) for k in range(n)])
-    else:
-        box = np.zeros((n, 3, 2))
+    box = stop_boxes(model) if model.modules else np.zeros((model.n_modules, 3, 2))
     for i, v in given.items():
         box[:, i] = v
     return box

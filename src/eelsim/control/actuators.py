@@ -92,12 +92,19 @@ class Stops:
         theta = np.asarray(theta, dtype=float)
         return np.where(theta > self.hi, theta - self.hi, np.where(theta < self.lo, theta - self.lo, 0.0))
 
+    def damping(self, p) -> np.ndarray:
+        """The damping c min(|p|/STOP_DEPTH, 1) at the penetration p (n, 3) [N m s/rad]: 0 at contact."""
+        return self.c * np.minimum(np.abs(p) / STOP_DEPTH, 1.0)
+
+    def ranges(self) -> np.ndarray:
+        """[lo, hi] per module and axis, (n, 3, 2) [rad]."""
+        return np.stack([self.lo, self.hi], axis=-1)
+
     def torques(self, theta, theta_dot, p=None) -> np.ndarray:
         """The stops' τ_Θ (n, 3): −(k p + c min(|p|/STOP_DEPTH, 1) ṗ) past a stop (p signed, :meth:`penetration`
         of ``theta`` unless given), 0 between."""
         p = self.penetration(theta) if p is None else p
-        c = self.c * np.minimum(np.abs(p) / STOP_DEPTH, 1.0)
-        return np.where(p != 0.0, -(self.k * p + c * np.asarray(theta_dot, dtype=float)), 0.0)
+        return np.where(p != 0.0, -(self.k * p + self.damping(p) * np.asarray(theta_dot, dtype=float)), 0.0)
 
     def energy(self, theta) -> np.ndarray:
         """The stops' stored energy ½ k p² (n, 3) [J]."""
@@ -111,8 +118,8 @@ class Stops:
         p = self.penetration(theta) if p is None else p
         if not np.any(p):
             return 0.0
-        c = self.c * np.minimum(np.abs(p) / STOP_DEPTH, 1.0)
-        d = np.where(p != 0.0, c * np.asarray(theta_dot, dtype=float) * np.asarray(theta_dot, dtype=float), 0.0)
+        thd = np.asarray(theta_dot, dtype=float)
+        d = np.where(p != 0.0, self.damping(p) * thd * thd, 0.0)
         total = 0.0
         for x in d.ravel():  # a sequential sum, as the compiled loop adds them
             total += float(x)
@@ -157,17 +164,22 @@ def stops_of(model, stops) -> Stops | None:
     return out
 
 
+def stop_boxes(model) -> np.ndarray:
+    """Each module's stop box (:func:`eelsim.mechanism.workspace.stop_box`), (n, 3, 2) [rad]; the legs needed."""
+    if not model.modules:
+        raise ValueError("stops: \"box\" is the legs' workspace box, but the model has no legs "
+                         "(robot.leg_length); give [lo, hi] per axis")
+    from ..mechanism.workspace import stop_box
+
+    return np.stack([stop_box(g) for g in model.modules])
+
+
 def _resolve(model, stops) -> Stops:
     n = model.n_modules
     if isinstance(stops, str):
         if stops not in STOP_CHOICES:
             raise ValueError(f"stops: expected None, \"auto\", \"box\" or [lo, hi] per axis, got {stops!r}")
-        if not model.modules:
-            raise ValueError("stops: \"box\" is the legs' workspace box, but the model has no legs "
-                             "(robot.leg_length); give [lo, hi] per axis")
-        from ..mechanism.workspace import stop_box
-
-        box = np.stack([stop_box(model.modules[k]) for k in range(n)])
+        box = stop_boxes(model)
     else:
         box = real_array("stops", stops, "[lo, hi] per axis: (3, 2) or (n, 3, 2) [rad]")
         box = np.broadcast_to(box, (n, 3, 2)) if box.shape == (3, 2) else box

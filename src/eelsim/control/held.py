@@ -39,10 +39,7 @@ class HeldTorques(Controller):
             raise ValueError(f"HeldTorques.values: {self.values.shape[1]} modules, the robot has {model.n_modules}")
         return 0
 
-    def torques(self, t, state):
-        if self.values.shape[1] != state.theta.shape[0]:
-            raise ValueError(f"HeldTorques.values: {self.values.shape[1]} modules, the robot has "
-                             f"{state.theta.shape[0]}")
+    def torques(self, t, state):  # the robot's size was checked by state_size, before the swim
         return self.hold.value(t)
 
     def primitive(self) -> Held:

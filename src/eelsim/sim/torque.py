@@ -118,10 +118,12 @@ class TorqueSystem:
         """The joint stops (control.actuators.Stops), or None."""
         return stops_of(self.model, self.actuators.stops)
 
-    def joint_extra(self, theta, theta_dot):
-        """τ_Θ acting on the joints besides the actuators: the passive springs and the stops, or None."""
+    def joint_extra(self, theta, theta_dot, p=None):
+        """τ_Θ acting on the joints besides the actuators: the passive springs and the stops (p: their
+        penetration at ``theta``, computed unless given), or None."""
         passive = self.actuators.passive_torques(theta, theta_dot)
-        p = None if self.stops is None else self.stops.penetration(theta)
+        if p is None and self.stops is not None:
+            p = self.stops.penetration(theta)
         if p is None or not np.any(p):  # off the stops: as without them
             return passive
         stop = self.stops.torques(theta, theta_dot, p)
@@ -169,7 +171,8 @@ class TorqueSystem:
         motor = ctrl.output == "motor"
         lg = legs() if (motor or legs_check) and model.modules else None
         applied = act.apply(cmd, lg.q_dot if motor else thd)
-        passive = self.joint_extra(th, thd)  # the springs and the stops
+        p = None if self.stops is None else self.stops.penetration(th)  # once per stage: forces and dissipation
+        passive = self.joint_extra(th, thd, p)  # the springs and the stops
         if motor:
             tau, gamma = self._delivered(t, raw, cmd, applied, passive)
             fwd = self.forward(model, head[TWIST], th, thd, tau, gamma, t, lg, quat)
@@ -186,7 +189,7 @@ class TorqueSystem:
                                                                      " entries"))
         parts = [self.rate(head, fwd.head_acceleration), thd.ravel(), fwd.theta_ddot.ravel(), dc]
         if self.d:  # the stops' dampers' power, integrated: the energy they dissipated (analysis.energy)
-            parts.append([self.stops.dissipation(th, thd)])
+            parts.append([self.stops.dissipation(th, thd, p)])
         dy = np.concatenate(parts)
         if not record:
             return dy, None
@@ -325,7 +328,7 @@ def run_info(system, plan, loop: str) -> dict:
 def stop_ranges(stops):
     """The joint stops' [lo, hi] per module and axis, (n, 3, 2) as nested lists (what a result's info and its
     file keep, so its energy books can be redone), or None without stops."""
-    return None if stops is None else np.stack([stops.lo, stops.hi], axis=-1).tolist()
+    return None if stops is None else stops.ranges().tolist()
 
 
 def _rk4(system, plan, y, tick):
